@@ -1,0 +1,201 @@
+"""Triangle meshes as the renderer and the geometry stages see them, cleaned at the boundary.
+
+Every source (a file, a trimesh, a pyvista mesh, arrays) becomes a `Mesh` through `Mesh.from_arrays`, which
+validates, welds duplicate vertices, drops degenerate and duplicate faces and orients each connected component
+outward (ALGORITHMS §9, pitfalls 2–4). Units are kept as they come.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from .errors import LoadError
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """A cleaned, outward-oriented triangle mesh.
+
+    vertices : (n, 3) float64
+    faces : (m, 3) int32, counter-clockwise seen from outside
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @classmethod
+    def from_arrays(cls, vertices, faces, where: str = "arrays", clean: bool = True) -> "Mesh":
+        """Validate and clean; `where` names the source in error messages."""
+        vertices, faces = _validated(vertices, faces, where)
+        if clean:
+            vertices, faces = weld(vertices, faces)
+            faces = drop_bad_faces(vertices, faces)
+            if len(faces) == 0:
+                raise LoadError(f"{where}: every face is degenerate (zero area); nothing to draw")
+            vertices, faces = _compact(vertices, faces)
+            faces = orient_outward(vertices, faces)
+        for a in (vertices, faces):
+            a.setflags(write=False)
+        return cls(vertices, faces)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float: the axis-aligned box, min row then max row."""
+        return np.stack([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+    @property
+    def digest(self) -> str:
+        """A content hash, the key of every per-mesh cache."""
+        if "digest" not in self._cache:
+            h = hashlib.blake2b(digest_size=16)
+            h.update(self.vertices.tobytes())
+            h.update(self.faces.tobytes())
+            self._cache["digest"] = h.hexdigest()
+        return self._cache["digest"]
+
+    @property
+    def face_normals(self) -> np.ndarray:
+        """(m, 3) float64 unit normals of the faces."""
+        p = self.vertices[self.faces]
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+
+    @property
+    def vertex_normals(self) -> np.ndarray:
+        """(n, 3) float64 area-weighted vertex normals, for shading."""
+        if "vertex_normals" not in self._cache:
+            p = self.vertices[self.faces]
+            fn = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+            n = np.zeros_like(self.vertices)
+            for k in range(3):
+                n += _scatter(self.faces[:, k], fn, len(self.vertices))
+            n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+            self._cache["vertex_normals"] = n
+        return self._cache["vertex_normals"]
+
+    def __repr__(self) -> str:
+        return f"Mesh({len(self.vertices)} vertices, {len(self.faces)} faces)"
+
+
+def _scatter(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Sum rows of `values` into `n` bins; bincount per column is ~10x faster than np.add.at."""
+    return np.stack([np.bincount(index, values[:, j], minlength=n) for j in range(values.shape[1])], axis=1)
+
+
+def _validated(vertices, faces, where: str) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        v = np.asarray(vertices, dtype=np.float64)
+        f = np.asarray(faces)
+    except (TypeError, ValueError) as e:
+        raise LoadError(f"{where}: vertices and faces must be numeric arrays ({e})") from None
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise LoadError(f"{where}: vertices must have shape (n, 3), got {v.shape}")
+    if f.ndim != 2 or f.shape[1] != 3:
+        raise LoadError(f"{where}: faces must have shape (m, 3) triangles, got {f.shape}")
+    if len(v) == 0 or len(f) == 0:
+        raise LoadError(f"{where}: the mesh is empty ({len(v)} vertices, {len(f)} faces)")
+    if not np.issubdtype(f.dtype, np.integer):
+        if not np.all(np.isfinite(f)) or np.any(f != np.round(f)):
+            raise LoadError(f"{where}: face indices must be whole numbers")
+    f = f.astype(np.int64)
+    bad = ~np.isfinite(v).all(axis=1)
+    if bad.any():
+        raise LoadError(f"{where}: {int(bad.sum())} vertices have NaN or infinite coordinates "
+                        f"(first at index {int(np.flatnonzero(bad)[0])})")
+    if f.min() < 0 or f.max() >= len(v):
+        raise LoadError(f"{where}: face indices out of range: they span [{f.min()}, {f.max()}] "
+                        f"but there are {len(v)} vertices")
+    return v, f
+
+
+def weld(vertices: np.ndarray, faces: np.ndarray, rel_tol: float = 1e-9):
+    """Merge vertices closer than `rel_tol` times the box diagonal (STL soups, glTF normal seams)."""
+    diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) or 1.0
+    keys = np.round((vertices - vertices.min(axis=0)) / (diag * rel_tol)).astype(np.int64)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    if len(first) == len(vertices):
+        return vertices, faces
+    # keep the file's vertex order (per-vertex data such as sulcal depth refers to it)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return vertices[first[order]], rank[inverse.reshape(-1)][faces]
+
+
+def drop_bad_faces(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Drop faces with a repeated index, zero area, or the same vertex set as an earlier face."""
+    f = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
+    p = vertices[f]
+    area2 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    scale = float(np.linalg.norm(np.ptp(vertices, axis=0))) ** 2 or 1.0
+    f = f[area2 > 1e-14 * scale]
+    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    return f[np.sort(first)]
+
+
+def _compact(vertices: np.ndarray, faces: np.ndarray):
+    used = np.zeros(len(vertices), bool)
+    used[faces] = True
+    remap = np.cumsum(used) - 1
+    return vertices[used], remap[faces].astype(np.int32)
+
+
+def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Make winding consistent across manifold edges, then each component's signed volume positive.
+
+    Consistency: a breadth-first tree over the face-adjacency graph, with the flip parity of every face
+    accumulated along its tree path by pointer jumping (vectorised; no Python loop over faces).
+    Outward: the signed volume sum <p0, p1 x p2>/6 about the component's centroid, exact for closed
+    components and the natural choice for open patches.
+    """
+    m = len(faces)
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    owner = np.tile(np.arange(m), 3)
+    key = np.sort(e, axis=1)
+    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+    manifold = counts[inv] == 2
+    order = np.argsort(inv[manifold], kind="stable")
+    idx = np.flatnonzero(manifold)[order].reshape(-1, 2)
+    fa, fb = owner[idx[:, 0]], owner[idx[:, 1]]
+    # same direction on a shared edge = inconsistent winding between the two faces
+    same = (e[idx[:, 0], 0] == e[idx[:, 1], 0]).astype(np.int8)
+    keep = fa != fb
+    fa, fb, same = fa[keep], fb[keep], same[keep]
+
+    n_comp, comp = csgraph.connected_components(
+        sp.coo_matrix((np.ones(len(fa)), (fa, fb)), shape=(m, m)), directed=False)
+    flip = np.zeros(m, bool)
+    if same.any():
+        # super-root m links to one face per component, so one BFS covers everything
+        roots = np.unique(comp, return_index=True)[1]
+        rows = np.concatenate([fa, fb, np.full(n_comp, m), roots])
+        cols = np.concatenate([fb, fa, roots, np.full(n_comp, m)])
+        lab = np.concatenate([same, same, np.zeros(2 * n_comp, np.int8)]) + 1
+        g = sp.csr_matrix((lab, (rows, cols)), shape=(m + 1, m + 1))
+        _, pred = csgraph.breadth_first_order(g, m, directed=False, return_predecessors=True)
+        pred = pred[:m]
+        parity = (np.asarray(g[np.arange(m), pred]).ravel() - 1).astype(np.int8)
+        anc = pred.copy()
+        anc = np.append(anc, m)
+        parity = np.append(parity, 0)
+        while np.any(anc[:m] != m):
+            parity = parity ^ parity[anc]
+            anc = anc[anc]
+        flip = parity[:m].astype(bool)
+
+    f = faces.copy()
+    f[flip] = f[flip][:, ::-1]
+    p = vertices[f]
+    centroid = _scatter(comp, p.mean(axis=1), n_comp) / np.bincount(comp, minlength=n_comp)[:, None]
+    c = centroid[comp]
+    vol = np.einsum("ij,ij->i", p[:, 0] - c, np.cross(p[:, 1] - c, p[:, 2] - c))
+    inward = np.bincount(comp, vol, minlength=n_comp) < 0
+    f[inward[comp]] = f[inward[comp]][:, ::-1]
+    return f.astype(np.int32)
