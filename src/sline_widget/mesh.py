@@ -79,6 +79,18 @@ class Mesh:
             self._cache["vertex_normals"] = n
         return self._cache["vertex_normals"]
 
+    @property
+    def is_closed(self) -> bool:
+        """Every edge is shared by exactly two faces (then back faces are never seen and can be culled)."""
+        if "is_closed" not in self._cache:
+            f = self.faces.astype(np.int64)
+            a = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])
+            b = np.concatenate([f[:, 1], f[:, 2], f[:, 0]])
+            keys = np.minimum(a, b) * len(self.vertices) + np.maximum(a, b)
+            _, counts = np.unique(keys, return_counts=True)
+            self._cache["is_closed"] = bool(np.all(counts == 2))
+        return self._cache["is_closed"]
+
     def __repr__(self) -> str:
         return f"Mesh({len(self.vertices)} vertices, {len(self.faces)} faces)"
 

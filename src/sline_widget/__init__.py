@@ -1,0 +1,23 @@
+"""sline-widget: Sline illustrative rendering of biomedical surfaces in Jupyter (Lichtenberg et al., VCBM 2016)."""
+
+from . import examples
+from .errors import LoadError
+from .export import save_png
+from .mesh import Mesh
+from .render import GLUnavailableError, gl_info, render
+from .scene import Camera, Group, Light, Scene, Structure
+
+__version__ = "0.1.0"
+
+
+def __getattr__(name):
+    # the widget pulls in ipywidgets and anywidget: only when asked for
+    if name == "SlineWidget":
+        from .widget import SlineWidget
+
+        return SlineWidget
+    raise AttributeError(f"module 'sline_widget' has no attribute {name!r}")
+
+
+__all__ = ["Camera", "GLUnavailableError", "Group", "Light", "LoadError", "Mesh", "Scene", "SlineWidget",
+           "Structure", "examples", "gl_info", "render", "save_png"]

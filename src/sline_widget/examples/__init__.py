@@ -1,0 +1,36 @@
+"""Embedded example scenes, ready to render with no download."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from ..scene import Scene
+
+
+def data_path(name: str) -> Path:
+    """Path of a bundled sample file (``1hvr.pdb``: HIV-1 protease with inhibitor XK2, PDB, CC0)."""
+    path = Path(str(resources.files(__package__).joinpath("data", name)))
+    if not path.exists():
+        raise FileNotFoundError(f"no bundled sample {name!r}; there is: "
+                                f"{sorted(p.name for p in path.parent.iterdir())}")
+    return path
+
+
+def protease(context_gamma: float = 5.0, focus_gamma: float = 5.0) -> Scene:
+    """HIV-1 protease (PDB 1HVR) as context and its inhibitor XK2 as focus — the embedded default scene.
+
+    The two protease chains are half-transparent and muted so the inhibitor in the binding cleft shows through;
+    the Γ of each can be lowered toward line drawings once the line stages exist.
+    """
+    scene = Scene()
+    parts = scene.add(data_path("1hvr.pdb"), gamma=context_gamma)
+    chains = [s for s in parts if s.kind == "chain"]
+    ligands = [s for s in parts if s.kind == "ligand"]
+    for s, color in zip(chains, ("#9db7d5", "#d9b99b")):
+        s.color, s.opacity = color, 0.45
+    for s in ligands:
+        s.color, s.gamma = "#d62728", focus_gamma
+    scene.camera.set(azimuth=20.0, elevation=20.0)
+    scene.camera.fit(scene, margin=0.95)
+    return scene

@@ -1,0 +1,64 @@
+"""The one place a GL context is made: lazily, once per process, headless on EGL.
+
+EGL needs no display, so the same code runs on Mesa's llvmpipe (CPU, any server or CI machine) and on an
+NVIDIA GPU's EGL driver. moderngl's default backend would look for an X display (``XOpenDisplay``) instead.
+"""
+
+from __future__ import annotations
+
+import threading
+
+_lock = threading.Lock()
+_context = None
+
+EGL_HINT = ("headless OpenGL through EGL is not available. On Debian/Ubuntu install the packages that provide it: "
+            "`apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri` (Mesa, CPU rendering), or the NVIDIA driver's "
+            "EGL library (libnvidia-egl / libEGL_nvidia.so) on a GPU machine")
+
+
+class GLUnavailableError(RuntimeError):
+    """No OpenGL 4.5 context could be made; the message says which packages provide one."""
+
+
+def get_context():
+    """The process's moderngl context (OpenGL 4.5 core), made on first use."""
+    global _context
+    with _lock:
+        if _context is None:
+            import moderngl
+
+            try:
+                _context = moderngl.create_standalone_context(backend="egl", require=450)
+            except Exception as e:  # moderngl/glcontext raise bare Exceptions naming the missing library
+                raise GLUnavailableError(f"{EGL_HINT}. ({type(e).__name__}: {e})") from None
+        return _context
+
+
+def release_context() -> None:
+    """Release the context and everything made in it (the next `get_context` makes a new one)."""
+    global _context
+    with _lock:
+        if _context is not None:
+            from .renderer import _forget_renderer
+
+            _forget_renderer()
+            _context.release()
+            _context = None
+
+
+def gl_info() -> dict:
+    """What renders: vendor, renderer (e.g. 'llvmpipe (LLVM 15…)' or 'NVIDIA H100…'), versions and limits."""
+    ctx = get_context()
+    info = ctx.info
+    return {
+        "backend": "egl",
+        "vendor": info["GL_VENDOR"],
+        "renderer": info["GL_RENDERER"],
+        "version": info["GL_VERSION"],
+        "glsl": ctx.version_code,
+        "max_texture_size": info["GL_MAX_TEXTURE_SIZE"],
+        "max_renderbuffer_size": info["GL_MAX_RENDERBUFFER_SIZE"],
+        "max_viewport_dims": tuple(info["GL_MAX_VIEWPORT_DIMS"]),
+        "max_samples": info["GL_MAX_SAMPLES"],
+        "software": "llvmpipe" in info["GL_RENDERER"].lower() or "softpipe" in info["GL_RENDERER"].lower(),
+    }

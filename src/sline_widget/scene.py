@@ -1,0 +1,607 @@
+"""The scene: structures with their style, an orbit camera, a headlight and a background.
+
+Pure data — no GL and no traitlets — so it can be saved as JSON, rendered headlessly and shared by the widget.
+Every change made through the public attributes is reported to the scene's observers (the widget re-renders on
+them); nothing is half-applied: values are validated before they are stored.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+
+from .errors import LoadError
+from .mesh import Mesh
+
+GAMMA_MIN, GAMMA_MAX = 0.0, 5.0
+
+# A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
+PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb",
+           "#b3957f", "#bab0ac")
+
+
+def to_rgb(value, what: str = "color") -> tuple[float, float, float]:
+    """A CSS colour name, ``#rgb``/``#rrggbb``, or an RGB triple in [0, 1] → an RGB tuple of floats."""
+    if isinstance(value, str):
+        from PIL import ImageColor
+
+        try:
+            rgb = ImageColor.getrgb(value)[:3]
+        except ValueError:
+            raise ValueError(f"{what} {value!r} is not a CSS colour name or #rrggbb") from None
+        return tuple(round(c / 255.0, 6) for c in rgb)
+    try:
+        rgb = tuple(float(c) for c in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} {value!r} is not a colour: give a CSS name, '#rrggbb' or (r, g, b) in 0–1") from None
+    if len(rgb) != 3 or not all(math.isfinite(c) and 0.0 <= c <= 1.0 for c in rgb):
+        raise ValueError(f"{what} {value!r} must be three numbers in [0, 1]")
+    return rgb
+
+
+def to_hex(rgb) -> str:
+    return "#" + "".join(f"{round(c * 255):02x}" for c in rgb)
+
+
+def check_gamma(value, what: str = "gamma") -> float:
+    """Γ as a float, clamped to [0, 5]; NaN or a non-number is an error (issue 4)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{what} must be a number in [0, 5], got {value!r}")
+    value = float(value)
+    if math.isnan(value):
+        raise ValueError(f"{what} is NaN; give a number in [0, 5]")
+    return min(max(value, GAMMA_MIN), GAMMA_MAX)
+
+
+def check_unit(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{what} must be a number in [0, 1], got {value!r}")
+    value = float(value)
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"{what} must be in [0, 1], got {value!r}")
+    return value
+
+
+class _Observed:
+    """Calls `_notify(what)` after each accepted change of a public style attribute."""
+
+    _fields: tuple[str, ...] = ()
+
+    def __setattr__(self, key, value):
+        if key in self._fields:
+            value = getattr(type(self), "_check_" + key)(self, value)
+            if getattr(self, key, None) == value:
+                return
+            object.__setattr__(self, key, value)
+            self._notify(key)
+        elif key.startswith("_") or hasattr(type(self), key):
+            object.__setattr__(self, key, value)
+        else:
+            raise AttributeError(f"{type(self).__name__} has no attribute {key!r}")
+
+    def _notify(self, what: str) -> None:
+        owner = getattr(self, "_owner", None)
+        if owner is not None:
+            owner._changed(self, what)
+
+
+class Structure(_Observed):
+    """One named surface in a scene and its style.
+
+    gamma : float in [0, 5] — Sline's abstraction parameter Γ (0 silhouette … 5 Phong)
+    color : (r, g, b) in 0–1 — fill colour of shading and hatching
+    line_color : (r, g, b) in 0–1 — colour of its silhouette, contours and hatching strokes
+    opacity : float in [0, 1]
+    visible : bool
+    group : "a/b/c" path or None — set all members at once with ``scene["a"]``
+    """
+
+    _fields = ("gamma", "color", "line_color", "opacity", "visible", "group")
+
+    def __init__(self, name: str, mesh: Mesh, gamma=5.0, color="#bab0ac", line_color="#1a1a1a", opacity=1.0,
+                 visible=True, group=None, kind="surface", source=None):
+        object.__setattr__(self, "_owner", None)
+        object.__setattr__(self, "name", str(name))
+        object.__setattr__(self, "mesh", mesh)
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "source", source)  # {"path", "part", "options"} or {"memory"}: for to_json
+        for key, value in zip(self._fields, (gamma, color, line_color, opacity, visible, group)):
+            object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
+
+    name: str
+    mesh: Mesh
+    kind: str
+    source: dict | None
+
+    def _check_gamma(self, v):
+        return check_gamma(v, f"gamma of {self.name!r}")
+
+    def _check_color(self, v):
+        return to_rgb(v, f"color of {self.name!r}")
+
+    def _check_line_color(self, v):
+        return to_rgb(v, f"line_color of {self.name!r}")
+
+    def _check_opacity(self, v):
+        return check_unit(v, f"opacity of {self.name!r}")
+
+    def _check_visible(self, v):
+        if not isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"visible of {self.name!r} must be True or False, got {v!r}")
+        return bool(v)
+
+    def _check_group(self, v):
+        if v is None:
+            return None
+        v = "/".join(p for p in str(v).split("/") if p)
+        return v or None
+
+    def style(self) -> dict:
+        """The JSON-ready style: what `to_json` and the widget's panel carry."""
+        return {"name": self.name, "gamma": self.gamma, "color": to_hex(self.color),
+                "line_color": to_hex(self.line_color), "opacity": self.opacity, "visible": self.visible,
+                "group": self.group, "kind": self.kind}
+
+    def __repr__(self) -> str:
+        return (f"Structure({self.name!r}, gamma={self.gamma:g}, color={to_hex(self.color)!r}, "
+                f"opacity={self.opacity:g}, visible={self.visible}, group={self.group!r}, {self.mesh!r})")
+
+
+class Group:
+    """All structures under a group path; setting an attribute sets it on every member.
+
+    Reading an attribute gives the members' common value, or None where they differ.
+    """
+
+    def __init__(self, name: str, members: list[Structure]):
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "members", members)
+
+    def __getattr__(self, key):
+        if key not in Structure._fields:
+            raise AttributeError(f"a group has no attribute {key!r}")
+        values = [getattr(s, key) for s in self.members]
+        return values[0] if all(v == values[0] for v in values) else None
+
+    def __setattr__(self, key, value):
+        if key not in Structure._fields:
+            raise AttributeError(f"a group has no attribute {key!r}")
+        for s in self.members:  # validate on all first, so a bad value changes none of them
+            getattr(Structure, "_check_" + key)(s, value)
+        for s in self.members:
+            setattr(s, key, value)
+
+    def __iter__(self):
+        return iter(self.members)
+
+    def __len__(self):
+        return len(self.members)
+
+    def __repr__(self):
+        return f"Group({self.name!r}, {len(self.members)} structures)"
+
+
+class Camera(_Observed):
+    """An orbit camera around `target`.
+
+    azimuth, elevation : degrees. With ``up="z"`` (medical and VTK data) azimuth 0 looks from −y toward +y;
+        with ``up="y"`` (glTF) from +z toward −z. Elevation 90 looks down from above.
+    distance : from the eye to the target, in scene units.
+    fov : vertical field of view in degrees; with `orthographic` the visible height is the same as the
+        perspective view's at the target, so switching keeps the size.
+    """
+
+    _fields = ("target", "azimuth", "elevation", "distance", "fov", "orthographic", "up")
+
+    def __init__(self, target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=15.0, distance=1.0, fov=30.0,
+                 orthographic=False, up="z"):
+        object.__setattr__(self, "_owner", None)
+        for key, value in zip(self._fields, (target, azimuth, elevation, distance, fov, orthographic, up)):
+            object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
+
+    @staticmethod
+    def _number(v, what):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+            raise ValueError(f"camera {what} must be a finite number, got {v!r}")
+        return float(v)
+
+    def _check_target(self, v):
+        try:
+            t = tuple(float(c) for c in v)
+        except (TypeError, ValueError):
+            t = ()
+        if len(t) != 3 or not all(math.isfinite(c) for c in t):
+            raise ValueError(f"camera target must be three finite numbers, got {v!r}")
+        return t
+
+    def _check_azimuth(self, v):
+        return self._number(v, "azimuth") % 360.0
+
+    def _check_elevation(self, v):
+        return min(max(self._number(v, "elevation"), -90.0), 90.0)
+
+    def _check_distance(self, v):
+        v = self._number(v, "distance")
+        if v <= 0:
+            raise ValueError(f"camera distance must be positive, got {v!r}")
+        return v
+
+    def _check_fov(self, v):
+        v = self._number(v, "fov")
+        if not 0.5 <= v <= 120:
+            raise ValueError(f"camera fov must be in [0.5, 120] degrees, got {v!r}")
+        return v
+
+    def _check_orthographic(self, v):
+        return bool(v)
+
+    def _check_up(self, v):
+        if v not in ("y", "z"):
+            raise ValueError(f"camera up must be 'y' or 'z', got {v!r}")
+        return v
+
+    # -- geometry ---------------------------------------------------------------------------------------
+    @property
+    def direction(self) -> np.ndarray:
+        """Unit vector from the target toward the eye."""
+        az, el = math.radians(self.azimuth), math.radians(self.elevation)
+        c = math.cos(el)
+        if self.up == "z":
+            return np.array([math.sin(az) * c, -math.cos(az) * c, math.sin(el)])
+        return np.array([math.sin(az) * c, math.sin(el), math.cos(az) * c])
+
+    @property
+    def eye(self) -> np.ndarray:
+        return np.asarray(self.target) + self.distance * self.direction
+
+    def view_matrix(self) -> np.ndarray:
+        """(4, 4) world → eye (OpenGL convention: the eye looks down −z)."""
+        back = self.direction
+        up_axis = np.array([0.0, 0.0, 1.0]) if self.up == "z" else np.array([0.0, 1.0, 0.0])
+        az = math.radians(self.azimuth)
+        # at the poles the up axis is parallel to the view: use the azimuth's horizontal forward instead
+        side = np.cross(up_axis, back)
+        if np.linalg.norm(side) < 1e-9:
+            fwd = (np.array([math.sin(az), -math.cos(az), 0.0]) if self.up == "z"
+                   else np.array([math.sin(az), 0.0, math.cos(az)]))
+            side = np.cross(fwd * -np.sign(self.elevation), back)
+        right = side / np.linalg.norm(side)
+        up = np.cross(back, right)
+        m = np.eye(4)
+        m[0, :3], m[1, :3], m[2, :3] = right, up, back
+        m[:3, 3] = -m[:3, :3] @ self.eye
+        return m
+
+    def projection_matrix(self, aspect: float, near: float, far: float, window=(-1.0, 1.0, -1.0, 1.0)) -> np.ndarray:
+        """(4, 4) eye → clip. `window` picks a sub-rectangle of the image in NDC (for tiled rendering)."""
+        t = math.tan(math.radians(self.fov) / 2)
+        half_h = (self.distance if self.orthographic else near) * t
+        half_w = half_h * aspect
+        x0, x1, y0, y1 = window
+        l, r, b, tp = x0 * half_w, x1 * half_w, y0 * half_h, y1 * half_h
+        m = np.zeros((4, 4))
+        if self.orthographic:
+            m[0, 0], m[1, 1], m[2, 2] = 2 / (r - l), 2 / (tp - b), -2 / (far - near)
+            m[0, 3], m[1, 3], m[2, 3], m[3, 3] = -(r + l) / (r - l), -(tp + b) / (tp - b), -(far + near) / (far - near), 1
+        else:
+            m[0, 0], m[1, 1] = 2 * near / (r - l), 2 * near / (tp - b)
+            m[0, 2], m[1, 2] = (r + l) / (r - l), (tp + b) / (tp - b)
+            m[2, 2], m[2, 3], m[3, 2] = -(far + near) / (far - near), -2 * far * near / (far - near), -1
+        return m
+
+    def orbit(self, d_azimuth: float = 0.0, d_elevation: float = 0.0) -> "Camera":
+        self.azimuth = self.azimuth + d_azimuth
+        self.elevation = self.elevation + d_elevation
+        return self
+
+    def zoom(self, factor: float) -> "Camera":
+        """factor > 1 moves closer."""
+        self.distance = self.distance / self._number(factor, "zoom factor")
+        return self
+
+    def fit(self, what, margin: float = 1.05) -> "Camera":
+        """Aim at and frame a Scene, a Structure, a Group, a Mesh or a (2, 3) box; keeps the view direction."""
+        center, radius = bounding_sphere(what)
+        self.target = tuple(center)
+        self.distance = max(margin * radius / math.sin(math.radians(self.fov) / 2), 1e-9)
+        return self
+
+    def state(self) -> dict:
+        return {k: (list(getattr(self, k)) if k == "target" else getattr(self, k)) for k in self._fields}
+
+    def set(self, **state) -> "Camera":
+        """Set several fields at once, all-or-nothing."""
+        unknown = set(state) - set(self._fields)
+        if unknown:
+            raise ValueError(f"camera has no fields {sorted(unknown)}; it has {list(self._fields)}")
+        checked = {k: getattr(self, "_check_" + k)(v) for k, v in state.items()}
+        changed = [k for k, v in checked.items() if getattr(self, k) != v]
+        for k in changed:
+            object.__setattr__(self, k, checked[k])
+        if changed:
+            self._notify("camera")
+        return self
+
+    def __repr__(self):
+        return ("Camera(" + ", ".join(f"{k}={v!r}" for k, v in self.state().items()) + ")")
+
+
+def bounding_sphere(what) -> tuple[np.ndarray, float]:
+    """Centre and radius of the box around `what` (visible structures of a scene)."""
+    if isinstance(what, Scene):
+        boxes = [s.mesh.bounds for s in what if s.visible] or [s.mesh.bounds for s in what]
+    elif isinstance(what, (Structure, Group)):
+        boxes = [s.mesh.bounds for s in ([what] if isinstance(what, Structure) else what.members)]
+    elif isinstance(what, Mesh):
+        boxes = [what.bounds]
+    else:
+        boxes = [np.asarray(what, float).reshape(2, 3)]
+    if not boxes:
+        return np.zeros(3), 1.0
+    b = np.stack(boxes)
+    lo, hi = b[:, 0].min(axis=0), b[:, 1].max(axis=0)
+    return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-9)
+
+
+@dataclass
+class Light(_Observed):
+    """A headlight: it sits at the eye, so the lit side is always the one you see (paper §3: l = v)."""
+
+    ambient: float = 0.22
+    diffuse: float = 0.78
+    specular: float = 0.25
+    shininess: float = 32.0
+
+    _fields = ("ambient", "diffuse", "specular", "shininess")
+
+    def __post_init__(self):
+        object.__setattr__(self, "_owner", None)
+
+    def _check_ambient(self, v):
+        return check_unit(v, "light ambient")
+
+    def _check_diffuse(self, v):
+        return check_unit(v, "light diffuse")
+
+    def _check_specular(self, v):
+        return check_unit(v, "light specular")
+
+    def _check_shininess(self, v):
+        v = Camera._number(v, "light shininess")
+        if not 1.0 <= v <= 512.0:
+            raise ValueError(f"light shininess must be in [1, 512], got {v!r}")
+        return v
+
+    def state(self) -> dict:
+        return {k: getattr(self, k) for k in self._fields}
+
+
+class Scene:
+    """Named structures, a camera, a headlight and a background colour.
+
+    >>> scene = Scene()
+    >>> parts = scene.add("VH_M_Liver.glb", gamma=2)   # one structure per named node
+    >>> scene["VH_M_liver_capsule"].gamma = 0           # a structure
+    >>> scene["VH_M_Liver"].opacity = 0.5               # a group: all its members
+    """
+
+    def __init__(self, background="white"):
+        self._structures: dict[str, Structure] = {}
+        self._observers: list[Callable] = []
+        self._added = 0
+        self._camera_fitted = False
+        self._background = to_rgb(background, "background")
+        self.camera = Camera()
+        self.light = Light()
+
+    # -- observers ------------------------------------------------------------------------------------
+    def observe(self, callback: Callable[["Scene", object, str], None]) -> None:
+        """`callback(scene, changed_object, what)` after every change."""
+        self._observers.append(callback)
+
+    def unobserve(self, callback) -> None:
+        if callback in self._observers:
+            self._observers.remove(callback)
+
+    def _changed(self, obj, what: str) -> None:
+        for cb in list(self._observers):
+            cb(self, obj, what)
+
+    @property
+    def camera(self) -> Camera:
+        return self._camera
+
+    @camera.setter
+    def camera(self, camera: Camera):
+        if not isinstance(camera, Camera):
+            raise ValueError(f"scene.camera must be a Camera, got {type(camera).__name__}")
+        object.__setattr__(camera, "_owner", self)
+        self._camera = camera
+        self._changed(camera, "camera")
+
+    @property
+    def light(self) -> Light:
+        return self._light
+
+    @light.setter
+    def light(self, light: Light):
+        if not isinstance(light, Light):
+            raise ValueError(f"scene.light must be a Light, got {type(light).__name__}")
+        object.__setattr__(light, "_owner", self)
+        self._light = light
+        self._changed(light, "light")
+
+    @property
+    def background(self) -> tuple[float, float, float]:
+        return self._background
+
+    @background.setter
+    def background(self, value):
+        self._background = to_rgb(value, "background")
+        self._changed(self, "background")
+
+    # -- structures -----------------------------------------------------------------------------------
+    def add(self, source, name: str | None = None, gamma=5.0, color=None, opacity=1.0, group: str | None = None,
+            visible: bool = True, line_color="#1a1a1a", **options) -> list[Structure]:
+        """Add every part of `source`; returns the structures added.
+
+        source : a file path (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii .gii.gz, .pdb .cif and their .gz),
+            a trimesh.Trimesh or Scene, a pyvista mesh, or a (vertices, faces) pair.
+        name : the structure's name when the source has one part (default: the file stem or "structure").
+        color : a CSS name, "#rrggbb" or (r, g, b) in 0–1; None picks the next palette colour per structure.
+        group : put the parts under this group (in front of the file's own group path).
+        options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``.
+
+        Raises LoadError (a ValueError) naming the file and the problem; the scene is then unchanged.
+        """
+        from . import io
+
+        check_gamma(gamma)
+        check_unit(opacity, "opacity")
+        if color is not None:
+            to_rgb(color)
+        to_rgb(line_color, "line_color")
+        parts = io.load(source, name=name, **options)
+        structures, taken = [], set(self._structures)
+        for i, part in enumerate(parts):
+            unique, k = part.name, 2
+            while unique in taken:
+                unique, k = f"{part.name}_{k}", k + 1
+            taken.add(unique)
+            g = "/".join(x for x in (group, part.group) if x) or None
+            if isinstance(source, (str, Path)):
+                ref = {"path": str(Path(source).expanduser().resolve()), "part": part.name, "options": options}
+            else:
+                ref = {"memory": unique}
+            structures.append(Structure(
+                unique, part.mesh, gamma=gamma, line_color=line_color, opacity=opacity, visible=visible, group=g,
+                color=color if color is not None else PALETTE[(self._added + i) % len(PALETTE)],
+                kind=part.kind, source=ref))
+        self._added += len(structures)
+        first = not self._structures
+        for s in structures:
+            object.__setattr__(s, "_owner", self)
+            self._structures[s.name] = s
+        if first and not self._camera_fitted:
+            self._camera_fitted = True
+            gltf = isinstance(source, (str, Path)) and str(source).lower().endswith((".glb", ".gltf"))
+            self.camera.set(up="y" if gltf else "z")
+            self.camera.fit(self)
+        self._changed(self, "structures")
+        return structures
+
+    def remove(self, name: str) -> None:
+        """Remove a structure, or every member of a group."""
+        target = self[name]
+        for s in ([target] if isinstance(target, Structure) else target.members):
+            del self._structures[s.name]
+            object.__setattr__(s, "_owner", None)
+        self._changed(self, "structures")
+
+    def __delitem__(self, name: str) -> None:
+        self.remove(name)
+
+    def __getitem__(self, name: str) -> Structure | Group:
+        if name in self._structures:
+            return self._structures[name]
+        key = "/".join(p for p in str(name).split("/") if p)
+        members = [s for s in self if s.group and f"/{key}/" in f"/{s.group}/"]
+        if members:
+            return Group(key, members)
+        raise KeyError(f"no structure or group named {name!r}; structures: {self.names[:12]}"
+                       + (" …" if len(self) > 12 else ""))
+
+    def __contains__(self, name) -> bool:
+        try:
+            self[name]
+            return True
+        except KeyError:
+            return False
+
+    def __iter__(self) -> Iterator[Structure]:
+        return iter(list(self._structures.values()))
+
+    def __len__(self) -> int:
+        return len(self._structures)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self._structures)
+
+    @property
+    def groups(self) -> list[str]:
+        """Every group path and its ancestors, in the order first seen."""
+        seen = {}
+        for s in self:
+            if s.group:
+                parts = s.group.split("/")
+                for i in range(1, len(parts) + 1):
+                    seen.setdefault("/".join(parts[:i]), None)
+        return list(seen)
+
+    def __repr__(self):
+        return f"Scene({len(self)} structures: {', '.join(self.names[:6])}{' …' if len(self) > 6 else ''})"
+
+    # -- JSON -----------------------------------------------------------------------------------------
+    def to_json(self, indent: int | None = 2) -> str:
+        """Everything but the mesh data; file sources are referenced by absolute path."""
+        structures = []
+        for s in self:
+            d = s.style()
+            d["source"] = s.source
+            structures.append(d)
+        return json.dumps({"format": "sline-widget.scene", "version": 1, "background": to_hex(self.background),
+                           "camera": self.camera.state(), "light": self.light.state(),
+                           "structures": structures}, indent=indent)
+
+    @classmethod
+    def from_json(cls, text: str, meshes: dict | None = None) -> "Scene":
+        """Rebuild a scene saved by `to_json`, reloading each file once.
+
+        meshes : sources for structures that were added from memory, by structure name.
+        """
+        from . import io
+
+        try:
+            data = json.loads(text)
+        except (TypeError, json.JSONDecodeError) as e:
+            raise LoadError(f"scene JSON: not valid JSON ({e})") from None
+        if not isinstance(data, dict) or data.get("format") != "sline-widget.scene":
+            raise LoadError("scene JSON: not a sline-widget scene (no 'format': 'sline-widget.scene')")
+        meshes = meshes or {}
+        loaded: dict[tuple, dict[str, io.Part]] = {}
+        scene = cls(background=data.get("background", "white"))
+        built = []
+        for d in data.get("structures", []):
+            src = d.get("source") or {}
+            if "path" in src:
+                key = (src["path"], json.dumps(src.get("options", {}), sort_keys=True))
+                if key not in loaded:
+                    loaded[key] = {p.name: p for p in io.load(src["path"], **src.get("options", {}))}
+                part = loaded[key].get(src.get("part"))
+                if part is None:
+                    raise LoadError(f"{src['path']}: has no part {src.get('part')!r} any more "
+                                    f"(it has {sorted(loaded[key])[:8]})")
+            elif d["name"] in meshes:
+                part = io.load(meshes[d["name"]], name=d["name"])[0]
+            else:
+                raise LoadError(f"scene JSON: structure {d['name']!r} was added from memory; "
+                                f"pass its mesh as from_json(text, meshes={{{d['name']!r}: ...}})")
+            s = Structure(d["name"], part.mesh, gamma=d["gamma"], color=d["color"],
+                          line_color=d.get("line_color", "#1a1a1a"), opacity=d["opacity"], visible=d["visible"],
+                          group=d.get("group"), kind=d.get("kind", part.kind), source=src or {"memory": d["name"]})
+            built.append(s)
+        for s in built:
+            object.__setattr__(s, "_owner", scene)
+            scene._structures[s.name] = s
+        scene._added = len(built)
+        scene._camera_fitted = True
+        scene.camera.set(**data["camera"])
+        for k, v in data.get("light", {}).items():
+            setattr(scene.light, k, v)
+        return scene
