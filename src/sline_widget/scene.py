@@ -306,7 +306,7 @@ class Camera(_Observed):
 
     def fit(self, what, margin: float = 1.05) -> "Camera":
         """Aim at and frame a Scene, a Structure, a Group, a Mesh or a (2, 3) box; keeps the view direction."""
-        center, radius = bounding_sphere(what)
+        center, radius = bounding_sphere(what, tight=True)
         self.target = tuple(center)
         self.distance = max(margin * radius / math.sin(math.radians(self.fov) / 2), 1e-9)
         return self
@@ -331,8 +331,12 @@ class Camera(_Observed):
         return ("Camera(" + ", ".join(f"{k}={v!r}" for k, v in self.state().items()) + ")")
 
 
-def bounding_sphere(what) -> tuple[np.ndarray, float]:
-    """Centre and radius of the box around `what` (visible structures of a scene)."""
+def bounding_sphere(what, tight: bool = False) -> tuple[np.ndarray, float]:
+    """Centre and radius of a sphere around `what` (the visible structures of a scene).
+
+    The centre is that of the bounding box; the radius is the box's half-diagonal, or with `tight` the
+    farthest vertex (one pass over the vertices: for framing, not for every frame).
+    """
     if isinstance(what, Scene):
         boxes = [s.mesh.bounds for s in what if s.visible] or [s.mesh.bounds for s in what]
     elif isinstance(what, (Structure, Group)):
@@ -345,7 +349,15 @@ def bounding_sphere(what) -> tuple[np.ndarray, float]:
         return np.zeros(3), 1.0
     b = np.stack(boxes)
     lo, hi = b[:, 0].min(axis=0), b[:, 1].max(axis=0)
-    return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 1e-9)
+    centre = (lo + hi) / 2
+    radius = float(np.linalg.norm(hi - lo)) / 2
+    if tight:
+        meshes = ([s.mesh for s in what if s.visible] or [s.mesh for s in what]) if isinstance(what, Scene) else (
+            [what.mesh] if isinstance(what, Structure) else [s.mesh for s in what.members]
+            if isinstance(what, Group) else [what] if isinstance(what, Mesh) else [])
+        if meshes:
+            radius = max(float(np.sqrt(((m.vertices - centre) ** 2).sum(axis=1).max())) for m in meshes)
+    return centre, max(radius, 1e-9)
 
 
 @dataclass
@@ -394,10 +406,11 @@ class Scene:
         self._structures: dict[str, Structure] = {}
         self._observers: list[Callable] = []
         self._added = 0
-        self._camera_fitted = False
+        self._fitting = False
         self._background = to_rgb(background, "background")
         self.camera = Camera()
         self.light = Light()
+        self._auto_camera = True  # fit on every add until someone moves the camera
 
     # -- observers ------------------------------------------------------------------------------------
     def observe(self, callback: Callable[["Scene", object, str], None]) -> None:
@@ -409,6 +422,8 @@ class Scene:
             self._observers.remove(callback)
 
     def _changed(self, obj, what: str) -> None:
+        if obj is getattr(self, "_camera", None) and not self._fitting:
+            self._auto_camera = False
         for cb in list(self._observers):
             cb(self, obj, what)
 
@@ -487,11 +502,15 @@ class Scene:
         for s in structures:
             object.__setattr__(s, "_owner", self)
             self._structures[s.name] = s
-        if first and not self._camera_fitted:
-            self._camera_fitted = True
-            gltf = isinstance(source, (str, Path)) and str(source).lower().endswith((".glb", ".gltf"))
-            self.camera.set(up="y" if gltf else "z")
-            self.camera.fit(self)
+        if self._auto_camera:
+            self._fitting = True
+            try:
+                if first:
+                    gltf = isinstance(source, (str, Path)) and str(source).lower().endswith((".glb", ".gltf"))
+                    self.camera.set(up="y" if gltf else "z")
+                self.camera.fit(self)
+            finally:
+                self._fitting = False
         self._changed(self, "structures")
         return structures
 
@@ -600,7 +619,7 @@ class Scene:
             object.__setattr__(s, "_owner", scene)
             scene._structures[s.name] = s
         scene._added = len(built)
-        scene._camera_fitted = True
+        scene._auto_camera = False
         scene.camera.set(**data["camera"])
         for k, v in data.get("light", {}).items():
             setattr(scene.light, k, v)

@@ -89,8 +89,10 @@ def _scene_parts(scene, stem: str, where: str) -> list[Part]:
 def _read_vtk(path: Path) -> list[Part]:
     import pyvista as pv
 
-    with pv.VtkErrorCatcher(raise_errors=True):
+    with pv.VtkErrorCatcher(raise_errors=True) as caught:
         data = pv.read(str(path))
+    if caught.warning_events:  # a truncated binary file is only a VTK warning, and leaves uninitialised cells
+        raise LoadError(f"{path}: damaged or truncated VTK file ({caught.warning_events[0].alert.strip()})")
     if isinstance(data, pv.MultiBlock):
         data = data.combine()
     if data.n_cells == 0:

@@ -1,0 +1,173 @@
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from PIL import Image
+
+import sline_widget as sw
+from conftest import DATA, assert_not_blank, needs_data
+from sline_widget.render import Renderer
+
+
+def ball_scene(**style):
+    scene = sw.Scene(background="white")
+    scene.add(trimesh.creation.icosphere(subdivisions=5, radius=1.0), name="ball", **style)
+    scene.camera.set(target=(0, 0, 0), azimuth=0, elevation=0, distance=5, fov=30)
+    return scene
+
+
+def disc_radius(img, background=255):
+    """Radius in pixels of the drawn disc, from its area."""
+    covered = (np.abs(img[..., :3].astype(int) - background).sum(axis=2) > 30)
+    return math.sqrt(covered.sum() / math.pi), covered
+
+
+def test_frame_shape_type_and_orientation(gl):
+    scene = ball_scene(color="red")
+    scene.add(trimesh.creation.icosphere(3, radius=0.3).apply_translation((0, 0, 1.2)), name="top", color="blue")
+    img = sw.render(scene, 160, 120)
+    assert img.shape == (120, 160, 4) and img.dtype == np.uint8
+    assert_not_blank(img)
+    blue = (img[..., 2] > 150) & (img[..., 0] < 100)
+    rows = np.flatnonzero(blue.any(axis=1))
+    assert rows.max() < 60, "the structure above the centre must appear in the upper rows (row 0 = top)"
+    assert (img[..., 3] == 255).all()
+
+
+def test_same_scene_same_pixels(gl):
+    scene = ball_scene()
+    assert np.array_equal(sw.render(scene, 200, 150), sw.render(scene, 200, 150))
+
+
+@pytest.mark.parametrize("orthographic", [False, True])
+def test_sphere_has_the_predicted_size(gl, orthographic):
+    scene = ball_scene(color="black")
+    scene.camera.orthographic = orthographic
+    h = 400
+    img = sw.render(scene, h, h)
+    half = math.tan(math.radians(15))
+    if orthographic:  # the view's half-height at the target is distance · tan(fov/2)
+        expected = 1.0 / (5 * half) * h / 2
+    else:  # the silhouette cone has half-angle asin(r/d)
+        expected = math.tan(math.asin(1 / 5)) / half * h / 2
+    r, _ = disc_radius(img)
+    assert r == pytest.approx(expected, rel=0.01)
+
+
+def test_headlight_phong_is_brightest_in_the_middle(gl):
+    img = sw.render(ball_scene(color=(0.5, 0.5, 0.5)), 200, 200).astype(float)
+    centre = img[100, 100, 0]
+    rim = img[100, 100 + 40, 0]
+    assert centre > rim > 30  # diffuse falls off as <n,l>; the ambient term keeps the rim visible
+    # the specular highlight of a headlight sits in the middle
+    assert centre > 0.5 * 255 * (0.22 + 0.78) + 20
+
+
+def test_background_and_transparent_background(gl):
+    scene = ball_scene(color="red")
+    scene.background = "black"
+    opaque = sw.render(scene, 100, 100)
+    assert tuple(opaque[0, 0]) == (0, 0, 0, 255)
+    clear = sw.render(scene, 100, 100, transparent=True)
+    assert clear[0, 0, 3] == 0 and clear[50, 50, 3] == 255
+    # straight (not premultiplied) colour, equal to the opaque frame where the surface covers the pixel
+    assert np.abs(clear[50, 50, :3].astype(int) - opaque[50, 50, :3]).max() <= 1
+    edge = (clear[..., 3] > 0) & (clear[..., 3] < 255)
+    assert edge.any(), "antialiasing leaves partial coverage on the rim"
+
+
+def test_translucent_structure_shows_what_is_behind(gl):
+    scene = ball_scene(color="white", opacity=0.5)
+    scene.add(trimesh.creation.box((0.5, 0.5, 0.5)).apply_translation((0, 3, 0)), name="behind", color="blue")
+    scene.camera.set(target=(0, 0, 0), distance=8)
+    img = sw.render(scene, 200, 200).astype(int)
+    r, g, b = img[100, 100, :3]
+    assert b > r + 40, "the blue box behind the half-transparent ball shows through"
+    scene["ball"].opacity = 1.0
+    r, g, b = sw.render(scene, 200, 200)[100, 100, :3].astype(int)
+    assert abs(b - r) < 10, "an opaque ball hides it"
+
+
+def test_hidden_and_zero_opacity_draw_nothing(gl):
+    scene = ball_scene()
+    scene["ball"].visible = False
+    assert (sw.render(scene, 64, 64)[..., :3] == 255).all()
+    scene["ball"].visible = True
+    scene["ball"].opacity = 0.0
+    assert (sw.render(scene, 64, 64)[..., :3] == 255).all()
+
+
+def test_open_surface_is_lit_from_inside(gl):
+    ball = trimesh.creation.icosphere(4)
+    keep = ball.vertices[ball.faces].mean(axis=1)[:, 1] > 0  # open toward −y, the eye
+    scene = sw.Scene()
+    scene.add((ball.vertices, ball.faces[keep]), name="cup", color="white")
+    scene.camera.set(azimuth=0, elevation=0, target=(0, 0, 0), distance=5)
+    img = sw.render(scene, 100, 100)
+    assert img[50, 50, 0] > 200, "the inside of an open surface faces the headlight and must be lit"
+
+
+def test_tiles_join_without_seams(gl):
+    scene = ball_scene(color="teal")
+    whole = Renderer(tile=4096).frame(scene, 300, 200)
+    tiled = Renderer(tile=64).frame(scene, 300, 200)
+    diff = np.abs(whole.astype(int) - tiled.astype(int))
+    assert diff.mean() < 0.05 and diff.max() <= 8
+
+
+def test_export_8192_square_png(gl, tmp_path):
+    path = sw.save_png(ball_scene(color="orange"), tmp_path / "big.png", 8192, 8192, transparent=True)
+    with Image.open(path) as im:
+        assert im.size == (8192, 8192) and im.mode == "RGBA"
+        small = np.asarray(im.reduce(64))
+    r, _ = disc_radius(small[..., :3] * (small[..., 3:] > 0) + 255 * (small[..., 3:] == 0))
+    assert r == pytest.approx(math.tan(math.asin(1 / 5)) / math.tan(math.radians(15)) * 64, rel=0.03)
+
+
+@pytest.mark.parametrize("w, h", [(0, 10), (10, -1), (10.5, 10), (40000, 10), ("100", 10)])
+def test_bad_sizes(gl, w, h):
+    with pytest.raises(ValueError, match="width|height"):
+        sw.render(ball_scene(), w, h)
+
+
+def test_save_png_checks_the_path(tmp_path):
+    with pytest.raises(ValueError, match="png"):
+        sw.save_png(ball_scene(), tmp_path / "x.jpg", 10, 10)
+    with pytest.raises(ValueError, match="does not exist"):
+        sw.save_png(ball_scene(), tmp_path / "no" / "x.png", 10, 10)
+
+
+def test_gl_info_names_the_renderer():
+    info = sw.gl_info()
+    assert info["backend"] == "egl" and info["renderer"] and info["glsl"] >= 450
+    assert info["max_renderbuffer_size"] >= 4096
+
+
+def test_missing_egl_says_which_packages(monkeypatch):
+    import moderngl
+
+    from sline_widget.render import context
+
+    def no_egl(**kwargs):
+        raise Exception("libEGL.so: cannot open shared object file")
+
+    monkeypatch.setattr(context, "_context", None)
+    monkeypatch.setattr(moderngl, "create_standalone_context", no_egl)
+    with pytest.raises(sw.GLUnavailableError, match="libegl1 libegl-mesa0 libgl1-mesa-dri"):
+        context.get_context()
+
+
+@needs_data
+def test_shared_atlas_renders_every_structure(gl):
+    import glob
+
+    scene = sw.Scene()
+    for f in sorted(glob.glob(str(DATA / "brain_atlas_spl_subcortical" / "*.vtk"))):
+        scene.add(f)
+    img = sw.render(scene, 320, 240)
+    assert_not_blank(img)
+    # each structure has its own palette colour; most must be visible from the default view
+    colours = {tuple(round(c * 255) for c in s.color) for s in scene}
+    seen = {c for c in colours if (np.abs(img[..., :3].astype(int) - c).sum(axis=2) < 90).any()}
+    assert len(seen) >= len(colours) // 2

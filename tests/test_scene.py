@@ -1,0 +1,190 @@
+import json
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+import sline_widget as sw
+from conftest import DATA, needs_data
+
+
+def two_spheres():
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(3), name="a", group="cells/left")
+    scene.add(trimesh.creation.icosphere(3).apply_translation((3, 0, 0)), name="b", group="cells/right")
+    return scene
+
+
+def test_add_returns_structures_with_style():
+    scene = sw.Scene()
+    (s,) = scene.add(trimesh.creation.box(), name="box", gamma=2.5, color="steelblue", opacity=0.5)
+    assert s.name == "box" and s.gamma == 2.5 and s.opacity == 0.5 and s.visible
+    assert s.color == pytest.approx((70 / 255, 130 / 255, 180 / 255), abs=1e-6)
+    assert len(scene) == 1 and list(scene) == [s] and scene["box"] is s
+
+
+def test_palette_gives_distinct_colours():
+    scene = two_spheres()
+    assert scene["a"].color != scene["b"].color
+
+
+@pytest.mark.parametrize("value, expected", [("#ff0000", (1, 0, 0)), ("red", (1, 0, 0)), ((0, 0.5, 1), (0, 0.5, 1))])
+def test_colour_forms(value, expected):
+    scene = two_spheres()
+    scene["a"].color = value
+    assert scene["a"].color == pytest.approx(expected, abs=1e-3)
+
+
+@pytest.mark.parametrize("attr, value", [("color", "notacolour"), ("color", (2, 0, 0)), ("opacity", 1.5),
+                                         ("opacity", "x"), ("gamma", float("nan")), ("gamma", "high"),
+                                         ("visible", "yes")])
+def test_bad_style_is_rejected_and_nothing_changes(attr, value):
+    scene = two_spheres()
+    before = scene["a"].style()
+    with pytest.raises(ValueError, match=attr):
+        setattr(scene["a"], attr, value)
+    assert scene["a"].style() == before
+
+
+def test_gamma_is_clamped():
+    scene = two_spheres()
+    scene["a"].gamma = 7
+    scene["b"].gamma = -1
+    assert (scene["a"].gamma, scene["b"].gamma) == (5.0, 0.0)
+
+
+def test_bad_style_in_add_adds_nothing():
+    scene = two_spheres()
+    with pytest.raises(ValueError):
+        scene.add(trimesh.creation.box(), name="box", color="nope")
+    assert scene.names == ["a", "b"]
+
+
+def test_groups_set_all_members_and_validate_first():
+    scene = two_spheres()
+    assert scene.groups == ["cells", "cells/left", "cells/right"]
+    group = scene["cells"]
+    assert isinstance(group, sw.Group) and len(group) == 2
+    group.gamma = 1.0
+    assert scene["a"].gamma == scene["b"].gamma == 1.0 == group.gamma
+    scene["left"].opacity = 0.3  # a nested name alone finds its group
+    assert scene["a"].opacity == 0.3 and scene["b"].opacity == 1.0 and scene["cells"].opacity is None
+    with pytest.raises(ValueError):
+        group.opacity = 3
+    assert scene["a"].opacity == 0.3
+
+
+def test_duplicate_names_are_made_unique():
+    scene = sw.Scene()
+    scene.add(trimesh.creation.box(), name="box")
+    (second,) = scene.add(trimesh.creation.box(), name="box")
+    assert second.name == "box_2" and len(scene) == 2
+
+
+def test_remove_and_del():
+    scene = two_spheres()
+    scene.remove("a")
+    assert scene.names == ["b"]
+    del scene["cells"]
+    assert len(scene) == 0
+    with pytest.raises(KeyError, match="nope"):
+        scene.remove("nope")
+
+
+def test_observers_see_changes():
+    scene = two_spheres()
+    seen = []
+    scene.observe(lambda sc, obj, what: seen.append(what))
+    scene["a"].gamma = 3
+    scene["a"].gamma = 3  # no change, no event
+    scene.camera.orbit(10, 0)
+    scene.background = "black"
+    scene.camera.set(fov=20, distance=4)
+    assert seen == ["gamma", "azimuth", "background", "camera"]
+
+
+def test_camera_fits_the_scene_and_keeps_direction():
+    scene = two_spheres()  # spheres of radius 1 at x=0 and x=3
+    cam = scene.camera
+    assert cam.target == pytest.approx((1.5, 0, 0))
+    # the whole scene (radius 2.5 around the target) fits in the vertical field of view
+    assert cam.distance * math.sin(math.radians(cam.fov / 2)) == pytest.approx(1.05 * 2.5, rel=1e-6)
+    cam.set(azimuth=40, elevation=10)
+    cam.fit(scene["b"])
+    assert cam.target == pytest.approx((3, 0, 0)) and cam.azimuth == 40
+
+
+def test_camera_conventions():
+    cam = sw.Camera(azimuth=0, elevation=0, distance=5)
+    assert cam.eye == pytest.approx((0, -5, 0))  # z up: from the front (−y)
+    cam.up = "y"
+    assert cam.eye == pytest.approx((0, 0, 5))  # y up (glTF): from +z
+    cam.set(up="z", elevation=90)
+    view = cam.view_matrix()
+    assert np.isfinite(view).all()  # looking straight down is well defined
+    assert view[:3, :3] @ view[:3, :3].T == pytest.approx(np.eye(3), abs=1e-12)
+    p = view @ np.array([0, 0, 0, 1.0])
+    assert p[:3] == pytest.approx((0, 0, -5))
+
+
+@pytest.mark.parametrize("field, value", [("distance", -1), ("fov", 0), ("target", (1, 2)),
+                                          ("azimuth", float("nan")), ("up", "x")])
+def test_bad_camera_values(field, value):
+    cam = sw.Camera()
+    before = cam.state()
+    with pytest.raises(ValueError, match=field):
+        cam.set(**{field: value})
+    assert cam.state() == before
+
+
+def test_gltf_scene_is_y_up(tmp_path):
+    path = tmp_path / "ball.glb"
+    trimesh.creation.icosphere(2).export(path)
+    scene = sw.Scene()
+    scene.add(path)
+    assert scene.camera.up == "y"
+
+
+def test_json_round_trip_of_files_and_memory(tmp_path):
+    path = tmp_path / "ball.stl"
+    trimesh.creation.icosphere(2).export(path)
+    scene = sw.Scene(background="#202020")
+    scene.add(path, gamma=1.5, color="gold", group="demo")
+    scene.add(trimesh.creation.box(), name="box", opacity=0.4)
+    scene.camera.set(azimuth=33, elevation=-12, fov=25, orthographic=True)
+    scene.light.specular = 0.5
+    text = scene.to_json()
+    data = json.loads(text)
+    assert data["structures"][0]["source"]["path"] == str(path.resolve())
+
+    with pytest.raises(sw.LoadError, match="box"):
+        sw.Scene.from_json(text)
+    again = sw.Scene.from_json(text, meshes={"box": trimesh.creation.box()})
+    assert again.to_json() == text
+    assert np.array_equal(again["ball"].mesh.vertices, scene["ball"].mesh.vertices)
+    assert again.background == scene.background and again.camera.state() == scene.camera.state()
+
+
+def test_from_json_errors_name_the_problem(tmp_path):
+    with pytest.raises(sw.LoadError, match="not valid JSON"):
+        sw.Scene.from_json("{nope")
+    with pytest.raises(sw.LoadError, match="not a sline-widget scene"):
+        sw.Scene.from_json("{}")
+    path = tmp_path / "ball.stl"
+    trimesh.creation.icosphere(2).export(path)
+    scene = sw.Scene()
+    scene.add(path)
+    text = scene.to_json()
+    path.unlink()
+    with pytest.raises(sw.LoadError, match="ball.stl"):
+        sw.Scene.from_json(text)
+
+
+@needs_data
+def test_json_round_trip_of_a_glb_atlas():
+    scene = sw.Scene()
+    scene.add(DATA / "organs_hubmap" / "VH_M_Kidney_L.glb", gamma=2)
+    scene[scene.groups[0]].opacity = 0.7
+    again = sw.Scene.from_json(scene.to_json())
+    assert again.names == scene.names and again.to_json() == scene.to_json()
