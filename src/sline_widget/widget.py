@@ -76,11 +76,14 @@ class SlineWidget(anywidget.AnyWidget):
         self._pending = True
         loop.call_soon(self._refresh)
 
+    @traitlets.validate("width", "height")
+    def _valid_size(self, proposal):
+        value = proposal["value"]
+        if not 1 <= value <= 8192:
+            raise traitlets.TraitError(f"{proposal['trait'].name} {value} is out of range 1–8192 pixels")
+        return value
+
     def _on_size(self, change):
-        if change["new"] < 1 or change["new"] > 8192:
-            self.error = f"{change['name']} {change['new']} is out of range 1–8192; kept {change['old']}"
-            self.set_trait(change["name"], change["old"])
-            return
         self._refresh()
 
     def _refresh(self):

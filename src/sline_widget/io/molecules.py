@@ -35,7 +35,6 @@ from . import Part, stem_of, suffix_of
 
 DEFAULT_RADIUS = 1.7  # carbon's, for elements gemmi has no van der Waals radius for
 MAX_VOXELS = 200_000_000  # ~0.8 GB per float32 field; larger grids would exhaust memory before finishing
-SMOOTH_SIGMA = 0.0
 _STENCIL_BATCH = 2_000_000  # atom × stencil entries per batch, bounding the temporaries to a few tens of MB
 
 
@@ -189,8 +188,9 @@ def ses(xyz: np.ndarray, radii: np.ndarray, probe: float = 1.4, spacing: float =
     origin, shape = _grid(xyz, radii, probe, h)
     sas = _sas_field(xyz, reach, origin, shape, h)
     inside = ndimage.binary_fill_holes(sas < 0)
-    sas[inside & (sas >= 0)] = -h
-    band = 3 * h  # the field is exact this far either side of the surface, as far as smoothing and interpolation look
+    cavity = inside & (sas >= 0)
+    sas[cavity] = -h
+    band = 3 * h  # the field is exact this far either side of the surface, as far as interpolation looks
 
     if probe == 0:
         field = np.clip(-sas, -band, band)
@@ -198,10 +198,8 @@ def ses(xyz: np.ndarray, radii: np.ndarray, probe: float = 1.4, spacing: float =
         field = np.where(inside, np.float32(band), np.maximum(-(probe + sas), -band).astype(np.float32))
         # -sas is a lower bound on the depth below the SAS, so deeper voxels are surely inside the SES
         near = np.flatnonzero(inside & (-sas < probe + band))
-        x = origin + np.stack(np.unravel_index(near, shape), axis=1) * h
-        field.flat[near] = np.minimum(_depth(x, xyz, reach, sas, origin, h, probe + band), probe + band) - probe
-    if SMOOTH_SIGMA > 0:
-        field = ndimage.gaussian_filter(field, SMOOTH_SIGMA, truncate=3.0)
+        depth = _depth(near, sas, cavity, origin, h, probe + band)
+        field.flat[near] = np.minimum(depth, probe + band) - probe
     # keep the level off the grid points: a vertex there is shared by several cell edges, giving slivers
     # that cleaning would weld shut and drop, leaving holes
     tiny = np.float32(1e-3 * h)
@@ -209,37 +207,37 @@ def ses(xyz: np.ndarray, radii: np.ndarray, probe: float = 1.4, spacing: float =
     return _contour(field, origin, h)
 
 
-def _depth(x, xyz, reach, sas, origin, h, limit):
-    """Distance from points `x` inside the SAS to its boundary (the nearest probe-centre position).
+def _depth(near: np.ndarray, sas: np.ndarray, cavity: np.ndarray, origin: np.ndarray, h: float,
+           limit: float) -> np.ndarray:
+    """Distance from the voxels `near` (flat indices, inside the SAS) to the SAS boundary.
 
-    The nearest SAS marching-cubes vertex gives an upper bound, good to about a tenth of a voxel. Where the
-    closest point on the sphere of that vertex's atom is exposed (inside no other sphere), the distance to
-    that sphere is exact; elsewhere the nearest point is on a crease between spheres, where vertices crowd.
+    -sas is a lower bound on it, so a boundary point at that distance proves it exact: step from the voxel
+    along the field gradient, away from its deepest atom, onto that atom's sphere, and see whether the field
+    there is zero (the sphere is exposed). Most voxels pass. The rest face a crease between spheres; for
+    them the nearest SAS marching-cubes vertex gives the distance, good to a few hundredths of an Å.
     """
     from scipy import ndimage
     from scipy.spatial import cKDTree
 
-    sv, _ = _contour(sas, origin, h)
-    d, j = cKDTree(sv).query(x, distance_upper_bound=limit, workers=-1)
-    found = np.isfinite(d)
-    k = min(4, len(xyz))
-    # the atom a vertex lies on: of its nearest few centres, the one whose SAS sphere passes closest
-    _, cand = cKDTree(xyz).query(sv, k=k, workers=-1)
-    cand = cand.reshape(len(sv), k)
-    gap = np.abs(np.linalg.norm(sv[:, None] - xyz[cand], axis=2) - reach[cand])
-    owner = cand[np.arange(len(sv)), gap.argmin(axis=1)]
-
-    xi, ai = x[found], owner[j[found]]
-    rel = xi - xyz[ai]
-    dist = np.linalg.norm(rel, axis=1)
-    ok = dist > 1e-6 * h
-    p = xyz[ai] + rel * (reach[ai] / np.maximum(dist, 1e-12))[:, None]
+    shape, flat = sas.shape, sas.ravel()
+    x = origin + np.stack(np.unravel_index(near, shape), axis=1) * h
+    depth = -flat[near]
+    strides = np.array(sas.strides) // sas.itemsize
+    g = np.stack([flat[near + s] - flat[near - s] for s in strides], axis=1)
+    norm = np.linalg.norm(g, axis=1)
+    p = x + g * (depth / np.maximum(norm, 1e-12))[:, None]
     level = ndimage.map_coordinates(sas, ((p - origin) / h).T, order=1, mode="nearest")
-    exposed = ok & (level > -0.02 * h)
-    sub = d[found]
-    sub[exposed] = np.minimum(sub[exposed], reach[ai][exposed] - dist[exposed])
-    d[found] = sub
-    return d
+    crease = (level < -0.02 * h) | (norm < 1e-6)
+    if cavity.any():
+        # filled cavities are not exterior: a zero-looking value next to one proves nothing
+        shut = ndimage.binary_dilation(cavity, iterations=2)
+        pi = np.clip(np.rint((p - origin) / h).astype(np.int64), 0, np.array(shape) - 1)
+        crease |= shut.ravel()[near] | shut[tuple(pi.T)]
+    if crease.any():
+        vertices, _ = _contour(sas, origin, h)
+        d, _ = cKDTree(vertices).query(x[crease], distance_upper_bound=limit, workers=-1)
+        depth[crease] = np.maximum(d, depth[crease])
+    return depth
 
 
 def _sas_field(xyz: np.ndarray, reach: np.ndarray, origin: np.ndarray, shape, h: float) -> np.ndarray:
