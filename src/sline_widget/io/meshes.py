@@ -7,6 +7,7 @@ through pyvista read legacy VTK (including the triangle strips of the SPL atlas)
 from __future__ import annotations
 
 import gzip
+import re
 from pathlib import Path
 
 import numpy as np
@@ -89,6 +90,8 @@ def _scene_parts(scene, stem: str, where: str) -> list[Part]:
 def _read_vtk(path: Path) -> list[Part]:
     import pyvista as pv
 
+    if suffix_of(path) == ".vtk":
+        _check_legacy_cells(path, path.read_bytes())
     with pv.VtkErrorCatcher(raise_errors=True) as caught:
         data = pv.read(str(path))
     if caught.warning_events:  # a truncated binary file is only a VTK warning, and leaves uninitialised cells
@@ -100,16 +103,82 @@ def _read_vtk(path: Path) -> list[Part]:
     return [Part(stem_of(path), _polydata_mesh(data, str(path)))]
 
 
+_LEGACY_CELLS = re.compile(rb"\n(VERTICES|LINES|POLYGONS|TRIANGLE_STRIPS|CELLS)[ \t]+(\d+)[ \t]+(\d+)[ \t]*\r?\n")
+
+
+def _check_legacy_cells(path: Path, raw: bytes) -> None:
+    """VTK's legacy (< 5.0) reader trusts each cell's point count and reads past its buffer on a bad one
+    (a segfault), so walk the counts first. Version 5 files store offsets, checked by `_check_cells`."""
+    head = raw[:512].split(b"\n", 4)
+    if len(head) < 4 or not head[0].startswith(b"# vtk DataFile Version"):
+        return  # VTK itself reports a bad header
+    try:
+        if float(head[0].split()[-1]) >= 5:
+            return
+    except ValueError:
+        return
+    binary = head[2].strip().upper() == b"BINARY"
+    for m in _LEGACY_CELLS.finditer(raw):
+        n, size = int(m[2]), int(m[3])
+        if binary:
+            ints = np.frombuffer(raw, ">i4", count=min(size, (len(raw) - m.end()) // 4), offset=m.end())
+        else:
+            try:
+                ints = np.array(raw[m.end():].split(maxsplit=size)[:size]).astype(np.int64)
+            except ValueError:
+                continue  # not numbers: VTK reports it
+        ok = len(ints) == size and (size == 0 or ints[0] >= 0)
+        if ok and size and size == n * (ints[0] + 1) and np.all(ints[:: ints[0] + 1] == ints[0]):
+            continue  # all cells of one size (the usual case), checked without a loop
+        i = k = 0
+        while ok and k < n and i < size:
+            ok = ints[i] >= 0
+            i, k = i + 1 + int(ints[i]), k + 1
+        if not (ok and k == n and i == size):
+            raise LoadError(f"{path}: damaged VTK file: the {m[1].decode()} list does not match its "
+                            f"declared {n} cells and {size} numbers")
+
+
+def _check_cells(data, where: str) -> None:
+    """Offsets and point indices of every cell list in range, before a VTK filter trusts them."""
+    import pyvista as pv
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    if isinstance(data, pv.PolyData):
+        lists = [data.GetVerts(), data.GetLines(), data.GetPolys(), data.GetStrips()]
+    elif isinstance(data, pv.UnstructuredGrid):
+        lists = [data.GetCells()]
+    else:
+        return
+    for cells in lists:
+        if cells is None or cells.GetOffsetsArray() is None:
+            continue
+        off = vtk_to_numpy(cells.GetOffsetsArray())
+        conn = vtk_to_numpy(cells.GetConnectivityArray())
+        if len(off) == 0:
+            continue
+        if (off[0] != 0 or off[-1] != len(conn) or np.any(np.diff(off) < 0)
+                or (len(conn) and (conn.min() < 0 or conn.max() >= data.n_points))):
+            raise LoadError(f"{where}: damaged cell list: offsets or point indices out of range "
+                            f"({data.n_points} points)")
+
+
 def _polydata_mesh(data, where: str) -> Mesh:
     import pyvista as pv
 
+    _check_cells(data, where)
     if not isinstance(data, pv.PolyData):
         data = data.extract_surface()
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
     tri = data.triangulate()
-    faces = tri.faces
-    if len(faces) == 0:
+    off = vtk_to_numpy(tri.GetPolys().GetOffsetsArray())
+    conn = vtk_to_numpy(tri.GetPolys().GetConnectivityArray())
+    starts = off[:-1][np.diff(off) == 3]  # a polygon of < 3 points stays as it is: skip it, not the file
+    if len(starts) == 0:
         raise LoadError(f"{where}: holds no polygons (points or lines only)")
-    return Mesh.from_arrays(np.asarray(tri.points, np.float64), faces.reshape(-1, 4)[:, 1:], where)
+    faces = conn[starts[:, None] + np.arange(3)]
+    return Mesh.from_arrays(np.asarray(tri.points, np.float64), faces, where)
 
 
 def _read_gifti(path: Path) -> list[Part]:

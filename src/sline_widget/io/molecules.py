@@ -190,7 +190,9 @@ def ses(xyz: np.ndarray, radii: np.ndarray, probe: float = 1.4, spacing: float =
     inside = ndimage.binary_fill_holes(sas < 0)
     cavity = inside & (sas >= 0)
     sas[cavity] = -h
-    band = 3 * h  # the field is exact this far either side of the surface, as far as interpolation looks
+    # The SES field (depth below the SAS minus probe) changes by at most h along a cell edge, so only
+    # values within h of zero decide where marching cubes puts a vertex; beyond 1.5 h they are clamped.
+    band = 1.5 * h
 
     if probe == 0:
         field = np.clip(-sas, -band, band)
