@@ -4,16 +4,17 @@ Parsing uses gemmi: it is well kept, fast, reads PDB and mmCIF alike, sets up en
 water) even for files without SEQRES, and knows element van der Waals radii, so no table lives here.
 
 The surface is the solvent-excluded (Connolly) surface, the smooth skin a rolling probe sphere leaves, not a
-union of spheres. On a grid of `spacing` Å:
+union of spheres: the points at least `probe` away from every position the probe centre can reach, i.e.
+from the outside of the solvent-accessible surface (SAS). On a grid of `spacing` Å, all in numpy/scipy:
 
-1. the solvent-accessible (SAS) field, ``min over atoms of |x - a| - (r_vdw + probe)``, exact near its zero
-   level (per-atom stencils reduced with ``np.minimum.at``); enclosed cavities are filled, since a probe from
-   the outside cannot reach them and an inner shell would only hide inside the outer one;
-2. the SAS zero level as points (marching-cubes vertices and face centroids, sub-voxel accurate);
-3. every voxel within reach gets its distance to those points (a k-d tree), i.e. to the nearest probe-centre
-   position; the SES field is that distance minus the probe radius, positive inside;
-4. a light Gaussian blur softens the cusps where re-entrant probe patches meet, then the zero level of the
-   SES field is extracted with marching cubes, already in Å in the file's frame.
+1. the SAS field, ``min over atoms of |x - a| - (r_vdw + probe)``, from per-atom stencils reduced with
+   ``np.minimum.at``; cavities the probe cannot reach from outside are filled, as they would only add
+   shells hidden inside the outer one;
+2. the depth of every voxel near the surface below the SAS: exactly the distance to one atom's sphere where
+   that sphere is exposed, else (at the creases between spheres) the distance to the nearest SAS
+   marching-cubes vertex, found with a k-d tree. A Euclidean distance transform would be faster to write
+   but only voxel-accurate, giving stair-stepped surfaces that need blurring, which in turn shrinks them;
+3. marching cubes (VTK flying edges, through pyvista) at depth = probe, vertices in Å in the file's frame.
 
 Chains and ligands are surfaced separately, each from its own atoms only.
 """
@@ -107,7 +108,8 @@ def _structure(path: Path, waters: bool, hydrogens: bool):
         raise LoadError(f"{path}: not a valid {'PDB' if fmt == gemmi.CoorFormat.Pdb else 'mmCIF'} "
                         f"file ({e})") from None
     if len(st) == 0 or st[0].count_atom_sites() == 0:
-        raise LoadError(f"{path}: holds no atoms")
+        records = "ATOM/HETATM records" if fmt == gemmi.CoorFormat.Pdb else "_atom_site rows"
+        raise LoadError(f"{path}: holds no atoms (no {records})")
     while len(st) > 1:
         del st[1]
     st.setup_entities()
