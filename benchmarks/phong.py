@@ -98,6 +98,37 @@ def make_meshes(labels):
 
 
 # -- ours ---------------------------------------------------------------------------------------------------
+SINGLE_SAMPLE = {"bug": None}
+
+
+def probe_single_sample() -> dict:
+    """Does `frame(samples=1)` give a real image? (It asked moderngl for a 1-sample *multisampled*
+    renderbuffer, which glReadPixels cannot read: GL_INVALID_OPERATION and a black, alpha-0 frame.)"""
+    import sline_widget as sw
+    from sline_widget.render import get_renderer
+
+    r = get_renderer()
+    scene = sw.Scene()
+    scene.add((np.array([[-1.0, -1, 0], [1, -1, 0], [0, 1, 0]]), np.array([[0, 1, 2]])))
+    r.ctx.error  # clear
+    img = r.frame(scene, 32, 32, samples=1)
+    err = r.ctx.error
+    broken = err != "GL_NO_ERROR" or not (img[..., 3] == 255).all()
+    SINGLE_SAMPLE["bug"] = (f"frame(samples=1) is broken ({err}, {int((img[..., 3] == 255).mean() * 100)}% opaque "
+                            "pixels, background white expected): timed with a benchmark-side workaround "
+                            "(single-sample attachments put into Renderer._targets)") if broken else None
+    return SINGLE_SAMPLE
+
+
+def single_sample_target(renderer, w, h):
+    """The workaround: non-multisampled attachments (samples=0 in moderngl) under the (w, h, 1) key."""
+    if not SINGLE_SAMPLE["bug"] or (w, h, 1) in renderer._targets:
+        return
+    ctx = renderer.ctx
+    fbo = ctx.framebuffer(ctx.renderbuffer((w, h), 4), ctx.depth_renderbuffer((w, h)))
+    renderer._targets[(w, h, 1)] = (fbo, fbo)
+
+
 def camera_of(scene) -> dict:
     c = scene.camera
     view = c.view_matrix()
@@ -116,6 +147,8 @@ def bench_ours(mesh, sizes, frames, samples_list):
             scene = sw.Scene()
             scene.add((mesh.vertices, mesh.faces), name="pial")
             start = scene.camera.state()
+            if samples == 1:
+                single_sample_target(renderer, w, h)
             t = time.perf_counter()
             img = renderer.frame(scene, w, h, samples=samples) if samples != 4 else sw.render(scene, w, h)
             first = time.perf_counter() - t
@@ -165,6 +198,8 @@ def breakdown(mesh, w, h, samples, repeat=5) -> dict:
     ibo.release()
     upload = {"vertex_normals_s": t1 - t0, "digest_s": t2 - t1, "is_closed_s": t3 - t2, "buffers_s": t4 - t3}
 
+    if samples == 1:
+        single_sample_target(r, w, h)
     r.frame(scene, w, h, samples=samples)  # warm
     vao, _, _, closed = r._mesh_buffers(s.mesh)
     draw, resolve = r._target(w, h, samples)
@@ -212,6 +247,10 @@ def pyvista_worker(spec_path: str) -> None:
 
     spec = json.loads(Path(spec_path).read_text())
     out = {"pyvista": pv.__version__, "results": []}
+    try:
+        out["gl"] = pv.GPUInfo().renderer
+    except Exception as e:
+        out["gl"] = f"? ({type(e).__name__})"
     for job in spec["jobs"]:
         arrays = np.load(job["npz"])
         poly = pv.PolyData.from_regular_faces(arrays["vertices"], arrays["faces"])
@@ -226,10 +265,7 @@ def pyvista_worker(spec_path: str) -> None:
         pl.add_mesh(poly, color=spec["color"], smooth_shading=True, ambient=lt["ambient"], diffuse=lt["diffuse"],
                     specular=lt["specular"], specular_power=lt["shininess"], show_scalar_bar=False)
         pl.render_window.SetMultiSamples(int(job["samples"]) if job["samples"] > 1 else 0)
-        if not out.get("gl"):
-            caps = pl.render_window.ReportCapabilities()
-            out["gl"] = next((ln.split(":", 1)[1].strip() for ln in caps.splitlines()
-                              if "OpenGL renderer string" in ln), "?")
+        if not out.get("window"):
             out["window"] = pl.render_window.GetClassName()
 
         def set_camera(c):
@@ -312,6 +348,9 @@ def main(argv=None) -> int:
     sizes = [(512, 512)] if args.quick else [(512, 512), (1024, 1024)]
     frames = args.frames or (3 if args.quick else 9)
     t_start = time.perf_counter()
+    probe_single_sample()
+    if SINGLE_SAMPLE["bug"]:
+        print("  note: " + SINGLE_SAMPLE["bug"], flush=True)
     meshes, source = make_meshes(labels)
     light, color = sw.Light().state(), None
     rows, jobs, saved = [], [], {}
@@ -411,6 +450,7 @@ def main(argv=None) -> int:
         "notes": ["PyVista runs in a child process: in one process a VTK EGL render leaves no current EGL context "
                   "(and, when sline_widget's context was made first, terminates its display), after which "
                   "sw.render silently returns background-only frames.",
+                  *([SINGLE_SAMPLE["bug"]] if SINGLE_SAMPLE["bug"] else []),
                   "ours culls back faces of closed meshes; PyVista draws both sides (VTK default)."],
         "wall_s": wall})
     print(f"wrote {out}")

@@ -127,8 +127,9 @@ def _check_legacy_cells(path: Path, raw: bytes) -> None:
                 ints = np.array(raw[m.end():].split(maxsplit=size)[:size]).astype(np.int64)
             except ValueError:
                 continue  # not numbers: VTK reports it
-        ok = len(ints) == size and (size == 0 or ints[0] >= 0)
-        if ok and size and size == n * (ints[0] + 1) and np.all(ints[:: ints[0] + 1] == ints[0]):
+        first = int(ints[0]) if len(ints) else 0
+        ok = len(ints) == size and first >= 0
+        if ok and size and size == n * (first + 1) and np.all(ints[:: first + 1] == first):
             continue  # all cells of one size (the usual case), checked without a loop
         i = k = 0
         while ok and k < n and i < size:
@@ -165,12 +166,11 @@ def _check_cells(data, where: str) -> None:
 
 def _polydata_mesh(data, where: str) -> Mesh:
     import pyvista as pv
+    from vtkmodules.util.numpy_support import vtk_to_numpy
 
     _check_cells(data, where)
     if not isinstance(data, pv.PolyData):
         data = data.extract_surface()
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-
     tri = data.triangulate()
     off = vtk_to_numpy(tri.GetPolys().GetOffsetsArray())
     conn = vtk_to_numpy(tri.GetPolys().GetConnectivityArray())

@@ -4,8 +4,8 @@ Parsing uses gemmi: it is well kept, fast, reads PDB and mmCIF alike, sets up en
 water) even for files without SEQRES, and knows element van der Waals radii, so no table lives here.
 
 The surface is the solvent-excluded (Connolly) surface, the smooth skin a rolling probe sphere leaves, not a
-union of spheres: the points at least `probe` away from every position the probe centre can reach, i.e.
-from the outside of the solvent-accessible surface (SAS). On a grid of `spacing` Å, all in numpy/scipy:
+union of spheres: it bounds the points at least `probe` away from every position the probe centre can
+reach, which is the outside of the solvent-accessible surface (SAS). On a grid of `spacing` Å, all in numpy/scipy:
 
 1. the SAS field, ``min over atoms of |x - a| - (r_vdw + probe)``, from per-atom stencils reduced with
    ``np.minimum.at``; cavities the probe cannot reach from outside are filled, as they would only add
@@ -86,7 +86,7 @@ def _number(path: Path, what: str, value) -> float:
         x = float(value)
     except (TypeError, ValueError):
         x = math.nan
-    if isinstance(value, bool) or not math.isfinite(x):
+    if isinstance(value, (bool, str)) or not math.isfinite(x):
         raise LoadError(f"{path}: {what} must be a finite number of Å, got {value!r}")
     return x
 
@@ -217,8 +217,9 @@ def _depth(near: np.ndarray, sas: np.ndarray, cavity: np.ndarray, origin: np.nda
 
     -sas is a lower bound on it, so a boundary point at that distance proves it exact: step from the voxel
     along the field gradient, away from its deepest atom, onto that atom's sphere, and see whether the field
-    there is zero (the sphere is exposed). Most voxels pass. The rest face a crease between spheres; for
-    them the nearest SAS marching-cubes vertex gives the distance, good to a few hundredths of an Å.
+    there is zero (the sphere is exposed). Voxels under convex patches pass; those facing a crease between
+    spheres (most of them in a protein) take the distance to the nearest SAS marching-cubes vertex instead,
+    which overshoots by a few hundredths of an Å at the default spacing.
     """
     from scipy import ndimage
     from scipy.spatial import cKDTree
@@ -237,8 +238,8 @@ def _depth(near: np.ndarray, sas: np.ndarray, cavity: np.ndarray, origin: np.nda
         shut = ndimage.binary_dilation(cavity, iterations=2)
         pi = np.clip(np.rint((p - origin) / h).astype(np.int64), 0, np.array(shape) - 1)
         crease |= shut.ravel()[near] | shut[tuple(pi.T)]
-    if crease.any():
-        vertices, _ = _contour(sas, origin, h)
+    vertices = _contour(sas, origin, h)[0] if crease.any() else ()
+    if len(vertices):
         d, _ = cKDTree(vertices).query(x[crease], distance_upper_bound=limit, workers=-1)
         depth[crease] = np.maximum(d, depth[crease])
     return depth
