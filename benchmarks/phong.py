@@ -355,7 +355,7 @@ def main(argv=None) -> int:
     light, color = sw.Light().state(), None
     rows, jobs, saved = [], [], {}
     tmp = tempfile.mkdtemp(prefix="sline_phong_")
-    ours_all = {}
+    ours_all, pv_rows, pv = {}, {}, {}
     for label in labels:
         mesh = meshes[label]["mesh"]
         print(f"  ours: {label} = {len(mesh.faces)} faces ({len(mesh.vertices)} vertices, closed={mesh.is_closed})",
@@ -376,12 +376,15 @@ def main(argv=None) -> int:
             s = sw.Scene()
             s.add((mesh.vertices[:3], np.array([[0, 1, 2]])))
             color = list(next(iter(s)).color)
-
-    pv = {"error": "skipped (--no-pyvista)"} if args.no_pyvista else None
-    if pv is None:
-        print("  pyvista (child process) ...", flush=True)
-        pv = run_pyvista(jobs, light, color, tmp)
-    pv_rows = {(r["label"], r["size"], r["samples"]): r for r in pv.get("results", [])}
+        # PyVista right after ours for the same mesh, so both see the same machine load
+        if args.no_pyvista:
+            pv = {"error": "skipped (--no-pyvista)"}
+        elif "error" not in pv:
+            print(f"  pyvista: {label} (child process)", flush=True)
+            got = run_pyvista(jobs, light, color, tmp)
+            pv.update({k: v for k, v in got.items() if k != "results"})
+            pv_rows.update({(r["label"], r["size"], r["samples"]): r for r in got.get("results", [])})
+        jobs = []
 
     image_check = None
     if saved and (Path(tmp) / "pv_512.npy").exists():

@@ -17,8 +17,7 @@ import numpy as np
 
 from .errors import LoadError
 from .mesh import Mesh
-
-GAMMA_MIN, GAMMA_MAX = 0.0, 5.0
+from .stages import check_gamma
 
 # A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
 PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb",
@@ -46,16 +45,6 @@ def to_rgb(value, what: str = "color") -> tuple[float, float, float]:
 
 def to_hex(rgb) -> str:
     return "#" + "".join(f"{round(c * 255):02x}" for c in rgb)
-
-
-def check_gamma(value, what: str = "gamma") -> float:
-    """Γ as a float, clamped to [0, 5]; NaN or a non-number is an error (issue 4)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{what} must be a number in [0, 5], got {value!r}")
-    value = float(value)
-    if math.isnan(value):
-        raise ValueError(f"{what} is NaN; give a number in [0, 5]")
-    return min(max(value, GAMMA_MIN), GAMMA_MAX)
 
 
 def check_unit(value, what: str) -> float:

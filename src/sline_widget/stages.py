@@ -1,0 +1,114 @@
+"""Γ → the transition values and thresholds of every Sline stage (paper Eqs. 7–10, 12; ALGORITHMS §5–7).
+
+One small pure module shared by the renderer (as shader uniforms) and the tests. Angles are in radians;
+``t_d`` is dimensionless and is divided by F² where it is used, so thresholds do not depend on the units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+GAMMA_MIN, GAMMA_MAX = 0.0, 5.0
+STAGE_NAMES = ("silhouette", "contours", "suggestive", "hatching", "shaded")  # at Γ = 0, 1, 2, 3 and 4–5
+
+# [choice] ALGORITHMS §5: not given in the paper, chosen on the shared data
+THETA_C_MIN = math.radians(15.0)
+T_D_MIN = 1.0
+LINE_WIDTH = 0.006  # Eq. 8
+
+
+def check_gamma(value, what: str = "gamma") -> float:
+    """Γ as a float clamped to [0, 5]; NaN or something that is not a number is an error."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
+        raise ValueError(f"{what} must be a number in [0, 5], got {value!r}")
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be a number in [0, 5], got {value!r}") from None
+    if math.isnan(value):
+        raise ValueError(f"{what} is NaN; give a number in [0, 5]")
+    return min(max(value, GAMMA_MIN), GAMMA_MAX)
+
+
+def _clamp01(x: float) -> float:
+    return min(max(x, 0.0), 1.0)
+
+
+@dataclass(frozen=True)
+class Stages:
+    """Everything one structure's Γ decides.
+
+    T_S, T_C, T_SC, T_H, T_P : transition values in [0, 1] (Eq. 7)
+    fade : for Γ > 4 the illustrative layers fade out; O_pm = (1 − fade)·O_p + fade (Eq. 12)
+    theta_c_sc, t_d : suggestive-contour gates, conditions 3 and 2 (Eq. 9); t_d is divided by F²
+    theta_c_h, theta_c_p : angular windows of hatching (Eq. 10) and Phong opacity (Eq. 11)
+    """
+
+    gamma: float
+    T_S: float
+    T_C: float
+    T_SC: float
+    T_H: float
+    T_P: float
+    fade: float
+    theta_c_sc: float
+    t_d: float
+    theta_c_h: float
+    theta_c_p: float
+
+    @property
+    def silhouettes(self) -> bool:
+        return self.T_S > 0
+
+    @property
+    def contours(self) -> bool:
+        return self.T_C > 0
+
+    @property
+    def suggestive(self) -> bool:
+        return self.T_SC > 0 and self.theta_c_sc < math.pi / 2
+
+    @property
+    def hatching(self) -> bool:
+        return self.T_H > 0
+
+    @property
+    def fills(self) -> bool:
+        """Whether the structure covers what is behind it at all (Phong or hatching)."""
+        return self.T_P > 0 or self.T_H > 0 or self.fade > 0
+
+    @property
+    def plain_phong(self) -> bool:
+        """Γ = 5: exactly the plain Phong render, no other pass."""
+        return self.fade >= 1.0
+
+
+def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN,
+           t_d_max: float | None = None) -> Stages:
+    """The stage values of Γ (clamped to [0, 5]).
+
+    t_d_max : Eq. 9 as printed reads t_d = (1 − T_SC)·t_d,min + t_d,min, a lerp from 2·t_d,min down to
+        t_d,min; it is exposed in case a "max" was lost in the paper's typesetting (ALGORITHMS §7).
+    """
+    g = check_gamma(gamma)
+    if g <= 4.0:
+        T_S, T_C, T_SC, T_H, T_P, fade = 1.0, _clamp01(g), _clamp01(g - 1), _clamp01(g - 2), _clamp01(g - 3), 0.0
+    else:
+        fade = _clamp01(g - 4)
+        T_S = T_C = T_SC = T_H = T_P = 1.0 - fade
+    t_d_max = 2.0 * t_d_min if t_d_max is None else t_d_max
+    half_pi = math.pi / 2
+    return Stages(
+        gamma=g, T_S=T_S, T_C=T_C, T_SC=T_SC, T_H=T_H, T_P=T_P, fade=fade,
+        theta_c_sc=half_pi - (half_pi - theta_c_min) * T_SC,
+        t_d=(1 - T_SC) * t_d_max + T_SC * t_d_min,
+        theta_c_h=half_pi * (1 - T_H),
+        theta_c_p=half_pi * (1 - T_P),
+    )
+
+
+def stage_name(gamma) -> str:
+    """The label a slider shows at Γ: silhouette · contours · suggestive · hatching · shaded."""
+    g = check_gamma(gamma)
+    return STAGE_NAMES[min(int(g), 4)]

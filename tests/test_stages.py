@@ -1,0 +1,62 @@
+import math
+
+import numpy as np
+import pytest
+
+from sline_widget.stages import check_gamma, stage_name, stages
+
+
+def T(s):
+    return (s.T_S, s.T_C, s.T_SC, s.T_H, s.T_P)
+
+
+def test_parameter_mapping_of_algorithms_8():
+    assert T(stages(1.5)) == (1, 1, 0.5, 0, 0)
+    assert T(stages(4.5)) == (0.5,) * 5
+    s5 = stages(5)
+    assert T(s5) == (0,) * 5 and s5.fade == 1 and s5.plain_phong
+
+
+def test_eq7_below_four():
+    for g in np.linspace(0, 4, 41):
+        s = stages(g)
+        assert s.T_S == 1 and s.fade == 0
+        assert s.T_C == pytest.approx(min(max(g, 0), 1))
+        assert s.T_SC == pytest.approx(min(max(g - 1, 0), 1))
+        assert s.T_H == pytest.approx(min(max(g - 2, 0), 1))
+        assert s.T_P == pytest.approx(min(max(g - 3, 0), 1))
+
+
+def test_no_suggestive_contours_up_to_gamma_one():
+    for g in (0, 0.5, 1.0):
+        s = stages(g)
+        assert s.theta_c_sc == pytest.approx(math.pi / 2) and not s.suggestive
+    assert stages(1.01).suggestive
+
+
+def test_eq9_and_eq10_thresholds():
+    s = stages(2.0, theta_c_min=math.radians(15), t_d_min=1.0)
+    assert s.theta_c_sc == pytest.approx(math.radians(15)) and s.t_d == pytest.approx(1.0)
+    assert stages(1.0).t_d == pytest.approx(2.0)  # t_d = (2 − T_SC)·t_d,min
+    assert stages(1.0, t_d_max=5.0).t_d == pytest.approx(5.0)
+    assert stages(2.5).theta_c_h == pytest.approx(math.pi / 4)
+    assert stages(3.5).theta_c_p == pytest.approx(math.pi / 4)
+
+
+def test_which_passes_gamma_needs():
+    assert not stages(0).fills and stages(0).silhouettes and not stages(0).contours
+    assert stages(1).contours and not stages(1).suggestive and not stages(1).fills
+    assert stages(2.5).hatching and stages(2.5).fills
+    assert stages(3.5).fills
+
+
+def test_gamma_is_clamped_and_checked():
+    assert check_gamma(-2) == 0 and check_gamma(9) == 5 and check_gamma(np.float32(2.5)) == 2.5
+    for bad in (float("nan"), "2", None, True, [1]):
+        with pytest.raises(ValueError, match="gamma"):
+            check_gamma(bad)
+
+
+def test_stage_names_for_sliders():
+    assert [stage_name(g) for g in (0, 1, 2, 3, 4, 5)] == [
+        "silhouette", "contours", "suggestive", "hatching", "shaded", "shaded"]
