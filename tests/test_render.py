@@ -171,3 +171,21 @@ def test_shared_atlas_renders_every_structure(gl):
     colours = {tuple(round(c * 255) for c in s.color) for s in scene}
     seen = {c for c in colours if (np.abs(img[..., :3].astype(int) - c).sum(axis=2) < 90).any()}
     assert len(seen) >= len(colours) // 2
+
+
+def test_translucent_shell_shows_one_layer_everywhere(gl):
+    # a bumpy closed molecular surface: each pixel must be the nearest layer blended once over the background
+    from sline_widget.io import load
+
+    (chain,) = [p for p in load(sw.examples.data_path("1hvr.pdb")) if p.name == "1hvr_B"]
+    scene = sw.Scene()
+    scene.add((chain.mesh.vertices, chain.mesh.faces), name="B", color="lightsteelblue")
+    opaque = sw.render(scene, 300, 300).astype(float)
+    scene["B"].opacity = 0.3
+    translucent = sw.render(scene, 300, 300).astype(float)
+    inside = np.ones((300, 300), bool)
+    covered = sw.render(scene, 300, 300, transparent=True)[..., 3] == round(0.3 * 255)
+    inside &= covered
+    expected = 0.3 * opaque + 0.7 * 255
+    err = np.abs(translucent - expected)[inside][:, :3]
+    assert inside.sum() > 10000 and err.max() <= 2

@@ -28,9 +28,9 @@ def protease(context_gamma: float = 5.0, focus_gamma: float = 5.0) -> Scene:
     chains = [s for s in parts if s.kind == "chain"]
     ligands = [s for s in parts if s.kind == "ligand"]
     for s, color in zip(chains, ("#9db7d5", "#d9b99b")):
-        s.color, s.opacity = color, 0.45
+        s.color, s.opacity = color, 0.3
     for s in ligands:
         s.color, s.gamma = "#d62728", focus_gamma
-    scene.camera.set(azimuth=20.0, elevation=20.0)
+    scene.camera.set(azimuth=90.0, elevation=10.0)
     scene.camera.fit(scene, margin=0.95)
     return scene

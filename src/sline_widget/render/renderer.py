@@ -129,12 +129,13 @@ class Renderer:
             else:
                 ctx.disable(ctx.CULL_FACE)
             prog["color"].value = s.color
-            prog["opacity"].value = s.opacity
             if s.opacity < 1.0:
-                # depth pre-pass: a translucent shell shows its nearest layer once, not a muddle of all its layers
-                draw.color_mask = (False, False, False, False)
+                # depth pre-pass: a translucent shell shows its nearest layer once, not a muddle of all its
+                # layers. It draws with opacity 0 (adds nothing under premultiplied blending) rather than with
+                # a colour mask, so both passes run the same shader and give bit-identical depths.
+                prog["opacity"].value = 0.0
                 vao.render()
-                draw.color_mask = (True, True, True, True)
+            prog["opacity"].value = s.opacity
             vao.render()
         ctx.disable(ctx.CULL_FACE)
         if resolve is not draw:
