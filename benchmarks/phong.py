@@ -1,6 +1,6 @@
 """Phong frame time of sline_widget (render + read-back) against PyVista/VTK off-screen, on the same machine.
 
-    python benchmarks/phong.py            # 20k, 82k, 328k, 737k faces at 512² and 1024², 9 frames each
+    python benchmarks/phong.py            # 20k, 82k, 328k, 737k faces at 512² and 1024², 11 frames each
     python benchmarks/phong.py --quick    # 20k and 82k faces at 512², 3 frames
 
 Meshes: the fsaverage5 left pial surface (/work/shared/data/brain_cortex_fsaverage5/pial_left.gii.gz, 20480
@@ -236,6 +236,24 @@ def breakdown(mesh, w, h, samples, repeat=5) -> dict:
         t = time.perf_counter()
         r.frame(scene, w, h, samples=samples)
         steps["whole_frame"].append(time.perf_counter() - t)
+    # the same draw into a 64² target: what is left is per-vertex/per-triangle work (llvmpipe runs the
+    # vertex stage and binning on the calling thread), not per-pixel work
+    if samples == 1:
+        single_sample_target(r, 64, 64)
+    r.frame(scene, 64, 64, samples=samples)
+    small, _ = r._target(64, 64, samples)
+    geo = []
+    for _ in range(repeat):
+        small.use()
+        ctx.finish()
+        t = time.perf_counter()
+        small.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
+        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND | (ctx.CULL_FACE if closed else 0))
+        vao.render()
+        ctx.finish()
+        geo.append(time.perf_counter() - t)
+    ctx.disable(ctx.CULL_FACE)
+    steps["draw_at_64px"] = geo
     return {"size": [w, h], "samples": samples, "closed_culled": bool(closed), "upload": upload,
             **{k + "_s": median(v) for k, v in steps.items()}}
 
@@ -334,7 +352,7 @@ def save_pngs(ours: np.ndarray, theirs: np.ndarray) -> list[str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="20k and 100k faces at 512², 3 frames")
-    ap.add_argument("--frames", type=int, default=None, help="timed frames per row (default 9; quick 3)")
+    ap.add_argument("--frames", type=int, default=None, help="timed frames per row (default 11; quick 3)")
     ap.add_argument("--no-pyvista", action="store_true")
     ap.add_argument("--pyvista-worker", metavar="SPEC", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -346,7 +364,7 @@ def main(argv=None) -> int:
 
     labels = ["20k", "100k"] if args.quick else list(SPLITS)
     sizes = [(512, 512)] if args.quick else [(512, 512), (1024, 1024)]
-    frames = args.frames or (3 if args.quick else 9)
+    frames = args.frames or (3 if args.quick else 11)
     t_start = time.perf_counter()
     probe_single_sample()
     if SINGLE_SAMPLE["bug"]:
@@ -429,9 +447,10 @@ def main(argv=None) -> int:
     print(f"\nwhere the time goes, ours, {big} ({len(meshes[big]['mesh'].faces)} faces) at {sizes[-1][0]}² "
           f"(medians, glFinish between steps):")
     print(table([{"samples": b["samples"], **{k: f"{b[k + '_s'] * 1e3:.1f}" for k in
-                  ("cpu_setup", "clear_draw", "resolve", "read", "flip_copy", "whole_frame")}} for b in bd],
+                  ("cpu_setup", "clear_draw", "draw_at_64px", "resolve", "read", "flip_copy", "whole_frame")}}
+                  for b in bd],
                 [("samples", "samples"), ("cpu_setup", "CPU setup"), ("clear_draw", "clear+draw"),
-                 ("resolve", "MSAA resolve"), ("read", "read-back"), ("flip_copy", "flip+copy"),
+                 ("draw_at_64px", "same draw at 64²"), ("resolve", "MSAA resolve"), ("read", "read-back"), ("flip_copy", "flip+copy"),
                  ("whole_frame", "whole frame")]))
     up = bd[0]["upload"]
     print("first-frame upload work: " + ", ".join(f"{k[:-2]} {v * 1e3:.0f} ms" for k, v in up.items()))

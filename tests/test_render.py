@@ -189,3 +189,18 @@ def test_translucent_shell_shows_one_layer_everywhere(gl):
     expected = 0.3 * opaque + 0.7 * 255
     err = np.abs(translucent - expected)[inside][:, :3]
     assert inside.sum() > 10000 and err.max() <= 2
+
+
+SHARED_FILES = sorted(str(p.relative_to(DATA)) for p in DATA.glob("*/*")
+                      if p.name.endswith((".glb", ".vtk", ".gii.gz", ".pdb", ".pdb.gz", ".cif.gz"))
+                      and not p.name.startswith("sulc")) if DATA.exists() else []
+
+
+@needs_data
+@pytest.mark.parametrize("name", SHARED_FILES)
+def test_every_shared_file_renders(gl, name):
+    scene = sw.Scene()
+    added = scene.add(DATA / name)
+    img = sw.render(scene, 96, 72)
+    assert_not_blank(img)
+    assert [s.name for s in added] == scene.names and all(s.name for s in added)
