@@ -10,7 +10,7 @@ exact 100k/300k/800k; decimating to exact counts opened the surface, which would
 Without the shared data an icosphere is used.
 
 Ours: one warm-up frame (uploads), then `sw.render(scene, w, h)` per frame (4× MSAA) and
-`get_renderer().frame(scene, w, h, samples=1)` (no AA), camera +1° azimuth between frames.
+`get_renderer().frame(scene, w, h, samples=1)` (no AA; see the samples=1 note in the JSON), camera +1° azimuth between frames.
 PyVista: `Plotter(off_screen=True)` on vtkEGLRenderWindow, same mesh and vertex normals, smooth shading, one
 headlight, same material (ambient/diffuse/specular/shininess), same camera (eye, focal point, view up, view angle),
 `render_window.SetMultiSamples(4 or 0)`; per frame set the camera, `pl.render()` + `pl.screenshot(return_img=True)`.
@@ -98,35 +98,59 @@ def make_meshes(labels):
 
 
 # -- ours ---------------------------------------------------------------------------------------------------
-SINGLE_SAMPLE = {"bug": None}
+SINGLE_SAMPLE = {"bug": None, "workaround": None}
 
 
-def probe_single_sample() -> dict:
-    """Does `frame(samples=1)` give a real image? (It asked moderngl for a 1-sample *multisampled*
-    renderbuffer, which glReadPixels cannot read: GL_INVALID_OPERATION and a black, alpha-0 frame.)"""
+def _probe_frame(size: int):
     import sline_widget as sw
     from sline_widget.render import get_renderer
 
     r = get_renderer()
     scene = sw.Scene()
     scene.add((np.array([[-1.0, -1, 0], [1, -1, 0], [0, 1, 0]]), np.array([[0, 1, 2]])))
-    r.ctx.error  # clear
-    img = r.frame(scene, 32, 32, samples=1)
+    r.ctx.error  # reading it clears it
+    img = r.frame(scene, size, size, samples=1)
     err = r.ctx.error
-    broken = err != "GL_NO_ERROR" or not (img[..., 3] == 255).all()
-    SINGLE_SAMPLE["bug"] = (f"frame(samples=1) is broken ({err}, {int((img[..., 3] == 255).mean() * 100)}% opaque "
-                            "pixels, background white expected): timed with a benchmark-side workaround "
-                            "(single-sample attachments put into Renderer._targets)") if broken else None
+    return err, float((img[..., 3] == 255).mean())
+
+
+def probe_single_sample() -> dict:
+    """Does `frame(samples=1)` give a real image? It asked moderngl for samples=1 attachments, which are
+    *multisampled* (1 sample): glReadPixels cannot read them (GL_INVALID_OPERATION, a black alpha-0 frame).
+    If so, work around it here (not in src): this process's context maps samples=1 to 0 (not multisampled)."""
+    from sline_widget.render import get_renderer
+
+    err, opaque = _probe_frame(32)
+    if err == "GL_NO_ERROR" and opaque == 1.0:
+        return SINGLE_SAMPLE
+    SINGLE_SAMPLE["bug"] = (f"Renderer.frame(samples=1) returns a black alpha-0 frame ({err} on the read: samples=1 "
+                            f"makes 1-sample multisampled renderbuffers; moderngl wants samples=0); "
+                            f"{opaque * 100:.0f}% opaque pixels where 100% expected")
+    ctx = get_renderer().ctx
+    for name in ("renderbuffer", "depth_renderbuffer", "texture", "depth_texture"):
+        orig = getattr(ctx, name)
+
+        def patched(*a, _orig=orig, **kw):
+            if kw.get("samples") == 1:
+                kw["samples"] = 0
+            return _orig(*a, **kw)
+
+        setattr(ctx, name, patched)  # instance attribute: only this benchmark's context
+    err, opaque = _probe_frame(33)  # a size not cached yet
+    SINGLE_SAMPLE["workaround"] = ("benchmark maps samples=1 to 0 in ctx.renderbuffer/depth_renderbuffer/texture: "
+                                   + ("works" if err == "GL_NO_ERROR" and opaque == 1.0 else
+                                      f"did NOT help ({err}, {opaque * 100:.0f}% opaque): noAA times are invalid"))
     return SINGLE_SAMPLE
 
 
-def single_sample_target(renderer, w, h):
-    """The workaround: non-multisampled attachments (samples=0 in moderngl) under the (w, h, 1) key."""
-    if not SINGLE_SAMPLE["bug"] or (w, h, 1) in renderer._targets:
-        return
-    ctx = renderer.ctx
-    fbo = ctx.framebuffer(ctx.renderbuffer((w, h), 4), ctx.depth_renderbuffer((w, h)))
-    renderer._targets[(w, h, 1)] = (fbo, fbo)
+def shading_normals(mesh) -> np.ndarray:
+    """The normals the renderer uploads (geometry.vertex_normals where it exists, else Mesh.vertex_normals)."""
+    try:
+        from sline_widget.geometry import vertex_normals
+
+        return vertex_normals(mesh.vertices, mesh.faces)
+    except ImportError:
+        return mesh.vertex_normals
 
 
 def camera_of(scene) -> dict:
@@ -147,8 +171,6 @@ def bench_ours(mesh, sizes, frames, samples_list):
             scene = sw.Scene()
             scene.add((mesh.vertices, mesh.faces), name="pial")
             start = scene.camera.state()
-            if samples == 1:
-                single_sample_target(renderer, w, h)
             t = time.perf_counter()
             img = renderer.frame(scene, w, h, samples=samples) if samples != 4 else sw.render(scene, w, h)
             first = time.perf_counter() - t
@@ -170,7 +192,13 @@ def bench_ours(mesh, sizes, frames, samples_list):
 
 
 def breakdown(mesh, w, h, samples, repeat=5) -> dict:
-    """Where one frame's time goes, by replaying Renderer._draw's steps with glFinish between them."""
+    """Where one frame's time goes, by the public frame call plus stand-alone copies of its steps.
+
+    whole frame: `frame(scene, w, h, samples)`. CPU setup: the `bounding_sphere` calls a frame makes (the
+    scene's, then each structure's). MSAA resolve and read-back + flip: the same GL calls on framebuffers of the
+    frame's size and samples. Draw = whole − the others. Same draw at 64²: `frame` at 64×64, whose time is the
+    per-vertex and per-triangle work (llvmpipe runs the vertex stage and binning on the calling thread).
+    """
     import sline_widget as sw
     from sline_widget.render import get_renderer
     from sline_widget.scene import bounding_sphere
@@ -180,82 +208,71 @@ def breakdown(mesh, w, h, samples, repeat=5) -> dict:
     scene = sw.Scene()
     scene.add((mesh.vertices, mesh.faces), name="pial")
     s = scene["pial"]
-    # upload (what the warm-up frame pays): normals, interleave, buffers
+
+    def med(fn, n=repeat):
+        ts = []
+        for _ in range(n):
+            scene.camera.orbit(1.0)
+            t = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t)
+        return median(ts)
+
+    # first-frame work, on a fresh (uncleaned) copy so nothing is cached
     fresh = sw.Mesh.from_arrays(mesh.vertices, mesh.faces, clean=False)
-    t0 = time.perf_counter()
-    fresh.vertex_normals
-    t1 = time.perf_counter()
-    fresh.digest
-    t2 = time.perf_counter()
-    fresh.is_closed
-    t3 = time.perf_counter()
-    data = np.hstack([fresh.vertices, fresh.vertex_normals]).astype("f4")
-    vbo = ctx.buffer(data.tobytes())
-    ibo = ctx.buffer(fresh.faces.astype("i4").tobytes())
+    upload = {}
+    for name, fn in (("normals", lambda: shading_normals(fresh)), ("digest", lambda: fresh.digest),
+                     ("is_closed", lambda: fresh.is_closed)):
+        t = time.perf_counter()
+        fn()
+        upload[name + "_s"] = time.perf_counter() - t
+    try:
+        from sline_widget.geometry import feature_size
+
+        t = time.perf_counter()
+        feature_size(fresh.vertices)
+        upload["feature_size_s"] = time.perf_counter() - t
+    except ImportError:
+        pass
+    t = time.perf_counter()
+    data = np.hstack([fresh.vertices, shading_normals(fresh)]).astype("f4")
+    vbo, ibo = ctx.buffer(data.tobytes()), ctx.buffer(fresh.faces.astype("i4").tobytes())
     ctx.finish()
-    t4 = time.perf_counter()
+    upload["buffers_s"] = time.perf_counter() - t
     vbo.release()
     ibo.release()
-    upload = {"vertex_normals_s": t1 - t0, "digest_s": t2 - t1, "is_closed_s": t3 - t2, "buffers_s": t4 - t3}
 
-    if samples == 1:
-        single_sample_target(r, w, h)
     r.frame(scene, w, h, samples=samples)  # warm
-    vao, _, _, closed = r._mesh_buffers(s.mesh)
-    draw, resolve = r._target(w, h, samples)
-    steps = {k: [] for k in ("cpu_setup", "clear_draw", "resolve", "read", "flip_copy", "whole_frame")}
-    for _ in range(repeat):
-        scene.camera.orbit(1.0)
-        t = time.perf_counter()
-        bounding_sphere(scene)
-        bounding_sphere(s)
-        scene.camera.view_matrix()
-        steps["cpu_setup"].append(time.perf_counter() - t)
-        # state as Renderer._draw sets it (matrices from the last real frame are fine for timing)
-        draw.use()
-        ctx.finish()
-        t = time.perf_counter()
-        draw.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
-        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND | (ctx.CULL_FACE if closed else 0))
-        vao.render()
-        ctx.finish()
-        steps["clear_draw"].append(time.perf_counter() - t)
-        t = time.perf_counter()
-        if resolve is not draw:
-            ctx.copy_framebuffer(resolve, draw)
-            ctx.finish()
-        steps["resolve"].append(time.perf_counter() - t)
-        t = time.perf_counter()
-        raw = resolve.read(components=4, alignment=1)
-        steps["read"].append(time.perf_counter() - t)
-        t = time.perf_counter()
-        out = np.empty((h, w, 4), np.uint8)
-        out[:] = np.frombuffer(raw, np.uint8).reshape(h, w, 4)[::-1]
-        steps["flip_copy"].append(time.perf_counter() - t)
-        ctx.disable(ctx.CULL_FACE)
-        t = time.perf_counter()
-        r.frame(scene, w, h, samples=samples)
-        steps["whole_frame"].append(time.perf_counter() - t)
-    # the same draw into a 64² target: what is left is per-vertex/per-triangle work (llvmpipe runs the
-    # vertex stage and binning on the calling thread), not per-pixel work
-    if samples == 1:
-        single_sample_target(r, 64, 64)
+    whole = med(lambda: r.frame(scene, w, h, samples=samples))
     r.frame(scene, 64, 64, samples=samples)
-    small, _ = r._target(64, 64, samples)
-    geo = []
-    for _ in range(repeat):
-        small.use()
+    small = med(lambda: r.frame(scene, 64, 64, samples=samples))
+    cpu = med(lambda: (bounding_sphere(scene), bounding_sphere(s), scene.camera.view_matrix()))
+
+    ms = ctx.framebuffer(ctx.renderbuffer((w, h), 4, samples=samples if samples > 1 else 0),
+                         ctx.depth_renderbuffer((w, h), samples=samples if samples > 1 else 0))
+    single = ctx.framebuffer(ctx.renderbuffer((w, h), 4)) if samples > 1 else ms
+    ms.use()
+    ms.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
+    ctx.finish()
+
+    def resolve():
+        ctx.copy_framebuffer(single, ms)
         ctx.finish()
-        t = time.perf_counter()
-        small.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
-        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND | (ctx.CULL_FACE if closed else 0))
-        vao.render()
-        ctx.finish()
-        geo.append(time.perf_counter() - t)
-    ctx.disable(ctx.CULL_FACE)
-    steps["draw_at_64px"] = geo
-    return {"size": [w, h], "samples": samples, "closed_culled": bool(closed), "upload": upload,
-            **{k + "_s": median(v) for k, v in steps.items()}}
+
+    def read_flip():
+        out = np.empty((h, w, 4), np.uint8)
+        out[:] = np.frombuffer(single.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)[::-1]
+
+    res = med(resolve) if samples > 1 else 0.0
+    rd = med(read_flip)
+    for fbo in {ms, single}:
+        for a in (*fbo.color_attachments, fbo.depth_attachment):
+            if a is not None:
+                a.release()
+        fbo.release()
+    return {"size": [w, h], "samples": samples, "closed_culled": bool(mesh.is_closed), "upload": upload,
+            "whole_frame_s": whole, "cpu_setup_s": cpu, "resolve_s": res, "read_flip_s": rd,
+            "draw_s": whole - cpu - res - rd, "frame_at_64px_s": small}
 
 
 # -- PyVista (child process) --------------------------------------------------------------------------------
@@ -368,7 +385,7 @@ def main(argv=None) -> int:
     t_start = time.perf_counter()
     probe_single_sample()
     if SINGLE_SAMPLE["bug"]:
-        print("  note: " + SINGLE_SAMPLE["bug"], flush=True)
+        print(f"  note: {SINGLE_SAMPLE['bug']}\n        {SINGLE_SAMPLE['workaround']}", flush=True)
     meshes, source = make_meshes(labels)
     light, color = sw.Light().state(), None
     rows, jobs, saved = [], [], {}
@@ -381,7 +398,7 @@ def main(argv=None) -> int:
         res, cams, imgs = bench_ours(mesh, sizes, frames, (4, 1))
         ours_all[label] = res
         npz = Path(tmp) / f"{label}.npz"
-        np.savez(npz, vertices=mesh.vertices, faces=mesh.faces, normals=mesh.vertex_normals)
+        np.savez(npz, vertices=mesh.vertices, faces=mesh.faces, normals=shading_normals(mesh))
         for w, _ in sizes:
             for samples in (4, 1):
                 save = None
@@ -425,7 +442,10 @@ def main(argv=None) -> int:
                          "pv_noaa_times_ms": p1 and [t * 1e3 for t in p1["times"]]})
 
     big = labels[-1]
-    bd = [breakdown(meshes[big]["mesh"], *sizes[-1], samples=s, repeat=3 if args.quick else 5) for s in (4, 1)]
+    try:  # replays Renderer internals: a refactor of src may break it; the table above stays valid
+        bd = [breakdown(meshes[big]["mesh"], *sizes[-1], samples=s, repeat=3 if args.quick else 5) for s in (4, 1)]
+    except Exception as e:
+        bd = {"error": f"{type(e).__name__}: {e}"}
     wall = time.perf_counter() - t_start
 
     meta = metadata()
@@ -444,16 +464,18 @@ def main(argv=None) -> int:
     print(table(fmt, [("mesh", "mesh"), ("faces", "faces"), ("size", "size"), ("o4", "ours MSAA4 ms"),
                       ("p4", "PyVista MSAA4 ms"), ("r4", "ours/PV"), ("o1", "ours noAA ms"),
                       ("p1", "PyVista noAA ms"), ("r1", "ours/PV"), ("ff", "ours 1st frame ms")]))
-    print(f"\nwhere the time goes, ours, {big} ({len(meshes[big]['mesh'].faces)} faces) at {sizes[-1][0]}² "
-          f"(medians, glFinish between steps):")
-    print(table([{"samples": b["samples"], **{k: f"{b[k + '_s'] * 1e3:.1f}" for k in
-                  ("cpu_setup", "clear_draw", "draw_at_64px", "resolve", "read", "flip_copy", "whole_frame")}}
-                  for b in bd],
-                [("samples", "samples"), ("cpu_setup", "CPU setup"), ("clear_draw", "clear+draw"),
-                 ("draw_at_64px", "same draw at 64²"), ("resolve", "MSAA resolve"), ("read", "read-back"), ("flip_copy", "flip+copy"),
-                 ("whole_frame", "whole frame")]))
-    up = bd[0]["upload"]
-    print("first-frame upload work: " + ", ".join(f"{k[:-2]} {v * 1e3:.0f} ms" for k, v in up.items()))
+    if isinstance(bd, dict):
+        print(f"\nbreakdown failed: {bd['error']}")
+    else:
+        print(f"\nwhere the time goes, ours, {big} ({len(meshes[big]['mesh'].faces)} faces) at {sizes[-1][0]}² "
+              f"(medians):")
+        print(table([{"samples": b["samples"], **{k: f"{b[k + '_s'] * 1e3:.1f}" for k in
+                      ("whole_frame", "cpu_setup", "draw", "resolve", "read_flip", "frame_at_64px")}} for b in bd],
+                    [("samples", "samples"), ("whole_frame", "whole frame"), ("cpu_setup", "CPU setup"),
+                     ("draw", "clear+draw (rest)"), ("resolve", "MSAA resolve"), ("read_flip", "read-back+flip"),
+                     ("frame_at_64px", "whole frame at 64²")]))
+        up = bd[0]["upload"]
+        print("first-frame upload work: " + ", ".join(f"{k[:-2]} {v * 1e3:.0f} ms" for k, v in up.items()))
     if image_check:
         print(f"\nimage check ({image_check['mesh']}, 512², MSAA4): silhouette IoU {image_check['silhouette_iou']:.3f}, "
               f"mean |diff| on surface {image_check['mean_abs_diff_on_surface']:.1f}/255, "
@@ -472,7 +494,7 @@ def main(argv=None) -> int:
         "notes": ["PyVista runs in a child process: in one process a VTK EGL render leaves no current EGL context "
                   "(and, when sline_widget's context was made first, terminates its display), after which "
                   "sw.render silently returns background-only frames.",
-                  *([SINGLE_SAMPLE["bug"]] if SINGLE_SAMPLE["bug"] else []),
+                  *([SINGLE_SAMPLE["bug"], SINGLE_SAMPLE["workaround"]] if SINGLE_SAMPLE["bug"] else []),
                   "ours culls back faces of closed meshes; PyVista draws both sides (VTK default)."],
         "wall_s": wall})
     print(f"wrote {out}")

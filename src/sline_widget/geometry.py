@@ -141,214 +141,223 @@ def clear_cache() -> None:
 
 
 # -- the pipeline ---------------------------------------------------------------------------------------------
-class _Faces:
-    """Per-face quantities shared by every step, as (3, m) component arrays.
+# Faces are processed in blocks small enough that every temporary of a block stays in the CPU cache; each
+# step of a block is still one numpy pass over all its faces.
+_BLOCK = 1 << 14
 
-    Corner j of face T sits at p_j; E_j = p_{j+2} - p_{j+1} is the edge opposite it. The face frame is
-    t = E_0/|E_0|, n_T = normalize(E_0 × E_1), b = n_T × t (ALGORITHMS §1.3).
+
+class _Topology:
+    """Corner indices and the face → vertex scatter matrix of a mesh.
+
+    Corner j of face T (vertex faces[T, j]) is column j·m + T of `G`, an (n, 3m) 0/1 matrix, so `G @ x`
+    sums per-corner values into their vertices (a sparse product is several times faster than np.add.at).
     """
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
-        n, m = len(vertices), len(faces)
-        self.n, self.m = n, m
+        self.n, self.m = len(vertices), len(faces)
+        self.vt = np.ascontiguousarray(vertices.T)
         self.corner = [np.ascontiguousarray(faces[:, j], dtype=np.intp) for j in range(3)]
-        vt = np.ascontiguousarray(vertices.T)
-        p = [np.take(vt, c, axis=1) for c in self.corner]
-        self.E = [p[2] - p[1], p[0] - p[2], p[1] - p[0]]
-        self.l2 = [_dot(e, e) for e in self.E]
-        cross = _cross(self.E[0], self.E[1])
-        twice_area = np.sqrt(_dot(cross, cross))
-        self.area = 0.5 * twice_area
-        # corner c of face T is column c*m + T; summing rows of this matrix scatters corners to vertices
         rows = np.concatenate(self.corner)
-        self.G = sp.csr_matrix((np.ones(3 * m), (rows, np.arange(3 * m))), shape=(n, 3 * m))
-        self.cross = cross
-        with np.errstate(invalid="ignore", divide="ignore"):
-            self.nT = cross / np.where(twice_area > 0, twice_area, 1.0)
-            len0 = np.sqrt(self.l2[0])
-            self.t = self.E[0] / np.where(len0 > 0, len0, 1.0)
-        self.b = _cross(self.nT, self.t)
-        # edges in the face frame
-        self.u = [_dot(e, self.t) for e in self.E]
-        self.v = [_dot(e, self.b) for e in self.E]
-        suu = sum(u * u for u in self.u)
-        svv = sum(v * v for v in self.v)
-        suv = sum(u * v for u, v in zip(self.u, self.v))
-        self.suu, self.svv, self.suv = suu, svv, suv
-        # suu·svv − suv² = 12 A² (Lagrange's identity over the three edges); relative to (Σ l²)² it is the
-        # conditioning of both least-squares fits, 1/4 for an equilateral face and 0 for a degenerate one
-        quality = 12.0 * self.area**2 / np.maximum((suu + svv) ** 2, 1e-300)
-        self.fit_ok = (quality > 1e-12) & (twice_area > 0)
+        self.G = sp.csr_matrix((np.ones(3 * self.m), (rows, np.arange(3 * self.m))), shape=(self.n, 3 * self.m))
+        l2 = _dot(*(2 * [np.take(self.vt, self.corner[1], axis=1) - np.take(self.vt, self.corner[0], axis=1)]))
+        self.mean_l2 = float(l2.mean()) if self.m else 1.0
 
-    def scatter(self, corner_values) -> np.ndarray:
-        """Sum three (m,) per-corner arrays (or (k, m) stacks) into (n,) (or (k, n)) vertex sums."""
-        x = np.concatenate(corner_values, axis=-1)
-        if x.ndim == 1:
-            return self.G @ x
-        return np.stack([self.G @ row for row in x])
+    def blocks(self):
+        """(slice of faces, its _Block geometry) for consecutive blocks of faces."""
+        for a in range(0, self.m, _BLOCK):
+            s = slice(a, min(a + _BLOCK, self.m))
+            yield s, _Block(self.vt, [c[s] for c in self.corner])
+
+    def cols(self, j: int, s: slice) -> slice:
+        """The columns of corner j of the faces in `s`, in a (k, 3m) per-corner buffer."""
+        return slice(j * self.m + s.start, j * self.m + s.stop)
+
+    def scatter(self, buf: np.ndarray) -> np.ndarray:
+        """(k, 3m) per-corner values → (k, n) vertex sums (or (3m,) → (n,))."""
+        if buf.ndim == 1:
+            return self.G @ buf
+        return np.stack([self.G @ row for row in buf])
+
+
+class _Block:
+    """The geometry of a block of faces as (3, k) component arrays.
+
+    Corner j sits at p_j; E_j = p_{j+2} − p_{j+1} is the edge opposite it. The face frame is t = E_0/|E_0|,
+    n_T = normalize(E_0 × E_1), b = n_T × t; u_j, v_j are E_j in that frame (ALGORITHMS §1.3).
+    """
+
+    def __init__(self, vt: np.ndarray, corner: list):
+        self.corner = corner
+        p = [np.take(vt, c, axis=1) for c in corner]
+        E = [p[2] - p[1], p[0] - p[2], p[1] - p[0]]
+        self.E = E
+        self.l2 = [_dot(e, e) for e in E]
+        self.cross = _cross(E[0], E[1])  # = (p1 − p0) × (p2 − p0) = 2 A_T n_T
+        twice = np.sqrt(_dot(self.cross, self.cross))
+        self.area = 0.5 * twice
+        len0 = np.sqrt(self.l2[0])
+        self.nT = self.cross / np.where(twice > 0, twice, 1.0)
+        self.t = E[0] / np.where(len0 > 0, len0, 1.0)
+        self.b = _cross(self.nT, self.t)
+        self.u = [_dot(e, self.t) for e in E]
+        self.v = [_dot(e, self.b) for e in E]
+        u, v = self.u, self.v
+        self.suu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+        self.svv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+        self.suv = u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+        # suu·svv − suv² = 12 A² (Lagrange's identity over the three edges); relative to (Σ l²)² it measures
+        # the conditioning of both least-squares fits: 1/4 for an equilateral face, 0 for a degenerate one
+        quality = 3.0 * twice * twice / np.maximum((self.suu + self.svv) ** 2, 1e-300)
+        self.fit_ok = (quality > 1e-12) & (twice > 0)
 
 
 def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bool) -> dict:
-    n = len(vertices)
-    state: dict = {}
+    st: dict = {}
 
     def prepare():
-        state["F"] = _Faces(vertices, faces)
+        st["topo"] = _Topology(vertices, faces)
 
-    def normals():
-        F = state["F"]
-        state["normals"] = _max_normals(F)
-        state["corner_areas"] = _corner_areas(F)
-        state["point_areas"] = F.scatter(list(state["corner_areas"]))
+    def normals_and_areas():
+        st.update(_normals_and_areas(st["topo"]))
 
     def smooth_normals():
         if smoothing > 0:
-            F = state["F"]
-            state["W"] = _diffusion(vertices, faces, F, state["normals"], state["point_areas"], smoothing)
-            state["normals"] = _normalized(state["W"] @ state["normals"].T, fallback=state["normals"].T).T
-            # the smoothed normals replace the Max normals everywhere below
+            st["W"] = _Diffusion(st["topo"], st["normals"], st["point_areas"], smoothing)
+            st["normals"] = st["W"].normals(st["normals"])
 
     def curvature():
-        state.update(_curvature(state["F"], state["normals"], state["corner_areas"]))
+        st.update(_curvature(st["topo"], st["normals"], st["corner_areas"], st["fit_ok"]))
 
     def smooth_curvature():
         if smoothing > 0:
-            state.update(_diffuse_curvature(state, vertices))
+            # smoothed normals give new frames: the pair rotations are taken in the frames of the tensor
+            st["LMN"] = st["W"].tensor(st["LMN"], st["normals"], st["frame0"][0])
+        k1, k2, c, s = _diagonalize(*st["LMN"])
+        e1, e2 = st["frame0"]
+        st.update(k1=k1, k2=k2, phi=(c, s), e1=c * e1 + s * e2, e2=c * e2 - s * e1)
 
     def dcurv():
-        state["dcurv"] = _dcurv(state["F"], state)
+        st["dcurv"] = _dcurv(st["topo"], st)
 
-    steps = [prepare, normals, smooth_normals, curvature, smooth_curvature, dcurv]
-    for step in progress(steps, desc="surface fields", total=len(steps), show=show and len(faces) > 200_000):
+    steps = [prepare, normals_and_areas, smooth_normals, curvature, smooth_curvature, dcurv]
+    for step in progress(steps, desc="surface fields", total=len(steps), show=show):
         step()
-    nrm = state["normals"]
-    e1, e2 = state["e1"], state["e2"]
-    return dict(normals=np.ascontiguousarray(nrm.T), k1=state["k1"], k2=state["k2"],
-                e1=np.ascontiguousarray(e1.T), e2=np.ascontiguousarray(e2.T),
-                dcurv=np.ascontiguousarray(state["dcurv"].T), point_areas=state["point_areas"],
+    return dict(normals=np.ascontiguousarray(st["normals"].T), k1=st["k1"], k2=st["k2"],
+                e1=np.ascontiguousarray(st["e1"].T), e2=np.ascontiguousarray(st["e2"].T),
+                dcurv=np.ascontiguousarray(st["dcurv"].T), point_areas=st["point_areas"],
                 feature_size=feature_size(vertices, faces))
 
 
-def _max_normals(F: _Faces) -> np.ndarray:
-    """(3, n) unit normals, Σ (A×B)/(|A|²|B|²) over the corners (Max 1999; exact on a sphere).
-
-    A×B is the same face cross product at every corner; the two edges at corner j are E_{j+1} and E_{j+2}.
-    Faces with a (near) zero-length edge are skipped: their 1/|A|²|B|² weight would swamp the sum.
-    """
-    mean_l2 = float(np.mean(F.l2[0])) if F.m else 1.0
-    tiny = 1e-18 * mean_l2
-    weights = []
+def _max_weights(g: _Block, tiny: float) -> list:
+    """Max's 1/(|A|²|B|²) per corner, the two edges at corner j being E_{j+1} and E_{j+2}; 0 for a corner
+    with a (near) zero-length edge, whose weight would swamp the sum."""
+    out = []
     for j in range(3):
-        a, b = F.l2[(j + 1) % 3], F.l2[(j + 2) % 3]
+        a, b = g.l2[(j + 1) % 3], g.l2[(j + 2) % 3]
         ok = (a > tiny) & (b > tiny)
-        weights.append(np.where(ok, 1.0 / np.where(ok, a * b, 1.0), 0.0))
-    # the weights span many decades on graded meshes; scale before summing so nothing overflows
-    sums = np.stack([F.G @ np.concatenate([w * F.cross[c] for w in weights]) for c in range(3)])
-    return _normalized(sums, fallback=None)
-
-
-def _corner_areas(F: _Faces) -> np.ndarray:
-    """(3, m) Voronoi corner areas, the cell clipped to the triangle at an obtuse corner (ALGORITHMS §1.2)."""
-    l2, area = F.l2, F.area
-    beta = [l2[j] * (l2[(j + 1) % 3] + l2[(j + 2) % 3] - l2[j]) for j in range(3)]
-    bsum = beta[0] + beta[1] + beta[2]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        acute = [0.5 * area * (beta[(j + 1) % 3] + beta[(j + 2) % 3]) / np.where(bsum > 0, bsum, 1.0)
-                 for j in range(3)]
-    out = np.stack(acute)
-    # obtuse (or right) corner m: the others get |p_k − p_m|² tan∠_k / 8 = −l² A/(4 <E_m, E_k'>)
-    for mo in range(3):
-        k1, k2 = (mo + 1) % 3, (mo + 2) % 3
-        sel = (beta[mo] <= 0) & (area > 0)
-        if not sel.any():
-            continue
-        Em = [c[sel] for c in F.E[mo]]
-        d_k2 = _dot(Em, [c[sel] for c in F.E[k2]])  # angle at corner k1 is between E_m and E_k2
-        d_k1 = _dot(Em, [c[sel] for c in F.E[k1]])
-        a = area[sel]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            a_k1 = np.where(d_k2 < 0, -0.25 * l2[k2][sel] * a / np.where(d_k2 < 0, d_k2, -1.0), 0.0)
-            a_k2 = np.where(d_k1 < 0, -0.25 * l2[k1][sel] * a / np.where(d_k1 < 0, d_k1, -1.0), 0.0)
-        a_k1 = np.minimum(a_k1, 0.5 * a)
-        a_k2 = np.minimum(a_k2, 0.5 * a)
-        out[k1, sel], out[k2, sel] = a_k1, a_k2
-        out[mo, sel] = a - a_k1 - a_k2
-    out[:, ~(area > 0)] = 0.0
+        out.append(np.where(ok, 1.0, 0.0) / np.where(ok, a * b, 1.0))
     return out
 
 
-def _frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """An orthonormal (e1, e2) with e1 × e2 = n from n alone (Duff et al., JCGT 6(1), 2017), so the frame,
-    unlike one built from "any incident edge", does not depend on the order of the faces."""
-    x, y, z = normals
-    s = np.where(z >= 0, 1.0, -1.0)
-    a = -1.0 / (s + z)
-    b = x * y * a
-    e1 = np.stack([1.0 + s * x * x * a, s * b, -s * x])
-    e2 = np.stack([b, s + y * y * a, -y])
-    return e1, e2
+def _block_corner_areas(g: _Block) -> list:
+    """Voronoi corner areas of a block, the cell clipped to the triangle at an obtuse corner (ALGORITHMS §1.2).
 
-
-def _rotation(F: _Faces, j: int, e1: np.ndarray, normals: np.ndarray):
-    """cos ψ, sin ψ of the 2×2 rotation P taking face axes (t, b) to the vertex axes of corner j rotated into
-    the face plane by the minimal rotation n_i → n_T (ALGORITHMS §1.3 step 3): ẽ1 = cos ψ·t + sin ψ·b.
-
-    Because e1 ⊥ n_i and t, b ⊥ n_T, <ẽ1, t> = <e1, t> − <e1, n_T><n_i, t>/(1 + d), d = <n_i, n_T>, so only
-    dot products are needed; the inverse rotation (face frame into the vertex plane) gives the same P.
-    Also returns <n_i, t> and <n_i, b>, which the normal-difference fit reuses.
+    Acute: A_j = ½A_T(β_{j+1} + β_{j+2})/Σβ. With corner m obtuse (β_m ≤ 0), corner k ≠ m gets
+    |p_k − p_m|²·tan∠_k/8 = |p_k − p_m|²·A_T/(4·dot_k), dot_k the product of the two edges at k, and m the rest.
     """
-    c = F.corner[j]
-    ni = np.take(normals, c, axis=1)
-    ei = np.take(e1, c, axis=1)
-    d = _dot(ni, F.nT)
-    nt, nb = _dot(ni, F.t), _dot(ni, F.b)
-    en = _dot(ei, F.nT)
-    opposite = d <= -1.0 + 1e-12
-    scale = en / np.where(opposite, 1.0, 1.0 + d)
-    cos = _dot(ei, F.t) - scale * nt
-    sin = _dot(ei, F.b) - scale * nb
+    l2, A = g.l2, g.area
+    beta = [l2[j] * (l2[(j + 1) % 3] + l2[(j + 2) % 3] - l2[j]) for j in range(3)]
+    bsum = beta[0] + beta[1] + beta[2]
+    half = 0.5 * A / np.where(bsum > 0, bsum, 1.0)
+    obtuse = [b <= 0 for b in beta]
+    out = []
+    for k in range(3):
+        k1, k2 = (k + 1) % 3, (k + 2) % 3
+        dot = -_dot(g.E[k1], g.E[k2])
+        q = np.where(dot > 0, 0.25 * A, 0.0) / np.where(dot > 0, dot, 1.0)
+        ak = np.where(obtuse[k1], l2[k2] * q, np.where(obtuse[k2], l2[k1] * q, half * (beta[k1] + beta[k2])))
+        out.append(np.clip(ak, 0.0, A))
+    for k in range(3):
+        rest = A - out[(k + 1) % 3] - out[(k + 2) % 3]
+        out[k] = np.where(obtuse[k], np.maximum(rest, 0.0), out[k])
+    return out
+
+
+def _normals_and_areas(topo: _Topology) -> dict:
+    m = topo.m
+    nbuf = np.empty((3, 3 * m))
+    abuf = np.empty(3 * m)
+    fit_ok = np.empty(m, bool)
+    tiny = 1e-18 * topo.mean_l2
+    for s, g in topo.blocks():
+        w = _max_weights(g, tiny)
+        ca = _block_corner_areas(g)
+        for j in range(3):
+            cols = topo.cols(j, s)
+            nbuf[:, cols] = w[j] * g.cross
+            abuf[cols] = ca[j]
+        fit_ok[s] = g.fit_ok
+    normals = _normalized(topo.scatter(nbuf), fallback=None)
+    return dict(normals=normals, corner_areas=abuf, fit_ok=fit_ok, point_areas=topo.scatter(abuf))
+
+
+def _rotation(g: _Block, ni, ei):
+    """cos ψ, sin ψ of the rotation taking the face axes (t, b) to a vertex's (e1, e2) carried into the face
+    plane by the minimal rotation n_i → n_T (ALGORITHMS §1.3 step 3): ẽ1 = cos ψ·t + sin ψ·b, ẽ2 = n_T × ẽ1.
+
+    Because e1 ⊥ n_i and t, b ⊥ n_T, <ẽ1, t> = <e1, t> − <e1, n_T><n_i, t>/(1 + d) with d = <n_i, n_T>, so
+    only dot products are needed, and the inverse rotation (face axes into the vertex plane) gives the same
+    matrix. Also returns <n_i, t>, <n_i, b>, the normal in the face frame, which the fit needs.
+    """
+    d = _dot(ni, g.nT)
+    nt, nb = _dot(ni, g.t), _dot(ni, g.b)
+    et, eb = _dot(ei, g.t), _dot(ei, g.b)
     # a vertex normal opposite the face normal: trimesh2 negates both axes instead of rotating
-    cos = np.where(opposite, -_dot(ei, F.t), cos)
-    sin = np.where(opposite, -_dot(ei, F.b), sin)
-    r = np.hypot(cos, sin)  # 1 up to rounding; renormalised so repeated use stays orthogonal
+    opposite = d <= -1.0 + 1e-12
+    scale = _dot(ei, g.nT) / np.where(opposite, 1.0, 1.0 + d)
+    cos = np.where(opposite, -et, et - scale * nt)
+    sin = np.where(opposite, -eb, eb - scale * nb)
+    r = np.hypot(cos, sin)  # 1 up to rounding
     ok = r > 0
-    return np.where(ok, cos / np.where(ok, r, 1.0), 1.0), np.where(ok, sin / np.where(ok, r, 1.0), 0.0), nt, nb
+    r = np.where(ok, r, 1.0)
+    return np.where(ok, cos / r, 1.0), sin / r, nt, nb
 
 
-def _weights(F: _Faces, corner_areas: np.ndarray) -> list[np.ndarray]:
-    """A_{T,i}/a_i over the faces whose fit is valid, so each vertex's weights sum to one."""
-    ca = np.where(F.fit_ok, corner_areas, 0.0)
-    a = F.scatter(list(ca))
-    inv = np.where(a > 0, 1.0 / np.where(a > 0, a, 1.0), 0.0)
-    return [ca[j] * np.take(inv, F.corner[j]) for j in range(3)]
-
-
-def _curvature(F: _Faces, normals: np.ndarray, corner_areas: np.ndarray) -> dict:
-    """Principal curvatures and directions (Rusinkiewicz 2004 §3)."""
+def _curvature(topo: _Topology, normals, corner_areas, fit_ok) -> dict:
+    """The shape operator per vertex in its initial frame (Rusinkiewicz 2004 §3)."""
+    m = topo.m
     e1, e2 = _frames(normals)
-    rot = [_rotation(F, j, e1, normals) for j in range(3)]
-    # normal differences in the face frame: ΔN_j = n_{j+2} − n_{j+1}
-    du = [rot[(j + 2) % 3][2] - rot[(j + 1) % 3][2] for j in range(3)]
-    dv = [rot[(j + 2) % 3][3] - rot[(j + 1) % 3][3] for j in range(3)]
-    u, v = F.u, F.v
-    r0 = sum(u[j] * du[j] for j in range(3))
-    r1 = sum(v[j] * du[j] + u[j] * dv[j] for j in range(3))
-    r2 = sum(v[j] * dv[j] for j in range(3))
-    ok = F.fit_ok
-    L, M, N = _tridiagonal([F.suu, F.suu + F.svv, F.svv], [F.suv, F.suv], [r0, r1, r2], ok)
-    w = _weights(F, corner_areas)
-    parts = [[], [], []]
-    for j in range(3):
-        c, s = rot[j][0], rot[j][1]
-        # S_i = P S_T Pᵀ with P = [[c, s], [−s, c]]
-        cc, ss, cs = c * c, s * s, c * s
-        parts[0].append(w[j] * (L * cc + 2 * M * cs + N * ss))
-        parts[1].append(w[j] * ((N - L) * cs + M * (cc - ss)))
-        parts[2].append(w[j] * (L * ss - 2 * M * cs + N * cc))
-    T = [F.scatter(p) for p in parts]
-    k1, k2, cphi, sphi = _diagonalize(*T)
-    return dict(L=T[0], M=T[1], N=T[2], k1=k1, k2=k2, frame0=(e1, e2), phi=(cphi, sphi),
-                e1=cphi * e1 + sphi * e2, e2=cphi * e2 - sphi * e1, rot=rot, w=w)
+    # corner weights A_{T,i}/a_i over the faces whose fit is valid, so each vertex's weights sum to one
+    ca = corner_areas * np.tile(fit_ok, 3)
+    a = topo.scatter(ca)
+    inv_a = np.where(a > 0, 1.0, 0.0) / np.where(a > 0, a, 1.0)
+    w = ca * np.take(inv_a, np.concatenate(topo.corner))
+    rot = np.empty((2, 3 * m))
+    tbuf = np.empty((3, 3 * m))
+    for s, g in topo.blocks():
+        r = []
+        for j in range(3):
+            c = g.corner[j]
+            r.append(_rotation(g, np.take(normals, c, axis=1), np.take(e1, c, axis=1)))
+        # S_T (u_j, v_j) ≈ (du_j, dv_j), ΔN_j = n_{j+2} − n_{j+1} in the face frame
+        u, v = g.u, g.v
+        du = [r[(j + 2) % 3][2] - r[(j + 1) % 3][2] for j in range(3)]
+        dv = [r[(j + 2) % 3][3] - r[(j + 1) % 3][3] for j in range(3)]
+        rhs = [u[0] * du[0] + u[1] * du[1] + u[2] * du[2],
+               v[0] * du[0] + v[1] * du[1] + v[2] * du[2] + u[0] * dv[0] + u[1] * dv[1] + u[2] * dv[2],
+               v[0] * dv[0] + v[1] * dv[1] + v[2] * dv[2]]
+        L, M, N = _tridiagonal([g.suu, g.suu + g.svv, g.svv], [g.suv, g.suv], rhs, g.fit_ok)
+        for j in range(3):
+            cols = topo.cols(j, s)
+            c, sn = r[j][0], r[j][1]
+            rot[0, cols], rot[1, cols] = c, sn
+            # S_i = P S_T Pᵀ, P = [[c, s], [−s, c]]
+            cc, ss, cs = c * c, sn * sn, c * sn
+            wj = w[cols]
+            tbuf[0, cols] = wj * (L * cc + 2 * M * cs + N * ss)
+            tbuf[1, cols] = wj * ((N - L) * cs + M * (cc - ss))
+            tbuf[2, cols] = wj * (L * ss - 2 * M * cs + N * cc)
+    return dict(LMN=topo.scatter(tbuf), frame0=(e1, e2), rot=rot, w=w)
 
 
 def _diagonalize(L, M, N):
@@ -358,74 +367,73 @@ def _diagonalize(L, M, N):
     half = 0.5 * (L - N)
     rad = np.hypot(half, M)
     big, small = mean + rad, mean - rad
-    phi = 0.5 * np.arctan2(M, half)  # the eigenvector of `big`
+    phi = 0.5 * np.arctan2(M, half)  # the direction of `big`
     c, s = np.cos(phi), np.sin(phi)
     swap = np.abs(small) > np.abs(big)
-    k1 = np.where(swap, small, big)
-    k2 = np.where(swap, big, small)
-    return k1, k2, np.where(swap, -s, c), np.where(swap, c, s)
+    return np.where(swap, small, big), np.where(swap, big, small), np.where(swap, -s, c), np.where(swap, c, s)
 
 
-def _dcurv(F: _Faces, st: dict) -> np.ndarray:
+def _dcurv(topo: _Topology, st: dict) -> np.ndarray:
     """(4, n) curvature derivative (C111, C112, C122, C222) in the principal frame (Rusinkiewicz 2004 §4)."""
     k1, k2 = st["k1"], st["k2"]
     cphi, sphi = st["phi"]
-    Lf, Mf, Nf, P = [], [], [], []
-    for j in range(3):
-        cidx = F.corner[j]
-        c0, s0 = st["rot"][j][0], st["rot"][j][1]
-        cp, sp_ = np.take(cphi, cidx), np.take(sphi, cidx)
-        # principal axes of the vertex in the face frame: compose the frame rotation φ with ψ
-        c = cp * c0 - sp_ * s0
-        s = cp * s0 + sp_ * c0
-        P.append((c, s))
-        a, b = np.take(k1, cidx), np.take(k2, cidx)
-        # Pᵀ diag(k1, k2) P
-        Lf.append(c * c * a + s * s * b)
-        Mf.append(c * s * (a - b))
-        Nf.append(s * s * a + c * c * b)
-    u, v = F.u, F.v
-    dL = [Lf[(j + 2) % 3] - Lf[(j + 1) % 3] for j in range(3)]
-    dM = [Mf[(j + 2) % 3] - Mf[(j + 1) % 3] for j in range(3)]
-    dN = [Nf[(j + 2) % 3] - Nf[(j + 1) % 3] for j in range(3)]
-    r = [sum(u[j] * dL[j] for j in range(3)),
-         sum(v[j] * dL[j] + 2 * u[j] * dM[j] for j in range(3)),
-         sum(2 * v[j] * dM[j] + u[j] * dN[j] for j in range(3)),
-         sum(v[j] * dN[j] for j in range(3))]
-    suu, suv, svv = F.suu, F.suv, F.svv
-    a, b, cc, d = _tridiagonal([suu, 2 * suu + svv, suu + 2 * svv, svv], [suv, 2 * suv, suv], r, F.fit_ok)
-    w = st["w"]
-    parts = [[], [], [], []]
-    for j in range(3):
-        x1, x2 = P[j]          # X = ẽ1 in (t, b)
-        y1, y2 = -x2, x1       # Y = ẽ2 = n_T × ẽ1
-        x11, x12, x22 = x1 * x1, x1 * x2, x2 * x2
-        parts[0].append(w[j] * (a * x1 * x11 + 3 * b * x11 * x2 + 3 * cc * x1 * x22 + d * x2 * x22))
-        parts[1].append(w[j] * (a * x11 * y1 + b * (x11 * y2 + 2 * x12 * y1)
-                                + cc * (2 * x12 * y2 + x22 * y1) + d * x22 * y2))
-        parts[2].append(w[j] * (a * x1 * y1 * y1 + b * (2 * x1 * y1 * y2 + x2 * y1 * y1)
-                                + cc * (x1 * y2 * y2 + 2 * x2 * y1 * y2) + d * x2 * y2 * y2))
-        parts[3].append(w[j] * (a * y1**3 + 3 * b * y1 * y1 * y2 + 3 * cc * y1 * y2 * y2 + d * y2**3))
-    return np.stack([F.scatter(p) for p in parts])
+    rot, w = st["rot"], st["w"]
+    cbuf = np.empty((4, 3 * topo.m))
+    for s, g in topo.blocks():
+        P, Lf, Mf, Nf = [], [], [], []
+        for j in range(3):
+            idx, cols = g.corner[j], topo.cols(j, s)
+            cp, sp_ = np.take(cphi, idx), np.take(sphi, idx)
+            c0, s0 = rot[0, cols], rot[1, cols]
+            # the principal axes in the face frame: the frame rotation φ composed with ψ
+            c = cp * c0 - sp_ * s0
+            sn = cp * s0 + sp_ * c0
+            P.append((c, sn))
+            a, b = np.take(k1, idx), np.take(k2, idx)
+            # Pᵀ diag(k1, k2) P, the corner's curvature in the face frame
+            cc, ss = c * c, sn * sn
+            Lf.append(cc * a + ss * b)
+            Mf.append(c * sn * (a - b))
+            Nf.append(ss * a + cc * b)
+        u, v = g.u, g.v
+        dL = [Lf[(j + 2) % 3] - Lf[(j + 1) % 3] for j in range(3)]
+        dM = [Mf[(j + 2) % 3] - Mf[(j + 1) % 3] for j in range(3)]
+        dN = [Nf[(j + 2) % 3] - Nf[(j + 1) % 3] for j in range(3)]
+        rhs = [u[0] * dL[0] + u[1] * dL[1] + u[2] * dL[2],
+               v[0] * dL[0] + v[1] * dL[1] + v[2] * dL[2] + 2 * (u[0] * dM[0] + u[1] * dM[1] + u[2] * dM[2]),
+               2 * (v[0] * dM[0] + v[1] * dM[1] + v[2] * dM[2]) + u[0] * dN[0] + u[1] * dN[1] + u[2] * dN[2],
+               v[0] * dN[0] + v[1] * dN[1] + v[2] * dN[2]]
+        suu, suv, svv = g.suu, g.suv, g.svv
+        a, b, c3, d = _tridiagonal([suu, 2 * suu + svv, suu + 2 * svv, svv], [suv, 2 * suv, suv], rhs, g.fit_ok)
+        for j in range(3):
+            cols = topo.cols(j, s)
+            x1, x2 = P[j]          # X = ẽ1 in (t, b); Y = ẽ2 = n_T × ẽ1 = (−x2, x1)
+            wj = w[cols]
+            x11, x12, x22 = x1 * x1, x1 * x2, x2 * x2
+            # C(X,X,X), C(X,X,Y), C(X,Y,Y), C(Y,Y,Y) of the symmetric trilinear form with Y = (−x2, x1)
+            cbuf[0, cols] = wj * (x1 * (a * x11 + 3 * c3 * x22) + x2 * (3 * b * x11 + d * x22))
+            cbuf[1, cols] = wj * (x11 * (b * x1 - a * x2) + x22 * (d * x1 - c3 * x2)
+                                  + 2 * x12 * (c3 * x1 - b * x2))
+            cbuf[2, cols] = wj * (x22 * (a * x1 + b * x2) + x11 * (c3 * x1 + d * x2)
+                                  - 2 * x12 * (b * x1 + c3 * x2))
+            cbuf[3, cols] = wj * (x1 * (d * x11 + 3 * b * x22) - x2 * (3 * c3 * x11 + a * x22))
+    return topo.scatter(cbuf)
 
 
 def _tridiagonal(diag, off, rhs, ok):
-    """Solve the symmetric positive definite tridiagonal normal equations of every face at once (LDLᵀ
-    without pivoting, stable for SPD); faces not `ok` get zeros."""
+    """Solve every face's symmetric positive definite tridiagonal normal equations at once (LDLᵀ without
+    pivoting, stable for SPD matrices); faces not `ok` get zeros."""
     dg = [np.where(ok, x, 1.0) for x in diag]
-    of = [np.where(ok, x, 0.0) for x in off]
-    rs = [np.where(ok, x, 0.0) for x in rhs]
     k = len(dg)
     cp, rp = [None] * k, [None] * k
-    piv = dg[0]
-    cp[0] = of[0] / piv if k > 1 else None
-    rp[0] = rs[0] / piv
+    cp[0] = off[0] / dg[0]
+    rp[0] = rhs[0] / dg[0]
     for i in range(1, k):
-        piv = dg[i] - of[i - 1] * cp[i - 1]
-        piv = np.where(piv > 0, piv, 1.0)  # only rounding on an almost singular face can get here
+        piv = dg[i] - off[i - 1] * cp[i - 1]
+        piv = np.where(piv > 0, piv, 1.0)  # reached only by rounding on an almost singular face
         if i < k - 1:
-            cp[i] = of[i] / piv
-        rp[i] = (rs[i] - of[i - 1] * rp[i - 1]) / piv
+            cp[i] = off[i] / piv
+        rp[i] = (rhs[i] - off[i - 1] * rp[i - 1]) / piv
     x = [None] * k
     x[-1] = rp[-1]
     for i in range(k - 2, -1, -1):
@@ -433,26 +441,99 @@ def _tridiagonal(diag, off, rhs, ok):
     return [np.where(ok, xi, 0.0) for xi in x]
 
 
+def _frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """An orthonormal (e1, e2) with e1 × e2 = n from n alone (Duff et al., JCGT 6(1), 2017): unlike a frame
+    from "any incident edge", it does not depend on the order of the faces."""
+    x, y, z = normals
+    s = np.where(z >= 0, 1.0, -1.0)
+    a = -1.0 / (s + z)
+    b = x * y * a
+    return np.stack([1.0 + s * x * x * a, s * b, -s * x]), np.stack([b, s + y * y * a, -y])
+
+
 # -- smoothing ------------------------------------------------------------------------------------------------
-def _diffusion(vertices, faces, F: _Faces, normals, point_areas, sigma_edges: float):
-    raise NotImplementedError
+class _Diffusion:
+    """rtsc-style diffusion (trimesh2's diffuse_normals / diffuse_curv) as repeated sparse 1-ring averages.
 
+    One step replaces a value by the mean over the vertex and its 1-ring, weighted by the neighbour's point
+    area, a Gaussian of the distance with the mean edge length h as width, and max(0, <n_i, n_j>) so that
+    opposite sheets and sharp creases do not mix (rtsc's weights). T such steps, each blended with the
+    identity by λ, are a Gaussian of variance T·λ·v₁ (v₁ the per-axis variance of one step) over the
+    connected surface: T and λ are chosen to give σ = `sigma_edges`·h. Repeating a 1-ring step keeps the
+    cost at ~7n per step whatever σ, and, unlike a Euclidean ball, never reaches across a sulcus.
+    """
 
-def _diffuse_curvature(st: dict, vertices) -> dict:
-    raise NotImplementedError
+    def __init__(self, topo: _Topology, normals: np.ndarray, point_areas: np.ndarray, sigma_edges: float):
+        n, m = topo.n, topo.m
+        inc = sp.csr_matrix((np.ones(3 * m), (np.concatenate(topo.corner), np.tile(np.arange(m), 3))),
+                            shape=(n, m))
+        ring = (inc @ inc.T).tocsr()  # closed 1-rings: every vertex and its edge neighbours
+        ring.sort_indices()
+        self.rows = np.repeat(np.arange(n), np.diff(ring.indptr))
+        self.cols = ring.indices.astype(np.intp)
+        vt = topo.vt
+        diff = np.take(vt, self.cols, axis=1) - np.take(vt, self.rows, axis=1)
+        d2 = _dot(diff, diff)
+        off = self.rows != self.cols
+        h2 = float(np.mean(np.sqrt(d2[off]))) ** 2 if off.any() else 1.0
+        nd = _dot(np.take(normals, self.rows, axis=1), np.take(normals, self.cols, axis=1))
+        w = np.take(point_areas, self.cols) * np.exp(-0.5 * d2 / h2) * np.maximum(nd, 0.0)
+        total = np.bincount(self.rows, w, minlength=n)
+        lonely = total <= 0  # no area around it: the vertex keeps its value
+        w = np.where(lonely[self.rows], (self.rows == self.cols).astype(float), w)
+        w /= np.where(lonely, 1.0, total)[self.rows]
+        var1 = float(np.mean(np.bincount(self.rows, w * d2, minlength=n)[~lonely])) / 2 if (~lonely).any() else 0
+        sigma2 = (sigma_edges**2) * h2
+        self.steps = max(1, int(np.ceil(sigma2 / var1))) if var1 > 0 else 0
+        lam = sigma2 / (self.steps * var1) if self.steps else 0.0
+        self.w = lam * w + (1.0 - lam) * (self.rows == self.cols)
+        self.W = sp.csr_matrix((self.w, self.cols, ring.indptr), shape=(n, n))
+
+    def normals(self, normals: np.ndarray) -> np.ndarray:
+        """(3, n) normals averaged and renormalised at every step."""
+        x = normals.T
+        for _ in range(self.steps):
+            x = _normalized((self.W @ x).T, fallback=x.T).T
+        return np.ascontiguousarray(x.T)
+
+    def tensor(self, LMN, normals: np.ndarray, e1: np.ndarray):
+        """The curvature tensor (L, M, N), given in the frames (e1, n × e1), diffused.
+
+        A neighbour's tensor enters in the vertex's frame after the minimal rotation n_j → n_i, as in
+        trimesh2's diffuse_curv. Writing it as trace (L + N)/2 plus the spin-2 part z = (L − N)/2 + iM,
+        rotating the frame by ψ multiplies z by e^{2iψ}: the whole transfer is one complex sparse matrix.
+        """
+        r, c = self.rows, self.cols
+        e2 = _cross(normals, e1)
+        nr, nc = np.take(normals, r, axis=1), np.take(normals, c, axis=1)
+        er, ec = np.take(e1, r, axis=1), np.take(e1, c, axis=1)
+        fr = np.take(e2, r, axis=1)
+        d = _dot(nr, nc)
+        scale = _dot(ec, nr) / np.where(d > -1 + 1e-12, 1.0 + d, 1.0)
+        cos = _dot(ec, er) - scale * _dot(nc, er)
+        sin = _dot(ec, fr) - scale * _dot(nc, fr)
+        rho = cos * cos + sin * sin
+        spin2 = ((cos * cos - sin * sin) + 2j * cos * sin) / np.where(rho > 0, rho, 1.0)
+        Wc = sp.csr_matrix((self.w * spin2, self.W.indices, self.W.indptr), shape=self.W.shape)
+        L, M, N = LMN
+        tr, z = 0.5 * (L + N), 0.5 * (L - N) + 1j * M
+        for _ in range(self.steps):
+            tr, z = self.W @ tr, Wc @ z
+        return tr + z.real, z.imag, tr - z.real
 
 
 # -- public helpers -------------------------------------------------------------------------------------------
 def vertex_normals(vertices, faces) -> np.ndarray:
     """(n, 3) unit vertex normals with Max's weights; vertices without a usable face get (0, 0, 1)."""
     v, f = _checked(vertices, faces)
-    return np.ascontiguousarray(_max_normals(_Faces(v, f)).T)
+    return np.ascontiguousarray(_normals_and_areas(_Topology(v, f))["normals"].T)
 
 
 def corner_areas(vertices, faces) -> np.ndarray:
     """(m, 3) Voronoi corner areas, clipped to the triangle at obtuse corners; rows sum to the face area."""
     v, f = _checked(vertices, faces)
-    return np.ascontiguousarray(_corner_areas(_Faces(v, f)).T)
+    topo = _Topology(v, f)
+    return np.ascontiguousarray(_normals_and_areas(topo)["corner_areas"].reshape(3, topo.m).T)
 
 
 def feature_size(vertices, faces=None) -> float:

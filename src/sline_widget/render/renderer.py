@@ -1,23 +1,98 @@
-"""Frames of a scene: per-structure GPU buffers uploaded once, drawn into a multisampled framebuffer.
+"""Frames of a scene: the Sline passes of every structure, from its own Γ (DESIGN.md, Rendering).
 
-Γ = 5 for now: every structure is Phong shaded; the line and hatching passes of the later stages
-(DESIGN.md, Rendering) plug in here. Output is RGBA with row 0 at the top. Sizes beyond the GL limit are
-rendered in tiles, each with the matching off-centre slice of the frustum, so any size comes out seamless.
+Per frame, into one multisampled framebuffer:
+
+1. opaque fills — structures at Γ = 5 with opacity 1 (plain Phong), front to back;
+2. lines — per structure that draws any: its own depth and footprint into a texture, then its contour,
+   silhouette and suggestive-contour quads, hidden by its own surface and by what is already filled;
+3. translucent fills — Phong with the per-fragment opacity O_pm (Eqs. 11–12), back to front, each after a
+   depth pre-pass so a shell shows its nearest layer once.
+
+A structure below the shading stages fills nothing, so what lies inside or behind it stays visible (focus and
+context). Per-mesh GPU buffers are uploaded once; the curvature fields only when a pass needs them. Output is
+RGBA with row 0 at the top; sizes beyond the GL limit are rendered in tiles, each with the matching off-centre
+slice of the frustum, so any size comes out seamless.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import OrderedDict
 
 import numpy as np
 
 from ..scene import Scene, bounding_sphere
+from ..stages import LINE_WIDTH, stages
 from .context import get_context, gl_info
 from .programs import program
 
 MAX_SIZE = 32768
+LAYERS = ("silhouette", "contours", "suggestive", "shading")
+_LAYER_CODE = {"silhouette": 1, "contours": 2, "suggestive": 3}
 _GPU_CACHE_BYTES = 1 << 30
+
+
+class _MeshBuffers:
+    """A mesh on the GPU: positions and normals always, the curvature fields when first needed."""
+
+    def __init__(self, ctx, mesh):
+        from ..geometry import feature_size, vertex_normals
+
+        self.ctx, self.mesh = ctx, mesh
+        normals = vertex_normals(mesh.vertices, mesh.faces)
+        self.basic = ctx.buffer(np.hstack([mesh.vertices, normals]).astype("f4").tobytes())
+        self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
+        self.fields = None
+        self.closed = mesh.is_closed
+        self.feature_size = feature_size(mesh.vertices)
+        self._vaos: dict = {}
+
+    @property
+    def nbytes(self) -> int:
+        return self.basic.size + self.index.size + (self.fields.size if self.fields else 0)
+
+    def vao(self, prog, curvature: bool):
+        key = (prog.glo, curvature)
+        if key not in self._vaos:
+            content = [(self.basic, "3f 3f", "in_position", "in_normal")]
+            if curvature:
+                if self.fields is None:
+                    from ..geometry import SurfaceFields
+
+                    f = SurfaceFields.compute(self.mesh.vertices, self.mesh.faces)
+                    data = np.hstack([f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
+                    self.fields = self.ctx.buffer(data.tobytes())
+                content.append((self.fields, "2f 3f 4f", "in_curvature", "in_e1", "in_dcurv"))
+            # skip_errors: a variant may not use every attribute (the own-depth pass needs no normal)
+            self._vaos[key] = self.ctx.vertex_array(prog, content, self.index, skip_errors=True)
+        return self._vaos[key]
+
+    def release(self):
+        for vao in self._vaos.values():
+            vao.release()
+        for b in (self.basic, self.index, self.fields):
+            if b is not None:
+                b.release()
+
+
+class _Target:
+    """The multisampled frame, its resolve target, and the own-depth texture of the line passes."""
+
+    def __init__(self, ctx, width: int, height: int, samples: int):
+        size = (width, height)
+        self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples),
+                                    ctx.depth_renderbuffer(size, samples=samples))
+        self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
+        self.own_depth = ctx.texture(size, 1, dtype="f4", samples=samples)
+        self.own = ctx.framebuffer(self.own_depth, ctx.depth_renderbuffer(size, samples=samples))
+
+    def release(self):
+        for fbo in {self.draw, self.resolve, self.own}:
+            for a in (*fbo.color_attachments, fbo.depth_attachment):
+                if a is not None:
+                    a.release()
+            fbo.release()
 
 
 class Renderer:
@@ -27,121 +102,176 @@ class Renderer:
         self.ctx = ctx or get_context()
         info = gl_info()
         self.tile = int(min(tile, info["max_renderbuffer_size"], *info["max_viewport_dims"]))
-        self.max_samples = int(info["max_samples"])
-        self.phong = program(self.ctx, "phong")
-        self._buffers: OrderedDict[str, tuple] = OrderedDict()
-        self._buffer_bytes = 0
-        self._targets: OrderedDict[tuple, tuple] = OrderedDict()
+        self.max_samples = max(1, int(info["max_samples"]))
+        self.fill_plain = program(self.ctx, "surface")
+        self.fill_curved = program(self.ctx, "surface", (("CURVATURE", "1"),))
+        self.own_depth = program(self.ctx, "surface", (("OWN_DEPTH", "1"),))
+        self.lines = program(self.ctx, "lines")
+        self._buffers: OrderedDict[str, _MeshBuffers] = OrderedDict()
+        self._targets: OrderedDict[tuple, _Target] = OrderedDict()
         self._lock = threading.Lock()
 
     # -- GPU resources -------------------------------------------------------------------------------
-    def _mesh_buffers(self, mesh):
+    def _mesh(self, mesh) -> _MeshBuffers:
         key = mesh.digest
         if key in self._buffers:
             self._buffers.move_to_end(key)
             return self._buffers[key]
-        data = np.hstack([mesh.vertices, mesh.vertex_normals]).astype("f4")
-        vbo = self.ctx.buffer(data.tobytes())
-        ibo = self.ctx.buffer(mesh.faces.astype("i4").tobytes())
-        vao = self.ctx.vertex_array(self.phong, [(vbo, "3f 3f", "in_position", "in_normal")], ibo)
-        entry = (vao, vbo, ibo, mesh.is_closed)
+        entry = _MeshBuffers(self.ctx, mesh)
         self._buffers[key] = entry
-        self._buffer_bytes += vbo.size + ibo.size
-        while self._buffer_bytes > _GPU_CACHE_BYTES and len(self._buffers) > 1:
-            _, (old_vao, old_vbo, old_ibo, _) = self._buffers.popitem(last=False)
-            self._buffer_bytes -= old_vbo.size + old_ibo.size
-            for obj in (old_vao, old_vbo, old_ibo):
-                obj.release()
+        while sum(b.nbytes for b in self._buffers.values()) > _GPU_CACHE_BYTES and len(self._buffers) > 1:
+            self._buffers.popitem(last=False)[1].release()
         return entry
 
-    def _target(self, width: int, height: int, samples: int):
+    def _target(self, width: int, height: int, samples: int) -> _Target:
         key = (width, height, samples)
         if key in self._targets:
             self._targets.move_to_end(key)
             return self._targets[key]
-        ctx = self.ctx
-        draw = ctx.framebuffer(ctx.renderbuffer((width, height), 4, samples=samples),
-                               ctx.depth_renderbuffer((width, height), samples=samples))
-        resolve = (ctx.framebuffer(ctx.renderbuffer((width, height), 4)) if samples > 1 else draw)
-        self._targets[key] = (draw, resolve)
+        self._targets[key] = _Target(self.ctx, width, height, samples)
         while len(self._targets) > 2:  # release attachments of sizes no longer used (a resizing widget)
-            _, fbos = self._targets.popitem(last=False)
-            for fbo in set(fbos):
-                for a in (*fbo.color_attachments, fbo.depth_attachment):
-                    if a is not None:
-                        a.release()
-                fbo.release()
-        return draw, resolve
+            self._targets.popitem(last=False)[1].release()
+        return self._targets[key]
 
     # -- frames --------------------------------------------------------------------------------------
-    def frame(self, scene: Scene, width: int, height: int, transparent: bool = False,
-              samples: int = 4) -> np.ndarray:
-        """(height, width, 4) uint8 RGBA, row 0 at the top; alpha 0 where nothing is drawn if `transparent`."""
+    def frame(self, scene: Scene, width: int, height: int, transparent: bool = False, samples: int = 4,
+              layers: bool = False):
+        """(height, width, 4) uint8 RGBA, row 0 at the top; alpha 0 where nothing is drawn if `transparent`.
+
+        layers : also return {name: (height, width) uint8 coverage} for silhouette, contours, suggestive
+            and shading — what each stage alone puts on screen, with the same occlusion as the frame.
+        """
         width, height = _size(width, "width"), _size(height, "height")
         samples = max(1, min(int(samples), self.max_samples))
         with self._lock:
-            out = np.empty((height, width, 4), np.uint8)
-            tw, th = min(width, self.tile), min(height, self.tile)
-            for y in range(0, height, th):
-                for x in range(0, width, tw):
-                    w, h = min(tw, width - x), min(th, height - y)
-                    window = (-1 + 2 * x / width, -1 + 2 * (x + w) / width,
-                              1 - 2 * (y + h) / height, 1 - 2 * y / height)
-                    out[y:y + h, x:x + w] = self._draw(scene, width / height, w, h, window, transparent, samples)
+            image = self._tiled(scene, width, height, transparent, samples, None)
             if transparent:
-                _unpremultiply(out)
-            return out
+                _unpremultiply(image)
+            if not layers:
+                return image
+            return image, {name: self._tiled(scene, width, height, True, samples, name)[..., 3].copy()
+                           for name in LAYERS}
 
-    def _draw(self, scene, aspect, w, h, window, transparent, samples):
-        ctx, camera, prog = self.ctx, scene.camera, self.phong
-        draw, resolve = self._target(w, h, samples)
-        draw.use()
-        bg = scene.background
-        draw.clear(*((0.0, 0.0, 0.0, 0.0) if transparent else (*bg, 1.0)), depth=1.0)
+    def _tiled(self, scene, width, height, transparent, samples, layer):
+        out = np.empty((height, width, 4), np.uint8)
+        tw, th = min(width, self.tile), min(height, self.tile)
+        for y in range(0, height, th):
+            for x in range(0, width, tw):
+                w, h = min(tw, width - x), min(th, height - y)
+                window = (-1 + 2 * x / width, -1 + 2 * (x + w) / width,
+                          1 - 2 * (y + h) / height, 1 - 2 * y / height)
+                out[y:y + h, x:x + w] = self._draw(scene, width / height, w, h, window, transparent, samples, layer)
+        return out
 
-        visible = [s for s in scene if s.visible and s.opacity > 0]
+    def _draw(self, scene, aspect, w, h, window, transparent, samples, layer):
+        ctx, camera = self.ctx, scene.camera
+        target = self._target(w, h, samples)
+        target.draw.use()
+        clear = (0.0, 0.0, 0.0, 0.0) if transparent or layer else (*scene.background, 1.0)
+        target.draw.clear(*clear, depth=1.0)
+
         eye = camera.eye
         centre, radius = bounding_sphere(scene)
         d = float(np.linalg.norm(eye - centre))
         near = max(d - radius * 1.01, (d + radius) * 1e-4)
         far = d + radius * 1.01
         view = camera.view_matrix()
-        prog["view"].write(view.T.astype("f4").tobytes())
-        prog["projection"].write(camera.projection_matrix(aspect, near, far, window).T.astype("f4").tobytes())
-        prog["orthographic"].value = camera.orthographic
+        common = {
+            "view": view.T.astype("f4").tobytes(),
+            "projection": camera.projection_matrix(aspect, near, far, window).T.astype("f4").tobytes(),
+            "eye_model": tuple(eye), "toward_eye": tuple(camera.direction),
+            "orthographic": camera.orthographic, "orthographic_view": camera.orthographic,
+        }
         light = scene.light
-        prog["light"].value = (light.ambient, light.diffuse, light.specular, light.shininess)
+        common["light"] = (light.ambient, light.diffuse, light.specular, light.shininess)
 
-        def distance(s):
-            c, _ = bounding_sphere(s)
-            return float(np.linalg.norm(eye - c))
+        items = []
+        for s in scene:
+            if s.visible and s.opacity > 0:
+                c, _ = bounding_sphere(s)
+                items.append((s, stages(s.gamma), float(np.linalg.norm(eye - c))))
+        opaque = sorted((i for i in items if i[1].plain_phong and i[0].opacity >= 1), key=lambda i: i[2])
+        translucent = sorted((i for i in items if i[1].fills and not (i[1].plain_phong and i[0].opacity >= 1)),
+                             key=lambda i: -i[2])
+        lined = [i for i in items if i[1].silhouettes or i[1].contours or i[1].suggestive]
 
-        opaque = sorted((s for s in visible if s.opacity >= 1.0), key=distance)
-        translucent = sorted((s for s in visible if s.opacity < 1.0), key=distance, reverse=True)
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = "<="
         # premultiplied colour; alpha accumulates as coverage so a transparent background composites right
         ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
-        for s in opaque + translucent:
-            vao, _, _, closed = self._mesh_buffers(s.mesh)
-            if closed:
-                ctx.enable(ctx.CULL_FACE)
-            else:
-                ctx.disable(ctx.CULL_FACE)
-            prog["color"].value = s.color
-            if s.opacity < 1.0:
-                # depth pre-pass: a translucent shell shows its nearest layer once, not a muddle of all its
-                # layers. It draws with opacity 0 (adds nothing under premultiplied blending) rather than with
-                # a colour mask, so both passes run the same shader and give bit-identical depths.
-                prog["opacity"].value = 0.0
-                vao.render()
-            prog["opacity"].value = s.opacity
-            vao.render()
+        show_fill = layer in (None, "shading")
+        for s, st, _ in opaque:
+            self._fill(s, st, common, 1.0 if show_fill else 0.0)
+        if layer != "shading":
+            for s, st, _ in lined:
+                self._lines(s, st, common, target, _LAYER_CODE.get(layer, 0), 0.0 if layer else None)
+                target.draw.use()
+        for s, st, _ in translucent:
+            self._fill(s, st, common, 0.0, depth_only=True)
+            if show_fill:
+                self._fill(s, st, common, 1.0)
+
         ctx.disable(ctx.CULL_FACE)
-        if resolve is not draw:
-            ctx.copy_framebuffer(resolve, draw)
-        img = np.frombuffer(resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
+        if target.resolve is not target.draw:
+            ctx.copy_framebuffer(target.resolve, target.draw)
+        img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
         return img[::-1]
+
+    def _set(self, prog, values: dict):
+        for k, v in values.items():
+            if k in prog:
+                if isinstance(v, bytes):
+                    prog[k].write(v)
+                else:
+                    prog[k].value = v
+
+    def _cull(self, buffers):
+        if buffers.closed:
+            self.ctx.enable(self.ctx.CULL_FACE)
+        else:
+            self.ctx.disable(self.ctx.CULL_FACE)
+
+    def _fill(self, s, st, common, scale: float, depth_only: bool = False):
+        """Phong with O_pm; `scale` 0 draws depth only (opacity 0 adds nothing under premultiplied blending,
+        and the same shader gives bit-identical depths in both passes, where a colour mask would not)."""
+        buffers = self._mesh(s.mesh)
+        curved = not st.plain_phong
+        prog = self.fill_curved if curved else self.fill_plain
+        self._set(prog, common)
+        self._set(prog, {"color": s.color, "opacity": s.opacity * scale, "fade": st.fade, "T_P": st.T_P,
+                         "theta_c_p": st.theta_c_p, "feature_size": buffers.feature_size})
+        self._cull(buffers)
+        buffers.vao(prog, curved).render()
+
+    def _lines(self, s, st, common, target, layer_code: int, colour: float | None):
+        ctx = self.ctx
+        buffers = self._mesh(s.mesh)
+        F = buffers.feature_size
+        width_F = LINE_WIDTH * F
+        # the structure's own nearest surface: hides its back lines and tells the outline from the inside
+        target.own.use()
+        target.own.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        ctx.disable(ctx.BLEND)
+        self._set(self.own_depth, common)
+        self._cull(buffers)
+        buffers.vao(self.own_depth, False).render()
+        ctx.disable(ctx.CULL_FACE)
+        ctx.enable(ctx.BLEND)
+
+        target.draw.use()
+        target.own_depth.use(location=0)
+        prog = self.lines
+        self._set(prog, common)
+        T_contour = max(st.T_S, st.T_C)
+        self._set(prog, {
+            "own_depth": 0, "width_F": width_F, "T_contour": T_contour, "T_S": st.T_S, "T_C": st.T_C,
+            "T_SC": st.T_SC if st.suggestive else 0.0, "t_d_F2": st.t_d / F ** 2,
+            "cos_theta_c": math.cos(st.theta_c_sc), "depth_bias": 0.5 * width_F,
+            "depth_tolerance": 1e-4 * F, "layer": layer_code,
+            "line_color": s.line_color if colour is None else (1.0, 1.0, 1.0),
+            "opacity": s.opacity if colour is None else 1.0,
+        })
+        buffers.vao(prog, True).render()
 
 
 def _size(value, what: str) -> int:
@@ -174,11 +304,13 @@ def _forget_renderer() -> None:
     _renderer = None
 
 
-def render(scene: Scene, width: int = 800, height: int = 600, transparent: bool = False) -> np.ndarray:
+def render(scene: Scene, width: int = 800, height: int = 600, transparent: bool = False, layers: bool = False):
     """Render `scene` to an (height, width, 4) uint8 RGBA array, row 0 at the top.
 
     transparent : leave the background at alpha 0 (straight, not premultiplied, colours).
+    layers : also return a dict of per-stage (height, width) uint8 coverage images
+        (silhouette, contours, suggestive, shading), as ``(image, layers)``.
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"render needs a sline_widget.Scene, got {type(scene).__name__}")
-    return get_renderer().frame(scene, width, height, transparent)
+    return get_renderer().frame(scene, width, height, transparent, layers=layers)

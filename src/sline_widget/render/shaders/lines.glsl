@@ -1,0 +1,142 @@
+// Object-space contours, silhouettes and suggestive contours (paper §3.2–3.3, Eqs. 1, 8, 9; ALGORITHMS §2,
+// §4, §5). The geometry shader finds the zero crossings of <n,l> and of κ_r·sin²θ in each triangle and emits
+// a quad p̂ → p̂ + a·F·n̂ sticking out of the surface. The fragment shader tells silhouette from contour by
+// the structure's own footprint: outside it the quad is the outline against everything that is not itself.
+
+#if defined VERTEX_SHADER
+#include "fields.glsl"
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_curvature;
+in vec3 in_e1;
+in vec4 in_dcurv;
+out vec3 vs_position;
+out vec3 vs_normal;
+out vec3 vs_fields;  // cos θ, κ_r sin²θ, D_wκ
+void main() {
+    ViewFields f = view_fields(in_position, in_normal, in_curvature, in_e1, in_dcurv);
+    vs_position = in_position;
+    vs_normal = in_normal;
+    vs_fields = vec3(f.ndotl, f.kr_s, f.dwkr);
+}
+#endif
+
+#if defined GEOMETRY_SHADER
+#include "fields.glsl"
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 8) out;
+in vec3 vs_position[];
+in vec3 vs_normal[];
+in vec3 vs_fields[];
+uniform mat4 view;
+uniform mat4 projection;
+uniform float width_F;      // width · F in model units (Eq. 8 without T)
+uniform float T_contour;    // max(T_S, T_C): the contour quad's length in widths
+uniform float T_SC;
+uniform float t_d_F2;       // t_d / F²: condition 2
+uniform float cos_theta_c;  // condition 3, acos(cos θ) > θ_c ⇔ cos θ < cos θ_c
+uniform float depth_bias;   // model units toward the eye, so lines win over their own surface
+out float g_across;         // 0 on the surface, 1 at the quad's far edge
+out float g_eye_depth;
+flat out int g_kind;        // 1 contour (silhouette or interior), 3 suggestive
+
+const int CONTOUR = 1;
+const int SUGGESTIVE = 3;
+
+// the lone vertex whose sign differs from the other two (zero counts with the pair), or −1
+int lone(vec3 f) {
+    for (int i = 0; i < 3; ++i) {
+        float a = f[i], b = f[(i + 1) % 3], c = f[(i + 2) % 3];
+        if ((a < 0.0 && b >= 0.0 && c >= 0.0) || (a > 0.0 && b <= 0.0 && c <= 0.0)) return i;
+    }
+    return -1;
+}
+
+void emit(vec3 p, vec3 n, float across, float len, int kind) {
+    vec3 q = p + across * len * n;
+    q += depth_bias * to_eye(q);  // along the view ray: the screen position stays
+    vec4 e = view * vec4(q, 1.0);
+    gl_Position = projection * e;
+    g_across = across;
+    g_eye_depth = -e.z;
+    g_kind = kind;
+    EmitVertex();
+}
+
+void main() {
+    vec3 c = vec3(vs_fields[0].x, vs_fields[1].x, vs_fields[2].x);
+    vec3 kr = vec3(vs_fields[0].y, vs_fields[1].y, vs_fields[2].y);
+    vec3 dw = vec3(vs_fields[0].z, vs_fields[1].z, vs_fields[2].z);
+
+    if (T_contour > 0.0) {
+        int i = lone(c);
+        if (i >= 0) {
+            int j = (i + 1) % 3, k = (i + 2) % 3;
+            float tj = c[i] / (c[i] - c[j]), tk = c[i] / (c[i] - c[k]);
+            vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
+            vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
+            vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
+            float len = width_F * T_contour;
+            emit(pa, na, 0.0, len, CONTOUR);
+            emit(pa, na, 1.0, len, CONTOUR);
+            emit(pb, nb, 0.0, len, CONTOUR);
+            emit(pb, nb, 1.0, len, CONTOUR);
+            EndPrimitive();
+        }
+    }
+
+    if (T_SC > 0.0 && (c.x > 0.0 || c.y > 0.0 || c.z > 0.0)) {
+        int i = lone(kr);
+        if (i >= 0) {
+            int j = (i + 1) % 3, k = (i + 2) % 3;
+            float tj = kr[i] / (kr[i] - kr[j]), tk = kr[i] / (kr[i] - kr[k]);
+            float ca = mix(c[i], c[j], tj), cb = mix(c[i], c[k], tk);
+            float da = mix(dw[i], dw[j], tj), db = mix(dw[i], dw[k], tk);
+            float sa = sqrt(max(1.0 - ca * ca, 0.0)), sb = sqrt(max(1.0 - cb * cb, 0.0));
+            // condition 2 (D_ŵκ = D_wκ / sin θ > t_d) and condition 3 (θ > θ_c, front-facing) at both ends
+            bool pass = da > t_d_F2 * sa && db > t_d_F2 * sb
+                     && ca > 0.0 && cb > 0.0 && ca < cos_theta_c && cb < cos_theta_c;
+            if (pass) {
+                vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
+                vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
+                vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
+                float len = width_F * T_SC;
+                emit(pa, na, 0.0, len, SUGGESTIVE);
+                emit(pa, na, 1.0, len, SUGGESTIVE);
+                emit(pb, nb, 0.0, len, SUGGESTIVE);
+                emit(pb, nb, 1.0, len, SUGGESTIVE);
+                EndPrimitive();
+            }
+        }
+    }
+}
+#endif
+
+#if defined FRAGMENT_SHADER
+uniform sampler2DMS own_depth;  // eye distance of the structure's own nearest surface; 0 off its footprint
+uniform vec3 line_color;
+uniform float opacity;
+uniform float T_S;
+uniform float T_C;
+uniform float T_contour;
+uniform float depth_tolerance;
+uniform int layer;  // 0 everything; 1 silhouette, 2 interior contours, 3 suggestive contours only
+in float g_across;
+in float g_eye_depth;
+flat in int g_kind;
+out vec4 frag;
+void main() {
+    float own = texelFetch(own_depth, ivec2(gl_FragCoord.xy), gl_SampleID).r;
+    bool covered = own > 0.0;
+    if (covered && g_eye_depth > own + depth_tolerance) discard;  // behind its own surface
+    int kind = g_kind;
+    if (kind == 1) {
+        // inside its own footprint a contour quad is an interior contour (width T_C), outside the outline (T_S)
+        float allowed = covered ? T_C : T_S;
+        if (g_across * T_contour > allowed) discard;
+        kind = covered ? 2 : 1;
+    }
+    if (layer != 0 && layer != kind) discard;
+    frag = vec4(line_color * opacity, opacity);
+}
+#endif

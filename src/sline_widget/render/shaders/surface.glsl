@@ -1,0 +1,75 @@
+// The filled surface: two-sided Phong under a headlight with Sline's Phong opacity O_pm (Eqs. 11–12,
+// ALGORITHMS §6.5), premultiplied by alpha. With OWN_DEPTH it writes the eye distance instead, for a
+// structure's own-depth and footprint texture used by its line pass.
+
+#if defined VERTEX_SHADER
+#if defined CURVATURE
+#include "fields.glsl"
+in vec2 in_curvature;
+in vec3 in_e1;
+in vec4 in_dcurv;
+out float v_kl;  // <k, l> = κ_w sin²θ: positive where radially convex
+#endif
+uniform mat4 view;
+uniform mat4 projection;
+in vec3 in_position;
+in vec3 in_normal;
+out vec3 v_position;  // eye space
+out vec3 v_normal;    // eye space
+void main() {
+    vec4 p = view * vec4(in_position, 1.0);
+    v_position = p.xyz;
+    v_normal = mat3(view) * in_normal;
+#if defined CURVATURE
+    ViewFields f = view_fields(in_position, in_normal, in_curvature, in_e1, in_dcurv);
+    v_kl = dot(f.k, to_eye(in_position));
+#endif
+    gl_Position = projection * p;
+}
+#endif
+
+#if defined FRAGMENT_SHADER
+in vec3 v_position;
+in vec3 v_normal;
+#if defined OWN_DEPTH
+out float frag;
+void main() {
+    frag = -v_position.z;
+}
+#else
+#if defined CURVATURE
+in float v_kl;
+uniform float feature_size;
+uniform float T_P;
+uniform float theta_c_p;
+#endif
+uniform float fade;  // Γ > 4: O_pm = (1 − fade)·O_p + fade
+uniform vec3 color;
+uniform float opacity;
+uniform bool orthographic_view;
+uniform vec4 light;  // ambient, diffuse, specular, shininess
+out vec4 frag;
+const float HALF_PI = 1.5707963267948966;
+void main() {
+    vec3 n = normalize(v_normal);
+    vec3 v = orthographic_view ? vec3(0.0, 0.0, 1.0) : normalize(-v_position);
+    // open surfaces show their inside: light the side that faces the eye
+    if (!gl_FrontFacing) n = -n;
+    float ndotl = max(dot(n, v), 0.0);
+    float o_p = 0.0;
+#if defined CURVATURE
+    if (theta_c_p < HALF_PI - 1e-4) {
+        float w_a = clamp((acos(ndotl) - theta_c_p) / (HALF_PI - theta_c_p), 0.0, 1.0);
+        // Eq. 11 read with +T_P (ALGORITHMS §7); <k,l> = −<k,v> is scaled by F to be dimensionless
+        float w_k = v_kl * feature_size * (1.0 - T_P) + T_P;
+        o_p = clamp(w_a * w_k, 0.0, 1.0);
+    }
+#endif
+    float o_pm = (1.0 - fade) * o_p + fade;
+    float alpha = opacity * o_pm;
+    float specular = pow(max(dot(reflect(-v, n), v), 0.0), light.w);
+    vec3 c = color * (light.x + light.y * ndotl) + light.z * specular;
+    frag = vec4(min(c, vec3(1.0)) * alpha, alpha);
+}
+#endif
+#endif
