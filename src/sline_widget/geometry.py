@@ -29,6 +29,7 @@ import hashlib
 import os
 import tempfile
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import NamedTuple
@@ -144,6 +145,7 @@ def clear_cache() -> None:
 # Faces are processed in blocks small enough that every temporary of a block stays in the CPU cache; each
 # step of a block is still one numpy pass over all its faces.
 _BLOCK = 1 << 14
+_THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
 class _Topology:
@@ -162,11 +164,23 @@ class _Topology:
         l2 = _dot(*(2 * [np.take(self.vt, self.corner[1], axis=1) - np.take(self.vt, self.corner[0], axis=1)]))
         self.mean_l2 = float(l2.mean()) if self.m else 1.0
 
-    def blocks(self):
-        """(slice of faces, its _Block geometry) for consecutive blocks of faces."""
-        for a in range(0, self.m, _BLOCK):
+    def each_block(self, work) -> None:
+        """Call work(slice of faces, its _Block) for consecutive blocks of faces, on all cores.
+
+        numpy drops the GIL inside each array operation, and blocks write disjoint columns of the
+        per-corner buffers, so threads need no locking.
+        """
+        def run(a):
             s = slice(a, min(a + _BLOCK, self.m))
-            yield s, _Block(self.vt, [c[s] for c in self.corner])
+            work(s, _Block(self.vt, [c[s] for c in self.corner]))
+
+        starts = range(0, self.m, _BLOCK)
+        if _THREADS > 1 and len(starts) > 1:
+            with ThreadPoolExecutor(_THREADS) as pool:
+                list(pool.map(run, starts))
+        else:
+            for a in starts:
+                run(a)
 
     def cols(self, j: int, s: slice) -> slice:
         """The columns of corner j of the faces in `s`, in a (k, 3m) per-corner buffer."""
@@ -289,7 +303,8 @@ def _normals_and_areas(topo: _Topology) -> dict:
     abuf = np.empty(3 * m)
     fit_ok = np.empty(m, bool)
     tiny = 1e-18 * topo.mean_l2
-    for s, g in topo.blocks():
+
+    def work(s, g):
         w = _max_weights(g, tiny)
         ca = _block_corner_areas(g)
         for j in range(3):
@@ -297,6 +312,8 @@ def _normals_and_areas(topo: _Topology) -> dict:
             nbuf[:, cols] = w[j] * g.cross
             abuf[cols] = ca[j]
         fit_ok[s] = g.fit_ok
+
+    topo.each_block(work)
     normals = _normalized(topo.scatter(nbuf), fallback=None)
     return dict(normals=normals, corner_areas=abuf, fit_ok=fit_ok, point_areas=topo.scatter(abuf))
 
@@ -334,7 +351,8 @@ def _curvature(topo: _Topology, normals, corner_areas, fit_ok) -> dict:
     w = ca * np.take(inv_a, np.concatenate(topo.corner))
     rot = np.empty((2, 3 * m))
     tbuf = np.empty((3, 3 * m))
-    for s, g in topo.blocks():
+
+    def work(s, g):
         r = []
         for j in range(3):
             c = g.corner[j]
@@ -357,6 +375,8 @@ def _curvature(topo: _Topology, normals, corner_areas, fit_ok) -> dict:
             tbuf[0, cols] = wj * (L * cc + 2 * M * cs + N * ss)
             tbuf[1, cols] = wj * ((N - L) * cs + M * (cc - ss))
             tbuf[2, cols] = wj * (L * ss - 2 * M * cs + N * cc)
+
+    topo.each_block(work)
     return dict(LMN=topo.scatter(tbuf), frame0=(e1, e2), rot=rot, w=w)
 
 
@@ -379,7 +399,8 @@ def _dcurv(topo: _Topology, st: dict) -> np.ndarray:
     cphi, sphi = st["phi"]
     rot, w = st["rot"], st["w"]
     cbuf = np.empty((4, 3 * topo.m))
-    for s, g in topo.blocks():
+
+    def work(s, g):
         P, Lf, Mf, Nf = [], [], [], []
         for j in range(3):
             idx, cols = g.corner[j], topo.cols(j, s)
@@ -417,6 +438,8 @@ def _dcurv(topo: _Topology, st: dict) -> np.ndarray:
             cbuf[2, cols] = wj * (x22 * (a * x1 + b * x2) + x11 * (c3 * x1 + d * x2)
                                   - 2 * x12 * (b * x1 + c3 * x2))
             cbuf[3, cols] = wj * (x1 * (d * x11 + 3 * b * x22) - x2 * (3 * c3 * x11 + a * x22))
+
+    topo.each_block(work)
     return topo.scatter(cbuf)
 
 

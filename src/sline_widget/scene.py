@@ -283,6 +283,15 @@ class Camera(_Observed):
             m[2, 2], m[2, 3], m[3, 2] = -(far + near) / (far - near), -2 * far * near / (far - near), -1
         return m
 
+    def project(self, points, width: int, height: int) -> np.ndarray:
+        """(n, 2) pixel positions (x right, y down, row 0 at the top) of model-space `points` in a
+        width × height view — for labels, picking and tests."""
+        p = np.c_[np.asarray(points, np.float64).reshape(-1, 3), np.ones(len(np.asarray(points).reshape(-1, 3)))]
+        clip = (self.projection_matrix(width / height, 0.01 * self.distance, 100 * self.distance)
+                @ self.view_matrix() @ p.T).T
+        ndc = clip[:, :2] / clip[:, 3:4]
+        return np.c_[(ndc[:, 0] + 1) / 2 * width, (1 - ndc[:, 1]) / 2 * height]
+
     def orbit(self, d_azimuth: float = 0.0, d_elevation: float = 0.0) -> "Camera":
         self.azimuth = self.azimuth + d_azimuth
         self.elevation = self.elevation + d_elevation

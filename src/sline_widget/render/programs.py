@@ -38,10 +38,15 @@ def expand(name: str, files: list[str] | None = None) -> str:
     return f"#line 1 {number}\n" + "".join(out)
 
 
-def program(ctx, name: str, defines: tuple[tuple[str, str], ...] = ()):
-    """Compile `shaders/<name>.glsl` with every stage whose define appears in it."""
+def program(ctx, name: str, defines: tuple[tuple[str, str], ...] = (), varyings: tuple[str, ...] = ()):
+    """Compile `shaders/<name>.glsl` with every stage whose define appears in it.
+
+    varyings : outputs to capture with transform feedback (a vertex-only program).
+    """
     text = expand(f"{name}.glsl")
     head = "#version 450 core\n" + "".join(f"#define {k} {v}\n" for k, v in defines)
     stages = {arg: f"{head}#define {define}\n{text}"
               for arg, define in STAGES.items() if f"defined {define}" in text or f"ifdef {define}" in text}
+    if varyings:
+        return ctx.program(**stages, varyings=list(varyings))
     return ctx.program(**stages)

@@ -57,16 +57,20 @@ class _MeshBuffers:
         if key not in self._vaos:
             content = [(self.basic, "3f 3f", "in_position", "in_normal")]
             if curvature:
-                if self.fields is None:
-                    from ..geometry import SurfaceFields
-
-                    f = SurfaceFields.compute(self.mesh.vertices, self.mesh.faces)
-                    data = np.hstack([f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
-                    self.fields = self.ctx.buffer(data.tobytes())
-                content.append((self.fields, "2f 3f 4f", "in_curvature", "in_e1", "in_dcurv"))
+                content.append((self.curvature(), "2f 3f 4f", "in_curvature", "in_e1", "in_dcurv"))
             # skip_errors: a variant may not use every attribute (the own-depth pass needs no normal)
             self._vaos[key] = self.ctx.vertex_array(prog, content, self.index, skip_errors=True)
         return self._vaos[key]
+
+    def curvature(self):
+        """The buffer of k1, k2, e1 and the derivative tensor, computed and uploaded on first use."""
+        if self.fields is None:
+            from ..geometry import SurfaceFields
+
+            f = SurfaceFields.compute(self.mesh.vertices, self.mesh.faces)
+            data = np.hstack([f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
+            self.fields = self.ctx.buffer(data.tobytes())
+        return self.fields
 
     def release(self):
         for vao in self._vaos.values():
@@ -272,6 +276,32 @@ class Renderer:
             "opacity": s.opacity if colour is None else 1.0,
         })
         buffers.vao(prog, True).render()
+
+
+    def view_fields(self, mesh, camera) -> dict:
+        """The view-dependent fields as the shaders compute them (fields.glsl), read back per vertex:
+        {ndotl, kr_s, dwkr: (n,), k: (n, 3)} — for comparing the GLSL with `geometry.view_fields`."""
+        import moderngl
+
+        with self._lock:
+            if not hasattr(self, "_capture"):
+                self._capture = program(self.ctx, "capture_fields",
+                                        varyings=("out_ndotl", "out_kr_s", "out_dwkr", "out_k"))
+            b = self._mesh(mesh)
+            prog = self._capture
+            self._set(prog, {"eye_model": tuple(camera.eye), "toward_eye": tuple(camera.direction),
+                             "orthographic": camera.orthographic})
+            vao = self.ctx.vertex_array(prog, [(b.basic, "3f 3f", "in_position", "in_normal"),
+                                               (b.curvature(), "2f 3f 4f", "in_curvature", "in_e1", "in_dcurv")],
+                                        skip_errors=True)
+            n = len(mesh.vertices)
+            self._target(1, 1, 1).draw.use()  # Mesa wants a complete framebuffer even for transform feedback
+            out = self.ctx.buffer(reserve=n * 6 * 4)
+            vao.transform(out, moderngl.POINTS, vertices=n)
+            data = np.frombuffer(out.read(), "f4").reshape(n, 6).astype(np.float64)
+            vao.release()
+            out.release()
+        return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
 
 
 def _size(value, what: str) -> int:

@@ -133,7 +133,7 @@ void main() {
     if (kind == 1) {
         // inside its own footprint a contour quad is an interior contour (width T_C), outside the outline (T_S)
         float allowed = covered ? T_C : T_S;
-        if (g_across * T_contour > allowed) discard;
+        if (allowed <= 0.0 || g_across * T_contour > allowed) discard;
         kind = covered ? 2 : 1;
     }
     if (layer != 0 && layer != kind) discard;

@@ -1,0 +1,21 @@
+// fields.glsl per vertex, captured by transform feedback: the GLSL side of the test against the numpy reference.
+
+#if defined VERTEX_SHADER
+#include "fields.glsl"
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_curvature;
+in vec3 in_e1;
+in vec4 in_dcurv;
+out float out_ndotl;
+out float out_kr_s;
+out float out_dwkr;
+out vec3 out_k;
+void main() {
+    ViewFields f = view_fields(in_position, in_normal, in_curvature, in_e1, in_dcurv);
+    out_ndotl = f.ndotl;
+    out_kr_s = f.kr_s;
+    out_dwkr = f.dwkr;
+    out_k = f.k;
+}
+#endif

@@ -1,0 +1,164 @@
+"""The line stages (issue 4): contours, silhouettes and suggestive contours against analytic truth."""
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+import sline_widget as sw
+from sline_widget.geometry import SurfaceFields, view_fields
+from sline_widget.render import get_renderer
+from sline_widget.stages import LINE_WIDTH
+
+
+def scene_of(mesh, gamma, **camera):
+    scene = sw.Scene()
+    scene.add(mesh, name="m", gamma=gamma)
+    scene.camera.set(**{"target": (0, 0, 0), **camera})
+    return scene
+
+
+def torus(nu=240, nphi=96):
+    return trimesh.creation.torus(1.0, 0.4, major_sections=nu, minor_sections=nphi)
+
+
+def torus_point(u, phi, R=1.0, a=0.4):
+    return np.array([(R + a * math.cos(phi)) * math.cos(u), (R + a * math.cos(phi)) * math.sin(u), a * math.sin(phi)])
+
+
+# l = (2, 0, 1)/√5: azimuth 90° puts the eye on +x, elevation asin(1/√5) lifts it (ALGORITHMS §8)
+OBLIQUE = dict(azimuth=90.0, elevation=math.degrees(math.asin(1 / math.sqrt(5))), distance=6.0, orthographic=True)
+
+
+@pytest.mark.parametrize("orthographic", [True, False])
+def test_sphere_contour_is_a_circle_of_the_predicted_radius(gl, orthographic):
+    size, D, r = 400, 5.0, 1.0
+    scene = scene_of(trimesh.creation.icosphere(5, radius=r), 0.0, azimuth=20, elevation=10, distance=D,
+                     orthographic=orthographic)
+    _, layers = sw.render(scene, size, size, layers=True)
+    ys, xs = np.nonzero(layers["silhouette"] > 127)
+    dist = np.hypot(xs + 0.5 - size / 2, ys + 0.5 - size / 2)
+    half = math.tan(math.radians(15))
+    if orthographic:  # contour radius r seen in a view of half-height D·tan(fov/2)
+        radius = r / (D * half) * size / 2
+        width = LINE_WIDTH * r / (D * half) * size / 2
+    else:  # the contour circle r√(D²−r²)/D at depth D − r²/D subtends the silhouette cone
+        rc, zc = r * math.sqrt(D * D - r * r) / D, D - r * r / D
+        radius = rc / zc / half * size / 2
+        width = LINE_WIDTH * r / zc / half * size / 2
+    # the quad runs from the contour outward by width·F: its pixels lie in [radius, radius + width]
+    assert np.median(dist) == pytest.approx(radius + width / 2, abs=0.6)
+    assert dist.min() > radius - 1.5 and dist.max() < radius + width + 1.5
+    assert dist.std() < 1.0  # a circle, not an ellipse or a blob
+    assert layers["contours"].max() == 0 and layers["suggestive"].max() == 0
+
+
+@pytest.mark.parametrize("mesh", [trimesh.creation.icosphere(5), trimesh.creation.capsule(2.0, 0.5, count=(64, 64))],
+                         ids=["sphere", "capsule"])
+@pytest.mark.parametrize("view", [(20, 10), (70, 50), (0, 89)])
+def test_sphere_and_cylinder_have_no_suggestive_contours(gl, mesh, view):
+    scene = scene_of(mesh, 2.0, azimuth=view[0], elevation=view[1], distance=8)
+    _, layers = sw.render(scene, 200, 200, layers=True)
+    assert layers["suggestive"].max() == 0
+    assert layers["silhouette"].max() > 0
+
+
+def test_torus_suggestive_contours_where_algorithms_8_says(gl):
+    scene = scene_of(torus(), 2.0, **OBLIQUE)
+    size = 600
+    _, layers = sw.render(scene, size, size, layers=True)
+    sc = layers["suggestive"] > 0
+    assert sc.any()
+
+    def near(p, reach=4):
+        x, y = scene.camera.project(p, size, size)[0]
+        x, y = int(x), int(y)
+        return sc[max(y - reach, 0):y + reach + 1, max(x - reach, 0):x + reach + 1].any()
+
+    for u, phi in [(1.30, 2.093863), (1.40, 1.707275)]:
+        assert near(torus_point(u, phi)) and near(torus_point(2 * math.pi - u, phi)), (u, phi)
+    # κ_r = 0 there too, but D_ŵκ < 0: not a suggestive contour
+    assert not near(torus_point(1.841593, 1.683795), reach=2)
+
+
+def test_gamma_zero_draws_only_the_outline(gl):
+    scene = scene_of(torus(), 0.0, **OBLIQUE)
+    img, layers = sw.render(scene, 300, 300, layers=True)
+    assert layers["contours"].max() == 0 and layers["suggestive"].max() == 0 and layers["shading"].max() == 0
+    drawn = (img[..., :3] < 250).any(axis=2)
+    assert drawn.any() and not (drawn & (layers["silhouette"] == 0)).any()
+    # every outline pixel lies outside the torus's own footprint (or on its antialiased edge)
+    footprint = sw.render(scene_of(torus(), 5.0, **OBLIQUE), 300, 300, transparent=True)[..., 3] == 255
+    assert (footprint & (layers["silhouette"] > 200)).sum() <= 0.02 * (layers["silhouette"] > 200).sum()
+
+
+def test_gamma_one_adds_interior_contours_and_no_suggestive(gl):
+    _, zero = sw.render(scene_of(torus(), 0.0, **OBLIQUE), 300, 300, layers=True)
+    _, one = sw.render(scene_of(torus(), 1.0, **OBLIQUE), 300, 300, layers=True)
+    assert zero["contours"].sum() == 0 < one["contours"].sum()
+    assert one["suggestive"].sum() == 0
+    assert np.array_equal(zero["silhouette"] > 0, one["silhouette"] > 0)
+
+
+def test_contours_grow_in_width_with_gamma(gl):
+    widths = []
+    for g in (0.25, 0.5, 1.0):
+        _, layers = sw.render(scene_of(torus(), g, **OBLIQUE), 400, 400, layers=True)
+        widths.append(layers["contours"].astype(float).sum())
+    assert widths[0] < widths[1] < widths[2]
+
+
+def test_structure_inside_a_silhouette_structure_is_visible(gl):
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(4, radius=2.0), name="outer", gamma=0.0)
+    scene.add(trimesh.creation.icosphere(3, radius=0.5), name="inner", gamma=5.0, color="red")
+    img = sw.render(scene, 200, 200).astype(int)
+    r, g, b = img[100, 100, :3]
+    assert r > 150 and g < 100 and b < 100, "the shaded inner ball shows through the outline-only outer one"
+    scene["outer"].gamma = 5.0
+    r, g, b = sw.render(scene, 200, 200)[100, 100, :3].astype(int)
+    assert not (r > 150 and g < 100), "a shaded outer ball hides it"
+
+
+def test_filled_structure_hides_lines_behind_it(gl):
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(4, radius=0.5).apply_translation((0, 3, 0)), name="behind", gamma=0.0)
+    scene.add(trimesh.creation.box((3, 0.2, 3)), name="wall", gamma=5.0, color="white")
+    scene.camera.set(azimuth=0, elevation=0, target=(0, 0, 0), distance=10)
+    _, layers = sw.render(scene, 200, 200, layers=True)
+    assert layers["silhouette"][50:150, 50:150].max() == 0
+    scene["wall"].visible = False
+    _, layers = sw.render(scene, 200, 200, layers=True)
+    assert layers["silhouette"][50:150, 50:150].max() > 0
+
+
+def test_line_colour_is_per_structure(gl):
+    scene = scene_of(trimesh.creation.icosphere(4), 0.0, distance=3)
+    scene["m"].line_color = "blue"
+    img, layers = sw.render(scene, 600, 600, layers=True)
+    ink = layers["silhouette"] == 255
+    assert ink.any()
+    assert (img[ink][:, 2] > 200).all() and (img[ink][:, 0] < 60).all()
+
+
+def test_gamma_five_is_plain_phong_and_nearby_gamma_is_close(gl):
+    scene = scene_of(trimesh.creation.icosphere(4), 5.0, distance=5)
+    five, layers = sw.render(scene, 160, 160, layers=True)
+    assert all(layers[k].max() == 0 for k in ("silhouette", "contours", "suggestive"))
+    scene["m"].gamma = 4.98
+    near = sw.render(scene, 160, 160)
+    assert np.abs(near.astype(int) - five.astype(int)).mean() < 2.0
+
+
+@pytest.mark.parametrize("orthographic", [True, False])
+def test_glsl_view_fields_match_the_numpy_reference(gl, orthographic):
+    mesh = sw.Mesh.from_arrays(torus(120, 48).vertices, torus(120, 48).faces)
+    camera = sw.Camera(azimuth=35, elevation=25, distance=4.0, orthographic=orthographic)
+    gpu = get_renderer().view_fields(mesh, camera)
+    fields = SurfaceFields.compute(mesh.vertices, mesh.faces)
+    ref = (view_fields(fields, mesh.vertices, view_direction=camera.direction) if orthographic
+           else view_fields(fields, mesh.vertices, camera_position=camera.eye))
+    for name, scale in (("ndotl", 1.0), ("kr_s", 2.5), ("dwkr", 8.0)):
+        assert np.abs(gpu[name] - getattr(ref, name)).max() < 1e-5 * scale, name
+    assert np.abs(gpu["k"] - ref.k).max() < 1e-5 * 2.5
