@@ -221,8 +221,10 @@ def breakdown(mesh, w, h, samples, repeat=5) -> dict:
     # first-frame work, on a fresh (uncleaned) copy so nothing is cached
     fresh = sw.Mesh.from_arrays(mesh.vertices, mesh.faces, clean=False)
     upload = {}
-    for name, fn in (("normals", lambda: shading_normals(fresh)), ("digest", lambda: fresh.digest),
-                     ("is_closed", lambda: fresh.is_closed)):
+    t = time.perf_counter()
+    normals = shading_normals(fresh)
+    upload["normals_s"] = time.perf_counter() - t
+    for name, fn in (("digest", lambda: fresh.digest), ("is_closed", lambda: fresh.is_closed)):
         t = time.perf_counter()
         fn()
         upload[name + "_s"] = time.perf_counter() - t
@@ -235,7 +237,7 @@ def breakdown(mesh, w, h, samples, repeat=5) -> dict:
     except ImportError:
         pass
     t = time.perf_counter()
-    data = np.hstack([fresh.vertices, shading_normals(fresh)]).astype("f4")
+    data = np.hstack([fresh.vertices, normals]).astype("f4")
     vbo, ibo = ctx.buffer(data.tobytes()), ctx.buffer(fresh.faces.astype("i4").tobytes())
     ctx.finish()
     upload["buffers_s"] = time.perf_counter() - t

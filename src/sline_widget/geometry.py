@@ -245,13 +245,16 @@ def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bo
     def smooth_curvature():
         if smoothing > 0:
             # smoothed normals give new frames: the pair rotations are taken in the frames of the tensor
-            st["LMN"] = st["W"].tensor(st["LMN"], st["normals"], st["frame0"][0])
+            st["W"].transport(st["normals"], st["frame0"][0])
+            st["LMN"] = st["W"].tensor(st["LMN"])
         k1, k2, c, s = _diagonalize(*st["LMN"])
         e1, e2 = st["frame0"]
         st.update(k1=k1, k2=k2, phi=(c, s), e1=c * e1 + s * e2, e2=c * e2 - s * e1)
 
     def dcurv():
         st["dcurv"] = _dcurv(st["topo"], st)
+        if smoothing > 0:
+            st["dcurv"] = st["W"].dcurv(st["dcurv"], st["phi"])
 
     steps = [prepare, normals_and_areas, smooth_normals, curvature, smooth_curvature, dcurv]
     for step in progress(steps, desc="surface fields", total=len(steps), show=show):
@@ -476,7 +479,8 @@ def _frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 # -- smoothing ------------------------------------------------------------------------------------------------
 class _Diffusion:
-    """rtsc-style diffusion (trimesh2's diffuse_normals / diffuse_curv) as repeated sparse 1-ring averages.
+    """rtsc-style diffusion (trimesh2's diffuse_normals / diffuse_curv / diffuse_dcurv) as repeated sparse
+    1-ring averages.
 
     One step replaces a value by the mean over the vertex and its 1-ring, weighted by the neighbour's point
     area, a Gaussian of the distance with the mean edge length h as width, and max(0, <n_i, n_j>) so that
@@ -492,57 +496,122 @@ class _Diffusion:
                             shape=(n, m))
         ring = (inc @ inc.T).tocsr()  # closed 1-rings: every vertex and its edge neighbours
         ring.sort_indices()
-        self.rows = np.repeat(np.arange(n), np.diff(ring.indptr))
-        self.cols = ring.indices.astype(np.intp)
-        vt = topo.vt
-        diff = np.take(vt, self.cols, axis=1) - np.take(vt, self.rows, axis=1)
-        d2 = _dot(diff, diff)
-        off = self.rows != self.cols
-        h2 = float(np.mean(np.sqrt(d2[off]))) ** 2 if off.any() else 1.0
-        nd = _dot(np.take(normals, self.rows, axis=1), np.take(normals, self.cols, axis=1))
-        w = np.take(point_areas, self.cols) * np.exp(-0.5 * d2 / h2) * np.maximum(nd, 0.0)
-        total = np.bincount(self.rows, w, minlength=n)
+        rows = np.repeat(np.arange(n), np.diff(ring.indptr))
+        off = ring.indices != rows
+        # the off-diagonal pairs (i, j), i's row contiguous; the vertex itself is kept apart as a diagonal
+        self.rows, self.cols = rows[off], ring.indices[off].astype(np.intp)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.rows, minlength=n))])
+        k = len(self.rows)
+        d2, w = np.empty(k), np.empty(k)
+
+        def pair_weights(s):
+            r, c = self.rows[s], self.cols[s]
+            e = np.take(topo.vt, c, axis=1) - np.take(topo.vt, r, axis=1)
+            d2[s] = _dot(e, e)
+            w[s] = np.take(point_areas, c) * np.maximum(
+                _dot(np.take(normals, r, axis=1), np.take(normals, c, axis=1)), 0.0)
+
+        _pairwise(pair_weights, k)
+        h2 = float(np.mean(np.sqrt(d2))) ** 2 if k else 1.0
+        w *= np.exp(-0.5 * d2 / h2)
+        total = np.bincount(self.rows, w, minlength=n) + point_areas
         lonely = total <= 0  # no area around it: the vertex keeps its value
-        w = np.where(lonely[self.rows], (self.rows == self.cols).astype(float), w)
-        w /= np.where(lonely, 1.0, total)[self.rows]
-        var1 = float(np.mean(np.bincount(self.rows, w * d2, minlength=n)[~lonely])) / 2 if (~lonely).any() else 0
-        sigma2 = (sigma_edges**2) * h2
-        self.steps = max(1, int(np.ceil(sigma2 / var1))) if var1 > 0 else 0
+        inv = np.where(lonely, 0.0, 1.0) / np.where(lonely, 1.0, total)
+        w *= np.take(inv, self.rows)
+        diag = np.where(lonely, 1.0, point_areas * inv)
+        var1 = np.bincount(self.rows, w * d2, minlength=n)[~lonely] / 2  # per axis of the tangent plane
+        var1 = float(var1.mean()) if len(var1) else 0.0
+        sigma2 = sigma_edges**2 * h2
+        self.steps = int(np.ceil(sigma2 / var1)) if var1 > 0 else 0
         lam = sigma2 / (self.steps * var1) if self.steps else 0.0
-        self.w = lam * w + (1.0 - lam) * (self.rows == self.cols)
-        self.W = sp.csr_matrix((self.w, self.cols, ring.indptr), shape=(n, n))
+        self.w = lam * w
+        self.diag = lam * diag + (1.0 - lam)
+        self.W = self._matrix(self.w)
+
+    def _matrix(self, data):
+        n = len(self.diag)
+        return sp.csr_matrix((data, self.cols, self.indptr), shape=(n, n))
+
+    def _apply(self, O, x):
+        return (self.diag[:, None] if x.ndim == 2 else self.diag) * x + O @ x
 
     def normals(self, normals: np.ndarray) -> np.ndarray:
         """(3, n) normals averaged and renormalised at every step."""
         x = normals.T
         for _ in range(self.steps):
-            x = _normalized((self.W @ x).T, fallback=x.T).T
+            x = _normalized(self._apply(self.W, x).T, fallback=x.T).T
         return np.ascontiguousarray(x.T)
 
-    def tensor(self, LMN, normals: np.ndarray, e1: np.ndarray):
-        """The curvature tensor (L, M, N), given in the frames (e1, n × e1), diffused.
-
-        A neighbour's tensor enters in the vertex's frame after the minimal rotation n_j → n_i, as in
-        trimesh2's diffuse_curv. Writing it as trace (L + N)/2 plus the spin-2 part z = (L − N)/2 + iM,
-        rotating the frame by ψ multiplies z by e^{2iψ}: the whole transfer is one complex sparse matrix.
-        """
-        r, c = self.rows, self.cols
+    def transport(self, normals: np.ndarray, e1: np.ndarray) -> None:
+        """Fix the frames (e1, n × e1) the tensors are given in: per 1-ring pair, the unit complex number
+        e^{iψ} of the angle at which neighbour j's e1, carried to i by the minimal rotation n_j → n_i, lies
+        in i's frame (trimesh2's proj_curv / proj_dcurv)."""
         e2 = _cross(normals, e1)
-        nr, nc = np.take(normals, r, axis=1), np.take(normals, c, axis=1)
-        er, ec = np.take(e1, r, axis=1), np.take(e1, c, axis=1)
-        fr = np.take(e2, r, axis=1)
-        d = _dot(nr, nc)
-        scale = _dot(ec, nr) / np.where(d > -1 + 1e-12, 1.0 + d, 1.0)
-        cos = _dot(ec, er) - scale * _dot(nc, er)
-        sin = _dot(ec, fr) - scale * _dot(nc, fr)
-        rho = cos * cos + sin * sin
-        spin2 = ((cos * cos - sin * sin) + 2j * cos * sin) / np.where(rho > 0, rho, 1.0)
-        Wc = sp.csr_matrix((self.w * spin2, self.W.indices, self.W.indptr), shape=self.W.shape)
+        spin = np.empty(len(self.rows), complex)
+
+        def pair_spin(s):
+            r, c = self.rows[s], self.cols[s]
+            nr, nc = np.take(normals, r, axis=1), np.take(normals, c, axis=1)
+            ec, er, fr = np.take(e1, c, axis=1), np.take(e1, r, axis=1), np.take(e2, r, axis=1)
+            d = _dot(nr, nc)
+            scale = _dot(ec, nr) / np.where(d > -1 + 1e-12, 1.0 + d, 1.0)
+            cos = _dot(ec, er) - scale * _dot(nc, er)
+            sin = _dot(ec, fr) - scale * _dot(nc, fr)
+            rho = np.hypot(cos, sin)
+            ok = rho > 0
+            rho = np.where(ok, rho, 1.0)
+            spin[s].real = np.where(ok, cos / rho, 1.0)
+            spin[s].imag = sin / rho
+
+        _pairwise(pair_spin, len(spin))
+        self.spin = spin
+
+    def tensor(self, LMN):
+        """The curvature tensor (L, M, N) in the `transport` frames, diffused.
+
+        As trace (L + N)/2 plus the spin-2 part z = (L − N)/2 + iM, a frame turned by ψ multiplies z by
+        e^{2iψ}, so carrying every neighbour into the vertex's frame is one complex sparse matrix.
+        """
         L, M, N = LMN
         tr, z = 0.5 * (L + N), 0.5 * (L - N) + 1j * M
+        s1 = self.spin
+        W2 = self._matrix(self.w * (s1 * s1))
         for _ in range(self.steps):
-            tr, z = self.W @ tr, Wc @ z
+            tr, z = self._apply(self.W, tr), self._apply(W2, z)
         return tr + z.real, z.imag, tr - z.real
+
+    def dcurv(self, dcurv, phi):
+        """The derivative tensor (C111, C112, C122, C222), given in the principal frames at angle φ to the
+        `transport` frames, diffused.
+
+        C(X, X, X) at X = (cos θ, sin θ) is Re(ᾱ e^{iθ}) + Re(β̄ e^{3iθ}) with α ∝ (a + c) + i(b + d) and
+        β ∝ (a − 3c) + i(3b − d): spin 1 and spin 3, turned by e^{iψ} and e^{3iψ}.
+        """
+        a, b, c, d = dcurv
+        rot = phi[0] + 1j * phi[1]
+        rot3 = rot * rot * rot
+        alpha = ((a + c) + 1j * (b + d)) * rot
+        beta = ((a - 3 * c) + 1j * (3 * b - d)) * rot3
+        s1 = self.spin
+        W1, W3 = self._matrix(self.w * s1), self._matrix(self.w * (s1 * s1 * s1))
+        for _ in range(self.steps):
+            alpha, beta = self._apply(W1, alpha), self._apply(W3, beta)
+        alpha, beta = alpha * rot.conjugate(), beta * rot3.conjugate()
+        c = 0.25 * (alpha.real - beta.real)
+        b = 0.25 * (alpha.imag + beta.imag)
+        return np.stack([alpha.real - c, b, c, alpha.imag - b])
+
+
+def _pairwise(work, k: int, block: int = 1 << 16) -> None:
+    """work(slice) over consecutive blocks of k pairs, on all cores (as `_Topology.each_block`)."""
+    starts = range(0, k, block)
+    slices = [slice(a, min(a + block, k)) for a in starts]
+    if _THREADS > 1 and len(slices) > 1:
+        with ThreadPoolExecutor(_THREADS) as pool:
+            list(pool.map(work, slices))
+    else:
+        for s in slices:
+            work(s)
 
 
 # -- public helpers -------------------------------------------------------------------------------------------

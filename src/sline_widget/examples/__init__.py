@@ -17,18 +17,18 @@ def data_path(name: str) -> Path:
     return path
 
 
-def protease(context_gamma: float = 5.0, focus_gamma: float = 5.0) -> Scene:
+def protease(context_gamma: float = 1.2, focus_gamma: float = 5.0) -> Scene:
     """HIV-1 protease (PDB 1HVR) as context and its inhibitor XK2 as focus — the embedded default scene.
 
-    The two protease chains are half-transparent and muted so the inhibitor in the binding cleft shows through;
-    the Γ of each can be lowered toward line drawings once the line stages exist.
+    The two protease chains are drawn as contours (Γ = 1.2: contours and the first suggestive contours), each
+    in its own ink, so the shaded inhibitor in the binding cleft shows through them.
     """
     scene = Scene()
     parts = scene.add(data_path("1hvr.pdb"), gamma=context_gamma)
     chains = [s for s in parts if s.kind == "chain"]
     ligands = [s for s in parts if s.kind == "ligand"]
-    for s, color in zip(chains, ("#9db7d5", "#d9b99b")):
-        s.color, s.opacity = color, 0.3
+    for s, (fill, ink) in zip(chains, (("#9db7d5", "#2f4f7a"), ("#d9b99b", "#7a4f24"))):
+        s.color, s.line_color = fill, ink
     for s in ligands:
         s.color, s.gamma = "#d62728", focus_gamma
     scene.camera.set(azimuth=90.0, elevation=10.0)
