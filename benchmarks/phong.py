@@ -1,7 +1,7 @@
 """Phong frame time of sline_widget (render + read-back) against PyVista/VTK off-screen, on the same machine.
 
-    python benchmarks/phong.py            # 20k, 82k, 328k, 737k faces at 512² and 1024², 11 frames each
-    python benchmarks/phong.py --quick    # 20k and 82k faces at 512², 3 frames
+    python benchmarks/phong.py            # 20k, 82k, 328k, 737k faces at 512² and 1024², 11 frames, 2 passes
+    python benchmarks/phong.py --quick    # 20k and 82k faces at 512², 3 frames, 1 pass
 
 Meshes: the fsaverage5 left pial surface (/work/shared/data/brain_cortex_fsaverage5/pial_left.gii.gz, 20480
 faces, closed) with every triangle split n×n (each edge into n equal parts, shared edge points made once, so the
@@ -368,10 +368,21 @@ def save_pngs(ours: np.ndarray, theirs: np.ndarray) -> list[str]:
 
 
 # -- main ---------------------------------------------------------------------------------------------------
+def _better(a: dict, b: dict) -> dict:
+    """Of two passes of one row, the one with the lower median (a busy neighbour only ever slows a pass);
+    every pass's median is kept."""
+    best = dict(min(a, b, key=lambda r: r["median_s"]))
+    best["pass_medians_s"] = a.get("pass_medians_s", [a["median_s"]]) + [b["median_s"]]
+    best["first_s"] = a["first_s"]  # the first pass's: later passes find the mesh already on the GPU
+    return best
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="20k and 100k faces at 512², 3 frames")
     ap.add_argument("--frames", type=int, default=None, help="timed frames per row (default 11; quick 3)")
+    ap.add_argument("--passes", type=int, default=None,
+                    help="repeat the whole table and keep each row's lowest median (default 2; quick 1)")
     ap.add_argument("--no-pyvista", action="store_true")
     ap.add_argument("--pyvista-worker", metavar="SPEC", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -384,6 +395,7 @@ def main(argv=None) -> int:
     labels = ["20k", "100k"] if args.quick else list(SPLITS)
     sizes = [(512, 512)] if args.quick else [(512, 512), (1024, 1024)]
     frames = args.frames or (3 if args.quick else 11)
+    passes = args.passes or (1 if args.quick else 2)
     t_start = time.perf_counter()
     probe_single_sample()
     if SINGLE_SAMPLE["bug"]:
@@ -393,35 +405,39 @@ def main(argv=None) -> int:
     rows, jobs, saved = [], [], {}
     tmp = tempfile.mkdtemp(prefix="sline_phong_")
     ours_all, pv_rows, pv = {}, {}, {}
-    for label in labels:
-        mesh = meshes[label]["mesh"]
-        print(f"  ours: {label} = {len(mesh.faces)} faces ({len(mesh.vertices)} vertices, closed={mesh.is_closed})",
-              flush=True)
-        res, cams, imgs = bench_ours(mesh, sizes, frames, (4, 1))
-        ours_all[label] = res
-        npz = Path(tmp) / f"{label}.npz"
-        np.savez(npz, vertices=mesh.vertices, faces=mesh.faces, normals=shading_normals(mesh))
-        for w, _ in sizes:
-            for samples in (4, 1):
-                save = None
-                if w == 512 and samples == 4 and label == ("100k" if "100k" in labels else labels[0]):
-                    save = str(Path(tmp) / "pv_512.npy")
-                    saved = {"label": label, "ours": imgs[(512, 4)]}
-                jobs.append({"label": label, "npz": str(npz), "size": [w, w], "samples": samples,
-                             "cameras": cams[w], "save": save})
-        if color is None:
-            s = sw.Scene()
-            s.add((mesh.vertices[:3], np.array([[0, 1, 2]])))
-            color = list(next(iter(s)).color)
-        # PyVista right after ours for the same mesh, so both see the same machine load
-        if args.no_pyvista:
-            pv = {"error": "skipped (--no-pyvista)"}
-        elif "error" not in pv:
-            print(f"  pyvista: {label} (child process)", flush=True)
-            got = run_pyvista(jobs, light, color, tmp)
-            pv.update({k: v for k, v in got.items() if k != "results"})
-            pv_rows.update({(r["label"], r["size"], r["samples"]): r for r in got.get("results", [])})
-        jobs = []
+    for npass in range(passes):
+        for label in labels:
+            mesh = meshes[label]["mesh"]
+            print(f"  pass {npass + 1}/{passes} ours: {label} = {len(mesh.faces)} faces ({len(mesh.vertices)} vertices, closed={mesh.is_closed})",
+                  flush=True)
+            res, cams, imgs = bench_ours(mesh, sizes, frames, (4, 1))
+            prev = ours_all.get(label)
+            ours_all[label] = res if prev is None else {k: _better(prev[k], res[k]) for k in res}
+            npz = Path(tmp) / f"{label}.npz"
+            np.savez(npz, vertices=mesh.vertices, faces=mesh.faces, normals=shading_normals(mesh))
+            for w, _ in sizes:
+                for samples in (4, 1):
+                    save = None
+                    if npass == 0 and w == 512 and samples == 4 and label == ("100k" if "100k" in labels else labels[0]):
+                        save = str(Path(tmp) / "pv_512.npy")
+                        saved = {"label": label, "ours": imgs[(512, 4)]}
+                    jobs.append({"label": label, "npz": str(npz), "size": [w, w], "samples": samples,
+                                 "cameras": cams[w], "save": save})
+            if color is None:
+                s = sw.Scene()
+                s.add((mesh.vertices[:3], np.array([[0, 1, 2]])))
+                color = list(next(iter(s)).color)
+            # PyVista right after ours for the same mesh, so both see the same machine load
+            if args.no_pyvista:
+                pv = {"error": "skipped (--no-pyvista)"}
+            elif "error" not in pv:
+                print(f"  pass {npass + 1}/{passes} pyvista: {label} (child process)", flush=True)
+                got = run_pyvista(jobs, light, color, tmp)
+                pv.update({k: v for k, v in got.items() if k != "results"})
+                for r in got.get("results", []):
+                    key = (r["label"], r["size"], r["samples"])
+                    pv_rows[key] = r if key not in pv_rows else _better(pv_rows[key], r)
+            jobs = []
 
     image_check = None
     if saved and (Path(tmp) / "pv_512.npy").exists():
@@ -459,13 +475,16 @@ def main(argv=None) -> int:
             "o1": f1(r["ours_noaa_ms"]), "p1": f1(r["pv_noaa_ms"]),
             "r1": f2(r["pv_noaa_ms"] and r["ours_noaa_ms"] / r["pv_noaa_ms"]),
             "ff": f1(r["ours_first_frame_ms"])} for r in rows]
-    print(f"\nPhong frame (render + read-back), median of {frames} frames, +1° azimuth per frame; "
+    print(f"\nPhong frame (render + read-back), median of {frames} frames (+1° azimuth per frame), lowest of "
+          f"{passes} pass(es); "
           f"ours: {meta['gl_renderer']}; PyVista {pv.get('pyvista', '?')}: {pv.get('gl', pv.get('error', '?'))}; "
           f"{meta['cpu_count']} CPUs; {meta['date']}")
     print(f"mesh: {source}, split n×n")
     print(table(fmt, [("mesh", "mesh"), ("faces", "faces"), ("size", "size"), ("o4", "ours MSAA4 ms"),
                       ("p4", "PyVista MSAA4 ms"), ("r4", "ours/PV"), ("o1", "ours noAA ms"),
-                      ("p1", "PyVista noAA ms"), ("r1", "ours/PV"), ("ff", "ours 1st frame ms")]))
+                      ("p1", "PyVista noAA ms"), ("r1", "ours/PV"), ("ff", "ours 1st frame ms*")]))
+    print("* first frame at that size in pass 1: mesh upload (normals, buffers) in each mesh's first row only, "
+          "new framebuffers in every row")
     if isinstance(bd, dict):
         print(f"\nbreakdown failed: {bd['error']}")
     else:
@@ -487,7 +506,7 @@ def main(argv=None) -> int:
         print(f"\nPyVista: {pv['error']}")
     print(f"wall {wall:.0f} s")
     out = write_json("phong", {
-        "benchmark": "phong", "quick": args.quick, "frames": frames, **meta,
+        "benchmark": "phong", "quick": args.quick, "frames": frames, "passes": passes, **meta,
         "pyvista": {k: v for k, v in pv.items() if k != "results"},
         "mesh_source": source, "meshes": {k: {"n": v["n"], "faces": len(v["mesh"].faces),
                                               "vertices": len(v["mesh"].vertices), "closed": v["mesh"].is_closed,

@@ -1,40 +1,19 @@
-// The front end: shows the frames the kernel renders. Orbit, sliders and streaming come with the widget issue.
+// The front end (anywidget): the view with the frames the kernel renders, beside the panel of structures.
+import { createPanel } from "./panel.js";
+import { makeSender } from "./protocol.js";
+import { createView } from "./view.js";
 
 function render({ model, el }) {
   el.classList.add("sline-widget");
-  const img = document.createElement("img");
-  img.className = "sline-frame";
-  img.alt = "sline-widget view";
-  img.draggable = false;
-  const message = document.createElement("div");
-  message.className = "sline-message";
-  el.append(img, message);
-
-  let shown = null;
-  function showFrame() {
-    const bytes = model.get("frame");
-    if (!bytes || bytes.byteLength === 0) return;
-    const url = URL.createObjectURL(new Blob([bytes], { type: `image/${model.get("frame_format")}` }));
-    img.onload = () => {
-      if (shown) URL.revokeObjectURL(shown);
-      shown = url;
-    };
-    img.src = url;
-  }
-  function showError() {
-    const text = model.get("error");
-    message.textContent = text;
-    message.hidden = !text;
-  }
-
-  model.on("change:frame_seq", showFrame);
-  model.on("change:error", showError);
-  showFrame();
-  showError();
+  const sender = makeSender(model);
+  const view = createView({ model, sender });
+  const panel = createPanel({ model, sender, showMessage: view.showMessage });
+  el.append(view.element, panel.element);
   return () => {
-    model.off("change:frame_seq", showFrame);
-    model.off("change:error", showError);
-    if (shown) URL.revokeObjectURL(shown);
+    view.destroy();
+    panel.destroy();
+    sender.close();
+    el.replaceChildren();
   };
 }
 

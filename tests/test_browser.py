@@ -1,4 +1,8 @@
-"""End to end: the widget in a real JupyterLab, driven by Playwright with Debian's Chromium."""
+"""End to end: the widget in a real JupyterLab, driven by Playwright with Debian's Chromium.
+
+One JupyterLab and one page for the module; the tests run in file order on the same widget. Python state is
+read back through a kernel cell that prints it.
+"""
 
 import json
 import os
@@ -9,9 +13,12 @@ import subprocess
 import sys
 import time
 import urllib.request
+from io import BytesIO
 from pathlib import Path
 
+import numpy as np
 import pytest
+from PIL import Image
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(),
@@ -20,29 +27,38 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-f
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 TOKEN = "sline-test"
 
-CELL = """import sline_widget as sw, trimesh
+CELLS = [
+    """import json, sline_widget as sw, trimesh
 scene = sw.Scene()
-scene.add(trimesh.creation.icosphere(3), name="ball", color="red")
-w = sw.SlineWidget(scene, width=200, height=150)
-w"""
+scene.add(trimesh.creation.icosphere(3), name="ball", color="red", group="demo")
+scene.add(trimesh.creation.icosphere(2, radius=0.4).apply_translation((1.3, 0, 0)), name="moon",
+          color="#4682b4", group="demo/sky")
+w = sw.SlineWidget(scene, width=320, height=240)
+w""",
+    """print("STATE", json.dumps({"camera": w.scene.camera.state(), "error": w.error, "stats": w.stats,
+                           "styles": {s.name: s.style() for s in w.scene}}))""",
+    """w.scene["ball"].gamma = 0.5""",
+]
 
 
+# -- harness (the benchmark uses it too) ------------------------------------------------------------------------
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def lab(tmp_path_factory):
-    root = tmp_path_factory.mktemp("lab")
+def start_lab(root: Path, cells: list[str], name: str = "view.ipynb"):
+    """JupyterLab on 127.0.0.1 serving `root`, with a notebook of `cells`; returns (process, notebook url)."""
     settings = root / "settings" / "@jupyterlab" / "apputils-extension"
     settings.mkdir(parents=True)
-    (settings / "notification.jupyterlab-settings").write_text(json.dumps({"fetchNews": "false", "checkForUpdates": False}))
-    nb = {"cells": [{"cell_type": "code", "metadata": {}, "source": CELL, "outputs": [], "execution_count": None}],
+    (settings / "notification.jupyterlab-settings").write_text(
+        json.dumps({"fetchNews": "false", "checkForUpdates": False}))
+    nb = {"cells": [{"cell_type": "code", "metadata": {}, "source": c, "outputs": [], "execution_count": None}
+                    for c in cells],
           "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}},
           "nbformat": 4, "nbformat_minor": 5}
-    (root / "view.ipynb").write_text(json.dumps(nb))
+    (root / name).write_text(json.dumps(nb))
     port = free_port()
     env = dict(os.environ, JUPYTERLAB_SETTINGS_DIR=str(root / "settings"), JUPYTER_CONFIG_DIR=str(root / "config"))
     proc = subprocess.Popen(
@@ -53,43 +69,176 @@ def lab(tmp_path_factory):
     for _ in range(120):
         try:
             urllib.request.urlopen(f"{url}/api/status?token={TOKEN}", timeout=1)
-            break
+            return proc, f"{url}/lab/tree/{name}?token={TOKEN}"
         except OSError:
             time.sleep(0.5)
-    else:
-        os.killpg(proc.pid, signal.SIGTERM)
-        pytest.fail("JupyterLab did not start within 60 s")
-    yield url
+    stop_lab(proc)
+    raise RuntimeError("JupyterLab did not start within 60 s")
+
+
+def stop_lab(proc) -> None:
     os.killpg(proc.pid, signal.SIGTERM)
     proc.wait(timeout=30)
 
 
-def test_widget_shows_its_frame_in_jupyterlab(lab):
+def open_notebook(browser, url: str, errors: list):
+    page = browser.new_page(viewport={"width": 1200, "height": 900})
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(url)
+    page.locator(".jp-Notebook .jp-Cell .cm-content").first.click(timeout=60_000)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
+    return page
+
+
+def run_cell(page, index: int, timeout: float = 60_000) -> str:
+    """Run one cell (Ctrl+Enter, focus stays) and return its output text once it has finished."""
+    cell = page.locator(".jp-Notebook .jp-Cell").nth(index)
+    prompt = cell.locator(".jp-InputPrompt")
+    before = prompt.inner_text()
+    cell.locator(".cm-content").click()
+    page.keyboard.press("Control+Enter")
+    handle = prompt.element_handle()
+    page.wait_for_function("([el, before]) => { const t = el.textContent.trim();"
+                           " return t !== before.trim() && /\\[\\d+\\]/.test(t); }",
+                           arg=[handle, before], timeout=timeout)
+    return cell.locator(".jp-OutputArea").inner_text()
+
+
+def wait_settled(page, after_seq: int, timeout: float = 30_000) -> int:
+    """Wait for a lossless frame newer than `after_seq`; returns its sequence number."""
+    page.wait_for_function("(s) => { const v = document.querySelector('.sline-widget .sline-view');"
+                           " return v && Number(v.dataset.frameSeq) > s && v.dataset.frameFormat === 'png'; }",
+                           arg=after_seq, timeout=timeout)
+    return frame_seq(page)
+
+
+def frame_seq(page) -> int:
+    return int(page.locator(".sline-widget .sline-view").get_attribute("data-frame-seq") or 0)
+
+
+def drag(page, locator, dx: float, dy: float, steps: int = 12, delay: float = 0.0):
+    box = locator.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    for i in range(1, steps + 1):
+        page.mouse.move(x + dx * i / steps, y + dy * i / steps)
+        if delay:
+            time.sleep(delay)
+    page.mouse.up()
+
+
+# -- fixtures --------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    proc, url = start_lab(tmp_path_factory.mktemp("lab"), CELLS)
+    yield url
+    stop_lab(proc)
+
+
+@pytest.fixture(scope="module")
+def session(lab):
     from playwright.sync_api import sync_playwright
 
+    errors = []
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        page = browser.new_page(viewport={"width": 1200, "height": 800})
-        errors = []
-        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(f"{lab}/lab/tree/view.ipynb?token={TOKEN}")
-        page.locator(".jp-Notebook .jp-Cell .cm-content").first.click(timeout=60_000)
-        page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
-        page.keyboard.press("Shift+Enter")
-        frame = page.locator(".sline-widget img.sline-frame")
-        frame.wait_for(timeout=60_000)
-        page.wait_for_function("() => { const i = document.querySelector('img.sline-frame');"
-                               " return i && i.complete && i.naturalWidth === 200 && i.naturalHeight === 150; }",
-                               timeout=60_000)
-        shot = frame.screenshot()
+        page = open_notebook(browser, lab, errors)
+        run_cell(page, 0)
+        page.locator(".sline-widget img.sline-frame").wait_for(timeout=60_000)
+        yield page, errors
         browser.close()
-    from io import BytesIO
 
-    import numpy as np
-    from PIL import Image
 
-    img = np.asarray(Image.open(BytesIO(shot)).convert("RGB")).astype(int)
+def state(page) -> dict:
+    out = run_cell(page, 1)
+    return json.loads(out[out.index("STATE") + 5:].strip())
+
+
+def shot(page) -> np.ndarray:
+    png = page.locator(".sline-widget img.sline-frame").screenshot()
+    return np.asarray(Image.open(BytesIO(png)).convert("RGB")).astype(int)
+
+
+# -- tests -----------------------------------------------------------------------------------------------------
+def test_widget_shows_its_frame_and_panel(session):
+    page, _ = session
+    page.wait_for_function("() => { const i = document.querySelector('img.sline-frame');"
+                           " return i && i.complete && i.naturalWidth === 320 && i.naturalHeight === 240; }",
+                           timeout=60_000)
+    img = shot(page)
     red = (img[..., 0] > 150) & (img[..., 1] < 100) & (img[..., 2] < 100)
     assert red.mean() > 0.05, "the red ball is visible in the browser"
+    for name in ("ball", "moon"):
+        assert page.locator(f'.sline-widget [data-structure="{name}"] input[type=range]').count() == 1
+    assert page.locator('.sline-widget [data-group="demo/sky"]').count() == 1
+    assert "silhouette" in page.locator(".sline-widget .sline-scale").inner_text()
+
+
+def test_drag_orbits_the_python_camera_and_changes_the_picture(session):
+    page, _ = session
+    before_camera = state(page)["camera"]
+    before = shot(page)
+    seq = frame_seq(page)
+    drag(page, page.locator(".sline-widget .sline-view"), 120, 40)
+    wait_settled(page, seq)
+    after_camera = state(page)["camera"]
+    assert abs(after_camera["azimuth"] - before_camera["azimuth"]) > 10
+    assert after_camera["elevation"] > before_camera["elevation"]
+    assert np.abs(shot(page) - before).mean() > 1, "the picture moved"
+    st = state(page)["stats"]
+    assert st["acked"] >= 1 and st["in_flight"] <= 2
+
+
+def test_slider_sets_gamma_in_python_and_the_picture(session):
+    page, _ = session
+    before = shot(page)
+    seq = frame_seq(page)
+    slider = page.locator('.sline-widget [data-structure="ball"] input[type=range]')
+    slider.fill("1")
+    wait_settled(page, seq)
+    assert state(page)["styles"]["ball"]["gamma"] == 1.0
+    assert page.locator('.sline-widget [data-structure="ball"] .sline-stage').inner_text() == "contours"
+    assert np.abs(shot(page) - before).mean() > 1, "the ball is drawn as lines now"
+
+
+def test_python_change_moves_the_slider(session):
+    page, _ = session
+    seq = frame_seq(page)
+    run_cell(page, 2)
+    slider = page.locator('.sline-widget [data-structure="ball"] input[type=range]')
+    page.wait_for_function("(el) => Number(el.value) === 0.5", arg=slider.element_handle(), timeout=10_000)
+    wait_settled(page, seq)
+
+
+def test_bad_input_is_shown_and_the_kernel_keeps_working(session):
+    page, _ = session
+    opacity = page.locator('.sline-widget [data-structure="moon"] input.sline-opacity')
+    opacity.fill("7")
+    opacity.press("Enter")
+    message = page.locator(".sline-widget .sline-message")
+    message.wait_for(state="visible", timeout=10_000)
+    assert "opacity" in message.inner_text()
+    page.wait_for_function("(el) => Number(el.value) === 1", arg=opacity.element_handle(), timeout=10_000)
+    s = state(page)
+    assert s["styles"]["moon"]["opacity"] == 1.0 and "opacity" in s["error"]
+    seq = frame_seq(page)
+    drag(page, page.locator(".sline-widget .sline-view"), -60, 0)
+    wait_settled(page, seq)
+    assert state(page)["error"] == ""
+
+
+def test_export_button_downloads_a_png(session):
+    page, _ = session
+    with page.expect_download(timeout=30_000) as info:
+        page.locator(".sline-widget .sline-export").click()
+    path = info.value.path()
+    with Image.open(path) as im:
+        assert im.format == "PNG" and im.size == (640, 480)  # the view at export_scale 2
+        assert np.asarray(im.convert("RGB")).std() > 5
+
+
+def test_no_errors_in_the_browser_console(session):
+    _, errors = session
     assert errors == []

@@ -30,7 +30,7 @@ import os
 import tempfile
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields as dc_fields
 from pathlib import Path
 from typing import NamedTuple
 
@@ -46,7 +46,8 @@ __all__ = ["SurfaceFields", "ViewFields", "corner_areas", "feature_size", "verte
 CACHE_VERSION = 1
 #: environment variable naming a folder for the on-disk cache (used when `cache_dir` is not given)
 CACHE_ENV = "SLINE_WIDGET_CACHE"
-DEFAULT_SMOOTHING = 0.0
+#: σ of the default diffusion, in mean edge lengths (see `SurfaceFields.compute`)
+DEFAULT_SMOOTHING = 1.0
 _MEMORY_CACHE: OrderedDict[str, "SurfaceFields"] = OrderedDict()
 _MEMORY_CACHE_SIZE = 8
 
@@ -76,7 +77,7 @@ class SurfaceFields:
     feature_size: float
 
     def __post_init__(self):
-        for f in fields(self):
+        for f in dc_fields(self):
             a = getattr(self, f.name)
             if isinstance(a, np.ndarray):
                 a.setflags(write=False)
@@ -89,17 +90,30 @@ class SurfaceFields:
         vertices : (n, 3) float, or a `Mesh` (then `faces` is left out)
         faces : (m, 3) int, counter-clockwise seen from outside. Raw arrays are used as given (no welding
             or reorientation: an inward-wound mesh gives negative curvature); `Mesh.from_arrays` cleans.
-        smoothing : width σ of the Gaussian diffusion of normals and of the curvature tensor, in mean edge
-            lengths (rtsc's filters); 0 turns it off.
-        cache_dir : folder for ``<digest>.npz`` files; default ``$SLINE_WIDGET_CACHE``, and no disk cache when
+        smoothing : σ of the Gaussian diffusion of the normals, the curvature tensor and the derivative
+            tensor (rtsc's diffuse_normals / diffuse_curv / diffuse_dcurv), in mean edge lengths; 0 gives the
+            plain estimates of Rusinkiewicz 2004 (exact on a sphere, O(h²) on a torus).
+        cache_dir : folder for ``<digest>.npz`` files; default ``$SLINE_WIDGET_CACHE``; no disk cache when
             neither is set
-        show_progress : draw a progress bar for steps that take over a second
+        show_progress : draw a progress bar when the computation takes over a second
+
+        Why σ = 1 edge by default: dcurv is a third derivative, and on every mesh in the shared data it is
+        dominated by mesh-scale roughness (median h·|C|/|k1| is 0.25–0.9 there, against 0.02 on a smooth
+        torus grid). On a marching-cubes torus (flying edges on its exact distance field, a/h = 4, 8, 16, the
+        setting of the molecular surfaces and label-map models) σ = 1 lowers the RMS error of k1 and k2 2–7×
+        and that of dcurv 12–19×; σ = 1.5–2 is better only on the finest grid. Larger σ erases real detail:
+        the median |k1|·F of the fsaverage5 pial surface falls by a third at σ = 1 and by two thirds at σ = 2,
+        and on a clean 240×96 torus grid the largest error grows from 4e-4 to 3e-3 in k1 and from 1.7e-3 to
+        1e-2 in k2. Pass 0 for clean analytic meshes or when the unsmoothed estimator is wanted.
         """
         if isinstance(vertices, Mesh):
             if faces is not None:
                 raise TypeError("give either a Mesh or (vertices, faces), not both")
-            mesh_digest = vertices.digest
             v, f = vertices.vertices, vertices.faces
+            # a cleaned Mesh stores int32 faces, the same bytes the arrays path hashes: reuse its digest
+            mesh_digest = vertices.digest if f.dtype == np.int32 and v.dtype == np.float64 else None
+            if mesh_digest is None:
+                v, f = _checked(v, f)
         else:
             if faces is None:
                 raise TypeError("faces are required when vertices is not a Mesh")
@@ -149,7 +163,7 @@ _THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity
 
 
 class _Topology:
-    """Corner indices and the face → vertex scatter matrix of a mesh.
+    """Corner indices, the face → vertex scatter matrix and the stored face frames of a mesh.
 
     Corner j of face T (vertex faces[T, j]) is column j·m + T of `G`, an (n, 3m) 0/1 matrix, so `G @ x`
     sums per-corner values into their vertices (a sparse product is several times faster than np.add.at).
@@ -159,20 +173,28 @@ class _Topology:
         self.n, self.m = len(vertices), len(faces)
         self.vt = np.ascontiguousarray(vertices.T)
         self.corner = [np.ascontiguousarray(faces[:, j], dtype=np.intp) for j in range(3)]
-        rows = np.concatenate(self.corner)
-        self.G = sp.csr_matrix((np.ones(3 * self.m), (rows, np.arange(3 * self.m))), shape=(self.n, 3 * self.m))
-        l2 = _dot(*(2 * [np.take(self.vt, self.corner[1], axis=1) - np.take(self.vt, self.corner[0], axis=1)]))
-        self.mean_l2 = float(l2.mean()) if self.m else 1.0
+        self.rows = np.concatenate(self.corner)
+        self.faces_flat = np.ascontiguousarray(faces, dtype=np.intp).ravel()
+        self.G = sp.csr_matrix((np.ones(3 * self.m), (self.rows, np.arange(3 * self.m))),
+                               shape=(self.n, 3 * self.m))
+        e = np.take(self.vt, self.corner[1], axis=1) - np.take(self.vt, self.corner[0], axis=1)
+        self.mean_l2 = float(_dot(e, e).mean()) if self.m else 1.0
+        # face frames (n_T, t, b), edges (u, v) in them and the sums Σu², Σuv, Σv², written by the first
+        # pass and read by the fits, so positions are gathered once
+        self.frames = np.empty((_Frame.ROWS, self.m))
+        self.fit_ok = np.empty(self.m, bool)
 
-    def each_block(self, work) -> None:
-        """Call work(slice of faces, its _Block) for consecutive blocks of faces, on all cores.
+    def each_block(self, work, geometry: bool = False) -> None:
+        """Call work(slice of faces, their frame) for consecutive blocks of faces, on all cores; the frame
+        is a `_Block` computed from the positions when `geometry`, else the stored `_Frame`.
 
         numpy drops the GIL inside each array operation, and blocks write disjoint columns of the
         per-corner buffers, so threads need no locking.
         """
         def run(a):
             s = slice(a, min(a + _BLOCK, self.m))
-            work(s, _Block(self.vt, [c[s] for c in self.corner]))
+            corner = [c[s] for c in self.corner]
+            work(s, _Block(self.vt, corner) if geometry else _Frame(self.frames[:, s], self.fit_ok[s], corner))
 
         starts = range(0, self.m, _BLOCK)
         if _THREADS > 1 and len(starts) > 1:
@@ -183,14 +205,26 @@ class _Topology:
                 run(a)
 
     def cols(self, j: int, s: slice) -> slice:
-        """The columns of corner j of the faces in `s`, in a (k, 3m) per-corner buffer."""
+        """The columns of corner j of the faces in `s`, in a (3m,) per-corner buffer."""
         return slice(j * self.m + s.start, j * self.m + s.stop)
 
-    def scatter(self, buf: np.ndarray) -> np.ndarray:
-        """(k, 3m) per-corner values → (k, n) vertex sums (or (3m,) → (n,))."""
-        if buf.ndim == 1:
-            return self.G @ buf
-        return np.stack([self.G @ row for row in buf])
+    def weighted(self, w: np.ndarray):
+        """G with the corner weights `w` folded in, real and complex, so the fits' scatters need no product."""
+        data = np.take(w, self.G.indices)
+        real = sp.csr_matrix((data, self.G.indices, self.G.indptr), shape=self.G.shape)
+        return real, sp.csr_matrix((data.astype(complex), self.G.indices, self.G.indptr), shape=self.G.shape)
+
+
+class _Frame:
+    """Stored per-face frame of a block (see `_Block`)."""
+
+    ROWS = 18
+
+    def __init__(self, buf: np.ndarray, fit_ok: np.ndarray, corner: list):
+        self.corner, self.fit_ok = corner, fit_ok
+        self.nT, self.t, self.b = buf[0:3], buf[3:6], buf[6:9]
+        self.u, self.v = list(buf[9:12]), list(buf[12:15])
+        self.suu, self.suv, self.svv = buf[15], buf[16], buf[17]
 
 
 class _Block:
@@ -224,8 +258,19 @@ class _Block:
         quality = 3.0 * twice * twice / np.maximum((self.suu + self.svv) ** 2, 1e-300)
         self.fit_ok = (quality > 1e-12) & (twice > 0)
 
+    def store(self, buf: np.ndarray) -> None:
+        buf[0:3], buf[3:6], buf[6:9] = self.nT, self.t, self.b
+        buf[9:12], buf[12:15] = self.u, self.v
+        buf[15], buf[16], buf[17] = self.suu, self.suv, self.svv
+
 
 def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bool) -> dict:
+    if len(faces) == 0:
+        n = len(vertices)
+        normals = np.tile([0.0, 0.0, 1.0], (n, 1))
+        e1, e2 = (np.ascontiguousarray(x.T) for x in _frames(normals.T))
+        return dict(normals=normals, k1=np.zeros(n), k2=np.zeros(n), e1=e1, e2=e2, dcurv=np.zeros((n, 4)),
+                    point_areas=np.zeros(n), feature_size=feature_size(vertices))
     st: dict = {}
 
     def prepare():
@@ -236,11 +281,11 @@ def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bo
 
     def smooth_normals():
         if smoothing > 0:
-            st["W"] = _Diffusion(st["topo"], st["normals"], st["point_areas"], smoothing)
+            st["W"] = _Diffusion(st["topo"], st["normals"], st["point_areas"], st["mean_edge"], smoothing)
             st["normals"] = st["W"].normals(st["normals"])
 
     def curvature():
-        st.update(_curvature(st["topo"], st["normals"], st["corner_areas"], st["fit_ok"]))
+        st.update(_curvature(st["topo"], st["normals"], st["corner_areas"]))
 
     def smooth_curvature():
         if smoothing > 0:
@@ -301,33 +346,39 @@ def _block_corner_areas(g: _Block) -> list:
 
 
 def _normals_and_areas(topo: _Topology) -> dict:
+    """Max normals, corner and point areas, the mean edge length; stores the face frames."""
     m = topo.m
     nbuf = np.empty((3, 3 * m))
     abuf = np.empty(3 * m)
-    fit_ok = np.empty(m, bool)
     tiny = 1e-18 * topo.mean_l2
+    edge_sums = []
 
     def work(s, g):
+        g.store(topo.frames[:, s])
+        topo.fit_ok[s] = g.fit_ok
+        edge_sums.append(sum(float(np.sqrt(x).sum()) for x in g.l2))
         w = _max_weights(g, tiny)
         ca = _block_corner_areas(g)
         for j in range(3):
             cols = topo.cols(j, s)
             nbuf[:, cols] = w[j] * g.cross
             abuf[cols] = ca[j]
-        fit_ok[s] = g.fit_ok
 
-    topo.each_block(work)
-    normals = _normalized(topo.scatter(nbuf), fallback=None)
-    return dict(normals=normals, corner_areas=abuf, fit_ok=fit_ok, point_areas=topo.scatter(abuf))
+    topo.each_block(work, geometry=True)
+    normals = _normalized(np.stack([topo.G @ x for x in nbuf]), fallback=None)
+    # every interior edge is counted by both its faces, so this is the mean over edges weighted alike
+    mean_edge = sum(edge_sums) / (3 * m) if m else 1.0
+    return dict(normals=normals, corner_areas=abuf, point_areas=topo.G @ abuf,
+                mean_edge=mean_edge if mean_edge > 0 else 1.0)
 
 
-def _rotation(g: _Block, ni, ei):
-    """cos ψ, sin ψ of the rotation taking the face axes (t, b) to a vertex's (e1, e2) carried into the face
+def _rotation(g, ni, ei):
+    """e^{iψ} of the rotation taking the face axes (t, b) to a vertex's (e1, e2) carried into the face
     plane by the minimal rotation n_i → n_T (ALGORITHMS §1.3 step 3): ẽ1 = cos ψ·t + sin ψ·b, ẽ2 = n_T × ẽ1.
 
     Because e1 ⊥ n_i and t, b ⊥ n_T, <ẽ1, t> = <e1, t> − <e1, n_T><n_i, t>/(1 + d) with d = <n_i, n_T>, so
     only dot products are needed, and the inverse rotation (face axes into the vertex plane) gives the same
-    matrix. Also returns <n_i, t>, <n_i, b>, the normal in the face frame, which the fit needs.
+    angle. Also returns <n_i, t>, <n_i, b>, the normal in the face frame, which the fit needs.
     """
     d = _dot(ni, g.nT)
     nt, nb = _dot(ni, g.t), _dot(ni, g.b)
@@ -335,52 +386,54 @@ def _rotation(g: _Block, ni, ei):
     # a vertex normal opposite the face normal: trimesh2 negates both axes instead of rotating
     opposite = d <= -1.0 + 1e-12
     scale = _dot(ei, g.nT) / np.where(opposite, 1.0, 1.0 + d)
-    cos = np.where(opposite, -et, et - scale * nt)
-    sin = np.where(opposite, -eb, eb - scale * nb)
-    r = np.hypot(cos, sin)  # 1 up to rounding
-    ok = r > 0
-    r = np.where(ok, r, 1.0)
-    return np.where(ok, cos / r, 1.0), sin / r, nt, nb
+    r = np.empty(len(d), complex)
+    r.real = np.where(opposite, -et, et - scale * nt)
+    r.imag = np.where(opposite, -eb, eb - scale * nb)
+    size = np.abs(r)  # 1 up to rounding
+    r = np.where(size > 0, r, 1.0) / np.where(size > 0, size, 1.0)
+    return r, nt, nb
 
 
-def _curvature(topo: _Topology, normals, corner_areas, fit_ok) -> dict:
-    """The shape operator per vertex in its initial frame (Rusinkiewicz 2004 §3)."""
+def _curvature(topo: _Topology, normals, corner_areas) -> dict:
+    """The shape operator per vertex in its initial frame (Rusinkiewicz 2004 §3).
+
+    A symmetric 2-tensor is its trace (L + N)/2 and the spin-2 part z = (L − N)/2 + iM; turning the frame by
+    ψ multiplies z by e^{−2iψ}, so the corner transfer P S_T Pᵀ is one complex product.
+    """
     m = topo.m
     e1, e2 = _frames(normals)
     # corner weights A_{T,i}/a_i over the faces whose fit is valid, so each vertex's weights sum to one
-    ca = corner_areas * np.tile(fit_ok, 3)
-    a = topo.scatter(ca)
+    ca = corner_areas * np.tile(topo.fit_ok, 3)
+    a = topo.G @ ca
     inv_a = np.where(a > 0, 1.0, 0.0) / np.where(a > 0, a, 1.0)
-    w = ca * np.take(inv_a, np.concatenate(topo.corner))
-    rot = np.empty((2, 3 * m))
-    tbuf = np.empty((3, 3 * m))
+    w = ca * np.take(inv_a, topo.rows)
+    Gw, Gwc = topo.weighted(w)
+    rot = np.empty(3 * m, complex)
+    trbuf = np.empty(3 * m)
+    zbuf = np.empty(3 * m, complex)
 
     def work(s, g):
-        r = []
-        for j in range(3):
-            c = g.corner[j]
-            r.append(_rotation(g, np.take(normals, c, axis=1), np.take(e1, c, axis=1)))
+        r = [_rotation(g, np.take(normals, c, axis=1), np.take(e1, c, axis=1)) for c in g.corner]
         # S_T (u_j, v_j) ≈ (du_j, dv_j), ΔN_j = n_{j+2} − n_{j+1} in the face frame
         u, v = g.u, g.v
-        du = [r[(j + 2) % 3][2] - r[(j + 1) % 3][2] for j in range(3)]
-        dv = [r[(j + 2) % 3][3] - r[(j + 1) % 3][3] for j in range(3)]
+        du = [r[(j + 2) % 3][1] - r[(j + 1) % 3][1] for j in range(3)]
+        dv = [r[(j + 2) % 3][2] - r[(j + 1) % 3][2] for j in range(3)]
         rhs = [u[0] * du[0] + u[1] * du[1] + u[2] * du[2],
                v[0] * du[0] + v[1] * du[1] + v[2] * du[2] + u[0] * dv[0] + u[1] * dv[1] + u[2] * dv[2],
                v[0] * dv[0] + v[1] * dv[1] + v[2] * dv[2]]
         L, M, N = _tridiagonal([g.suu, g.suu + g.svv, g.svv], [g.suv, g.suv], rhs, g.fit_ok)
+        tr = 0.5 * (L + N)
+        z = np.empty(len(L), complex)
+        z.real, z.imag = 0.5 * (L - N), M
         for j in range(3):
             cols = topo.cols(j, s)
-            c, sn = r[j][0], r[j][1]
-            rot[0, cols], rot[1, cols] = c, sn
-            # S_i = P S_T Pᵀ, P = [[c, s], [−s, c]]
-            cc, ss, cs = c * c, sn * sn, c * sn
-            wj = w[cols]
-            tbuf[0, cols] = wj * (L * cc + 2 * M * cs + N * ss)
-            tbuf[1, cols] = wj * ((N - L) * cs + M * (cc - ss))
-            tbuf[2, cols] = wj * (L * ss - 2 * M * cs + N * cc)
+            rot[cols] = r[j][0]
+            trbuf[cols] = tr
+            zbuf[cols] = z * (r[j][0] * r[j][0]).conj()
 
     topo.each_block(work)
-    return dict(LMN=topo.scatter(tbuf), frame0=(e1, e2), rot=rot, w=w)
+    tr, z = Gw @ trbuf, Gwc @ zbuf
+    return dict(LMN=(tr + z.real, z.imag, tr - z.real), frame0=(e1, e2), rot=rot, Gw=Gwc)
 
 
 def _diagonalize(L, M, N):
@@ -397,28 +450,31 @@ def _diagonalize(L, M, N):
 
 
 def _dcurv(topo: _Topology, st: dict) -> np.ndarray:
-    """(4, n) curvature derivative (C111, C112, C122, C222) in the principal frame (Rusinkiewicz 2004 §4)."""
+    """(4, n) curvature derivative (C111, C112, C122, C222) in the principal frame (Rusinkiewicz 2004 §4).
+
+    The symmetric 3-tensor is carried to the corners as its spin-1 and spin-3 parts (C(X,X,X) at
+    X = (cos θ, sin θ) is Re(ᾱ e^{iθ}) + Re(β̄ e^{3iθ}) with α ∝ (a + c) + i(b + d), β ∝ (a − 3c) + i(3b − d)),
+    which a frame turned by ψ multiplies by e^{−iψ} and e^{−3iψ}.
+    """
     k1, k2 = st["k1"], st["k2"]
-    cphi, sphi = st["phi"]
-    rot, w = st["rot"], st["w"]
-    cbuf = np.empty((4, 3 * topo.m))
+    mean, half = 0.5 * (k1 + k2), 0.5 * (k1 - k2)
+    rphi = st["phi"][0] + 1j * st["phi"][1]
+    rot, Gwc = st["rot"], st["Gw"]
+    abuf = np.empty(3 * topo.m, complex)
+    bbuf = np.empty(3 * topo.m, complex)
 
     def work(s, g):
-        P, Lf, Mf, Nf = [], [], [], []
+        R, Lf, Mf, Nf = [], [], [], []
         for j in range(3):
-            idx, cols = g.corner[j], topo.cols(j, s)
-            cp, sp_ = np.take(cphi, idx), np.take(sphi, idx)
-            c0, s0 = rot[0, cols], rot[1, cols]
+            idx = g.corner[j]
             # the principal axes in the face frame: the frame rotation φ composed with ψ
-            c = cp * c0 - sp_ * s0
-            sn = cp * s0 + sp_ * c0
-            P.append((c, sn))
-            a, b = np.take(k1, idx), np.take(k2, idx)
-            # Pᵀ diag(k1, k2) P, the corner's curvature in the face frame
-            cc, ss = c * c, sn * sn
-            Lf.append(cc * a + ss * b)
-            Mf.append(c * sn * (a - b))
-            Nf.append(ss * a + cc * b)
+            r = rot[topo.cols(j, s)] * np.take(rphi, idx)
+            R.append(r)
+            mj = np.take(mean, idx)
+            z = np.take(half, idx) * (r * r)  # diag(k1, k2) seen from the face frame
+            Lf.append(mj + z.real)
+            Mf.append(z.imag)
+            Nf.append(mj - z.real)
         u, v = g.u, g.v
         dL = [Lf[(j + 2) % 3] - Lf[(j + 1) % 3] for j in range(3)]
         dM = [Mf[(j + 2) % 3] - Mf[(j + 1) % 3] for j in range(3)]
@@ -428,22 +484,22 @@ def _dcurv(topo: _Topology, st: dict) -> np.ndarray:
                2 * (v[0] * dM[0] + v[1] * dM[1] + v[2] * dM[2]) + u[0] * dN[0] + u[1] * dN[1] + u[2] * dN[2],
                v[0] * dN[0] + v[1] * dN[1] + v[2] * dN[2]]
         suu, suv, svv = g.suu, g.suv, g.svv
-        a, b, c3, d = _tridiagonal([suu, 2 * suu + svv, suu + 2 * svv, svv], [suv, 2 * suv, suv], rhs, g.fit_ok)
+        a, b, c, d = _tridiagonal([suu, 2 * suu + svv, suu + 2 * svv, svv], [suv, 2 * suv, suv], rhs, g.fit_ok)
+        alpha = np.empty(len(a), complex)
+        alpha.real, alpha.imag = a + c, b + d
+        beta = np.empty(len(a), complex)
+        beta.real, beta.imag = a - 3 * c, 3 * b - d
         for j in range(3):
             cols = topo.cols(j, s)
-            x1, x2 = P[j]          # X = ẽ1 in (t, b); Y = ẽ2 = n_T × ẽ1 = (−x2, x1)
-            wj = w[cols]
-            x11, x12, x22 = x1 * x1, x1 * x2, x2 * x2
-            # C(X,X,X), C(X,X,Y), C(X,Y,Y), C(Y,Y,Y) of the symmetric trilinear form with Y = (−x2, x1)
-            cbuf[0, cols] = wj * (x1 * (a * x11 + 3 * c3 * x22) + x2 * (3 * b * x11 + d * x22))
-            cbuf[1, cols] = wj * (x11 * (b * x1 - a * x2) + x22 * (d * x1 - c3 * x2)
-                                  + 2 * x12 * (c3 * x1 - b * x2))
-            cbuf[2, cols] = wj * (x22 * (a * x1 + b * x2) + x11 * (c3 * x1 + d * x2)
-                                  - 2 * x12 * (b * x1 + c3 * x2))
-            cbuf[3, cols] = wj * (x1 * (d * x11 + 3 * b * x22) - x2 * (3 * c3 * x11 + a * x22))
+            rc = R[j].conj()
+            abuf[cols] = alpha * rc
+            bbuf[cols] = beta * (rc * rc * rc)
 
     topo.each_block(work)
-    return topo.scatter(cbuf)
+    alpha, beta = Gwc @ abuf, Gwc @ bbuf
+    c = 0.25 * (alpha.real - beta.real)
+    b = 0.25 * (alpha.imag + beta.imag)
+    return np.stack([alpha.real - c, b, c, alpha.imag - b])
 
 
 def _tridiagonal(diag, off, rhs, ok):
@@ -490,42 +546,71 @@ class _Diffusion:
     cost at ~7n per step whatever σ, and, unlike a Euclidean ball, never reaches across a sulcus.
     """
 
-    def __init__(self, topo: _Topology, normals: np.ndarray, point_areas: np.ndarray, sigma_edges: float):
+    def __init__(self, topo: _Topology, normals: np.ndarray, point_areas: np.ndarray, mean_edge: float,
+                 sigma_edges: float):
         n, m = topo.n, topo.m
-        inc = sp.csr_matrix((np.ones(3 * m), (np.concatenate(topo.corner), np.tile(np.arange(m), 3))),
-                            shape=(n, m))
-        ring = (inc @ inc.T).tocsr()  # closed 1-rings: every vertex and its edge neighbours
-        ring.sort_indices()
-        rows = np.repeat(np.arange(n), np.diff(ring.indptr))
+        face_vertex = sp.csr_matrix((np.ones(3 * m), topo.faces_flat, np.arange(0, 3 * m + 1, 3)), shape=(m, n))
+        ring = face_vertex.T.tocsr() @ face_vertex  # closed 1-rings: every vertex and its edge neighbours
+        counts = np.diff(ring.indptr)
+        rows = np.repeat(np.arange(n), counts)
         off = ring.indices != rows
         # the off-diagonal pairs (i, j), i's row contiguous; the vertex itself is kept apart as a diagonal
         self.rows, self.cols = rows[off], ring.indices[off].astype(np.intp)
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.rows, minlength=n))])
+        # a used vertex shares its faces with itself, an unused one has an empty row
+        self.indptr = np.concatenate([[0], np.cumsum(counts - (counts > 0))])
         k = len(self.rows)
-        d2, w = np.empty(k), np.empty(k)
+        self.w = np.empty(k)
+        self.diag = np.empty(n)
+        f1, f2 = _frames(normals)
+        h2 = mean_edge**2
+        var_sum = []
 
-        def pair_weights(s):
-            r, c = self.rows[s], self.cols[s]
+        def rows_block(r0, r1):
+            p0, p1 = self.indptr[r0], self.indptr[r1]
+            r, c = self.rows[p0:p1], self.cols[p0:p1]
             e = np.take(topo.vt, c, axis=1) - np.take(topo.vt, r, axis=1)
-            d2[s] = _dot(e, e)
-            w[s] = np.take(point_areas, c) * np.maximum(
-                _dot(np.take(normals, r, axis=1), np.take(normals, c, axis=1)), 0.0)
+            d2 = _dot(e, e)
+            du, dv = _dot(e, np.take(f1, r, axis=1)), _dot(e, np.take(f2, r, axis=1))
+            nd = _dot(np.take(normals, r, axis=1), np.take(normals, c, axis=1))
+            w = np.take(point_areas, c) * np.maximum(nd, 0.0) * np.exp(-0.5 / h2 * d2)
+            wu, wv = w * du, w * dv
+            S = _row_sums(np.stack([w, wu, wv, wu * du, wu * dv, wv * dv, w * d2, wu * d2, wv * d2]),
+                          self.indptr[r0:r1 + 1] - p0)
+            area = point_areas[r0:r1]
+            total = S[0] + area
+            lonely = total <= 0  # no area around it: the vertex keeps its value
+            inv = np.where(lonely, 0.0, 1.0) / np.where(lonely, 1.0, total)
+            mu, mv, muu, muv, mvv = (S[i] * inv for i in range(1, 6))
+            # An uneven ring (a valence-5 vertex, a rim, graded faces) puts the weighted centroid off the
+            # vertex, and a plain average then returns the field at the centroid: a first-order bias that
+            # turns a sphere's normals. Tilting the weights by 1 + g·d with g = −M⁻¹m (m, M the first and
+            # second moments of the tangent offsets d) zeroes the first moment: the average becomes a local
+            # linear fit, exact for linear fields such as a sphere's normals or a constant tensor.
+            det = muu * mvv - muv * muv
+            ok = det > 1e-12 * (muu + mvv) ** 2
+            det = np.where(ok, det, 1.0)
+            gu = np.where(ok, -(mvv * mu - muv * mv) / det, 0.0)
+            gv = np.where(ok, -(muu * mv - muv * mu) / det, 0.0)
+            q = -(gu * mu + gv * mv)  # the weight the tilt removes, in [0, 1)
+            t = np.where(q > 0.75, 0.75 / np.where(q > 0.75, q, 1.0), 1.0)  # keep at least a quarter
+            scale = inv / (1.0 - t * q)
+            local = r - r0
+            self.w[p0:p1] = w * (np.take(scale, local) + np.take(scale * t * gu, local) * du
+                                 + np.take(scale * t * gv, local) * dv)
+            self.diag[r0:r1] = np.where(lonely, 1.0, area * scale)
+            # per-axis variance of one (tilted) step in the tangent plane
+            var = scale * (S[6] + t * (gu * S[7] + gv * S[8])) / 2
+            var_sum.append((float(var[~lonely].sum()), int((~lonely).sum())))
 
-        _pairwise(pair_weights, k)
-        h2 = float(np.mean(np.sqrt(d2))) ** 2 if k else 1.0
-        w *= np.exp(-0.5 * d2 / h2)
-        total = np.bincount(self.rows, w, minlength=n) + point_areas
-        lonely = total <= 0  # no area around it: the vertex keeps its value
-        inv = np.where(lonely, 0.0, 1.0) / np.where(lonely, 1.0, total)
-        w *= np.take(inv, self.rows)
-        diag = np.where(lonely, 1.0, point_areas * inv)
-        var1 = np.bincount(self.rows, w * d2, minlength=n)[~lonely] / 2  # per axis of the tangent plane
-        var1 = float(var1.mean()) if len(var1) else 0.0
+        _row_blocks(rows_block, self.indptr)
+        total_var = sum(x[0] for x in var_sum)
+        count = sum(x[1] for x in var_sum)
+        var1 = total_var / count if count else 0.0
         sigma2 = sigma_edges**2 * h2
         self.steps = int(np.ceil(sigma2 / var1)) if var1 > 0 else 0
         lam = sigma2 / (self.steps * var1) if self.steps else 0.0
-        self.w = lam * w
-        self.diag = lam * diag + (1.0 - lam)
+        self.w *= lam
+        self.diag = lam * self.diag + (1.0 - lam)
         self.W = self._matrix(self.w)
 
     def _matrix(self, data):
@@ -602,6 +687,30 @@ class _Diffusion:
         return np.stack([alpha.real - c, b, c, alpha.imag - b])
 
 
+def _row_sums(x: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """(k, p) → (k, r): sums of x[:, bounds[i]:bounds[i + 1]] (0 for an empty range)."""
+    starts = bounds[:-1]
+    full = bounds[1:] > starts
+    out = np.zeros((len(x), len(starts)))
+    if full.any():
+        # between consecutive non-empty ranges there are only empty ones, so each sum stops where it should
+        out[:, full] = np.add.reduceat(x, starts[full], axis=1)
+    return out
+
+
+def _row_blocks(work, indptr: np.ndarray, block: int = 1 << 15) -> None:
+    """work(r0, r1) over ranges of whole rows holding about `block` pairs each, on all cores."""
+    n = len(indptr) - 1
+    cuts = np.unique(np.concatenate([[0], np.searchsorted(indptr, np.arange(block, indptr[-1], block)), [n]]))
+    spans = [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+    if _THREADS > 1 and len(spans) > 1:
+        with ThreadPoolExecutor(_THREADS) as pool:
+            list(pool.map(lambda ab: work(*ab), spans))
+    else:
+        for a, b in spans:
+            work(a, b)
+
+
 def _pairwise(work, k: int, block: int = 1 << 16) -> None:
     """work(slice) over consecutive blocks of k pairs, on all cores (as `_Topology.each_block`)."""
     starts = range(0, k, block)
@@ -631,22 +740,31 @@ def corner_areas(vertices, faces) -> np.ndarray:
 def feature_size(vertices, faces=None) -> float:
     """F, the radius of a bounding sphere of the vertices (of those used by `faces`, when given).
 
-    Ritter's sphere (the two extreme points along the spread of one farthest-point pass), then grown
-    towards the farthest outlier until every point is inside, a handful of vectorised passes.
+    Ritter's sphere (on the diameter between two far-apart points found by farthest-point passes), then
+    grown towards the farthest outlier until every point is inside, a handful of vectorised passes; within
+    a few per cent above the minimal sphere (exact for points on a sphere or a torus).
     """
     p = np.asarray(vertices, np.float64)
     if faces is not None and len(faces):
         used = np.zeros(len(p), bool)
         used[np.asarray(faces).ravel()] = True
-        p = p[used]
+        if not used.all():
+            p = p[used]
     if len(p) == 0:
         return 1.0
-    x = p[0]
-    y = p[np.argmax(((p - x) ** 2).sum(1))]
-    z = p[np.argmax(((p - y) ** 2).sum(1))]
+    pt = np.ascontiguousarray(p.T)
+
+    def dist2(q):
+        d = pt - q[:, None]
+        return _dot(d, d)
+
+    # start from the point farthest from the box centre, not p[0], so F does not depend on vertex order
+    y = p[np.argmax(dist2(0.5 * (p.min(axis=0) + p.max(axis=0))))]
+    y = p[np.argmax(dist2(y))]
+    z = p[np.argmax(dist2(y))]
     centre, radius = 0.5 * (y + z), 0.5 * float(np.linalg.norm(z - y))
     for _ in range(64):
-        d2 = ((p - centre) ** 2).sum(1)
+        d2 = dist2(centre)
         i = int(np.argmax(d2))
         dist = float(np.sqrt(d2[i]))
         if dist <= radius * (1 + 1e-12):
@@ -776,7 +894,7 @@ def _save(path: Path, result: SurfaceFields) -> None:
         # write then rename, so a reader never sees half a file
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **{f.name: getattr(result, f.name) for f in fields(result)})
+            np.savez(fh, **{f.name: getattr(result, f.name) for f in dc_fields(result)})
         os.replace(tmp, path)
     except OSError:
         pass  # a read-only or full cache folder only costs the recomputation next time
@@ -785,7 +903,7 @@ def _save(path: Path, result: SurfaceFields) -> None:
 def _load(path: Path, n: int) -> SurfaceFields | None:
     try:
         with np.load(path) as z:
-            data = {f.name: z[f.name] for f in fields(SurfaceFields)}
+            data = {f.name: z[f.name] for f in dc_fields(SurfaceFields)}
     except (OSError, KeyError, ValueError, EOFError):
         return None
     data["feature_size"] = float(data["feature_size"])

@@ -46,8 +46,10 @@ class Mesh:
 
     @property
     def bounds(self) -> np.ndarray:
-        """(2, 3) float: the axis-aligned box, min row then max row."""
-        return np.stack([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+        """(2, 3) float: the axis-aligned box, min row then max row (cached: every frame asks)."""
+        if "bounds" not in self._cache:
+            self._cache["bounds"] = np.stack([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+        return self._cache["bounds"]
 
     @property
     def digest(self) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import LoadError
 from .mesh import Mesh
-from .stages import check_gamma
+from .stages import HATCH_STYLES, check_gamma
 
 # A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
 PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb",
@@ -88,18 +88,20 @@ class Structure(_Observed):
     opacity : float in [0, 1]
     visible : bool
     group : "a/b/c" path or None — set all members at once with ``scene["a"]``
+    hatching : "lines" (line-search strokes) or "stipple" (dots: one search step, paper Fig. 10)
+    halo : stroke value of a seed's halo in [0, 1] (0.6 in the paper): lower gives darker, fuller strokes
     """
 
-    _fields = ("gamma", "color", "line_color", "opacity", "visible", "group")
+    _fields = ("gamma", "color", "line_color", "opacity", "visible", "group", "hatching", "halo")
 
     def __init__(self, name: str, mesh: Mesh, gamma=5.0, color="#bab0ac", line_color="#1a1a1a", opacity=1.0,
-                 visible=True, group=None, kind="surface", source=None):
+                 visible=True, group=None, kind="surface", source=None, hatching="lines", halo=0.6):
         object.__setattr__(self, "_owner", None)
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "mesh", mesh)
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "source", source)  # {"path", "part", "options"} or {"memory"}: for to_json
-        for key, value in zip(self._fields, (gamma, color, line_color, opacity, visible, group)):
+        for key, value in zip(self._fields, (gamma, color, line_color, opacity, visible, group, hatching, halo)):
             object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
 
     name: str
@@ -124,6 +126,14 @@ class Structure(_Observed):
             raise ValueError(f"visible of {self.name!r} must be True or False, got {v!r}")
         return bool(v)
 
+    def _check_hatching(self, v):
+        if v not in HATCH_STYLES:
+            raise ValueError(f"hatching of {self.name!r} must be one of {HATCH_STYLES}, got {v!r}")
+        return v
+
+    def _check_halo(self, v):
+        return check_unit(v, f"halo of {self.name!r}")
+
     def _check_group(self, v):
         if v is None:
             return None
@@ -134,7 +144,7 @@ class Structure(_Observed):
         """The JSON-ready style: what `to_json` and the widget's panel carry."""
         return {"name": self.name, "gamma": self.gamma, "color": to_hex(self.color),
                 "line_color": to_hex(self.line_color), "opacity": self.opacity, "visible": self.visible,
-                "group": self.group, "kind": self.kind}
+                "group": self.group, "kind": self.kind, "hatching": self.hatching, "halo": self.halo}
 
     def __repr__(self) -> str:
         return (f"Structure({self.name!r}, gamma={self.gamma:g}, color={to_hex(self.color)!r}, "
@@ -611,7 +621,8 @@ class Scene:
                                 f"pass its mesh as from_json(text, meshes={{{d['name']!r}: ...}})")
             s = Structure(d["name"], part.mesh, gamma=d["gamma"], color=d["color"],
                           line_color=d.get("line_color", "#1a1a1a"), opacity=d["opacity"], visible=d["visible"],
-                          group=d.get("group"), kind=d.get("kind", part.kind), source=src or {"memory": d["name"]})
+                          group=d.get("group"), kind=d.get("kind", part.kind), source=src or {"memory": d["name"]},
+                          hatching=d.get("hatching", "lines"), halo=d.get("halo", 0.6))
             built.append(s)
         for s in built:
             object.__setattr__(s, "_owner", scene)

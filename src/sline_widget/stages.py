@@ -16,6 +16,11 @@ STAGE_NAMES = ("silhouette", "contours", "suggestive", "hatching", "shaded")  # 
 THETA_C_MIN = math.radians(15.0)
 T_D_MIN = 1.0
 LINE_WIDTH = 0.006  # Eq. 8
+# line-search hatching (§3.4): cell size cs in units of F, the contact factor β, the damping τ_w of
+# Algorithm 1, and how far the search reaches in cell sizes. [choice] ALGORITHMS §6: cs, τ_w and the reach
+# are not given in the paper; these read well on the shared organ, brain and protein surfaces.
+HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5}
+HATCH_STYLES = ("lines", "stipple")
 
 
 def check_gamma(value, what: str = "gamma") -> float:

@@ -1,31 +1,83 @@
-"""SlineWidget: the scene's current render in a notebook (anywidget). Traits and handlers only, no math."""
+"""SlineWidget: a `Scene` live in a notebook (anywidget). Traits and message handlers only; the math is in
+scene.py and render/.
+
+Streaming follows jupyter_rfb (DESIGN.md, Widget): while the user drags, small JPEG frames; a lossless PNG
+`settle_delay` seconds after the last interaction; at most `max_unacked` frames unacknowledged by the front end.
+Front-end input only moves the `Scene`; frames are rendered later, when the kernel is free, from the newest
+state, so a burst of input costs one frame. Frames travel in the `frame` trait (raw bytes in the comm's
+buffers), so a reload or a second view shows the last one at once.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import base64
 import io as _io
+import math
+import statistics
+import time
+from collections import deque
 from pathlib import Path
 
 import anywidget
+import numpy as np
 import traitlets
 
-from .render import render
-from .scene import Scene
+from .render.renderer import get_renderer
+from .scene import Camera, Scene, Structure
+from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 
 _STATIC = Path(__file__).parent / "static"
 
+# Every custom message carries one of these as its "type" (the same list is in js/protocol.js).
+# front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export; kernel → front end: export, error.
+MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "error")
+STYLE_FIELDS = ("gamma", "color", "line_color", "opacity", "visible")
+ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
 
-def encode_png(rgba, transparent: bool = False) -> bytes:
+
+def encode_png(rgba, transparent: bool = False, level: int = 1) -> bytes:
     from PIL import Image
 
     buf = _io.BytesIO()
-    Image.fromarray(rgba if transparent else rgba[..., :3]).save(buf, format="PNG", compress_level=1)
+    Image.fromarray(rgba if transparent else rgba[..., :3]).save(buf, format="PNG", compress_level=level)
     return buf.getvalue()
 
 
+def encode_jpeg(rgba, quality: int = 80) -> bytes:
+    from PIL import Image
+
+    buf = _io.BytesIO()
+    Image.fromarray(rgba[..., :3]).save(buf, format="JPEG", quality=quality)
+    return buf.getvalue()
+
+
+def _number(value, what: str, lo: float = -math.inf, hi: float = math.inf) -> float:
+    """A finite number in [lo, hi] from the front end, or a ValueError that says what was wrong."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{what} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{what} must be a finite number, got {value!r}")
+    if not lo <= value <= hi:
+        raise ValueError(f"{what} must be in [{lo:g}, {hi:g}], got {value:g}")
+    return value
+
+
+def _message(e: Exception) -> str:
+    return str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e) or type(e).__name__
+
+
+def _running_loop():
+    try:
+        return asyncio.get_running_loop()
+    except RuntimeError:
+        return None
+
+
 class SlineWidget(anywidget.AnyWidget):
-    """Shows a `Scene` and re-renders whenever the scene, its structures or its camera change.
+    """Shows a `Scene`: orbit, zoom and pan it, set each structure's Γ, colour, opacity and visibility in the
+    side panel, export a PNG. Changes made in Python (``w.scene["x"].gamma = 3``, camera calls) show at once.
 
     >>> w = SlineWidget(sw.examples.protease(), width=640, height=480); w
     """
@@ -33,48 +85,88 @@ class SlineWidget(anywidget.AnyWidget):
     _esm = _STATIC / "widget.js"
     _css = _STATIC / "widget.css"
 
-    width = traitlets.Int(640, help="Width of the view in CSS pixels.").tag(sync=True)
-    """int: width of the view in pixels (default 640)."""
-    height = traitlets.Int(480, help="Height of the view in CSS pixels.").tag(sync=True)
-    """int: height of the view in pixels (default 480)."""
-    structures = traitlets.List(help="Style of every structure, in scene order.").tag(sync=True)
-    """list of dict: {name, gamma, color, line_color, opacity, visible, group, kind} per structure."""
-    camera = traitlets.Dict(help="The orbit camera (Camera.state()).").tag(sync=True)
-    """dict: target, azimuth, elevation, distance, fov, orthographic, up."""
-    frame = traitlets.Bytes(b"", help="The last rendered frame, encoded.").tag(sync=True)
+    width = traitlets.Int(640).tag(sync=True)
+    """int: width of the view in CSS pixels (default 640); the corner handle sets it. A narrower cell shows
+    the view narrower, and frames are rendered at the size shown times `pixel_ratio`."""
+    height = traitlets.Int(480).tag(sync=True)
+    """int: height of the view in CSS pixels (default 480)."""
+    pixel_ratio = traitlets.Float(1.0).tag(sync=True)
+    """float: the browser's devicePixelRatio, reported by the front end (default 1.0)."""
+    structures = traitlets.List().tag(sync=True)
+    """list of dict: {name, gamma, color, line_color, opacity, visible, group, kind} per structure, in scene
+    order; assigning a list with changed values sets them in the scene."""
+    camera = traitlets.Dict().tag(sync=True)
+    """dict: the orbit camera, as `Camera.state()` (target, azimuth, elevation, distance, fov, orthographic,
+    up); assigning sets the scene's camera, all-or-nothing."""
+    stage_names = traitlets.Tuple(STAGE_NAMES).tag(sync=True)
+    """tuple of str: the labels of the Γ slider at 0, 1, 2, 3 and 4 (constant)."""
+    panel = traitlets.Bool(True).tag(sync=True)
+    """bool: show the side panel of structures (default True)."""
+    frame = traitlets.Bytes(b"").tag(sync=True)
     """bytes: the last frame (PNG or JPEG), kept so a reload or a second view shows it at once."""
-    frame_format = traitlets.Unicode("png", help="'png' or 'jpeg'.").tag(sync=True)
-    """str: the encoding of `frame`."""
-    frame_seq = traitlets.Int(0, help="Bumped with every new frame.").tag(sync=True)
-    """int: identical bytes are not re-sent by traitlets, so each frame bumps this counter."""
-    error = traitlets.Unicode("", help="A message shown over the view; empty when all is well.").tag(sync=True)
-    """str: the last problem (bad input from the front end, a failed render)."""
+    frame_format = traitlets.Unicode("png").tag(sync=True)
+    """str: the encoding of `frame`, 'png' (lossless) or 'jpeg' (while interacting)."""
+    frame_seq = traitlets.Int(0).tag(sync=True)
+    """int: bumped with every frame (identical bytes are not re-sent by traitlets)."""
+    frame_info = traitlets.Dict().tag(sync=True)
+    """dict: about `frame`: seq, width, height, format, render_ms, encode_ms, and `input` — the newest
+    front-end input {view, id} the frame shows (the front end measures its latency from it)."""
+    error = traitlets.Unicode("").tag(sync=True)
+    """str: the last problem (rejected input from the front end, a failed render), shown over the view;
+    cleared by the next frame. Empty when all is well."""
+    jpeg_quality = traitlets.Int(80).tag(sync=True)
+    """int: JPEG quality of the frames streamed while interacting (default 80)."""
+    interactive_scale = traitlets.Float(0.75).tag(sync=True)
+    """float: size of the frames streamed while interacting, relative to the full frame (default 0.75)."""
+    settle_delay = traitlets.Float(0.3).tag(sync=True)
+    """float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3)."""
+    max_unacked = traitlets.Int(2).tag(sync=True)
+    """int: frames sent and not yet acknowledged by a view before the kernel waits (default 2)."""
+    export_scale = traitlets.Float(2.0).tag(sync=True)
+    """float: the panel's "Export PNG" renders the view's device-pixel size times this (default 2.0)."""
 
     def __init__(self, scene: Scene | None = None, **kwargs):
         if scene is not None and not isinstance(scene, Scene):
             raise ValueError(f"SlineWidget needs a sline_widget.Scene, got {type(scene).__name__}")
         super().__init__(**kwargs)
         self._scene = scene if scene is not None else Scene()
-        self._pending = False
+        self._shown: tuple[int, int] | None = None  # CSS size the view shows, when the front end has said
+        self._dirty = True  # the scene changed since the last frame
+        self._interactive_until = 0.0
+        self._last_input = 0.0
+        self._input: dict | None = None  # newest applied front-end input: {view, id}
+        self._in_flight: dict[int, float] = {}  # frame seq → monotonic time sent
+        self._timer = None
+        self._timer_due = math.inf
+        self._syncing = False
+        self._holding = False  # while a front-end message is applied: one frame for all it changes
+        self.reset_stats()
         self._scene.observe(self._on_scene_change)
+        self.on_msg(self._on_msg)
         self.observe(self._on_size, names=["width", "height"])
-        self._refresh()
+        self._sync_state()
+        self._render()
 
     @property
     def scene(self) -> Scene:
         return self._scene
 
+    # -- Python side ---------------------------------------------------------------------------------------
     def _on_scene_change(self, scene, obj, what):
-        # many changes in one cell (a group of 80 structures) give one frame, rendered when the cell yields
-        if self._pending:
-            return
+        if not self._syncing:
+            self._sync_state()
+        self._dirty = True
+        if not self._holding:
+            self._schedule()
+
+    def _sync_state(self):
+        self._syncing = True
         try:
-            loop = asyncio.get_running_loop()
-        except RuntimeError:
-            self._refresh()
-            return
-        self._pending = True
-        loop.call_soon(self._refresh)
+            with self.hold_sync():
+                self.structures = [s.style() for s in self._scene]
+                self.camera = self._scene.camera.state()
+        finally:
+            self._syncing = False
 
     @traitlets.validate("width", "height")
     def _valid_size(self, proposal):
@@ -84,30 +176,297 @@ class SlineWidget(anywidget.AnyWidget):
         return value
 
     def _on_size(self, change):
-        self._refresh()
+        self._shown = None  # until the view reports the size it shows now
+        self._dirty = True
+        self._schedule()
 
-    def _refresh(self):
-        self._pending = False
-        self.structures = [s.style() for s in self._scene]
-        self.camera = self._scene.camera.state()
+    @traitlets.validate("camera")
+    def _valid_camera(self, proposal):
+        if not self._syncing:
+            try:
+                Camera().set(**self._scene.camera.state()).set(**proposal["value"])
+            except (TypeError, ValueError) as e:
+                raise traitlets.TraitError(str(e)) from None
+        return proposal["value"]
+
+    @traitlets.observe("camera")
+    def _camera_set(self, change):
+        if not self._syncing:
+            self._scene.camera.set(**change["new"])
+            self._sync_state()  # normalised values (azimuth mod 360, clamped elevation)
+
+    @traitlets.validate("structures")
+    def _valid_structures(self, proposal):
+        if not self._syncing:
+            try:
+                for name, field, value in self._style_changes(proposal["value"]):
+                    target = self._scene[name]
+                    for s in [target] if isinstance(target, Structure) else target.members:
+                        getattr(Structure, "_check_" + field)(s, value)
+            except (KeyError, TypeError, ValueError) as e:
+                raise traitlets.TraitError(_message(e)) from None
+        return proposal["value"]
+
+    @traitlets.observe("structures")
+    def _structures_set(self, change):
+        if not self._syncing:
+            self._batch(lambda: [setattr(self._scene[n], f, v) for n, f, v in self._style_changes(change["new"])])
+
+    def _style_changes(self, styles):
+        if not isinstance(styles, list) or not all(isinstance(d, dict) and "name" in d for d in styles):
+            raise ValueError("structures must be a list of dicts, each with a 'name'")
+        for d in styles:
+            s = self._scene[d["name"]]
+            current = s.style()
+            for field in STYLE_FIELDS:
+                if field in d and d[field] != current[field]:
+                    yield d["name"], field, d[field]
+
+    def _batch(self, apply):
+        """Apply several scene changes with one trait sync (a group of 80 structures is one message)."""
+        self._syncing = True
         try:
-            png = encode_png(render(self._scene, self.width, self.height))
+            apply()
+        finally:
+            self._syncing = False
+            self._sync_state()
+
+    # -- messages from the front end -------------------------------------------------------------------------
+    def _on_msg(self, _widget, content, buffers):
+        kind = content.get("type") if isinstance(content, dict) else None
+        handler = getattr(self, f"_msg_{kind}", None) if kind in MESSAGES else None
+        self._holding = True
+        try:
+            if handler is None:
+                raise ValueError(f"{kind!r} is not a message the kernel takes")
+            handler(content)
+        except Exception as e:  # bad input (or a failed export): say so in the view, keep going
+            self.error = f"rejected {kind or 'message'}: {_message(e)}"
+            self._reply(content, {"type": "error", "request": kind, "message": self.error})
+            return
+        finally:
+            self._holding = False
+        if kind in ("orbit", "zoom", "pan", "fit", "camera", "style"):
+            self._input = {"view": content.get("view"), "id": content.get("id")}
+            self._last_input = time.monotonic()
+            self._stats["inputs"] += 1
+            if content.get("interacting"):
+                self._interactive_until = self._last_input + self.settle_delay
+        if self._dirty:
+            self._schedule()
+
+    def _reply(self, request, content, buffers=None):
+        if isinstance(request, dict):
+            content = {"id": request.get("id"), "view": request.get("view"), **content}
+        self.send(content, buffers)
+
+    def _msg_orbit(self, c):
+        self._scene.camera.orbit(_number(c.get("d_azimuth", 0), "orbit d_azimuth", -3600, 3600),
+                                 _number(c.get("d_elevation", 0), "orbit d_elevation", -3600, 3600))
+
+    def _msg_zoom(self, c):
+        self._scene.camera.zoom(_number(c.get("factor"), "zoom factor", 1e-3, 1e3))
+
+    def _msg_pan(self, c):
+        # dx, dy: fractions of the view's height, x right and y down, as the pointer moved
+        dx, dy = (_number(c.get(k, 0), f"pan {k}", -100, 100) for k in ("dx", "dy"))
+        cam = self._scene.camera
+        m = cam.view_matrix()
+        visible = 2 * cam.distance * math.tan(math.radians(cam.fov) / 2)
+        cam.target = tuple(np.asarray(cam.target) + (-dx * m[0, :3] + dy * m[1, :3]) * visible)
+
+    def _msg_fit(self, c):
+        self._scene.camera.fit(self._scene)
+
+    def _msg_camera(self, c):
+        state = c.get("camera")
+        if not isinstance(state, dict):
+            raise ValueError(f"camera must be an object of camera fields, got {state!r}")
+        self._scene.camera.set(**state)
+
+    def _msg_style(self, c):
+        name, field, value = c.get("name"), c.get("field"), c.get("value")
+        if not isinstance(name, str) or name not in self._scene:
+            raise ValueError(f"unknown structure or group {name!r}")
+        if field not in STYLE_FIELDS:
+            raise ValueError(f"style field must be one of {', '.join(STYLE_FIELDS)}, got {field!r}")
+        if field == "gamma":  # the scene clamps Γ; input from the front end outside [0, 5] is an error
+            value = _number(value, f"Γ of {name!r}", GAMMA_MIN, GAMMA_MAX)
+        if field == "opacity":
+            value = _number(value, f"opacity of {name!r}", 0, 1)
+        target = self._scene[name]
+        self._batch(lambda: setattr(target, field, value))
+
+    def _msg_resize(self, c):
+        w = round(_number(c.get("width"), "view width", 1, 8192))
+        h = round(_number(c.get("height"), "view height", 1, 8192))
+        ratio = _number(c.get("pixel_ratio", 1.0), "pixel_ratio", 0.25, 8)
+        before = (self._render_size(self.pixel_ratio), self.pixel_ratio)
+        self._shown = (w, h)
+        self.pixel_ratio = ratio
+        if (self._render_size(ratio), ratio) != before:
+            self._dirty = True
+
+    def _msg_ack(self, c):
+        seq = c.get("seq")
+        if isinstance(seq, int) and not isinstance(seq, bool):
+            sent = self._in_flight.pop(seq, None)
+            for old in [s for s in self._in_flight if s < seq]:  # a view skips frames superseded in decoding
+                self._in_flight.pop(old)
+            if sent is not None:
+                st = self._stats
+                st["acked"] += 1
+                st["round_trip_ms"].append((time.monotonic() - sent) * 1e3)
+                latencies = c.get("latencies") or []
+                st["latency_ms"].extend(float(x) for x in latencies if isinstance(x, (int, float))
+                                        and not isinstance(x, bool) and math.isfinite(x) and x >= 0)
+                shown = c.get("shown_ms")
+                if c.get("format") == "jpeg" and isinstance(shown, (int, float)):
+                    st["shown_ms"].append(float(shown))
+        self._schedule()
+
+    def _msg_export(self, c):
+        scale = _number(c.get("scale", self.export_scale), "export scale", 0.1, 16)
+        w, h = self._render_size(scale * self.pixel_ratio)
+        from PIL import Image, PngImagePlugin
+
+        img = get_renderer().frame(self._scene, w, h)
+        meta = PngImagePlugin.PngInfo()
+        meta.add_text("Software", "sline-widget")
+        meta.add_text("sline-widget-scene", self._scene.to_json(indent=None))
+        buf = _io.BytesIO()
+        Image.fromarray(img[..., :3]).save(buf, format="PNG", pnginfo=meta, compress_level=6)
+        self._reply(c, {"type": "export", "filename": "sline-widget.png", "width": w, "height": h},
+                    [buf.getvalue()])
+
+    # -- frames ----------------------------------------------------------------------------------------------
+    def _schedule(self, delay: float = 0.0):
+        """Render when the kernel is free (at once outside an event loop: a script, a test)."""
+        loop = _running_loop()
+        if loop is None:
+            self._tick()
+            return
+        due = time.monotonic() + max(delay, 0.0)
+        if self._timer is not None:
+            if self._timer_due <= due:
+                return
+            self._timer.cancel()
+        self._timer_due = due
+        self._timer = loop.call_later(max(delay, 0.0), self._tick)
+
+    def _tick(self):
+        self._timer, self._timer_due = None, math.inf
+        now = time.monotonic()
+        live = _running_loop() is not None  # outside a loop no view can acknowledge anything
+        interactive = live and now < self._interactive_until
+        lossy = self.frame_format != "png"
+        if not self._dirty:
+            if lossy and interactive:  # the lossless frame is due when the interaction has settled
+                self._schedule(self._interactive_until - now)
+            if not lossy or interactive:
+                return
+        if live and now - self._last_input < 0.003:
+            # messages are still arriving (a burst queued during the last render): take them all first
+            self._schedule(0.003)
+            return
+        if live:
+            for seq, sent in list(self._in_flight.items()):
+                if now - sent > ACK_TIMEOUT:
+                    del self._in_flight[seq]
+            if len(self._in_flight) >= self.max_unacked:
+                self._stats["waits"] += 1
+                self._schedule(min(self._in_flight.values()) + ACK_TIMEOUT - now)
+                return
+        self._render(lossless=not interactive)
+        if live:
+            self._in_flight[self.frame_seq] = time.monotonic()
+            if interactive:
+                self._schedule(self._interactive_until - time.monotonic())
+
+    def _render_size(self, scale: float = 1.0) -> tuple[int, int]:
+        w, h = self._shown or (self.width, self.height)
+        return max(1, round(w * scale)), max(1, round(h * scale))
+
+    def _render(self, lossless: bool = True):
+        t0 = time.perf_counter()
+        scale = self.pixel_ratio * (1.0 if lossless else self.interactive_scale)
+        w, h = self._render_size(scale)
+        self._dirty = False
+        try:
+            # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
+            img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1)
+            t1 = time.perf_counter()
+            data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
             self.error = f"render failed: {type(e).__name__}: {e}"
             return
+        t2 = time.perf_counter()
+        fmt = "png" if lossless else "jpeg"
+        st = self._stats
+        st["frames"] += 1
+        st["render_ms"].append((t1 - t0) * 1e3)
+        st["encode_ms"].append((t2 - t1) * 1e3)
+        st["bytes"].append(len(data))
         with self.hold_sync():
-            self.frame_format = "png"
-            self.frame = png
+            self.frame_format = fmt
+            self.frame = data
             self.frame_seq += 1
+            self.frame_info = {"seq": self.frame_seq, "width": w, "height": h, "format": fmt,
+                               "render_ms": round((t1 - t0) * 1e3, 2), "encode_ms": round((t2 - t1) * 1e3, 2),
+                               "input": self._input}
             self.error = ""
 
+    # -- statistics --------------------------------------------------------------------------------------------
+    def reset_stats(self) -> None:
+        """Start the frame statistics of `stats` afresh (before a measured interaction)."""
+        n = 10000
+        self._stats = {"frames": 0, "acked": 0, "inputs": 0, "waits": 0,
+                       **{k: deque(maxlen=n) for k in ("render_ms", "encode_ms", "bytes", "latency_ms",
+                                                       "round_trip_ms", "shown_ms")}}
+
+    @property
+    def stats(self) -> dict:
+        """Frame statistics since the widget was made or `reset_stats`.
+
+        frames, acked : frames rendered and sent, and acknowledged by a view
+        inputs : front-end inputs applied (a burst of them is answered by one frame)
+        waits : times the kernel held a frame back because `max_unacked` frames were in flight
+        latency_ms : median (and latency_p90_ms) from a front-end input to the display of the first frame
+            showing it, measured in the browser
+        fps : frames shown per second while interacting (JPEG frames, from the browser's display times)
+        render_ms, encode_ms, frame_kb : medians per frame; round_trip_ms : frame sent → acknowledged
+        """
+        st = self._stats
+        med = (lambda xs: round(statistics.median(xs), 2) if xs else None)
+        lat = sorted(st["latency_ms"])
+        shown = list(st["shown_ms"])
+        # frames per second within bursts: gaps over 1 s (between two drags) are not counted
+        gaps = [b - a for a, b in zip(shown, shown[1:]) if 0 < b - a < 1000]
+        return {"frames": st["frames"], "acked": st["acked"], "inputs": st["inputs"], "waits": st["waits"],
+                "in_flight": len(self._in_flight),
+                "latency_ms": med(lat), "latency_p90_ms": round(lat[int(0.9 * (len(lat) - 1))], 2) if lat else None,
+                "fps": round(1000 * len(gaps) / sum(gaps), 2) if gaps else None,
+                "render_ms": med(st["render_ms"]), "encode_ms": med(st["encode_ms"]),
+                "round_trip_ms": med(st["round_trip_ms"]),
+                "frame_kb": round(statistics.median(st["bytes"]) / 1024, 1) if st["bytes"] else None}
+
+    # -- figures ---------------------------------------------------------------------------------------------
     def save_png(self, path, width: int | None = None, height: int | None = None, scale: float = 1.0,
                  transparent: bool = False) -> Path:
-        """Export what the view shows at any size (default: the view's size times `scale`)."""
+        """Export what the view shows, at any size: by default the view's size times `scale`; with only
+        `width` or `height` the other follows the view's aspect ratio. Returns the path written."""
         from .export import save_png
 
-        w = width or round(self.width * scale)
-        h = height or round(self.height * scale)
+        scale = _number(scale, "scale", 1e-3, 1e3)
+        vw, vh = self._render_size()
+        if width and height:
+            w, h = width, height
+        elif width:
+            w, h = width, max(1, round(width * vh / vw))
+        elif height:
+            w, h = max(1, round(height * vw / vh)), height
+        else:
+            w, h = max(1, round(vw * scale)), max(1, round(vh * scale))
         return save_png(self._scene, path, w, h, transparent=transparent)
 
     def _repr_mimebundle_(self, **kwargs):
@@ -116,6 +475,8 @@ class SlineWidget(anywidget.AnyWidget):
         data = bundle[0] if isinstance(bundle, tuple) else bundle
         if data is None:
             data = {}
+        if self._dirty or self.frame_format != "png":
+            self._render(lossless=True)
         if self.frame:
             data["image/png"] = base64.b64encode(self.frame).decode("ascii")
         return bundle if bundle is not None else data

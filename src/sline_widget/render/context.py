@@ -34,6 +34,12 @@ def get_context():
         return _context
 
 
+def make_current(ctx) -> None:
+    """Make `ctx` current on this thread again: another EGL user in the process (VTK's off-screen
+    renderer, say) may have left its own context current, or none, and frames would come out empty."""
+    ctx.__enter__()  # binds the context; the matching __exit__ would unbind it again, so it is not called
+
+
 def release_context() -> None:
     """Release the context and everything made in it (the next `get_context` makes a new one)."""
     global _context

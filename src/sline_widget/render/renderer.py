@@ -23,12 +23,12 @@ from collections import OrderedDict
 import numpy as np
 
 from ..scene import Scene, bounding_sphere
-from ..stages import LINE_WIDTH, stages
-from .context import get_context, gl_info
+from ..stages import HATCH, LINE_WIDTH, stages
+from .context import get_context, gl_info, make_current
 from .programs import program
 
 MAX_SIZE = 32768
-LAYERS = ("silhouette", "contours", "suggestive", "shading")
+LAYERS = ("silhouette", "contours", "suggestive", "hatching", "shading")
 _LAYER_CODE = {"silhouette": 1, "contours": 2, "suggestive": 3}
 _GPU_CACHE_BYTES = 1 << 30
 
@@ -57,18 +57,23 @@ class _MeshBuffers:
         if key not in self._vaos:
             content = [(self.basic, "3f 3f", "in_position", "in_normal")]
             if curvature:
-                content.append((self.curvature(), "2f 3f 4f", "in_curvature", "in_e1", "in_dcurv"))
+                content.append((self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1",
+                                "in_dcurv"))
             # skip_errors: a variant may not use every attribute (the own-depth pass needs no normal)
             self._vaos[key] = self.ctx.vertex_array(prog, content, self.index, skip_errors=True)
         return self._vaos[key]
 
     def curvature(self):
-        """The buffer of k1, k2, e1 and the derivative tensor, computed and uploaded on first use."""
+        """The buffer of the fields' normal, k1, k2, e1 and the derivative tensor, made on first use.
+
+        Shading keeps the mesh's own normals; the line and hatching fields use the SurfaceFields normals
+        (smoothed against marching-cubes noise), which the curvature belongs to.
+        """
         if self.fields is None:
             from ..geometry import SurfaceFields
 
             f = SurfaceFields.compute(self.mesh.vertices, self.mesh.faces)
-            data = np.hstack([f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
+            data = np.hstack([f.normals, f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
             self.fields = self.ctx.buffer(data.tobytes())
         return self.fields
 
@@ -80,18 +85,48 @@ class _MeshBuffers:
                 b.release()
 
 
+class _Hatch:
+    """One structure's hatching at one size: the preparation textures and the ink of its line search."""
+
+    def __init__(self, ctx, size):
+        self.prep = ctx.texture(size, 4, dtype="f4")
+        self.flow = ctx.texture(size, 4, dtype="f4")
+        self.fbo = ctx.framebuffer([self.prep, self.flow], ctx.depth_renderbuffer(size))
+        self.ink = ctx.texture(size, 1, dtype="f4")
+        self.ink_fbo = ctx.framebuffer([self.ink])
+
+    def release(self):
+        for fbo in (self.fbo, self.ink_fbo):
+            for a in (*fbo.color_attachments, fbo.depth_attachment):
+                if a is not None:
+                    a.release()
+            fbo.release()
+
+
 class _Target:
     """The multisampled frame, its resolve target, and the own-depth texture of the line passes."""
 
     def __init__(self, ctx, width: int, height: int, samples: int):
         size = (width, height)
+        self.ctx, self.size = ctx, size
+        # one sample means a plain buffer: a 1-sample multisampled one cannot be read back
+        samples = samples if samples > 1 else 0
+        self.samples = samples
+        self.hatches: list[_Hatch] = []
         self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples),
                                     ctx.depth_renderbuffer(size, samples=samples))
         self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
         self.own_depth = ctx.texture(size, 1, dtype="f4", samples=samples)
         self.own = ctx.framebuffer(self.own_depth, ctx.depth_renderbuffer(size, samples=samples))
 
+    def hatch(self, i: int) -> _Hatch:
+        while len(self.hatches) <= i:
+            self.hatches.append(_Hatch(self.ctx, self.size))
+        return self.hatches[i]
+
     def release(self):
+        for h in self.hatches:
+            h.release()
         for fbo in {self.draw, self.resolve, self.own}:
             for a in (*fbo.color_attachments, fbo.depth_attachment):
                 if a is not None:
@@ -110,7 +145,13 @@ class Renderer:
         self.fill_plain = program(self.ctx, "surface")
         self.fill_curved = program(self.ctx, "surface", (("CURVATURE", "1"),))
         self.own_depth = program(self.ctx, "surface", (("OWN_DEPTH", "1"),))
-        self.lines = program(self.ctx, "lines")
+        self.depth_only = program(self.ctx, "surface", (("DEPTH_ONLY", "1"),))
+        self.fill_hatched = program(self.ctx, "surface", (("CURVATURE", "1"), ("HATCH", "1")))
+        self.lines_by_samples = {True: program(self.ctx, "lines", (("MULTISAMPLE", "1"),)),
+                                 False: program(self.ctx, "lines")}
+        self.seeds = program(self.ctx, "seeds")
+        self.line_search = program(self.ctx, "line_search")
+        self._fullscreen = self.ctx.vertex_array(self.line_search, [])
         self._buffers: OrderedDict[str, _MeshBuffers] = OrderedDict()
         self._targets: OrderedDict[tuple, _Target] = OrderedDict()
         self._lock = threading.Lock()
@@ -148,6 +189,7 @@ class Renderer:
         width, height = _size(width, "width"), _size(height, "height")
         samples = max(1, min(int(samples), self.max_samples))
         with self._lock:
+            make_current(self.ctx)
             image = self._tiled(scene, width, height, transparent, samples, None)
             if transparent:
                 _unpremultiply(image)
@@ -164,10 +206,11 @@ class Renderer:
                 w, h = min(tw, width - x), min(th, height - y)
                 window = (-1 + 2 * x / width, -1 + 2 * (x + w) / width,
                           1 - 2 * (y + h) / height, 1 - 2 * y / height)
-                out[y:y + h, x:x + w] = self._draw(scene, width / height, w, h, window, transparent, samples, layer)
+                out[y:y + h, x:x + w] = self._draw(scene, width / height, height, w, h, window, transparent,
+                                                   samples, layer)
         return out
 
-    def _draw(self, scene, aspect, w, h, window, transparent, samples, layer):
+    def _draw(self, scene, aspect, full_height, w, h, window, transparent, samples, layer):
         ctx, camera = self.ctx, scene.camera
         target = self._target(w, h, samples)
         target.draw.use()
@@ -198,22 +241,31 @@ class Renderer:
         translucent = sorted((i for i in items if i[1].fills and not (i[1].plain_phong and i[0].opacity >= 1)),
                              key=lambda i: -i[2])
         lined = [i for i in items if i[1].silhouettes or i[1].contours or i[1].suggestive]
+        hatched = [i for i in items if i[1].hatching and not i[1].plain_phong]
+        inks = {}
+        if layer != "shading":
+            for n, (s, st, dist) in enumerate(hatched):
+                inks[s.name] = self._hatch(s, st, common, target.hatch(n), dist, camera, full_height, (w, h))
 
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = "<="
         # premultiplied colour; alpha accumulates as coverage so a transparent background composites right
         ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
-        show_fill = layer in (None, "shading")
+        target.draw.use()
+        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
+        show_fill = layer in (None, "shading", "hatching")
+        mode = {"shading": 1, "hatching": 2}.get(layer, 0)
         for s, st, _ in opaque:
-            self._fill(s, st, common, 1.0 if show_fill else 0.0)
-        if layer != "shading":
+            self._fill(s, st, common, 1.0 if layer in (None, "shading") else 0.0, mode=mode)
+        if layer in (None, "silhouette", "contours", "suggestive"):
             for s, st, _ in lined:
                 self._lines(s, st, common, target, _LAYER_CODE.get(layer, 0), 0.0 if layer else None)
                 target.draw.use()
         for s, st, _ in translucent:
-            self._fill(s, st, common, 0.0, depth_only=True)
-            if show_fill:
-                self._fill(s, st, common, 1.0)
+            ink = inks.get(s.name)
+            self._fill(s, st, common, 0.0, ink=ink)
+            if show_fill and not (layer == "hatching" and ink is None):
+                self._fill(s, st, common, 1.0, ink=ink, mode=mode)
 
         ctx.disable(ctx.CULL_FACE)
         if target.resolve is not target.draw:
@@ -235,17 +287,65 @@ class Renderer:
         else:
             self.ctx.disable(self.ctx.CULL_FACE)
 
-    def _fill(self, s, st, common, scale: float, depth_only: bool = False):
-        """Phong with O_pm; `scale` 0 draws depth only (opacity 0 adds nothing under premultiplied blending,
-        and the same shader gives bit-identical depths in both passes, where a colour mask would not)."""
+    def _fill(self, s, st, common, scale: float, ink: "_Hatch | None" = None, mode: int = 0):
+        """Phong with O_pm and hatching ink; `scale` 0 draws depth only, with colour writes on (a colour mask
+        sends llvmpipe down a depth-only path whose depths differ from the shaded pass's in the last bit).
+        `mode` 1 draws the shading alone, 2 the hatching alone (for layers)."""
         buffers = self._mesh(s.mesh)
+        if scale == 0.0:
+            self._set(self.depth_only, common)
+            self._cull(buffers)
+            buffers.vao(self.depth_only, False).render()
+            return
         curved = not st.plain_phong
-        prog = self.fill_curved if curved else self.fill_plain
+        prog = self.fill_hatched if ink is not None else self.fill_curved if curved else self.fill_plain
         self._set(prog, common)
-        self._set(prog, {"color": s.color, "opacity": s.opacity * scale, "fade": st.fade, "T_P": st.T_P,
-                         "theta_c_p": st.theta_c_p, "feature_size": buffers.feature_size})
+        F = buffers.feature_size
+        self._set(prog, {"color": s.color, "line_color": s.line_color, "opacity": s.opacity * scale,
+                         "fade": st.fade, "T_P": st.T_P, "theta_c_p": st.theta_c_p, "feature_size": F,
+                         "layer_mode": mode})
+        if ink is not None:
+            ink.ink.use(location=2)
+            ink.flow.use(location=3)
+            self._set(prog, {"ink_tex": 2, "flow_tex": 3, "ink_depth_tolerance": 0.02 * F})
         self._cull(buffers)
         buffers.vao(prog, curved).render()
+
+    def _hatch(self, s, st, common, hatch: "_Hatch", dist: float, camera, full_height: int, size) -> "_Hatch":
+        """The preparation pass (smart seeds, screen-space k, O_h) and the line search of one structure."""
+        ctx = self.ctx
+        buffers = self._mesh(s.mesh)
+        F = buffers.feature_size
+        # cell size follows F and the camera distance in power-of-two steps (paper §3.4.5), so seeds keep
+        # their size on screen while zooming and swim only when the level changes
+        fit = F / math.sin(math.radians(camera.fov) / 2)
+        level = 2.0 ** math.ceil(math.log2(max(dist / fit, 1e-6)))
+        cell = HATCH["cell"] * F * level
+        px_per_unit = full_height / (2 * (camera.distance if camera.orthographic else dist)
+                                     * math.tan(math.radians(camera.fov) / 2))
+        steps = 1 if s.hatching == "stipple" else int(min(max(round(HATCH["reach"] * cell * px_per_unit), 2), 128))
+
+        hatch.fbo.use()
+        hatch.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        ctx.enable_only(ctx.DEPTH_TEST)
+        self._set(self.seeds, common)
+        lo = s.mesh.bounds[0]
+        self._set(self.seeds, {"viewport": size, "grid_origin": tuple(lo - 0.5 * cell), "cell": cell,
+                               "halo": s.halo, "beta": HATCH["beta"], "feature_size": F,
+                               "theta_c_h": st.theta_c_h})
+        self._cull(buffers)
+        buffers.vao(self.seeds, True).render()
+        ctx.disable(ctx.CULL_FACE)
+
+        hatch.ink_fbo.use()
+        hatch.ink_fbo.clear(0.0, 0.0, 0.0, 0.0)
+        ctx.disable(ctx.DEPTH_TEST)
+        hatch.prep.use(location=0)
+        hatch.flow.use(location=1)
+        self._set(self.line_search, {"prep": 0, "flow": 1, "max_steps": steps, "step_length": 1.0,
+                                     "tau_w": HATCH["tau_w"], "depth_jump": 0.1 * F})
+        self._fullscreen.render(vertices=3)
+        return hatch
 
     def _lines(self, s, st, common, target, layer_code: int, colour: float | None):
         ctx = self.ctx
@@ -264,7 +364,7 @@ class Renderer:
 
         target.draw.use()
         target.own_depth.use(location=0)
-        prog = self.lines
+        prog = self.lines_by_samples[target.samples > 1]
         self._set(prog, common)
         T_contour = max(st.T_S, st.T_C)
         self._set(prog, {
@@ -284,6 +384,7 @@ class Renderer:
         import moderngl
 
         with self._lock:
+            make_current(self.ctx)
             if not hasattr(self, "_capture"):
                 self._capture = program(self.ctx, "capture_fields",
                                         varyings=("out_ndotl", "out_kr_s", "out_dwkr", "out_k"))
@@ -292,8 +393,8 @@ class Renderer:
             self._set(prog, {"eye_model": tuple(camera.eye), "toward_eye": tuple(camera.direction),
                              "orthographic": camera.orthographic})
             vao = self.ctx.vertex_array(prog, [(b.basic, "3f 3f", "in_position", "in_normal"),
-                                               (b.curvature(), "2f 3f 4f", "in_curvature", "in_e1", "in_dcurv")],
-                                        skip_errors=True)
+                                               (b.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature",
+                                                "in_e1", "in_dcurv")], skip_errors=True)
             n = len(mesh.vertices)
             self._target(1, 1, 1).draw.use()  # Mesa wants a complete framebuffer even for transform feedback
             out = self.ctx.buffer(reserve=n * 6 * 4)

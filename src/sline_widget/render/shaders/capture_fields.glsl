@@ -3,7 +3,7 @@
 #if defined VERTEX_SHADER
 #include "fields.glsl"
 in vec3 in_position;
-in vec3 in_normal;
+in vec3 in_field_normal;
 in vec2 in_curvature;
 in vec3 in_e1;
 in vec4 in_dcurv;
@@ -12,7 +12,7 @@ out float out_kr_s;
 out float out_dwkr;
 out vec3 out_k;
 void main() {
-    ViewFields f = view_fields(in_position, in_normal, in_curvature, in_e1, in_dcurv);
+    ViewFields f = view_fields(in_position, in_field_normal, in_curvature, in_e1, in_dcurv);
     out_ndotl = f.ndotl;
     out_kr_s = f.kr_s;
     out_dwkr = f.dwkr;

@@ -6,7 +6,7 @@
 #if defined VERTEX_SHADER
 #include "fields.glsl"
 in vec3 in_position;
-in vec3 in_normal;
+in vec3 in_field_normal;
 in vec2 in_curvature;
 in vec3 in_e1;
 in vec4 in_dcurv;
@@ -14,9 +14,9 @@ out vec3 vs_position;
 out vec3 vs_normal;
 out vec3 vs_fields;  // cos θ, κ_r sin²θ, D_wκ
 void main() {
-    ViewFields f = view_fields(in_position, in_normal, in_curvature, in_e1, in_dcurv);
+    ViewFields f = view_fields(in_position, in_field_normal, in_curvature, in_e1, in_dcurv);
     vs_position = in_position;
-    vs_normal = in_normal;
+    vs_normal = in_field_normal;
     vs_fields = vec3(f.ndotl, f.kr_s, f.dwkr);
 }
 #endif
@@ -32,11 +32,11 @@ uniform mat4 view;
 uniform mat4 projection;
 uniform float width_F;      // width · F in model units (Eq. 8 without T)
 uniform float T_contour;    // max(T_S, T_C): the contour quad's length in widths
-uniform float T_SC;
+uniform float T_SC;         // > 0: look for suggestive contours
 uniform float t_d_F2;       // t_d / F²: condition 2
 uniform float cos_theta_c;  // condition 3, acos(cos θ) > θ_c ⇔ cos θ < cos θ_c
 uniform float depth_bias;   // model units toward the eye, so lines win over their own surface
-out float g_across;         // 0 on the surface, 1 at the quad's far edge
+out float g_across;         // distance from the surface across the quad, in widths (width · F)
 out float g_eye_depth;
 flat out int g_kind;        // 1 contour (silhouette or interior), 3 suggestive
 
@@ -52,8 +52,8 @@ int lone(vec3 f) {
     return -1;
 }
 
-void emit(vec3 p, vec3 n, float across, float len, int kind) {
-    vec3 q = p + across * len * n;
+void emit(vec3 p, vec3 n, float across, int kind) {
+    vec3 q = p + across * width_F * n;
     q += depth_bias * to_eye(q);  // along the view ray: the screen position stays
     vec4 e = view * vec4(q, 1.0);
     gl_Position = projection * e;
@@ -76,11 +76,10 @@ void main() {
             vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
             vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
             vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
-            float len = width_F * T_contour;
-            emit(pa, na, 0.0, len, CONTOUR);
-            emit(pa, na, 1.0, len, CONTOUR);
-            emit(pb, nb, 0.0, len, CONTOUR);
-            emit(pb, nb, 1.0, len, CONTOUR);
+            emit(pa, na, 0.0, CONTOUR);
+            emit(pa, na, T_contour, CONTOUR);
+            emit(pb, nb, 0.0, CONTOUR);
+            emit(pb, nb, T_contour, CONTOUR);
             EndPrimitive();
         }
     }
@@ -100,11 +99,10 @@ void main() {
                 vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
                 vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
                 vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
-                float len = width_F * T_SC;
-                emit(pa, na, 0.0, len, SUGGESTIVE);
-                emit(pa, na, 1.0, len, SUGGESTIVE);
-                emit(pb, nb, 0.0, len, SUGGESTIVE);
-                emit(pb, nb, 1.0, len, SUGGESTIVE);
+                emit(pa, na, 0.0, SUGGESTIVE);
+                emit(pa, na, 1.0, SUGGESTIVE);
+                emit(pb, nb, 0.0, SUGGESTIVE);
+                emit(pb, nb, 1.0, SUGGESTIVE);
                 EndPrimitive();
             }
         }
@@ -113,12 +111,19 @@ void main() {
 #endif
 
 #if defined FRAGMENT_SHADER
-uniform sampler2DMS own_depth;  // eye distance of the structure's own nearest surface; 0 off its footprint
+// eye distance of the structure's own nearest surface, per sample; 0 off its footprint
+#if defined MULTISAMPLE
+uniform sampler2DMS own_depth;
+#define OWN_DEPTH(p) texelFetch(own_depth, p, gl_SampleID).r
+#else
+uniform sampler2D own_depth;
+#define OWN_DEPTH(p) texelFetch(own_depth, p, 0).r
+#endif
 uniform vec3 line_color;
 uniform float opacity;
 uniform float T_S;
 uniform float T_C;
-uniform float T_contour;
+uniform float T_SC;
 uniform float depth_tolerance;
 uniform int layer;  // 0 everything; 1 silhouette, 2 interior contours, 3 suggestive contours only
 in float g_across;
@@ -126,17 +131,18 @@ in float g_eye_depth;
 flat in int g_kind;
 out vec4 frag;
 void main() {
-    float own = texelFetch(own_depth, ivec2(gl_FragCoord.xy), gl_SampleID).r;
+    float own = OWN_DEPTH(ivec2(gl_FragCoord.xy));
     bool covered = own > 0.0;
     if (covered && g_eye_depth > own + depth_tolerance) discard;  // behind its own surface
-    int kind = g_kind;
-    if (kind == 1) {
-        // inside its own footprint a contour quad is an interior contour (width T_C), outside the outline (T_S)
-        float allowed = covered ? T_C : T_S;
-        if (allowed <= 0.0 || g_across * T_contour > allowed) discard;
-        kind = covered ? 2 : 1;
-    }
+    // inside its own footprint a contour quad is an interior contour (width T_C), outside the outline (T_S)
+    int kind = g_kind == 1 ? (covered ? 2 : 1) : 3;
+    float allowed = kind == 1 ? T_S : kind == 2 ? T_C : T_SC;
+    // a line thinner than a pixel is drawn one pixel wide and as faint as its width, so it fades in evenly
+    // as T grows instead of breaking into the dots that multisampling would leave of it
+    float per_pixel = max(fwidth(g_across), 1e-6);
+    if (allowed <= 0.0 || g_across > max(allowed, per_pixel)) discard;
     if (layer != 0 && layer != kind) discard;
-    frag = vec4(line_color * opacity, opacity);
+    float a = opacity * min(allowed / per_pixel, 1.0);
+    frag = vec4(line_color * a, a);
 }
 #endif

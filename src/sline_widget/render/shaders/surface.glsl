@@ -1,10 +1,11 @@
 // The filled surface: two-sided Phong under a headlight with Sline's Phong opacity O_pm (Eqs. 11–12,
-// ALGORITHMS §6.5), premultiplied by alpha. With OWN_DEPTH it writes the eye distance instead, for a
-// structure's own-depth and footprint texture used by its line pass.
+// ALGORITHMS §6.5) and the hatching ink, premultiplied by alpha. With OWN_DEPTH it writes the eye distance
+// instead (a structure's own-depth and footprint texture for its line pass); with DEPTH_ONLY nothing but depth.
 
 #if defined VERTEX_SHADER
 #if defined CURVATURE
 #include "fields.glsl"
+in vec3 in_field_normal;  // the (optionally smoothed) normal the curvature belongs to
 in vec2 in_curvature;
 in vec3 in_e1;
 in vec4 in_dcurv;
@@ -21,7 +22,7 @@ void main() {
     v_position = p.xyz;
     v_normal = mat3(view) * in_normal;
 #if defined CURVATURE
-    ViewFields f = view_fields(in_position, in_normal, in_curvature, in_e1, in_dcurv);
+    ViewFields f = view_fields(in_position, in_field_normal, in_curvature, in_e1, in_dcurv);
     v_kl = dot(f.k, to_eye(in_position));
 #endif
     gl_Position = projection * p;
@@ -36,6 +37,11 @@ out float frag;
 void main() {
     frag = -v_position.z;
 }
+#elif defined DEPTH_ONLY
+out vec4 frag;
+void main() {
+    frag = vec4(0.0);  // adds nothing under premultiplied blending; only the depth counts
+}
 #else
 #if defined CURVATURE
 in float v_kl;
@@ -43,6 +49,13 @@ uniform float feature_size;
 uniform float T_P;
 uniform float theta_c_p;
 #endif
+#if defined HATCH
+uniform sampler2D ink_tex;
+uniform sampler2D flow_tex;
+uniform float ink_depth_tolerance;
+#endif
+uniform int layer_mode;  // 0 the frame, 1 shading only, 2 hatching only
+uniform vec3 line_color;
 uniform float fade;  // Γ > 4: O_pm = (1 − fade)·O_p + fade
 uniform vec3 color;
 uniform float opacity;
@@ -66,10 +79,20 @@ void main() {
     }
 #endif
     float o_pm = (1.0 - fade) * o_p + fade;
-    float alpha = opacity * o_pm;
+    float ink = 0.0;
+#if defined HATCH
+    // the hatching of this structure's nearest layer (its preparation pass saw only that one)
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    if (abs(texelFetch(flow_tex, px, 0).a + v_position.z) < ink_depth_tolerance) ink = texelFetch(ink_tex, px, 0).r;
+#endif
+    if (layer_mode == 1) ink = 0.0;   // the shading layer alone
+    if (layer_mode == 2) o_pm = 0.0;  // the hatching layer alone
+    // black-on-Phong compositing (ALGORITHMS §6.5): ink covers what shading leaves and darkens the rest
+    float alpha = o_pm + ink * (1.0 - o_pm);
     float specular = pow(max(dot(reflect(-v, n), v), 0.0), light.w);
-    vec3 c = color * (light.x + light.y * ndotl) + light.z * specular;
-    frag = vec4(min(c, vec3(1.0)) * alpha, alpha);
+    vec3 c = min(color * (light.x + light.y * ndotl) + light.z * specular, vec3(1.0));
+    vec3 premultiplied = o_pm * (1.0 - ink) * c + (alpha - o_pm * (1.0 - ink)) * line_color;
+    frag = vec4(premultiplied, alpha) * opacity;
 }
 #endif
 #endif

@@ -1,0 +1,255 @@
+// The side panel: the structures as a collapsible tree of groups, each row with visibility, colour, opacity
+// and a Γ slider labelled with the Sline stages; a group's row sets all its members. Edits go to the kernel as
+// `style` messages; what the kernel accepted comes back in the `structures` trait and is shown here.
+
+function make(tag, className, props = {}) {
+  const node = document.createElement(tag);
+  if (className) node.className = className;
+  return Object.assign(node, props);
+}
+
+// groups (with every ancestor) and structures, flattened depth first in the order first seen
+function flatten(structures) {
+  const root = { children: [] };
+  const nodes = new Map([["", root]]);
+  for (const s of structures) {
+    let parent = root;
+    let path = "";
+    const ancestors = [];
+    for (const part of s.group ? s.group.split("/") : []) {
+      path = path ? `${path}/${part}` : part;
+      if (!nodes.has(path)) {
+        const node = { group: path, label: part, children: [], members: [], ancestors: [...ancestors] };
+        nodes.set(path, node);
+        parent.children.push(node);
+      }
+      parent = nodes.get(path);
+      parent.members.push(s.name);
+      ancestors.push(path);
+    }
+    parent.children.push({ structure: s.name, label: s.name, ancestors: [...ancestors] });
+  }
+  const rows = [];
+  (function walk(node) {
+    for (const child of node.children) {
+      rows.push(child);
+      if (child.group !== undefined) walk(child);
+    }
+  })(root);
+  return rows;
+}
+
+export function createPanel({ model, sender, showMessage }) {
+  const names = model.get("stage_names");
+  const stageOf = (g) => names[Math.min(Math.floor(g), names.length - 1)];
+  const panel = make("div", "sline-panel");
+  const tools = make("div", "sline-tools");
+  const filter = make("input", "sline-filter", { type: "search", placeholder: "Filter structures", spellcheck: false });
+  const exportButton = make("button", "sline-export", { type: "button", textContent: "Export PNG",
+    title: "download a PNG rendered by the kernel at full resolution" });
+  tools.append(filter, exportButton);
+  const scale = make("div", "sline-scale");
+  const marks = make("div", "sline-scale-marks");
+  names.forEach((n, i) => marks.append(make("span", "", { textContent: n, style: `left:${(100 * i) / 5}%` })));
+  scale.append(marks, make("span", "sline-scale-end", { textContent: "Γ" }));
+  const ticks = make("datalist", "", { id: `sline-ticks-${sender.view}` });
+  for (let i = 0; i <= 5; i++) ticks.append(make("option", "", { value: String(i) }));
+  const tree = make("div", "sline-tree");
+  panel.append(tools, scale, ticks, tree);
+
+  let rows = []; // {item, el, controls}
+  let signature = "";
+  const collapsed = new Set();
+  const busy = new Map(); // control → time of the user's last edit: not overwritten while in use
+
+  function style(name) {
+    return model.get("structures").find((s) => s.name === name);
+  }
+  function membersOf(item) {
+    const all = model.get("structures");
+    return item.group !== undefined ? all.filter((s) => item.members.includes(s.name)) : [style(item.structure)];
+  }
+
+  // one message per animation frame while a control moves; the final value on `change`
+  const queued = new Map(); // "name field" → newest value not yet sent
+  const scheduled = new Set();
+  function edit(name, field, value, interacting) {
+    const key = `${name}\u0000${field}`;
+    if (!interacting) {
+      queued.delete(key); // a pending interactive send is superseded by the final value
+      sender.send("style", { name, field, value, interacting: false });
+      return;
+    }
+    queued.set(key, value);
+    if (scheduled.has(key)) return;
+    scheduled.add(key);
+    requestAnimationFrame(() => {
+      scheduled.delete(key);
+      if (!queued.has(key)) return;
+      const v = queued.get(key);
+      queued.delete(key);
+      sender.send("style", { name, field, value: v, interacting: true });
+    });
+  }
+  function touch(control) {
+    busy.set(control, performance.now());
+  }
+
+  function buildRow(item) {
+    const isGroup = item.group !== undefined;
+    const name = isGroup ? item.group : item.structure;
+    const el = make("div", isGroup ? "sline-row sline-group-row" : "sline-row");
+    if (isGroup) el.dataset.group = name;
+    else el.dataset.structure = name;
+    el.style.setProperty("--depth", String(item.ancestors.length));
+    const head = make("div", "sline-row-head");
+    const twisty = make("button", "sline-twisty", { type: "button", hidden: !isGroup, title: "collapse / expand" });
+    const visible = make("input", "sline-visible", { type: "checkbox", title: "visible" });
+    const label = make("span", "sline-name", { textContent: item.label, title: name });
+    head.append(twisty, visible);
+    let color = null, opacity = null;
+    if (!isGroup) {
+      color = make("input", "sline-color", { type: "color", title: "colour" });
+      head.append(color);
+    }
+    head.append(label);
+    if (!isGroup) {
+      opacity = make("input", "sline-opacity", { type: "number", min: "0", max: "1", step: "0.1", title: "opacity" });
+      head.append(opacity);
+    }
+    const line = make("div", "sline-row-gamma");
+    const gamma = make("input", "sline-gamma", { type: "range", min: "0", max: "5", step: "0.05" });
+    gamma.setAttribute("list", ticks.id);
+    gamma.setAttribute("aria-label", `Γ of ${name}`);
+    const stage = make("span", "sline-stage");
+    line.append(gamma, stage);
+    el.append(head, line);
+
+    twisty.addEventListener("click", () => {
+      if (collapsed.has(name)) collapsed.delete(name);
+      else collapsed.add(name);
+      layout();
+    });
+    visible.addEventListener("change", () => {
+      touch(visible);
+      edit(name, "visible", visible.checked, false);
+    });
+    const onGamma = (interacting) => () => {
+      touch(gamma);
+      const g = Number(gamma.value);
+      stage.textContent = stageOf(g);
+      edit(name, "gamma", g, interacting);
+    };
+    gamma.addEventListener("input", onGamma(true));
+    gamma.addEventListener("change", onGamma(false));
+    if (color) {
+      color.addEventListener("input", () => (touch(color), edit(name, "color", color.value, true)));
+      color.addEventListener("change", () => (touch(color), edit(name, "color", color.value, false)));
+    }
+    if (opacity) {
+      // sent as typed: the kernel checks the range and says so when it is wrong
+      opacity.addEventListener("change", () => {
+        touch(opacity);
+        edit(name, "opacity", opacity.value === "" ? null : Number(opacity.value), false);
+      });
+    }
+    return { item, el, name, controls: { visible, gamma, stage, color, opacity, twisty, label } };
+  }
+
+  function settable(control, force) {
+    if (force || !control) return !!control;
+    if (document.activeElement === control && control.type === "number") return false;
+    const t = busy.get(control);
+    return !(t && performance.now() - t < 600);
+  }
+
+  function update(force = false) {
+    for (const row of rows) {
+      const members = membersOf(row.item).filter(Boolean);
+      if (!members.length) continue;
+      const c = row.controls;
+      const gammas = members.map((s) => s.gamma);
+      const mixed = gammas.some((g) => g !== gammas[0]);
+      const g = gammas.reduce((a, b) => a + b, 0) / gammas.length;
+      if (settable(c.gamma, force)) {
+        c.gamma.value = String(g);
+        c.stage.textContent = mixed ? "mixed" : stageOf(g);
+      }
+      c.gamma.title = `Γ ${mixed ? "≈ " : ""}${g.toFixed(2)} · ${stageOf(g)}`;
+      const shown = members.filter((s) => s.visible).length;
+      if (settable(c.visible, force)) {
+        c.visible.checked = shown === members.length;
+        c.visible.indeterminate = shown > 0 && shown < members.length;
+      }
+      row.el.classList.toggle("sline-hidden-structure", shown === 0);
+      if (c.color && settable(c.color, force)) c.color.value = members[0].color;
+      if (c.opacity && settable(c.opacity, force)) c.opacity.value = String(members[0].opacity);
+      if (row.item.group !== undefined) c.twisty.textContent = collapsed.has(row.name) ? "▸" : "▾";
+    }
+  }
+
+  function layout() {
+    const text = filter.value.trim().toLowerCase();
+    const matches = (name) => name.toLowerCase().includes(text);
+    for (const row of rows) {
+      const { item } = row;
+      let show;
+      if (text) {
+        const inMatchingGroup = item.ancestors.some(matches);
+        show = matches(row.name) || inMatchingGroup
+          || (item.group !== undefined && item.members.some(matches));
+      } else {
+        show = !item.ancestors.some((a) => collapsed.has(a));
+      }
+      row.el.hidden = !show;
+      if (item.group !== undefined) row.controls.twisty.textContent = collapsed.has(row.name) ? "▸" : "▾";
+    }
+  }
+
+  function rebuild() {
+    const structures = model.get("structures");
+    const sig = JSON.stringify(structures.map((s) => [s.name, s.group]));
+    if (sig !== signature) {
+      signature = sig;
+      rows = flatten(structures).map(buildRow);
+      tree.replaceChildren(...rows.map((r) => r.el));
+      layout();
+    }
+    update();
+  }
+
+  filter.addEventListener("input", layout);
+  exportButton.addEventListener("click", () => {
+    exportButton.disabled = true;
+    exportButton.textContent = "Exporting…";
+    sender.send("export", {}, (msg, buffers) => {
+      exportButton.disabled = false;
+      exportButton.textContent = "Export PNG";
+      if (msg.type !== "export" || !buffers.length) return; // the error is shown over the view
+      const url = URL.createObjectURL(new Blob([buffers[0]], { type: "image/png" }));
+      const a = make("a", "", { href: url, download: msg.filename || "sline-widget.png" });
+      document.body.append(a);
+      a.click();
+      a.remove();
+      setTimeout(() => URL.revokeObjectURL(url), 10000);
+    });
+  });
+  // a rejected edit: put the controls back to what the kernel has
+  sender.onError((msg) => {
+    if (msg.request === "style") update(true);
+    showMessage(msg.message);
+  });
+  const showPanel = () => (panel.hidden = !model.get("panel"));
+
+  model.on("change:structures", rebuild);
+  model.on("change:panel", showPanel);
+  rebuild();
+  showPanel();
+  return {
+    element: panel,
+    destroy() {
+      model.off("change:structures", rebuild);
+      model.off("change:panel", showPanel);
+    },
+  };
+}

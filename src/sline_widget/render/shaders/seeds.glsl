@@ -1,0 +1,109 @@
+// Smart seeds (paper §3.4.1–3.4.2, Eqs. 2–4, 6; ALGORITHMS §6.1–6.2, 6.4): the preparation textures of one
+// structure's line-search hatching. Each fragment is projected along its normal onto a face of a model-space
+// grid (polycube style, so no texture coordinates are needed), classified against the seed of that cell face
+// as core, halo, contact or outside, and trimmed across the projected light gradient k'.
+//   prep: R stroke value, G permeability ρ, B seed id, A region (0 outside or trimmed, 1 contact, 2 halo, 3 core)
+//   flow: RG screen-space direction of k (unit, pixels), B hatch opacity O_h, A eye distance (0 off the mesh)
+
+#if defined VERTEX_SHADER
+#include "fields.glsl"
+uniform mat4 view;
+uniform mat4 projection;
+in vec3 in_position;
+in vec3 in_field_normal;
+in vec2 in_curvature;
+in vec3 in_e1;
+in vec4 in_dcurv;
+out vec3 v_model;
+out vec3 v_normal;
+out vec3 v_k;
+out float v_eye_depth;
+void main() {
+    ViewFields f = view_fields(in_position, in_field_normal, in_curvature, in_e1, in_dcurv);
+    v_model = in_position;
+    v_normal = in_field_normal;
+    v_k = f.k;
+    vec4 e = view * vec4(in_position, 1.0);
+    v_eye_depth = -e.z;
+    gl_Position = projection * e;
+}
+#endif
+
+#if defined FRAGMENT_SHADER
+#include "fields.glsl"
+uniform mat4 view;
+uniform mat4 projection;
+uniform vec2 viewport;        // the tile's size in pixels
+uniform vec3 grid_origin;
+uniform float cell;           // cs, model units
+uniform float halo;           // stroke value of the halo (0.6 in the paper)
+uniform float beta;           // contact-region factor (1.8 in the paper)
+uniform float feature_size;
+uniform float theta_c_h;      // Eq. 10
+in vec3 v_model;
+in vec3 v_normal;
+in vec3 v_k;
+in float v_eye_depth;
+layout(location = 0) out vec4 prep;
+layout(location = 1) out vec4 flow;
+const float HALF_PI = 1.5707963267948966;
+
+uint hash(uvec4 v) {
+    uint h = v.x * 0x8da6b343u ^ v.y * 0xd8163841u ^ v.z * 0xcb1ab31fu ^ v.w * 0x165667b1u;
+    h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
+    return h;
+}
+
+void main() {
+    vec3 n = normalize(v_normal);
+    if (!gl_FrontFacing) n = -n;
+    vec3 p = v_model;
+    vec3 l = to_eye(p);
+    float ndotl = clamp(dot(n, l), 0.0, 1.0);
+
+    // the cell face whose normal is closest to n: the dominant axis and its sign
+    vec3 an = abs(n);
+    int axis = an.x >= an.y && an.x >= an.z ? 0 : (an.y >= an.z ? 1 : 2);
+    float sigma = n[axis] >= 0.0 ? 1.0 : -1.0;
+    vec3 face = vec3(0.0);
+    face[axis] = sigma;
+    vec3 g = floor((p - grid_origin) / cell);
+    float plane = grid_origin[axis] + cell * (g[axis] + (sigma > 0.0 ? 1.0 : 0.0));
+    vec3 pp = p + ((plane - p[axis]) / n[axis]) * n;  // projected along the normal (Fig. 3)
+    vec3 cg = floor((pp - grid_origin) / cell);
+    vec3 centre = grid_origin + cell * (cg + 0.5);
+    centre[axis] = plane;
+    cg[axis] = g[axis];
+
+    vec3 kt = v_k - dot(v_k, face) * face;
+    float kl = length(kt);
+    vec3 kp = kl > 0.0 ? kt / kl : vec3(0.0);
+    float sr = 0.25 * cell * (2.0 - ndotl);  // Eq. 3: larger seeds on faces that turn away
+    vec3 offset = pp - centre;
+    float r = length(offset);
+    bool valid = abs(dot(kp, offset)) < 0.25 * sr;  // Eq. 2: d1, d2 of opposite sign
+
+    float stroke = 1.0, permeability = 1.0, region = 0.0;
+    if (valid && kl > 0.0) {
+        if (r < 0.5 * sr) { stroke = 0.0; permeability = 0.0; region = 3.0; }
+        else if (r < sr) { stroke = halo; permeability = 0.0; region = 2.0; }
+        else if (r < beta * sr) { permeability = (r - sr) / ((beta - 1.0) * sr); region = 1.0; }  // Eq. 4
+    }
+    uint id = hash(uvec4(ivec4(cg, axis * 2 + (sigma > 0.0 ? 1 : 0)) + ivec4(1 << 20))) & 0xFFFFFFu;
+    prep = vec4(stroke, permeability, float(id) / 16777216.0, region);
+
+    // k on screen: the derivative of the projected point along k (ALGORITHMS §6.2)
+    vec4 h = projection * view * vec4(p, 1.0);
+    vec4 dh = projection * view * vec4(v_k, 0.0);
+    vec2 d = (dh.xy * h.w - h.xy * dh.w) / (h.w * h.w) * 0.5 * viewport;
+    float dl = length(d);
+
+    // Eq. 6 with Eq. 10's angular window; w_k = <k, v> = −<k, l>
+    float o_h = 0.0;
+    if (theta_c_h < HALF_PI - 1e-4) {
+        float w_a = clamp((acos(ndotl) - theta_c_h) / (HALF_PI - theta_c_h), 0.0, 1.0);
+        o_h = clamp(-dot(v_k, l) * feature_size * w_a, 0.0, 1.0);
+    }
+    flow = vec4(dl > 0.0 ? d / dl : vec2(0.0), o_h, v_eye_depth);
+}
+#endif
