@@ -152,6 +152,7 @@ export function createPanel({ model, sender, showMessage }) {
         touch(opacity);
         edit(name, "opacity", opacity.value === "" ? null : Number(opacity.value), false);
       });
+      opacity.addEventListener("keydown", (e) => e.key === "Enter" && opacity.blur());
     }
     return { item, el, name, controls: { visible, gamma, stage, color, opacity, twisty, label } };
   }

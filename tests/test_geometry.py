@@ -387,6 +387,28 @@ def test_smoothing_is_exact_on_linear_normals_and_constant_tensors():
         np.testing.assert_allclose(sph.k2, 0.5, atol=1e-10)
 
 
+def test_one_diffusion_step_is_a_local_linear_fit():
+    # on a flat irregular patch the tilted weights reproduce linear functions, rims included, except at the
+    # few corner vertices where the tilt is capped to keep a quarter of the weight
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(0, 1, (400, 2))
+    tri = Delaunay(xy).simplices
+    v = np.c_[xy, np.zeros(len(xy))]
+    p = v[tri]
+    flip = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] < 0
+    tri[flip] = tri[flip][:, ::-1]
+    topo = geo._Topology(v, tri.astype(np.int32))
+    st = geo._normals_and_areas(topo)
+    diffusion = geo._Diffusion(topo, st["normals"], st["point_areas"], st["mean_edge"], 1.0)
+    step = diffusion.W.toarray() + np.diag(diffusion.diag)
+    np.testing.assert_allclose(step.sum(1), 1.0, atol=1e-12)
+    f = v @ [0.3, -1.2, 0.0] + 0.5
+    err = np.abs(step @ f - f)
+    assert np.mean(err < 1e-12) > 0.97 and err.max() < 0.05
+
+
 def test_smoothing_bias_on_a_clean_torus():
     v, f, u, phi = torus_mesh(240, 96)
     fl = SurfaceFields.compute(v, f)

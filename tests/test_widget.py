@@ -1,4 +1,14 @@
+"""The widget's logic without a browser: messages as the front end sends them (through ipywidgets'
+`_handle_custom_msg`), trait sync, rejected input, and the streaming rules (newest state only, at most
+`max_unacked` frames in flight, a lossless frame after the interaction settles)."""
+
+import asyncio
 import io
+import json
+import math
+import re
+import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -7,26 +17,61 @@ import trimesh
 from PIL import Image
 
 import sline_widget as sw
+from sline_widget import widget as widget_module
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def frame_image(w):
     return np.asarray(Image.open(io.BytesIO(w.frame)))
 
 
-@pytest.fixture
-def widget():
+def make_scene():
     scene = sw.Scene()
     scene.add(trimesh.creation.icosphere(3), name="ball", color="red", group="demo")
-    return sw.SlineWidget(scene, width=120, height=90)
+    scene.add(trimesh.creation.icosphere(2, radius=0.4).apply_translation((1.3, 0, 0)), name="moon",
+              color="steelblue", group="demo/sky")
+    return scene
 
 
+@pytest.fixture
+def widget():
+    w = sw.SlineWidget(make_scene(), width=120, height=90)
+    w.sent = []
+    w.send = lambda content, buffers=None: w.sent.append((content, buffers))
+    return w
+
+
+def msg(w, type_, **content):
+    """A custom message as the front end sends it."""
+    msg.id = getattr(msg, "id", 0) + 1
+    w._handle_custom_msg({"type": type_, "id": msg.id, "view": "test", **content}, [])
+    return msg.id
+
+
+def in_loop(test):
+    """Run `test(loop)` as a coroutine on a running event loop, as the widget runs in a kernel."""
+    return asyncio.run(test())
+
+
+async def until(condition, timeout=5.0):
+    for _ in range(int(timeout / 0.005)):
+        if condition():
+            return
+        await asyncio.sleep(0.005)
+    raise AssertionError("condition not met in time")
+
+
+# -- frames, traits, figures ------------------------------------------------------------------------------------
 def test_widget_shows_the_current_render(widget):
     assert widget.frame_format == "png"
     img = frame_image(widget)
     assert img.shape[:2] == (90, 120)
     assert np.array_equal(img, sw.render(widget.scene, 120, 90)[..., :3])
-    assert widget.structures == [widget.scene["ball"].style()]
+    assert widget.structures == [s.style() for s in widget.scene]
     assert widget.camera == widget.scene.camera.state()
+    assert widget.stage_names == ("silhouette", "contours", "suggestive", "hatching", "shaded")
+    assert widget.frame_info["seq"] == widget.frame_seq and widget.frame_info["width"] == 120
 
 
 def test_scene_changes_reach_the_widget(widget):
@@ -38,6 +83,24 @@ def test_scene_changes_reach_the_widget(widget):
     assert not np.array_equal(frame_image(widget), before)
     widget.scene.camera.orbit(30, 0)
     assert widget.camera["azimuth"] == pytest.approx(widget.scene.camera.azimuth)
+    widget.scene["demo"].gamma = 2  # a group: every member, one trait value
+    assert [s["gamma"] for s in widget.structures] == [2.0, 2.0]
+
+
+def test_python_trait_assignments_reach_the_scene(widget):
+    widget.camera = {**widget.camera, "azimuth": 400, "elevation": 20}
+    assert widget.scene.camera.azimuth == 40 and widget.camera["azimuth"] == 40  # normalised back
+    with pytest.raises(traitlets.TraitError, match="elevation"):
+        widget.camera = {**widget.camera, "elevation": "high"}
+    assert widget.scene.camera.elevation == 20
+    styles = [dict(s) for s in widget.structures]
+    styles[1]["gamma"], styles[1]["visible"] = 1.5, False
+    widget.structures = styles
+    assert widget.scene["moon"].gamma == 1.5 and widget.scene["moon"].visible is False
+    styles[0]["opacity"] = 3
+    with pytest.raises(traitlets.TraitError, match="opacity"):
+        widget.structures = styles
+    assert widget.scene["ball"].opacity == 1.0
 
 
 def test_resizing_renders_at_the_new_size(widget):
@@ -46,6 +109,16 @@ def test_resizing_renders_at_the_new_size(widget):
     with pytest.raises(traitlets.TraitError, match="out of range"):
         widget.width = 0
     assert widget.width == 64
+
+
+def test_the_view_reports_the_size_it_shows(widget):
+    msg(widget, "resize", width=100, height=80, pixel_ratio=2)
+    assert frame_image(widget).shape[:2] == (160, 200) and widget.pixel_ratio == 2
+    seq = widget.frame_seq
+    msg(widget, "resize", width=100, height=80, pixel_ratio=2)
+    assert widget.frame_seq == seq, "the same size again renders nothing"
+    msg(widget, "resize", width=-5, height=80)
+    assert "view width" in widget.error and frame_image(widget).shape[:2] == (160, 200)
 
 
 def test_notebook_outputs_carry_a_png(widget):
@@ -58,6 +131,21 @@ def test_widget_export(widget, tmp_path):
     path = widget.save_png(tmp_path / "view.png", scale=2, transparent=True)
     with Image.open(path) as im:
         assert im.size == (240, 180) and im.mode == "RGBA"
+    with Image.open(widget.save_png(tmp_path / "w.png", width=300)) as im:
+        assert im.size == (300, 225), "the other side follows the view's aspect"
+    with Image.open(widget.save_png(tmp_path / "exact.png", width=50, height=70)) as im:
+        assert im.size == (50, 70)
+    small = np.asarray(Image.open(widget.save_png(tmp_path / "same.png")).convert("RGB"))
+    assert np.array_equal(small, sw.render(widget.scene, 120, 90)[..., :3]), "exactly what the view shows"
+
+
+def test_export_message_replies_with_a_full_resolution_png(widget):
+    request = msg(widget, "export")
+    content, buffers = widget.sent[-1]
+    assert content["type"] == "export" and content["id"] == request and content["view"] == "test"
+    with Image.open(io.BytesIO(buffers[0])) as im:
+        assert im.format == "PNG" and im.size == (240, 180)  # export_scale 2
+        assert "sline-widget-scene" in im.info
 
 
 def test_widget_needs_a_scene():
@@ -66,7 +154,197 @@ def test_widget_needs_a_scene():
 
 
 def test_front_end_bundle_is_built():
-    from sline_widget.widget import SlineWidget
+    js = sw.SlineWidget._esm.read_text() if hasattr(sw.SlineWidget._esm, "read_text") else str(sw.SlineWidget._esm)
+    for hook in ("sline-widget", "sline-frame", "dataset.structure", "msg:custom", "ResizeObserver"):
+        assert hook in js
 
-    js = SlineWidget._esm.read_text() if hasattr(SlineWidget._esm, "read_text") else str(SlineWidget._esm)
-    assert "sline-frame" in js
+
+def test_message_types_are_one_list_shared_with_the_front_end():
+    text = (ROOT / "js" / "protocol.js").read_text()
+    js = json.loads(re.search(r"export const MESSAGES = (\[.*?\]);", text, re.S).group(1))
+    assert tuple(js) == widget_module.MESSAGES
+
+
+# -- input from the front end -----------------------------------------------------------------------------------
+def test_pointer_messages_move_the_camera(widget):
+    cam = widget.scene.camera
+    az, el, dist = cam.azimuth, cam.elevation, cam.distance
+    seq = widget.frame_seq
+    last = msg(widget, "orbit", d_azimuth=-30, d_elevation=10)
+    assert (cam.azimuth, cam.elevation) == pytest.approx(((az - 30) % 360, el + 10))
+    assert widget.camera["azimuth"] == pytest.approx(cam.azimuth)
+    assert widget.frame_seq == seq + 1 and widget.frame_info["input"] == {"view": "test", "id": last}
+    msg(widget, "zoom", factor=2)
+    assert cam.distance == pytest.approx(dist / 2)
+    # pan by a tenth of the view height to the right: the old target shows 9 px right of the centre
+    target = np.array(cam.target)
+    msg(widget, "pan", dx=0.1, dy=0)
+    x, y = cam.project(target, 120, 90)[0]
+    assert (x, y) == pytest.approx((60 + 9, 45), abs=1e-6)
+    msg(widget, "fit")
+    assert np.allclose(cam.target, sw.Camera().fit(widget.scene).target)
+    msg(widget, "camera", camera={"azimuth": 10, "elevation": 5})
+    assert (cam.azimuth, cam.elevation) == (10, 5)
+    assert widget.error == ""
+
+
+def test_panel_messages_set_the_scene(widget):
+    msg(widget, "style", name="ball", field="gamma", value=1.5)
+    assert widget.scene["ball"].gamma == 1.5 and widget.structures[0]["gamma"] == 1.5
+    msg(widget, "style", name="demo", field="gamma", value=0.5)  # a group's slider sets all its members
+    assert [s.gamma for s in widget.scene] == [0.5, 0.5]
+    msg(widget, "style", name="demo/sky", field="visible", value=False)
+    assert widget.scene["moon"].visible is False and widget.scene["ball"].visible is True
+    msg(widget, "style", name="moon", field="color", value="#00ff00")
+    assert widget.structures[1]["color"] == "#00ff00"
+    msg(widget, "style", name="moon", field="opacity", value=0.25)
+    assert widget.scene["moon"].opacity == 0.25
+    assert widget.error == ""
+
+
+BAD = [
+    ("style", {"name": "liver", "field": "gamma", "value": 1}, "unknown structure"),
+    ("style", {"name": "ball", "field": "gamma", "value": 7}, "Γ of 'ball' must be in [0, 5]"),
+    ("style", {"name": "ball", "field": "gamma", "value": -0.5}, "must be in [0, 5]"),
+    ("style", {"name": "ball", "field": "gamma", "value": math.nan}, "finite"),
+    ("style", {"name": "ball", "field": "gamma", "value": None}, "must be a number"),
+    ("style", {"name": "ball", "field": "gamma", "value": "2"}, "must be a number"),
+    ("style", {"name": "ball", "field": "gamma", "value": True}, "must be a number"),
+    ("style", {"name": "ball", "field": "mesh", "value": 1}, "style field"),
+    ("style", {"name": "ball", "field": "color", "value": "notacolour"}, "colour"),
+    ("style", {"name": "ball", "field": "opacity", "value": 2}, "opacity"),
+    ("camera", {"camera": "front"}, "camera must be an object"),
+    ("camera", {"camera": {"azimuth": "left"}}, "azimuth"),
+    ("camera", {"camera": {"distance": -1}}, "distance"),
+    ("camera", {"camera": {"zoom": 2}}, "no fields"),
+    ("orbit", {"d_azimuth": math.inf}, "finite"),
+    ("zoom", {"factor": 0}, "zoom factor"),
+    ("pan", {"dx": "a"}, "pan dx"),
+    ("explode", {}, "'explode' is not a message"),
+]
+
+
+@pytest.mark.parametrize("kind, content, expected", BAD, ids=[f"{k}-{i}" for i, (k, _, _) in enumerate(BAD)])
+def test_bad_input_is_rejected_and_the_widget_keeps_working(widget, kind, content, expected):
+    before = (widget.scene.to_json(), widget.frame_seq)
+    request = msg(widget, kind, **content)
+    assert expected in widget.error, widget.error
+    assert (widget.scene.to_json(), widget.frame_seq) == before, "nothing changed"
+    reply, _ = widget.sent[-1]
+    assert reply == {"id": request, "view": "test", "type": "error", "request": kind, "message": widget.error}
+    msg(widget, "orbit", d_azimuth=5)
+    assert widget.frame_seq == before[1] + 1 and widget.error == ""
+
+
+def test_malformed_messages_are_rejected():
+    w = sw.SlineWidget(make_scene(), width=40, height=30)
+    w._handle_custom_msg(["not", "a", "dict"], [])
+    assert "not a message" in w.error
+
+
+# -- streaming --------------------------------------------------------------------------------------------------
+def test_a_burst_of_input_gives_one_frame_of_the_newest_state():
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60)
+        az, seq = w.scene.camera.azimuth, w.frame_seq
+        for _ in range(10):
+            last = msg(w, "orbit", d_azimuth=2, interacting=True)
+        assert w.frame_seq == seq, "nothing is rendered while messages are being handled"
+        await until(lambda: w.frame_seq > seq)
+        await asyncio.sleep(0.02)
+        assert w.frame_seq == seq + 1, "stale states were dropped"
+        assert w.frame_info["input"]["id"] == last and w.frame_format == "jpeg"
+        assert w.camera["azimuth"] == pytest.approx((az + 20) % 360)
+        assert w.stats["inputs"] == 10 and w.stats["frames"] == 2
+    in_loop(test)
+
+
+def test_at_most_two_frames_are_unacknowledged():
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60)
+        seqs = []
+        for _ in range(3):
+            msg(w, "orbit", d_azimuth=3, interacting=True)
+            await asyncio.sleep(0.05)
+            seqs.append(w.frame_seq)
+        first = seqs[0] - 1
+        assert seqs == [first + 1, first + 2, first + 2], "the third frame waits for an acknowledgement"
+        assert w.stats["in_flight"] == 2 and w.stats["waits"] >= 1
+        msg(w, "ack", seq=first + 1, format="jpeg", latencies=[50.0], shown_ms=1000.0)
+        await until(lambda: w.frame_seq == first + 3)
+        assert w.frame_info["input"]["id"] == msg.id - 1  # the frame shows the newest input
+        assert w.stats["acked"] == 1 and w.stats["latency_ms"] == 50.0
+    in_loop(test)
+
+
+def test_unacknowledged_frames_are_given_up_on(monkeypatch):
+    monkeypatch.setattr(widget_module, "ACK_TIMEOUT", 0.05)
+
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60)
+        for _ in range(4):  # nobody acknowledges: a view that was closed
+            msg(w, "orbit", d_azimuth=3, interacting=True)
+            await asyncio.sleep(0.08)
+        assert w.stats["frames"] >= 4
+    in_loop(test)
+
+
+def test_a_lossless_frame_follows_the_interaction():
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60, settle_delay=0.1, interactive_scale=0.5)
+        msg(w, "resize", width=80, height=60, pixel_ratio=2)
+        await until(lambda: w.frame_format == "png" and w.frame_info["width"] == 160)
+        msg(w, "orbit", d_azimuth=10, interacting=True)
+        await until(lambda: w.frame_format == "jpeg")
+        assert (w.frame_info["width"], w.frame_info["height"]) == (80, 60), "reduced size while interacting"
+        assert frame_image(w).shape == (60, 80, 3)
+        msg(w, "ack", seq=w.frame_seq)
+        await until(lambda: w.frame_format == "png", timeout=2)
+        assert frame_image(w).shape[:2] == (120, 160) and w.frame_info["format"] == "png"
+        assert np.array_equal(frame_image(w), sw.render(w.scene, 160, 120)[..., :3])
+    in_loop(test)
+
+
+def test_panel_edits_stream_too():
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60, settle_delay=0.5)
+        for g in (4.5, 4.0, 3.5):
+            msg(w, "style", name="ball", field="gamma", value=g, interacting=True)
+        await until(lambda: w.frame_format == "jpeg")
+        assert w.scene["ball"].gamma == 3.5
+        msg(w, "ack", seq=w.frame_seq)
+        await until(lambda: w.frame_format == "png")
+    in_loop(test)
+
+
+def test_messages_from_another_thread_are_handled_on_the_kernel_loop():
+    # JupyterLab may deliver comm messages on a kernel subshell's thread; GL and the comm stay on the loop
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60)
+        threads = []
+        render = w._render
+        w._render = lambda **kw: (threads.append(threading.get_ident()), render(**kw))
+        seq = w.frame_seq
+        t = threading.Thread(target=lambda: msg(w, "orbit", d_azimuth=15, interacting=True))
+        t.start()
+        t.join()
+        await until(lambda: w.frame_seq > seq)
+        assert threads == [threading.get_ident()]
+    in_loop(test)
+
+
+def test_frame_statistics():
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60)
+        w.reset_stats()
+        shown = 0.0
+        for i in range(5):
+            msg(w, "orbit", d_azimuth=2, interacting=True)
+            await until(lambda: w.stats["frames"] == i + 1)
+            shown += 100.0  # the browser shows one every 100 ms
+            msg(w, "ack", seq=w.frame_seq, format="jpeg", latencies=[80.0 + i], shown_ms=shown)
+        st = w.stats
+        assert st["frames"] == st["acked"] == 5 and st["in_flight"] == 0
+        assert st["fps"] == pytest.approx(10.0) and st["latency_ms"] == 82.0
+        assert st["render_ms"] > 0 and st["frame_kb"] > 0
+    in_loop(test)

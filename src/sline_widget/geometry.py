@@ -11,7 +11,9 @@ Implements, in the notation of ALGORITHMS §0–3:
 * DeCarlo, Finkelstein, Rusinkiewicz & Santella, "Suggestive contours for conveying shape", SIGGRAPH 2003,
   and DeCarlo, Finkelstein & Rusinkiewicz, "Interactive rendering of suggestive contours with temporal
   coherence", NPAR 2004 (the view-dependent kr_s and Dwκ of `view_fields`);
-* the light gradient k = S·w of Lawonn et al. (LKEP14) as derived in ALGORITHMS §3.
+* the light gradient k = S·w of Lawonn et al. (LKEP14) as derived in ALGORITHMS §3;
+* optional smoothing after rtsc/trimesh2 (diffuse_normals, diffuse_curv, diffuse_dcurv), here as repeated
+  1-ring averages whose weights are tilted to a local linear fit, so a sphere or a cylinder stays exact.
 
 Conventions (trimesh2): outward normals, II(x, y) = <D_x n, y> without a minus sign, so an outward sphere of
 radius r has k1 = k2 = +1/r; |k1| >= |k2|; e2 = n × e1; dcurv = (C111, C112, C122, C222) in the (e1, e2)
@@ -75,6 +77,9 @@ class SurfaceFields:
     dcurv: np.ndarray
     point_areas: np.ndarray
     feature_size: float
+
+    def __repr__(self) -> str:
+        return f"SurfaceFields({len(self.k1)} vertices, feature_size={self.feature_size:.6g})"
 
     def __post_init__(self):
         for f in dc_fields(self):
@@ -172,13 +177,13 @@ class _Topology:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
         self.n, self.m = len(vertices), len(faces)
         self.vt = np.ascontiguousarray(vertices.T)
-        self.corner = [np.ascontiguousarray(faces[:, j], dtype=np.intp) for j in range(3)]
-        self.rows = np.concatenate(self.corner)
-        self.faces_flat = np.ascontiguousarray(faces, dtype=np.intp).ravel()
+        self.rows = np.ascontiguousarray(faces.T, dtype=np.intp).ravel()  # the vertex of every corner
+        self.corner = [self.rows[j * self.m:(j + 1) * self.m] for j in range(3)]
         self.G = sp.csr_matrix((np.ones(3 * self.m), (self.rows, np.arange(3 * self.m))),
                                shape=(self.n, 3 * self.m))
-        e = np.take(self.vt, self.corner[1], axis=1) - np.take(self.vt, self.corner[0], axis=1)
-        self.mean_l2 = float(_dot(e, e).mean()) if self.m else 1.0
+        diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) if self.n else 1.0
+        # edges below 1e-12 of the box diagonal count as zero length (Mesh.from_arrays welds at 1e-9)
+        self.tiny_l2 = (1e-12 * diag) ** 2
         # face frames (n_T, t, b), edges (u, v) in them and the sums Σu², Σuv, Σv², written by the first
         # pass and read by the fits, so positions are gathered once
         self.frames = np.empty((_Frame.ROWS, self.m))
@@ -208,11 +213,9 @@ class _Topology:
         """The columns of corner j of the faces in `s`, in a (3m,) per-corner buffer."""
         return slice(j * self.m + s.start, j * self.m + s.stop)
 
-    def weighted(self, w: np.ndarray):
-        """G with the corner weights `w` folded in, real and complex, so the fits' scatters need no product."""
-        data = np.take(w, self.G.indices)
-        real = sp.csr_matrix((data, self.G.indices, self.G.indptr), shape=self.G.shape)
-        return real, sp.csr_matrix((data.astype(complex), self.G.indices, self.G.indptr), shape=self.G.shape)
+    def weighted(self, w: np.ndarray) -> sp.csr_matrix:
+        """G with the corner weights `w` folded in, so the fits' scatters need no product."""
+        return sp.csr_matrix((np.take(w, self.G.indices), self.G.indices, self.G.indptr), shape=self.G.shape)
 
 
 class _Frame:
@@ -298,6 +301,8 @@ def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bo
 
     def dcurv():
         st["dcurv"] = _dcurv(st["topo"], st)
+        for done in ("topo", "rot", "Gw"):  # lower the peak before the last diffusion
+            del st[done]
         if smoothing > 0:
             st["dcurv"] = st["W"].dcurv(st["dcurv"], st["phi"])
 
@@ -350,7 +355,7 @@ def _normals_and_areas(topo: _Topology) -> dict:
     m = topo.m
     nbuf = np.empty((3, 3 * m))
     abuf = np.empty(3 * m)
-    tiny = 1e-18 * topo.mean_l2
+    tiny = topo.tiny_l2
     edge_sums = []
 
     def work(s, g):
@@ -407,10 +412,9 @@ def _curvature(topo: _Topology, normals, corner_areas) -> dict:
     a = topo.G @ ca
     inv_a = np.where(a > 0, 1.0, 0.0) / np.where(a > 0, a, 1.0)
     w = ca * np.take(inv_a, topo.rows)
-    Gw, Gwc = topo.weighted(w)
+    Gw = topo.weighted(w)
     rot = np.empty(3 * m, complex)
-    trbuf = np.empty(3 * m)
-    zbuf = np.empty(3 * m, complex)
+    buf = np.empty((3, 3 * m))  # trace and spin-2 part of each corner's tensor
 
     def work(s, g):
         r = [_rotation(g, np.take(normals, c, axis=1), np.take(e1, c, axis=1)) for c in g.corner]
@@ -428,12 +432,12 @@ def _curvature(topo: _Topology, normals, corner_areas) -> dict:
         for j in range(3):
             cols = topo.cols(j, s)
             rot[cols] = r[j][0]
-            trbuf[cols] = tr
-            zbuf[cols] = z * (r[j][0] * r[j][0]).conj()
+            zc = z * (r[j][0] * r[j][0]).conj()
+            buf[0, cols], buf[1, cols], buf[2, cols] = tr, zc.real, zc.imag
 
     topo.each_block(work)
-    tr, z = Gw @ trbuf, Gwc @ zbuf
-    return dict(LMN=(tr + z.real, z.imag, tr - z.real), frame0=(e1, e2), rot=rot, Gw=Gwc)
+    tr, zr, zi = (Gw @ x for x in buf)
+    return dict(LMN=(tr + zr, zi, tr - zr), frame0=(e1, e2), rot=rot, Gw=Gw)
 
 
 def _diagonalize(L, M, N):
@@ -459,9 +463,8 @@ def _dcurv(topo: _Topology, st: dict) -> np.ndarray:
     k1, k2 = st["k1"], st["k2"]
     mean, half = 0.5 * (k1 + k2), 0.5 * (k1 - k2)
     rphi = st["phi"][0] + 1j * st["phi"][1]
-    rot, Gwc = st["rot"], st["Gw"]
-    abuf = np.empty(3 * topo.m, complex)
-    bbuf = np.empty(3 * topo.m, complex)
+    rot, Gw = st["rot"], st["Gw"]
+    buf = np.empty((4, 3 * topo.m))  # the spin-1 and spin-3 parts of each corner's tensor
 
     def work(s, g):
         R, Lf, Mf, Nf = [], [], [], []
@@ -492,14 +495,14 @@ def _dcurv(topo: _Topology, st: dict) -> np.ndarray:
         for j in range(3):
             cols = topo.cols(j, s)
             rc = R[j].conj()
-            abuf[cols] = alpha * rc
-            bbuf[cols] = beta * (rc * rc * rc)
+            ac, bc = alpha * rc, beta * (rc * rc * rc)
+            buf[0, cols], buf[1, cols], buf[2, cols], buf[3, cols] = ac.real, ac.imag, bc.real, bc.imag
 
     topo.each_block(work)
-    alpha, beta = Gwc @ abuf, Gwc @ bbuf
-    c = 0.25 * (alpha.real - beta.real)
-    b = 0.25 * (alpha.imag + beta.imag)
-    return np.stack([alpha.real - c, b, c, alpha.imag - b])
+    ar, ai, br, bi = (Gw @ x for x in buf)
+    c = 0.25 * (ar - br)
+    b = 0.25 * (ai + bi)
+    return np.stack([ar - c, b, c, ai - b])
 
 
 def _tridiagonal(diag, off, rhs, ok):
@@ -549,15 +552,18 @@ class _Diffusion:
     def __init__(self, topo: _Topology, normals: np.ndarray, point_areas: np.ndarray, mean_edge: float,
                  sigma_edges: float):
         n, m = topo.n, topo.m
-        face_vertex = sp.csr_matrix((np.ones(3 * m), topo.faces_flat, np.arange(0, 3 * m + 1, 3)), shape=(m, n))
-        ring = face_vertex.T.tocsr() @ face_vertex  # closed 1-rings: every vertex and its edge neighbours
+        # vertex × face incidence, from the corner matrix (corner j·m + T belongs to face T)
+        vertex_face = sp.csr_matrix((topo.G.data, topo.G.indices % m, topo.G.indptr), shape=(n, m))
+        ring = vertex_face @ vertex_face.T.tocsr()  # closed 1-rings: every vertex and its edge neighbours
         counts = np.diff(ring.indptr)
         rows = np.repeat(np.arange(n), counts)
         off = ring.indices != rows
         # the off-diagonal pairs (i, j), i's row contiguous; the vertex itself is kept apart as a diagonal
-        self.rows, self.cols = rows[off], ring.indices[off].astype(np.intp)
+        # int32 like scipy's own indices, so the matrices below share them instead of copying
+        index = np.int32 if 7 * n < 2**31 else np.int64
+        self.rows, self.cols = rows[off].astype(index), ring.indices[off].astype(index)
         # a used vertex shares its faces with itself, an unused one has an empty row
-        self.indptr = np.concatenate([[0], np.cumsum(counts - (counts > 0))])
+        self.indptr = np.concatenate([[0], np.cumsum(counts - (counts > 0))]).astype(index)
         k = len(self.rows)
         self.w = np.empty(k)
         self.diag = np.empty(n)

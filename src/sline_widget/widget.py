@@ -15,6 +15,7 @@ import base64
 import io as _io
 import math
 import statistics
+import threading
 import time
 from collections import deque
 from pathlib import Path
@@ -140,6 +141,10 @@ class SlineWidget(anywidget.AnyWidget):
         self._timer_due = math.inf
         self._syncing = False
         self._holding = False  # while a front-end message is applied: one frame for all it changes
+        # the kernel's main thread and loop: JupyterLab may deliver comm messages on a subshell's thread, but
+        # the scene, the GL context and the comm sends belong here
+        self._home = threading.get_ident()
+        self._loop = _running_loop()
         self.reset_stats()
         self._scene.observe(self._on_scene_change)
         self.on_msg(self._on_msg)
@@ -232,7 +237,14 @@ class SlineWidget(anywidget.AnyWidget):
             self._sync_state()
 
     # -- messages from the front end -------------------------------------------------------------------------
+    def _live(self) -> bool:
+        """Whether frames are streamed from the kernel's event loop (else rendered at once: a script, a test)."""
+        return self._loop is not None and self._loop.is_running()
+
     def _on_msg(self, _widget, content, buffers):
+        if self._live() and threading.get_ident() != self._home:
+            self._loop.call_soon_threadsafe(self._on_msg, _widget, content, buffers)
+            return
         kind = content.get("type") if isinstance(content, dict) else None
         handler = getattr(self, f"_msg_{kind}", None) if kind in MESSAGES else None
         self._holding = True
@@ -342,10 +354,13 @@ class SlineWidget(anywidget.AnyWidget):
     # -- frames ----------------------------------------------------------------------------------------------
     def _schedule(self, delay: float = 0.0):
         """Render when the kernel is free (at once outside an event loop: a script, a test)."""
-        loop = _running_loop()
-        if loop is None:
+        if not self._live():
             self._tick()
             return
+        if threading.get_ident() != self._home:
+            self._loop.call_soon_threadsafe(self._schedule, delay)
+            return
+        loop = self._loop
         due = time.monotonic() + max(delay, 0.0)
         if self._timer is not None:
             if self._timer_due <= due:
@@ -357,7 +372,7 @@ class SlineWidget(anywidget.AnyWidget):
     def _tick(self):
         self._timer, self._timer_due = None, math.inf
         now = time.monotonic()
-        live = _running_loop() is not None  # outside a loop no view can acknowledge anything
+        live = self._live()  # outside a loop no view can acknowledge anything
         interactive = live and now < self._interactive_until
         lossy = self.frame_format != "png"
         if not self._dirty:

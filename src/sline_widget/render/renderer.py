@@ -104,7 +104,8 @@ class _Hatch:
 
 
 class _Target:
-    """The multisampled frame, its resolve target, and the own-depth texture of the line passes."""
+    """The multisampled frame, its resolve target, the own-depth texture of the line passes, and the layers
+    of depth peeling."""
 
     def __init__(self, ctx, width: int, height: int, samples: int):
         size = (width, height)
@@ -113,11 +114,34 @@ class _Target:
         samples = samples if samples > 1 else 0
         self.samples = samples
         self.hatches: list[_Hatch] = []
-        self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples),
-                                    ctx.depth_renderbuffer(size, samples=samples))
+        # a depth texture, so the translucent layers can discard what lies behind the opaque ones
+        self.depth = ctx.depth_texture(size, samples=samples)
+        self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples), self.depth)
         self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
         self.own_depth = ctx.texture(size, 1, dtype="f4", samples=samples)
         self.own = ctx.framebuffer(self.own_depth, ctx.depth_renderbuffer(size, samples=samples))
+        self.owns: list = []  # kept own-depth textures of the translucent structures, for peeling
+        self.peels = None
+
+    def own_layer(self, i: int):
+        """The i-th kept (own-depth texture, framebuffer) pair."""
+        while len(self.owns) <= i:
+            tex = self.ctx.texture(self.size, 1, dtype="f4", samples=self.samples)
+            self.owns.append((tex, self.ctx.framebuffer(tex, self.ctx.depth_renderbuffer(self.size,
+                                                                                        samples=self.samples))))
+        return self.owns[i]
+
+    def peel_buffers(self):
+        """Two depth layers to ping-pong, one colour layer, and the accumulation of the layers so far."""
+        if self.peels is None:
+            ctx, size, n = self.ctx, self.size, self.samples
+            colour = ctx.texture(size, 4, dtype="f2", samples=n)
+            depths = [ctx.depth_texture(size, samples=n) for _ in range(2)]
+            accum = ctx.texture(size, 4, dtype="f2", samples=n)
+            self.peels = {"colour": colour, "depths": depths, "accum": accum,
+                          "fbos": [ctx.framebuffer(colour, d) for d in depths],
+                          "accum_fbo": ctx.framebuffer(accum)}
+        return self.peels
 
     def hatch(self, i: int) -> _Hatch:
         while len(self.hatches) <= i:
@@ -127,11 +151,19 @@ class _Target:
     def release(self):
         for h in self.hatches:
             h.release()
-        for fbo in {self.draw, self.resolve, self.own}:
+        fbos = {self.draw, self.resolve, self.own, *(fbo for _, fbo in self.owns)}
+        if self.peels:
+            fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
+        released = set()
+        for fbo in fbos:
             for a in (*fbo.color_attachments, fbo.depth_attachment):
-                if a is not None:
+                if a is not None and a.glo not in released:
+                    released.add(a.glo)
                     a.release()
             fbo.release()
+
+
+MAX_PEELS = 8
 
 
 class Renderer:
@@ -142,19 +174,27 @@ class Renderer:
         info = gl_info()
         self.tile = int(min(tile, info["max_renderbuffer_size"], *info["max_viewport_dims"]))
         self.max_samples = max(1, int(info["max_samples"]))
-        self.fill_plain = program(self.ctx, "surface")
-        self.fill_curved = program(self.ctx, "surface", (("CURVATURE", "1"),))
-        self.own_depth = program(self.ctx, "surface", (("OWN_DEPTH", "1"),))
-        self.depth_only = program(self.ctx, "surface", (("DEPTH_ONLY", "1"),))
-        self.fill_hatched = program(self.ctx, "surface", (("CURVATURE", "1"), ("HATCH", "1")))
+        self._programs: dict = {}
+        self.own_depth = self.program("surface", OWN_DEPTH=1)
         self.lines_by_samples = {True: program(self.ctx, "lines", (("MULTISAMPLE", "1"),)),
                                  False: program(self.ctx, "lines")}
         self.seeds = program(self.ctx, "seeds")
         self.line_search = program(self.ctx, "line_search")
         self._fullscreen = self.ctx.vertex_array(self.line_search, [])
+        self.composite = {ms: self.program("composite", **({"MULTISAMPLE": 1} if ms else {}))
+                          for ms in (False, True)}
+        self._composite_vaos = {ms: self.ctx.vertex_array(p, []) for ms, p in self.composite.items()}
+
         self._buffers: OrderedDict[str, _MeshBuffers] = OrderedDict()
         self._targets: OrderedDict[tuple, _Target] = OrderedDict()
         self._lock = threading.Lock()
+
+    def program(self, name: str, **defines):
+        """A shader variant, compiled once."""
+        key = (name, tuple(sorted(defines.items())))
+        if key not in self._programs:
+            self._programs[key] = program(self.ctx, name, tuple((k, str(v)) for k, v in key[1]))
+        return self._programs[key]
 
     # -- GPU resources -------------------------------------------------------------------------------
     def _mesh(self, mesh) -> _MeshBuffers:
@@ -238,8 +278,7 @@ class Renderer:
                 c, _ = bounding_sphere(s)
                 items.append((s, stages(s.gamma), float(np.linalg.norm(eye - c))))
         opaque = sorted((i for i in items if i[1].plain_phong and i[0].opacity >= 1), key=lambda i: i[2])
-        translucent = sorted((i for i in items if i[1].fills and not (i[1].plain_phong and i[0].opacity >= 1)),
-                             key=lambda i: -i[2])
+        translucent = [i for i in items if i[1].fills and not (i[1].plain_phong and i[0].opacity >= 1)]
         lined = [i for i in items if i[1].silhouettes or i[1].contours or i[1].suggestive]
         hatched = [i for i in items if i[1].hatching and not i[1].plain_phong]
         inks = {}
@@ -261,17 +300,67 @@ class Renderer:
             for s, st, _ in lined:
                 self._lines(s, st, common, target, _LAYER_CODE.get(layer, 0), 0.0 if layer else None)
                 target.draw.use()
-        for s, st, _ in translucent:
+        if len(translucent) == 1:
+            # one translucent structure: a depth pre-pass through the same vertex shader, then its nearest layer
+            (s, st, _), = translucent
             ink = inks.get(s.name)
-            self._fill(s, st, common, 0.0, ink=ink)
-            if show_fill and not (layer == "hatching" and ink is None):
+            visible = show_fill and not (layer == "hatching" and ink is None)
+            self._fill(s, st, common, 0.0, ink=ink, depth_only=True)
+            if visible:
                 self._fill(s, st, common, 1.0, ink=ink, mode=mode)
+        elif translucent:
+            owns = {}
+            for n, (s, st, _) in enumerate(translucent):
+                owns[s.name] = self._own_depth(s, common, *target.own_layer(n))
+            self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer)
 
         ctx.disable(ctx.CULL_FACE)
         if target.resolve is not target.draw:
             ctx.copy_framebuffer(target.resolve, target.draw)
         img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
         return img[::-1]
+
+    def _peel(self, translucent, inks, owns, common, target, scale, mode, layer):
+        """Depth peeling (Everitt 2001): the nearest remaining translucent layer per sample, one pass per
+        layer, composited front to back — correct for nested and overlapping structures in any order.
+
+        Each structure shows its own nearest layer only (as with one translucent structure), so a sample
+        holds at most one layer per structure and as many peels as structures suffice."""
+        ctx = self.ctx
+        peels = target.peel_buffers()
+        ms = target.samples > 1
+        peels["accum_fbo"].use()
+        peels["accum_fbo"].clear(0.0, 0.0, 0.0, 0.0)
+        target.depth.use(location=4)
+        for k in range(min(len(translucent), MAX_PEELS)):
+            fbo = peels["fbos"][k % 2]
+            fbo.use()
+            fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            ctx.enable_only(ctx.DEPTH_TEST)  # the nearest fragment wins; blending happens when compositing
+            ctx.depth_func = "<"
+            peels["depths"][(k + 1) % 2].use(location=5)
+            for s, st, _ in translucent:
+                ink = inks.get(s.name)
+                visible = not (layer == "hatching" and ink is None)
+                owns[s.name].use(location=7)
+                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, ms=ms,
+                           peel={"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0, "own_depth": 7,
+                                 "own_tolerance": 1e-4 * self._mesh(s.mesh).feature_size})
+            peels["accum_fbo"].use()
+            ctx.enable_only(ctx.BLEND)
+            ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
+            self._composite(peels["colour"], ms)
+        target.draw.use()
+        ctx.enable_only(ctx.BLEND)
+        ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
+        self._composite(peels["accum"], ms)
+        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
+        ctx.depth_func = "<="
+
+    def _composite(self, texture, ms: bool):
+        texture.use(location=6)
+        self._set(self.composite[ms], {"source": 6})
+        self._composite_vaos[ms].render(vertices=3)
 
     def _set(self, prog, values: dict):
         for k, v in values.items():
@@ -287,19 +376,29 @@ class Renderer:
         else:
             self.ctx.disable(self.ctx.CULL_FACE)
 
-    def _fill(self, s, st, common, scale: float, ink: "_Hatch | None" = None, mode: int = 0):
+    def _fill(self, s, st, common, scale: float, ink: "_Hatch | None" = None, mode: int = 0,
+              peel: dict | None = None, ms: bool = False, depth_only: bool = False):
         """Phong with O_pm and hatching ink; `scale` 0 draws depth only, with colour writes on (a colour mask
         sends llvmpipe down a depth-only path whose depths differ from the shaded pass's in the last bit).
-        `mode` 1 draws the shading alone, 2 the hatching alone (for layers)."""
+        `mode` 1 draws the shading alone, 2 the hatching alone (for layers). `peel` draws one layer of
+        depth peeling: behind the previous layer and in front of the opaque depth."""
         buffers = self._mesh(s.mesh)
-        if scale == 0.0:
-            self._set(self.depth_only, common)
-            self._cull(buffers)
-            buffers.vao(self.depth_only, False).render()
-            return
         curved = not st.plain_phong
-        prog = self.fill_hatched if ink is not None else self.fill_curved if curved else self.fill_plain
+        defines = {"CURVATURE": 1} if curved else {}
+        if ink is not None:
+            defines["HATCH"] = 1
+        if peel is not None:
+            defines["PEEL"] = 1
+            if ms:
+                defines["MULTISAMPLE"] = 1
+        if depth_only:
+            # the same vertex shader as the shaded pass, so the depths agree to the bit
+            defines.pop("HATCH", None)
+            defines["DEPTH_ONLY"] = 1
+        prog = self.program("surface", **defines)
         self._set(prog, common)
+        if peel is not None:
+            self._set(prog, peel)
         F = buffers.feature_size
         self._set(prog, {"color": s.color, "line_color": s.line_color, "opacity": s.opacity * scale,
                          "fade": st.fade, "T_P": st.T_P, "theta_c_p": st.theta_c_p, "feature_size": F,
@@ -347,23 +446,27 @@ class Renderer:
         self._fullscreen.render(vertices=3)
         return hatch
 
-    def _lines(self, s, st, common, target, layer_code: int, colour: float | None):
+    def _own_depth(self, s, common, texture, fbo):
+        """The structure's own nearest surface (eye distance per sample, 0 off its footprint)."""
         ctx = self.ctx
         buffers = self._mesh(s.mesh)
-        F = buffers.feature_size
-        width_F = LINE_WIDTH * F
-        # the structure's own nearest surface: hides its back lines and tells the outline from the inside
-        target.own.use()
-        target.own.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        ctx.disable(ctx.BLEND)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        ctx.enable_only(ctx.DEPTH_TEST)
         self._set(self.own_depth, common)
         self._cull(buffers)
         buffers.vao(self.own_depth, False).render()
-        ctx.disable(ctx.CULL_FACE)
-        ctx.enable(ctx.BLEND)
+        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
+        return texture
 
+    def _lines(self, s, st, common, target, layer_code: int, colour: float | None):
+        buffers = self._mesh(s.mesh)
+        F = buffers.feature_size
+        width_F = LINE_WIDTH * F
+        # its own nearest surface hides its back lines and tells the outline from the inside
+        own = self._own_depth(s, common, target.own_depth, target.own)
         target.draw.use()
-        target.own_depth.use(location=0)
+        own.use(location=0)
         prog = self.lines_by_samples[target.samples > 1]
         self._set(prog, common)
         T_contour = max(st.T_S, st.T_C)

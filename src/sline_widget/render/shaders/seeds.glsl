@@ -102,6 +102,8 @@ void main() {
     float o_h = 0.0;
     if (theta_c_h < HALF_PI - 1e-4) {
         float w_a = clamp((acos(ndotl) - theta_c_h) / (HALF_PI - theta_c_h), 0.0, 1.0);
+        // clamped to 1 as well as below (ALGORITHMS §6.4); the hatched area still grows from the contours
+        // continuously as θ_c falls, which is what keeps the transition seamless
         o_h = clamp(-dot(v_k, l) * feature_size * w_a, 0.0, 1.0);
     }
     flow = vec4(dl > 0.0 ? d / dl : vec2(0.0), o_h, v_eye_depth);

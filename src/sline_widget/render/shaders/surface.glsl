@@ -1,6 +1,7 @@
 // The filled surface: two-sided Phong under a headlight with Sline's Phong opacity O_pm (Eqs. 11–12,
 // ALGORITHMS §6.5) and the hatching ink, premultiplied by alpha. With OWN_DEPTH it writes the eye distance
-// instead (a structure's own-depth and footprint texture for its line pass); with DEPTH_ONLY nothing but depth.
+// instead (a structure's own-depth and footprint texture for its line pass). With PEEL it draws one layer of
+// depth peeling: only what lies behind the previous layer and in front of the opaque surfaces and lines.
 
 #if defined VERTEX_SHADER
 #if defined CURVATURE
@@ -40,7 +41,7 @@ void main() {
 #elif defined DEPTH_ONLY
 out vec4 frag;
 void main() {
-    frag = vec4(0.0);  // adds nothing under premultiplied blending; only the depth counts
+    frag = vec4(0.0);  // adds nothing under premultiplied blending; only its depth counts
 }
 #else
 #if defined CURVATURE
@@ -54,6 +55,21 @@ uniform sampler2D ink_tex;
 uniform sampler2D flow_tex;
 uniform float ink_depth_tolerance;
 #endif
+#if defined PEEL
+#if defined MULTISAMPLE
+uniform sampler2DMS opaque_depth;
+uniform sampler2DMS previous_depth;
+uniform sampler2DMS own_depth;
+#define DEPTH_AT(t) texelFetch(t, ivec2(gl_FragCoord.xy), gl_SampleID).r
+#else
+uniform sampler2D opaque_depth;
+uniform sampler2D previous_depth;
+uniform sampler2D own_depth;
+#define DEPTH_AT(t) texelFetch(t, ivec2(gl_FragCoord.xy), 0).r
+#endif
+uniform bool first_layer;
+uniform float own_tolerance;
+#endif
 uniform int layer_mode;  // 0 the frame, 1 shading only, 2 hatching only
 uniform vec3 line_color;
 uniform float fade;  // Γ > 4: O_pm = (1 − fade)·O_p + fade
@@ -64,6 +80,12 @@ uniform vec4 light;  // ambient, diffuse, specular, shininess
 out vec4 frag;
 const float HALF_PI = 1.5707963267948966;
 void main() {
+#if defined PEEL
+    // the same program draws every layer, so a surface already peeled has bit-identical depth and goes
+    if (gl_FragCoord.z >= DEPTH_AT(opaque_depth)) discard;
+    if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth)) discard;
+    if (-v_position.z > DEPTH_AT(own_depth) + own_tolerance) discard;  // only its own nearest layer
+#endif
     vec3 n = normalize(v_normal);
     vec3 v = orthographic_view ? vec3(0.0, 0.0, 1.0) : normalize(-v_position);
     // open surfaces show their inside: light the side that faces the eye
@@ -73,8 +95,9 @@ void main() {
 #if defined CURVATURE
     if (theta_c_p < HALF_PI - 1e-4) {
         float w_a = clamp((acos(ndotl) - theta_c_p) / (HALF_PI - theta_c_p), 0.0, 1.0);
-        // Eq. 11 read with +T_P (ALGORITHMS §7); <k,l> = −<k,v> is scaled by F to be dimensionless
-        float w_k = v_kl * feature_size * (1.0 - T_P) + T_P;
+        // Eq. 11 read with +T_P (ALGORITHMS §7); <k,l> = −<k,v> is made dimensionless by F and saturated,
+        // since F·κ reaches 50 on small folds and would switch Phong on at once as T_P leaves 0
+        float w_k = (1.0 - exp(-max(v_kl * feature_size, 0.0))) * (1.0 - T_P) + T_P;
         o_p = clamp(w_a * w_k, 0.0, 1.0);
     }
 #endif

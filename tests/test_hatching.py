@@ -1,0 +1,126 @@
+"""Line-search hatching, the Phong fade-in and transparency (issue 5)."""
+
+import numpy as np
+import pytest
+import trimesh
+from scipy import ndimage
+
+import sline_widget as sw
+from conftest import DATA, needs_data
+from sline_widget.geometry import SurfaceFields, view_fields
+
+CORTEX = DATA / "brain_cortex_fsaverage5" / "pial_left.gii.gz"
+
+
+def cortex_scene(gamma, **style):
+    scene = sw.Scene()
+    scene.add(CORTEX, gamma=gamma, **style)
+    scene.camera.set(azimuth=270, elevation=10)
+    return scene
+
+
+@pytest.mark.parametrize("gamma", [2.2, 2.6, 3.0, 3.5, 4.0, 4.6])
+def test_a_sphere_gets_no_hatching(gl, gamma):
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(5), name="ball", gamma=gamma)
+    _, layers = sw.render(scene, 240, 240, layers=True)
+    assert layers["hatching"].max() == 0
+    if gamma > 3:
+        assert layers["shading"].max() > 0
+
+
+@needs_data
+def test_cortex_is_hatched_in_its_radially_concave_regions(gl):
+    scene = cortex_scene(3.0)
+    size = 400
+    _, layers = sw.render(scene, size, size, layers=True)
+    ink = layers["hatching"] > 64
+    assert ink.mean() > 0.01, "the sulci of a cortex are radially concave: they must be hatched at Γ = 3"
+    # hatching appears only where O_h > 0, that is where <k, l> = κ_r sin²θ < 0 (ALGORITHMS §3)
+    mesh = scene["pial_left"].mesh
+    fields = SurfaceFields.compute(mesh.vertices, mesh.faces)
+    ref = view_fields(fields, mesh.vertices, camera_position=scene.camera.eye)
+    front = ref.ndotl > 0.05
+    xy = scene.camera.project(mesh.vertices[front], size, size)
+    concave = ref.kr_s[front] < 0
+    from scipy.spatial import cKDTree
+
+    ys, xs = np.nonzero(ink)
+    _, nearest = cKDTree(xy).query(np.c_[xs + 0.5, ys + 0.5])
+    # the nearest front-facing vertex of a hatched pixel is radially concave (occlusion blurs a few)
+    assert concave[nearest].mean() > 0.8
+
+
+@needs_data
+def test_no_hatching_below_gamma_two_or_at_five(gl):
+    for gamma in (0.0, 1.5, 2.0, 5.0):
+        _, layers = sw.render(cortex_scene(gamma), 200, 200, layers=True)
+        assert layers["hatching"].max() == 0, gamma
+
+
+@needs_data
+def test_hatching_grows_with_gamma_between_two_and_three(gl):
+    amounts = [sw.render(cortex_scene(g), 240, 240, layers=True)[1]["hatching"].astype(float).sum()
+               for g in (2.2, 2.5, 2.8)]
+    assert 0 < amounts[0] < amounts[1] < amounts[2]
+
+
+@needs_data
+def test_stippling_draws_dots_not_strokes(gl):
+    def blobs(style):
+        scene = cortex_scene(3.0)
+        scene["pial_left"].hatching = style
+        ink = sw.render(scene, 500, 500, layers=True)[1]["hatching"] > 128
+        labels, n = ndimage.label(ink)
+        sizes = ndimage.sum(np.ones_like(labels), labels, index=np.arange(1, n + 1))
+        return ink.sum(), n, np.percentile(sizes, 90)
+
+    ink_lines, n_lines, big_lines = blobs("lines")
+    ink_dots, n_dots, big_dots = blobs("stipple")
+    # one search step: only the seeds themselves are inked, as dots, where lines run on along k
+    assert n_dots > 20 and n_lines > 20
+    assert ink_dots < 0.4 * ink_lines and big_dots < 0.6 * big_lines
+
+
+def nested(order, opacity=0.5):
+    scene = sw.Scene()
+    balls = {"outer": (2.0, "red"), "inner": (1.0, "blue")}
+    for name in order:
+        r, colour = balls[name]
+        scene.add(trimesh.creation.icosphere(4, radius=r), name=name, color=colour, opacity=opacity)
+    scene.camera.set(target=(0, 0, 0), azimuth=10, elevation=10, distance=9)
+    return scene
+
+
+def test_nested_transparent_spheres_composite_in_depth_order_whatever_the_order_added(gl):
+    a = sw.render(nested(["outer", "inner"]), 160, 160).astype(float)
+    b = sw.render(nested(["inner", "outer"]), 160, 160).astype(float)
+    assert np.abs(a - b).max() <= 1
+    # the front of the outer ball over the front of the inner ball over the background
+    outer = sw.render(nested(["outer"], 1.0), 160, 160).astype(float)[80, 80, :3]
+    inner = sw.render(nested(["inner"], 1.0), 160, 160).astype(float)[80, 80, :3]
+    expected = 0.5 * outer + 0.5 * (0.5 * inner + 0.5 * 255)
+    assert np.abs(a[80, 80, :3] - expected).max() <= 3
+
+
+def test_transparent_structures_over_an_opaque_one(gl):
+    scene = nested(["outer", "inner"])
+    without = sw.render(scene, 160, 160).astype(float)[80, 80, :3]
+    scene.add(trimesh.creation.icosphere(3, radius=0.5), name="core", color="lime")
+    scene.camera.set(target=(0, 0, 0), distance=9)
+    with_core = sw.render(scene, 160, 160).astype(float)[80, 80, :3]
+    # a quarter of the lime core comes through the two half-transparent shells in place of the white
+    # background: red and blue drop by a quarter of what lime lacks of white, green stays
+    assert without[0] - with_core[0] > 30 and without[2] - with_core[2] > 30
+    assert abs(without[1] - with_core[1]) < 10
+
+
+@needs_data
+def test_gamma_five_is_exactly_plain_phong(gl):
+    scene = cortex_scene(5.0)
+    a, layers = sw.render(scene, 200, 200, layers=True)
+    assert all(layers[k].max() == 0 for k in ("silhouette", "contours", "suggestive", "hatching"))
+    plain = sw.Scene()
+    plain.add(CORTEX)
+    plain.camera.set(**scene.camera.state())
+    assert np.array_equal(a, sw.render(plain, 200, 200))
