@@ -124,3 +124,34 @@ def test_gamma_five_is_exactly_plain_phong(gl):
     plain.add(CORTEX)
     plain.camera.set(**scene.camera.state())
     assert np.array_equal(a, sw.render(plain, 200, 200))
+
+
+@needs_data
+def test_gamma_sweep_is_seamless(gl):
+    """Γ from 0 to 5 in steps of 0.02 on the cortex: within each stage no step changes the image much more
+    than the others, the stages join without a jump, Γ = 0 is the outline alone and Γ = 5 plain Phong.
+
+    (The fill stages change many more pixels per step than the line stages, so steps are compared with the
+    median of their own stage; over the whole sweep the largest step is ~20x the median of all steps.)
+    """
+    scene = cortex_scene(0.0)
+    gammas = np.round(np.arange(0, 5.0001, 0.02), 4)
+    frames = []
+    for g in gammas:
+        scene["pial_left"].gamma = float(g)
+        frames.append(sw.render(scene, 160, 120).astype(np.int16))
+    steps = np.array([np.abs(a - b).mean() for a, b in zip(frames, frames[1:])])
+    medians = []
+    for k in range(5):
+        stage = steps[50 * k:50 * (k + 1)]
+        medians.append(np.median(stage))
+        assert stage.max() <= 4 * medians[-1], (k, stage.max(), medians[-1])
+    for k in range(1, 5):  # the first step into each stage
+        assert steps[50 * k] <= 4 * max(medians[k - 1], medians[k])
+
+    scene["pial_left"].gamma = 0.0
+    img, layers = sw.render(scene, 160, 120, layers=True)
+    a = layers["silhouette"].astype(float)[..., None] / 255
+    outline_only = 255 * (1 - a) + np.array(scene["pial_left"].line_color) * 255 * a
+    assert np.abs(img[..., :3] - outline_only).max() <= 3
+    assert np.array_equal(frames[-1], sw.render(cortex_scene(5.0), 160, 120).astype(np.int16))

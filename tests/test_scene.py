@@ -188,3 +188,17 @@ def test_json_round_trip_of_a_glb_atlas():
     scene[scene.groups[0]].opacity = 0.7
     again = sw.Scene.from_json(scene.to_json())
     assert again.names == scene.names and again.to_json() == scene.to_json()
+
+
+def test_hatching_style_and_halo():
+    scene = two_spheres()
+    scene["a"].hatching = "stipple"
+    scene["cells"].halo = 0.3
+    assert scene["a"].hatching == "stipple" and scene["b"].halo == 0.3
+    with pytest.raises(ValueError, match="hatching"):
+        scene["a"].hatching = "crosshatch"
+    with pytest.raises(ValueError, match="halo"):
+        scene["a"].halo = 2
+    again = sw.Scene.from_json(scene.to_json(), meshes={"a": trimesh.creation.icosphere(3),
+                                                         "b": trimesh.creation.icosphere(3)})
+    assert again["a"].hatching == "stipple" and again["b"].halo == 0.3

@@ -1,0 +1,122 @@
+"""The live widget in a real browser: drag-to-frame latency and frames per second during a continuous drag.
+
+    python benchmarks/widget.py            # protease (~130k faces) at 512×512, 6 s drags, three streaming settings
+    python benchmarks/widget.py --quick    # one setting, 3 s drag
+
+JupyterLab on 127.0.0.1 and Debian's Chromium driven by Playwright (the harness of tests/test_browser.py).
+Scene: `sw.examples.protease()` with both chains at Γ = 1.5 (silhouette, contours and suggestive contours) and
+the inhibitor at Γ = 5 (Phong) — every stage the renderer has, ~130k faces — in a 512×512 view at
+devicePixelRatio 1. After a warm-up drag (GPU uploads, curvature fields), `w.reset_stats()`, then the mouse is
+held down and moved in a circle at 60 events per second; after release the lossless frame is awaited and
+`w.stats` is read from the kernel.
+
+latency : from a pointer event to the display of the first frame that shows it (measured in the browser, the
+    display time taken one animation frame after the image decoded), median and 90th percentile over all events
+fps : frames shown per second during the drag (browser display times)
+render_ms / encode_ms : per streamed frame in the kernel
+
+Writes benchmarks/results/widget.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "tests"))
+from _common import metadata, table, write_json  # noqa: E402
+
+SIZE = 512
+SETUP = f"""import json, sline_widget as sw
+scene = sw.examples.protease()
+for s in scene:
+    if s.kind == "chain":
+        s.gamma = 1.5
+faces = sum(len(s.mesh.faces) for s in scene)
+w = sw.SlineWidget(scene, width={SIZE}, height={SIZE}, panel=False)
+w"""
+SETTINGS = [(1.0, 80), (0.75, 80), (0.5, 80)]  # (interactive_scale, jpeg_quality)
+CELLS = [SETUP, "w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
+         *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}" for s, q in SETTINGS]]
+
+
+def drag_circle(page, box, seconds: float, rate: float = 60.0, radius: float = 120.0):
+    x0, y0 = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x0 + radius, y0)
+    page.mouse.down()
+    t0 = time.perf_counter()
+    n = 0
+    while (t := time.perf_counter() - t0) < seconds:
+        a = 2 * math.pi * t / 3.0  # one turn every 3 s: the scene turns steadily
+        page.mouse.move(x0 + radius * math.cos(a), y0 + radius * math.sin(a))
+        n += 1
+        time.sleep(max(0.0, t0 + n / rate - time.perf_counter()))
+    page.mouse.up()
+    return n
+
+
+def main():
+    import test_browser as tb
+    from playwright.sync_api import sync_playwright
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    settings = [SETTINGS[1]] if args.quick else SETTINGS
+    seconds = 3.0 if args.quick else 6.0
+
+    rows = []
+    root = Path(tempfile.mkdtemp(prefix="sline-bench-"))
+    proc, url = tb.start_lab(root, CELLS, name="bench.ipynb")
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=tb.CHROMIUM, args=tb.ARGS)
+            errors: list = []
+            page = tb.open_notebook(browser, url, errors)
+            tb.run_cell(page, 0, timeout=180_000)
+            view = page.locator(".sline-widget .sline-view")
+            page.locator(".sline-widget img.sline-frame").wait_for(timeout=120_000)
+            box = view.bounding_box()
+            seq = tb.frame_seq(page)
+            drag_circle(page, box, 1.5)  # warm-up: uploads, curvature fields, shader variants
+            tb.wait_settled(page, seq, timeout=120_000)
+            for scale, quality in settings:
+                tb.run_cell(page, 3 + SETTINGS.index((scale, quality)))
+                tb.run_cell(page, 1)
+                seq = tb.frame_seq(page)
+                events = drag_circle(page, box, seconds)
+                tb.wait_settled(page, seq, timeout=60_000)
+                out = tb.run_cell(page, 2)
+                data = json.loads(out[out.index("STATS") + 5:].strip())
+                st = data["stats"]
+                rows.append({"faces": data["faces"], "view": f"{SIZE}x{SIZE}", "interactive_scale": scale,
+                             "jpeg_quality": quality, "drag_s": seconds, "events": events, **st})
+            browser.close()
+    finally:
+        tb.stop_lab(proc)
+
+    cols = [("interactive_scale", "scale"), ("events", "events"), ("inputs", "inputs"), ("frames", "frames"),
+            ("fps", "fps"), ("latency_ms", "latency ms"), ("latency_p90_ms", "p90 ms"),
+            ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("round_trip_ms", "sent→ack ms"),
+            ("frame_kb", "frame KiB"), ("waits", "waits")]
+    print(f"\nprotease, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
+          f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")
+    print(table(rows, cols))
+    path = write_json("widget", {"benchmark": "widget drag in JupyterLab + Chromium", "machine": metadata(),
+                                 "scene": "sw.examples.protease(), chains at gamma 1.5, ligand at 5",
+                                 "goal": {"fps_min": 10, "latency_median_ms_max": 120},
+                                 "browser_errors": errors, "rows": rows, "notes": __doc__})
+    print(f"\nwrote {path}")
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    main()
