@@ -60,3 +60,5 @@ def test_gamma_is_clamped_and_checked():
 def test_stage_names_for_sliders():
     assert [stage_name(g) for g in (0, 1, 2, 3, 4, 5)] == [
         "silhouette", "contours", "suggestive", "hatching", "shaded", "shaded"]
+    assert [stage_name(g) for g in (0.01, 0.5, 1.5, 2.5, 3.5)] == [
+        "contours", "contours", "suggestive", "hatching", "shaded"]

@@ -114,6 +114,7 @@ def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN,
 
 
 def stage_name(gamma) -> str:
-    """The label a slider shows at Γ: silhouette · contours · suggestive · hatching · shaded."""
+    """The label a slider shows at Γ: the stage coming in (0 silhouette, (0, 1] contours, (1, 2] suggestive,
+    (2, 3] hatching, above 3 shaded)."""
     g = check_gamma(gamma)
-    return STAGE_NAMES[min(int(g), 4)]
+    return STAGE_NAMES[0 if g == 0 else min(math.ceil(g), 4)]
