@@ -7,7 +7,8 @@ Meshes are regular grids on the torus R = 1, a = 0.4 (ALGORITHMS §8; nu ≈ 2.5
 every method is also scored against the analytic k1 = 1/a and k2 = cos φ/(R + a cos φ). Each measurement runs
 in a fresh process: the peak is the rise of the resident set (VmHWM, reset just before the call) over the
 process after building the mesh, so numpy and libigl's C++ allocations count alike. Times are the median
-of the repeats, without any cache. libigl orders (pv1, pv2) as max/min curvature with the same sign as ours
+of the repeats (the minimum is shown: on a shared machine it is the run least slowed by others), without
+any cache. libigl orders (pv1, pv2) as max/min curvature with the same sign as ours
 (positive on an outward sphere, checked at run time); both are compared after ordering by magnitude.
 
 Prints a table and writes benchmarks/results/geometry.json.
@@ -70,7 +71,7 @@ def child(method: str, faces: int, repeat: int) -> dict:
         import igl
 
         def run():
-            pd1, pd2, pv1, pv2 = igl.principal_curvature(v, f)[:4]
+            pv1, pv2 = igl.principal_curvature(v, f)[2:4]
             both = np.stack([pv1, pv2], 1)
             order = np.argsort(-np.abs(both), axis=1)
             return np.take_along_axis(both, order, 1).T
@@ -95,15 +96,16 @@ def child(method: str, faces: int, repeat: int) -> dict:
         sign = 1.0
     base = _status_kb("VmRSS")
     tracked = _reset_peak()
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     k1, k2 = run()
-    first = time.perf_counter() - t
+    first, cpu = time.perf_counter() - t, time.process_time() - c
     peak_mb = (_status_kb("VmHWM") - base) / 1024 if tracked else None
     times = [first] + [_timed(run) for _ in range(repeat - 1)]
     k1, k2 = sign * k1, sign * k2
     k_u = np.cos(phi) / (R + A * np.cos(phi))
-    return {"method": method, "faces": int(len(f)), "vertices": int(len(v)), "grid": list(grid),
-            "runs_s": times, "median_s": median(times), "peak_mb": peak_mb,
+    return {"method": method, "faces": len(f), "vertices": len(v), "grid": list(grid),
+            "runs_s": times, "min_s": min(times), "median_s": median(times), "cpu_s_first_run": cpu,
+            "peak_mb": peak_mb,
             "max_err_k1": float(np.abs(k1 - 1 / A).max()), "max_err_k2": float(np.abs(k2 - k_u).max())}
 
 
@@ -116,7 +118,7 @@ def _timed(fn) -> float:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="only 20k and 100k faces")
-    ap.add_argument("--repeat", type=int, default=None, help="runs per measurement (default 3, 1 for libigl "
+    ap.add_argument("--repeat", type=int, default=None, help="runs per measurement (default 5, 2 for libigl "
                                                               "above 300k faces)")
     ap.add_argument("--child", nargs=3, metavar=("METHOD", "FACES", "REPEAT"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -131,38 +133,42 @@ def main(argv=None) -> int:
         methods = METHODS[:2]
 
     sizes = SIZES[:2] if args.quick else SIZES
+    load_before = os.getloadavg()  # other work on a shared 2-core machine inflates every time below
     rows = []
     for faces in sizes:
         for method in methods:
-            repeat = args.repeat or (1 if method == "libigl" and faces > 300_000 else 3)
+            repeat = args.repeat or (2 if method == "libigl" and faces > 300_000 else 5)
             out = subprocess.run([sys.executable, __file__, "--child", method, str(faces), str(repeat)],
                                  capture_output=True, text=True, check=True)
             row = json.loads(out.stdout.strip().splitlines()[-1])
             rows.append(row)
-            print(f"  {method:10s} {row['faces']:>8,d} faces  {row['median_s']:7.3f} s", flush=True)
+            print(f"  {method:10s} {row['faces']:>8,d} faces  {row['min_s']:7.3f} s", flush=True)
 
     by = {(r["faces"], r["method"]): r for r in rows}
     for r in rows:
         igl_row = by.get((r["faces"], "libigl"))
         if igl_row and r["method"] != "libigl":
-            r["speedup_vs_libigl"] = igl_row["median_s"] / r["median_s"]
+            r["speedup_vs_libigl"] = igl_row["min_s"] / r["min_s"]
             r["k1_error_ratio_libigl_over_ours"] = igl_row["max_err_k1"] / max(r["max_err_k1"], 1e-300)
             r["k2_error_ratio_libigl_over_ours"] = igl_row["max_err_k2"] / max(r["max_err_k2"], 1e-300)
-    shown = [{**r, "faces": f"{r['faces']:,}", "time": f"{r['median_s']:.3f}",
+    shown = [{**r, "faces": f"{r['faces']:,}", "time": f"{r['min_s']:.3f}", "med": f"{r['median_s']:.3f}",
               "peak": "" if r["peak_mb"] is None else f"{r['peak_mb']:.0f}",
               "e1": f"{r['max_err_k1']:.1e}", "e2": f"{r['max_err_k2']:.1e}",
               "speed": f"{r['speedup_vs_libigl']:.1f}x" if "speedup_vs_libigl" in r else "",
               "ratio": (f"{r['k1_error_ratio_libigl_over_ours']:.0f}x / {r['k2_error_ratio_libigl_over_ours']:.0f}x"
                         if "speedup_vs_libigl" in r else "")} for r in rows]
     print()
-    print(table(shown, [("faces", "faces"), ("method", "method"), ("time", "time s"), ("peak", "peak MB"),
+    print(table(shown, [("faces", "faces"), ("method", "method"), ("time", "min s"), ("med", "median s"),
+                        ("peak", "peak MB"),
                         ("e1", "max|Δk1|"), ("e2", "max|Δk2|"), ("speed", "vs libigl"),
                         ("ratio", "libigl err / ours (k1 / k2)")]))
     print("\nours = SurfaceFields.compute with the default smoothing (all fields: normals, areas, k, e, dcurv, F);"
           "\nours_exact = smoothing 0; libigl = igl.principal_curvature (k and directions only).")
+    load = [round(x, 2) for x in load_before + os.getloadavg()]
+    print(f"load average (1, 5, 15 min) before {load[:3]}, after {load[3:]}")
     path = write_json("geometry", {"benchmark": "geometry", "quick": args.quick,
                                    "mesh": "torus R=1 a=0.4 regular grid, nu ≈ 2.5 nφ", **metadata(),
-                                   "results": rows})
+                                   "load_average_before_after": load, "results": rows})
     print(f"wrote {path}")
     return 0
 

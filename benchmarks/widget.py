@@ -15,7 +15,8 @@ latency : from a pointer event to the display of the first frame that shows it (
 fps : frames shown per second during the drag (browser display times)
 render_ms / encode_ms : per streamed frame in the kernel
 
-Writes benchmarks/results/widget.json.
+The host is shared: `load` is the 1-minute load average after each drag (2 cores; other work on the machine
+slows the kernel's llvmpipe frames and the browser alike). Writes benchmarks/results/widget.json.
 """
 
 from __future__ import annotations
@@ -48,7 +49,9 @@ CELLS = [SETUP, "w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "
          *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}" for s, q in SETTINGS]]
 
 
-def drag_circle(page, box, seconds: float, rate: float = 60.0, radius: float = 120.0):
+def drag_circle(page, view, seconds: float, rate: float = 60.0, radius: float = 120.0):
+    view.scroll_into_view_if_needed()
+    box = view.bounding_box()
     x0, y0 = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x0 + radius, y0)
     page.mouse.down()
@@ -84,29 +87,31 @@ def main():
             tb.run_cell(page, 0, timeout=180_000)
             view = page.locator(".sline-widget .sline-view")
             page.locator(".sline-widget img.sline-frame").wait_for(timeout=120_000)
-            box = view.bounding_box()
             seq = tb.frame_seq(page)
-            drag_circle(page, box, 1.5)  # warm-up: uploads, curvature fields, shader variants
+            drag_circle(page, view, 1.5)  # warm-up: uploads, curvature fields, shader variants
             tb.wait_settled(page, seq, timeout=120_000)
             for scale, quality in settings:
                 tb.run_cell(page, 3 + SETTINGS.index((scale, quality)))
                 tb.run_cell(page, 1)
                 seq = tb.frame_seq(page)
-                events = drag_circle(page, box, seconds)
+                events = drag_circle(page, view, seconds)
                 tb.wait_settled(page, seq, timeout=60_000)
                 out = tb.run_cell(page, 2)
                 data = json.loads(out[out.index("STATS") + 5:].strip())
                 st = data["stats"]
                 rows.append({"faces": data["faces"], "view": f"{SIZE}x{SIZE}", "interactive_scale": scale,
-                             "jpeg_quality": quality, "drag_s": seconds, "events": events, **st})
+                             "jpeg_quality": quality, "drag_s": seconds, "events": events,
+                             "load_1min": round(os.getloadavg()[0], 2), **st})
             browser.close()
     finally:
         tb.stop_lab(proc)
 
     cols = [("interactive_scale", "scale"), ("events", "events"), ("inputs", "inputs"), ("frames", "frames"),
             ("fps", "fps"), ("latency_ms", "latency ms"), ("latency_p90_ms", "p90 ms"),
-            ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("round_trip_ms", "sent→ack ms"),
-            ("frame_kb", "frame KiB"), ("waits", "waits")]
+            ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("input_ms", "input→kernel ms"), ("kernel_ms", "in kernel ms"), ("transit_ms", "transit ms"), ("display_ms", "display ms"),
+            ("round_trip_ms", "sent→ack ms"),
+            ("frame_kb", "frame KiB"), ("waits", "waits"),
+            ("load_1min", "load")]
     print(f"\nprotease, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
           f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")
     print(table(rows, cols))

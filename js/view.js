@@ -59,6 +59,7 @@ export function createView({ model, sender }) {
     const seq = model.get("frame_seq");
     const format = model.get("frame_format");
     const info = model.get("frame_info") || {};
+    const arrived = performance.now();
     const next = URL.createObjectURL(new Blob([bytes], { type: `image/${format}` }));
     img.src = next;
     try {
@@ -84,7 +85,10 @@ export function createView({ model, sender }) {
     }
     view.dataset.frameSeq = String(seq); // hooks for tests and the benchmark
     view.dataset.frameFormat = format;
-    sender.send("ack", { seq, format, latencies, shown_ms: shown });
+    // the kernel's clock and this one are the same machine's only when both run on it; the kernel drops
+    // nonsense values
+    const transit = info.sent_at ? performance.timeOrigin + arrived - info.sent_at : null;
+    sender.send("ack", { seq, format, latencies, shown_ms: shown, transit_ms: transit, display_ms: shown - arrived });
   }
 
   function showError() {
@@ -97,6 +101,7 @@ export function createView({ model, sender }) {
   // -- input: batched per animation frame, sent as relative moves --------------------------------------------
   const batch = { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, t: null };
   let raf = 0;
+  let lastFlush = -Infinity;
   function queue(event, change) {
     if (batch.t === null) batch.t = event.timeStamp || performance.now();
     batch.daz += change.daz || 0;
@@ -104,16 +109,21 @@ export function createView({ model, sender }) {
     batch.zoom *= change.zoom || 1;
     batch.dx += change.dx || 0;
     batch.dy += change.dy || 0;
-    if (!raf) raf = requestAnimationFrame(flush);
+    if (raf) return;
+    // the first move after a pause goes at once; later ones are merged per animation frame
+    if (performance.now() - lastFlush > 20) flush();
+    else raf = requestAnimationFrame(flush);
   }
   function flush() {
     raf = 0;
+    lastFlush = performance.now();
     const t = batch.t;
+    const now = performance.timeOrigin + performance.now();
     const sent = [];
     if (batch.daz || batch.del)
-      sent.push(sender.send("orbit", { d_azimuth: batch.daz, d_elevation: batch.del, interacting: true }));
-    if (batch.zoom !== 1) sent.push(sender.send("zoom", { factor: batch.zoom, interacting: true }));
-    if (batch.dx || batch.dy) sent.push(sender.send("pan", { dx: batch.dx, dy: batch.dy, interacting: true }));
+      sent.push(sender.send("orbit", { d_azimuth: batch.daz, d_elevation: batch.del, interacting: true, sent_at: now }));
+    if (batch.zoom !== 1) sent.push(sender.send("zoom", { factor: batch.zoom, interacting: true, sent_at: now }));
+    if (batch.dx || batch.dy) sent.push(sender.send("pan", { dx: batch.dx, dy: batch.dy, interacting: true, sent_at: now }));
     for (const id of sent) pending.set(id, t);
     Object.assign(batch, { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, t: null });
   }

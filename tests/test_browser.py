@@ -118,6 +118,7 @@ def frame_seq(page) -> int:
 
 
 def drag(page, locator, dx: float, dy: float, steps: int = 12, delay: float = 0.0):
+    locator.scroll_into_view_if_needed()
     box = locator.bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
@@ -189,6 +190,81 @@ def test_drag_orbits_the_python_camera_and_changes_the_picture(session):
     assert np.abs(shot(page) - before).mean() > 1, "the picture moved"
     st = state(page)["stats"]
     assert st["acked"] >= 1 and st["in_flight"] <= 2
+
+
+def test_wheel_zooms_shift_drag_pans_double_click_fits(session):
+    page, _ = session
+    view = page.locator(".sline-widget .sline-view")
+    cam = state(page)["camera"]
+    seq = frame_seq(page)
+    box = view.bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.wheel(0, -300)
+    seq = wait_settled(page, seq)
+    zoomed = state(page)["camera"]
+    assert zoomed["distance"] < 0.8 * cam["distance"]
+    page.keyboard.down("Shift")
+    drag(page, view, 60, 0)
+    page.keyboard.up("Shift")
+    seq = wait_settled(page, seq)
+    panned = state(page)["camera"]
+    assert panned["target"] != zoomed["target"] and panned["azimuth"] == zoomed["azimuth"]
+    view.dblclick()
+    wait_settled(page, seq)
+    fitted = state(page)["camera"]
+    assert fitted["target"] == pytest.approx(cam["target"]) and fitted["distance"] == pytest.approx(cam["distance"])
+
+
+def test_touch_pinch_zooms_and_one_finger_orbits(session):
+    page, _ = session
+    view = page.locator(".sline-widget .sline-view")
+    view.scroll_into_view_if_needed()
+    box = view.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    cdp = page.context.new_cdp_session(page)
+    cdp.send("Emulation.setTouchEmulationEnabled", {"enabled": True, "maxTouchPoints": 2})
+
+    def touch(kind, points):
+        cdp.send("Input.dispatchTouchEvent",
+                 {"type": kind, "touchPoints": [{"x": x, "y": y, "id": i} for i, (x, y) in enumerate(points)]})
+
+    try:
+        before = state(page)["camera"]
+        seq = frame_seq(page)
+        touch("touchStart", [(cx - 20, cy), (cx + 20, cy)])
+        for i in range(1, 11):  # the fingers spread from 40 to 160 px apart: 4× closer
+            touch("touchMove", [(cx - 20 - 6 * i, cy), (cx + 20 + 6 * i, cy)])
+        touch("touchEnd", [])
+        seq = wait_settled(page, seq)
+        pinched = state(page)["camera"]
+        assert pinched["distance"] == pytest.approx(before["distance"] / 4, rel=0.05)
+        touch("touchStart", [(cx, cy)])
+        for i in range(1, 11):
+            touch("touchMove", [(cx + 8 * i, cy)])
+        touch("touchEnd", [])
+        seq = wait_settled(page, seq)
+        assert state(page)["camera"]["azimuth"] == pytest.approx((pinched["azimuth"] - 80 * 0.4) % 360)
+    finally:
+        cdp.send("Emulation.setTouchEmulationEnabled", {"enabled": False})
+        cdp.detach()
+    view.dblclick()  # fit again for the tests that follow
+    wait_settled(page, seq)
+
+
+def test_the_frame_follows_the_size_of_the_cell(session):
+    page, _ = session
+    seq = frame_seq(page)
+    page.set_viewport_size({"width": 520, "height": 900})
+    try:
+        wait_settled(page, seq)
+        width = page.evaluate("() => document.querySelector('.sline-widget .sline-view').clientWidth")
+        assert width < 320
+        page.wait_for_function("(w) => document.querySelector('img.sline-frame').naturalWidth === w", arg=width,
+                               timeout=10_000)
+    finally:
+        seq = frame_seq(page)
+        page.set_viewport_size({"width": 1200, "height": 900})
+        wait_settled(page, seq)
 
 
 def test_slider_sets_gamma_in_python_and_the_picture(session):

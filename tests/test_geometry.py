@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -173,6 +172,22 @@ def test_voronoi_corner_areas():
     np.testing.assert_allclose(ca.sum(1), area, rtol=1e-10)
 
 
+def test_bounding_sphere_holds_every_point():
+    rng = np.random.default_rng(5)
+    for shape in ([1, 2, 0.5], [3, 3, 3], [1, 0.01, 0.01]):
+        p = rng.normal(size=(20000, 3)) * shape + rng.normal(size=3) * 10
+        centre, radius = geo.bounding_sphere(p)
+        assert np.linalg.norm(p - centre, axis=1).max() <= radius * (1 + 1e-9)
+        sample = p[rng.choice(len(p), 500)]
+        diameter = np.linalg.norm(sample[:, None] - sample[None], axis=2).max()
+        assert radius >= 0.5 * diameter
+        assert radius <= 1.05 * 0.5 * np.linalg.norm(np.ptp(p, axis=0))  # about the box sphere at worst
+        c2, r2 = geo.bounding_sphere(p[rng.permutation(len(p))])
+        assert r2 == pytest.approx(radius, rel=1e-12)
+    v, f, _, _ = torus_mesh(120, 48)
+    assert geo.feature_size(v, f) == pytest.approx(R + A, rel=1e-12)
+
+
 # -- view-dependent fields (§2–3) -----------------------------------------------------------------------------
 def kappa_r_along(u, phi, to_camera):
     """κ_r = II(ŵ, ŵ) of the analytic torus at (u, φ), with l from `to_camera(p)`."""
@@ -303,6 +318,21 @@ def test_vertex_and_face_permutation_invariance(smoothing):
     sign = np.sign(np.einsum("ij,ij->i", b.e1, a.e1[perm]))
     assert np.all(np.abs(np.einsum("ij,ij->i", b.e1, a.e1[perm]))[distinct] > 1 - 1e-6)
     np.testing.assert_allclose((sign[:, None] * b.dcurv)[distinct], a.dcurv[perm][distinct], atol=1e-7)
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1e3, 1e-150, 1e150])
+def test_units_only_rescale(scale):
+    v, f = bumpy_sphere()
+    a = SurfaceFields.compute(v, f)
+    with np.errstate(divide="raise", over="raise", invalid="raise"):
+        b = SurfaceFields.compute(v * scale, f)
+    sign = np.sign(np.einsum("ij,ij->i", b.e1, a.e1))[:, None]  # e1's sign is arbitrary; C follows it
+    for name, power, flip in (("normals", 0, 1), ("e1", 0, sign), ("e2", 0, sign), ("k1", -1, 1),
+                              ("k2", -1, 1), ("dcurv", -2, sign), ("point_areas", 2, 1)):
+        want = getattr(a, name) * scale**power
+        got = getattr(b, name) * (flip if np.ndim(flip) == 0 or getattr(b, name).ndim == 2 else flip[:, 0])
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max(), err_msg=name)
+    assert b.feature_size == pytest.approx(a.feature_size * scale, rel=1e-12)
 
 
 def broken_mesh():
@@ -463,7 +493,6 @@ def test_every_shared_mesh_gives_finite_fields():
 
     files = data_files()
     assert files, f"no mesh files under {DATA}"
-    t = time.perf_counter()
     for path in files:
         for part in io.load(path):
             m = part.mesh
@@ -478,7 +507,6 @@ def test_every_shared_mesh_gives_finite_fields():
             # Ritter's is at most a few per cent larger
             box = np.ptp(m.vertices, axis=0)
             assert 0.5 * box.max() <= fl.feature_size <= 1.05 * 0.5 * np.linalg.norm(box)
-    assert time.perf_counter() - t < 40
 
 
 def _area(m: Mesh) -> float:

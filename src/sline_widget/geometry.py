@@ -20,8 +20,10 @@ radius r has k1 = k2 = +1/r; |k1| >= |k2|; e2 = n × e1; dcurv = (C111, C112, C1
 frame, so flipping e1 negates it. F is the bounding-sphere radius (Ritter 1990, grown until it holds every
 vertex; within a few per cent of the minimal sphere).
 
-Everything is float64 numpy over all faces at once (per-face quantities are (3, m) component arrays, so each
-arithmetic step is one pass over contiguous memory); face → vertex sums go through one prebuilt sparse
+Everything is float64 numpy without a Python loop over faces or vertices: faces go through in blocks that fit
+the CPU cache, as (3, k) component arrays, on all cores (numpy releases the GIL); frame rotations of the
+tensors are products of unit complex numbers (a symmetric 2-tensor is a spin-0 plus a spin-2 part, the
+derivative tensor a spin-1 plus a spin-3 part); face → vertex sums are products with one prebuilt sparse
 matrix. Results are cached in memory by content and, optionally, on disk as ``<digest>.npz``.
 """
 
@@ -32,7 +34,8 @@ import os
 import tempfile
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields as dc_fields
+from dataclasses import dataclass
+from dataclasses import fields as dc_fields
 from pathlib import Path
 from typing import NamedTuple
 
@@ -42,7 +45,8 @@ import scipy.sparse as sp
 from .mesh import Mesh
 from .progress import progress
 
-__all__ = ["SurfaceFields", "ViewFields", "corner_areas", "feature_size", "vertex_normals", "view_fields"]
+__all__ = ["SurfaceFields", "ViewFields", "bounding_sphere", "clear_cache", "corner_areas", "feature_size", "vertex_normals",
+           "view_fields"]
 
 #: bump when the numbers `compute` returns change, so stale disk caches are never read
 CACHE_VERSION = 1
@@ -50,7 +54,7 @@ CACHE_VERSION = 1
 CACHE_ENV = "SLINE_WIDGET_CACHE"
 #: σ of the default diffusion, in mean edge lengths (see `SurfaceFields.compute`)
 DEFAULT_SMOOTHING = 1.0
-_MEMORY_CACHE: OrderedDict[str, "SurfaceFields"] = OrderedDict()
+_MEMORY_CACHE: OrderedDict[str, SurfaceFields] = OrderedDict()
 _MEMORY_CACHE_SIZE = 8
 
 
@@ -89,7 +93,7 @@ class SurfaceFields:
 
     @classmethod
     def compute(cls, vertices, faces=None, smoothing: float = DEFAULT_SMOOTHING, cache_dir=None,
-                show_progress: bool = True) -> "SurfaceFields":
+                show_progress: bool = True) -> SurfaceFields:
         """The fields of a mesh, from the memory cache, the disk cache, or computed.
 
         vertices : (n, 3) float, or a `Mesh` (then `faces` is left out)
@@ -274,6 +278,10 @@ def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bo
         e1, e2 = (np.ascontiguousarray(x.T) for x in _frames(normals.T))
         return dict(normals=normals, k1=np.zeros(n), k2=np.zeros(n), e1=e1, e2=e2, dcurv=np.zeros((n, 4)),
                     point_areas=np.zeros(n), feature_size=feature_size(vertices))
+    # work at unit size, scaled by a power of two (exact), so squared lengths and the 1/l⁴ of Max's
+    # weights neither overflow nor underflow whatever the units
+    s = _unit_scale(vertices)
+    raw, vertices = vertices, vertices * s
     st: dict = {}
 
     def prepare():
@@ -309,10 +317,20 @@ def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bo
     steps = [prepare, normals_and_areas, smooth_normals, curvature, smooth_curvature, dcurv]
     for step in progress(steps, desc="surface fields", total=len(steps), show=show):
         step()
-    return dict(normals=np.ascontiguousarray(st["normals"].T), k1=st["k1"], k2=st["k2"],
+    return dict(normals=np.ascontiguousarray(st["normals"].T), k1=st["k1"] * s, k2=st["k2"] * s,
                 e1=np.ascontiguousarray(st["e1"].T), e2=np.ascontiguousarray(st["e2"].T),
-                dcurv=np.ascontiguousarray(st["dcurv"].T), point_areas=st["point_areas"],
-                feature_size=feature_size(vertices, faces))
+                dcurv=np.ascontiguousarray(st["dcurv"].T) * (s * s), point_areas=st["point_areas"] / (s * s),
+                feature_size=feature_size(raw, faces))
+
+
+def _unit_scale(p: np.ndarray) -> float:
+    """The power of two closest to 1/(box diagonal) of the points (1 for an empty or point-like set)."""
+    if len(p) == 0:
+        return 1.0
+    ext = np.abs(np.ptp(p, axis=0)).max()
+    if not (np.isfinite(ext) and ext > 0):
+        return 1.0
+    return float(2.0 ** -np.round(np.log2(ext)))
 
 
 def _max_weights(g: _Block, tiny: float) -> list:
@@ -612,6 +630,8 @@ class _Diffusion:
         total_var = sum(x[0] for x in var_sum)
         count = sum(x[1] for x in var_sum)
         var1 = total_var / count if count else 0.0
+        # ≈ 0.4 h² on any fair mesh; a floor keeps a few lone faces from asking for endless steps
+        var1 = max(var1, 0.05 * h2) if count else 0.0
         sigma2 = sigma_edges**2 * h2
         self.steps = int(np.ceil(sigma2 / var1)) if var1 > 0 else 0
         lam = sigma2 / (self.steps * var1) if self.steps else 0.0
@@ -744,42 +764,54 @@ def corner_areas(vertices, faces) -> np.ndarray:
 
 
 def feature_size(vertices, faces=None) -> float:
-    """F, the radius of a bounding sphere of the vertices (of those used by `faces`, when given).
-
-    Ritter's sphere (on the diameter between two far-apart points found by farthest-point passes), then
-    grown towards the farthest outlier until every point is inside, a handful of vectorised passes; within
-    a few per cent above the minimal sphere (exact for points on a sphere or a torus).
-    """
+    """F, the radius of `bounding_sphere` of the vertices (of those used by `faces`, when given); 1 if none."""
     p = np.asarray(vertices, np.float64)
     if faces is not None and len(faces):
         used = np.zeros(len(p), bool)
         used[np.asarray(faces).ravel()] = True
         if not used.all():
             p = p[used]
+    radius = bounding_sphere(p)[1]
+    return radius if radius > 0 else 1.0
+
+
+def bounding_sphere(points) -> tuple[np.ndarray, float]:
+    """(centre, radius) of a sphere holding every point.
+
+    Ritter's sphere (on the diameter between two far-apart points found by farthest-point passes), then
+    grown towards the farthest outlier until every point is inside; within a few per cent above the minimal
+    sphere (exact for points on a sphere or a torus), and independent of the order of the points.
+    """
+    p = np.asarray(points, np.float64).reshape(-1, 3)
     if len(p) == 0:
-        return 1.0
+        return np.zeros(3), 0.0
+    s = _unit_scale(p)
+    p = p * s
     pt = np.ascontiguousarray(p.T)
 
     def dist2(q):
         d = pt - q[:, None]
         return _dot(d, d)
 
-    # start from the point farthest from the box centre, not p[0], so F does not depend on vertex order
+    # start from the point farthest from the box centre, not p[0], so the result does not depend on order
     y = p[np.argmax(dist2(0.5 * (p.min(axis=0) + p.max(axis=0))))]
     y = p[np.argmax(dist2(y))]
     z = p[np.argmax(dist2(y))]
     centre, radius = 0.5 * (y + z), 0.5 * float(np.linalg.norm(z - y))
-    for _ in range(64):
-        d2 = dist2(centre)
-        i = int(np.argmax(d2))
-        dist = float(np.sqrt(d2[i]))
-        if dist <= radius * (1 + 1e-12):
+    # each grown sphere holds the previous one, so only points outside the first can ever stick out
+    out = p[dist2(centre) > radius * radius]
+    while len(out):
+        d = np.sqrt(((out - centre) ** 2).sum(axis=1))
+        outside = d > radius * (1 + 1e-12)
+        if not outside.any():
             break
+        out, d = out[outside], d[outside]
+        i = int(np.argmax(d))
         # the smallest sphere holding the old one and the outlier
-        new = 0.5 * (radius + dist)
-        centre = centre + (new - radius) / dist * (p[i] - centre)
+        new = 0.5 * (radius + d[i])
+        centre = centre + (new - radius) / d[i] * (out[i] - centre)
         radius = new
-    return radius if radius > 0 else 1.0
+    return centre / s, radius / s
 
 
 # -- view-dependent fields (ALGORITHMS §2–3) ------------------------------------------------------------------

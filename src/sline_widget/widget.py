@@ -110,8 +110,8 @@ class SlineWidget(anywidget.AnyWidget):
     frame_seq = traitlets.Int(0).tag(sync=True)
     """int: bumped with every frame (identical bytes are not re-sent by traitlets)."""
     frame_info = traitlets.Dict().tag(sync=True)
-    """dict: about `frame`: seq, width, height, format, render_ms, encode_ms, and `input` — the newest
-    front-end input {view, id} the frame shows (the front end measures its latency from it)."""
+    """dict: about `frame`: seq, width, height, format, render_ms, encode_ms, sent_at (epoch ms), and
+    `input` — the newest front-end input {view, id} the frame shows (the front end measures latency from it)."""
     error = traitlets.Unicode("").tag(sync=True)
     """str: the last problem (rejected input from the front end, a failed render), shown over the view;
     cleared by the next frame. Empty when all is well."""
@@ -135,6 +135,7 @@ class SlineWidget(anywidget.AnyWidget):
         self._dirty = True  # the scene changed since the last frame
         self._interactive_until = 0.0
         self._last_input = 0.0
+        self._waiting_since: float | None = None  # arrival of the oldest input no frame shows yet
         self._input: dict | None = None  # newest applied front-end input: {view, id}
         self._in_flight: dict[int, float] = {}  # frame seq → monotonic time sent
         self._timer = None
@@ -255,12 +256,17 @@ class SlineWidget(anywidget.AnyWidget):
         except Exception as e:  # bad input (or a failed export): say so in the view, keep going
             self.error = f"rejected {kind or 'message'}: {_message(e)}"
             self._reply(content, {"type": "error", "request": kind, "message": self.error})
-            return
+            kind = None
         finally:
             self._holding = False
         if kind in ("orbit", "zoom", "pan", "fit", "camera", "style"):
             self._input = {"view": content.get("view"), "id": content.get("id")}
             self._last_input = time.monotonic()
+            if self._waiting_since is None:
+                self._waiting_since = self._last_input
+            sent = content.get("sent_at")  # the browser's clock: meaningful when it runs on this machine
+            if isinstance(sent, (int, float)) and not isinstance(sent, bool) and math.isfinite(sent):
+                self._stats["input_ms"].append(time.time() * 1e3 - sent)
             self._stats["inputs"] += 1
             if content.get("interacting"):
                 self._interactive_until = self._last_input + self.settle_delay
@@ -332,6 +338,10 @@ class SlineWidget(anywidget.AnyWidget):
                 latencies = c.get("latencies") or []
                 st["latency_ms"].extend(float(x) for x in latencies if isinstance(x, (int, float))
                                         and not isinstance(x, bool) and math.isfinite(x) and x >= 0)
+                for key in ("transit_ms", "display_ms"):
+                    x = c.get(key)
+                    if isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x):
+                        st[key].append(float(x))
                 shown = c.get("shown_ms")
                 if c.get("format") == "jpeg" and isinstance(shown, (int, float)):
                     st["shown_ms"].append(float(shown))
@@ -392,8 +402,7 @@ class SlineWidget(anywidget.AnyWidget):
                 self._stats["waits"] += 1
                 self._schedule(min(self._in_flight.values()) + ACK_TIMEOUT - now)
                 return
-        self._render(lossless=not interactive)
-        if live:
+        if self._render(lossless=not interactive) and live:
             self._in_flight[self.frame_seq] = time.monotonic()
             if interactive:
                 self._schedule(self._interactive_until - time.monotonic())
@@ -402,7 +411,7 @@ class SlineWidget(anywidget.AnyWidget):
         w, h = self._shown or (self.width, self.height)
         return max(1, round(w * scale)), max(1, round(h * scale))
 
-    def _render(self, lossless: bool = True):
+    def _render(self, lossless: bool = True) -> bool:
         t0 = time.perf_counter()
         scale = self.pixel_ratio * (1.0 if lossless else self.interactive_scale)
         w, h = self._render_size(scale)
@@ -414,7 +423,7 @@ class SlineWidget(anywidget.AnyWidget):
             data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
             self.error = f"render failed: {type(e).__name__}: {e}"
-            return
+            return False
         t2 = time.perf_counter()
         fmt = "png" if lossless else "jpeg"
         st = self._stats
@@ -422,14 +431,18 @@ class SlineWidget(anywidget.AnyWidget):
         st["render_ms"].append((t1 - t0) * 1e3)
         st["encode_ms"].append((t2 - t1) * 1e3)
         st["bytes"].append(len(data))
+        if self._waiting_since is not None:
+            st["kernel_ms"].append((time.monotonic() - self._waiting_since) * 1e3)
+            self._waiting_since = None
         with self.hold_sync():
             self.frame_format = fmt
             self.frame = data
             self.frame_seq += 1
             self.frame_info = {"seq": self.frame_seq, "width": w, "height": h, "format": fmt,
                                "render_ms": round((t1 - t0) * 1e3, 2), "encode_ms": round((t2 - t1) * 1e3, 2),
-                               "input": self._input}
+                               "input": self._input, "sent_at": time.time() * 1e3}
             self.error = ""
+        return True
 
     # -- statistics --------------------------------------------------------------------------------------------
     def reset_stats(self) -> None:
@@ -437,7 +450,8 @@ class SlineWidget(anywidget.AnyWidget):
         n = 10000
         self._stats = {"frames": 0, "acked": 0, "inputs": 0, "waits": 0,
                        **{k: deque(maxlen=n) for k in ("render_ms", "encode_ms", "bytes", "latency_ms",
-                                                       "round_trip_ms", "shown_ms")}}
+                                                       "round_trip_ms", "shown_ms", "kernel_ms", "transit_ms",
+                                                       "display_ms", "input_ms")}}
 
     @property
     def stats(self) -> dict:
@@ -450,6 +464,10 @@ class SlineWidget(anywidget.AnyWidget):
             showing it, measured in the browser
         fps : frames shown per second while interacting (JPEG frames, from the browser's display times)
         render_ms, encode_ms, frame_kb : medians per frame; round_trip_ms : frame sent → acknowledged
+        input_ms : median time from an input leaving the browser to its handling in the kernel (it waits
+            while the kernel renders)
+        kernel_ms : median time from the handling of an input to the frame that answers it leaving the kernel
+        transit_ms : frame sent by the kernel → arrived in the browser; display_ms : arrived → shown
         """
         st = self._stats
         med = (lambda xs: round(statistics.median(xs), 2) if xs else None)
@@ -462,7 +480,8 @@ class SlineWidget(anywidget.AnyWidget):
                 "latency_ms": med(lat), "latency_p90_ms": round(lat[int(0.9 * (len(lat) - 1))], 2) if lat else None,
                 "fps": round(1000 * len(gaps) / sum(gaps), 2) if gaps else None,
                 "render_ms": med(st["render_ms"]), "encode_ms": med(st["encode_ms"]),
-                "round_trip_ms": med(st["round_trip_ms"]),
+                "input_ms": med(st["input_ms"]), "kernel_ms": med(st["kernel_ms"]), "transit_ms": med(st["transit_ms"]),
+                "display_ms": med(st["display_ms"]), "round_trip_ms": med(st["round_trip_ms"]),
                 "frame_kb": round(statistics.median(st["bytes"]) / 1024, 1) if st["bytes"] else None}
 
     # -- figures ---------------------------------------------------------------------------------------------

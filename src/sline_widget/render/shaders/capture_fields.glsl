@@ -2,11 +2,7 @@
 
 #if defined VERTEX_SHADER
 #include "fields.glsl"
-in vec3 in_position;
-in vec3 in_field_normal;
-in vec2 in_curvature;
-in vec3 in_e1;
-in vec4 in_dcurv;
+#include "field_inputs.glsl"
 out float out_ndotl;
 out float out_kr_s;
 out float out_dwkr;

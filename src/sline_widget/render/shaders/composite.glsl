@@ -2,10 +2,7 @@
 // sample by sample, so depth peeling keeps its antialiasing.
 
 #if defined VERTEX_SHADER
-void main() {
-    vec2 p = vec2((gl_VertexID << 1) & 2, gl_VertexID & 2);
-    gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
-}
+#include "fullscreen.glsl"
 #endif
 
 #if defined FRAGMENT_SHADER

@@ -4,11 +4,7 @@
 // Output: R hatch ink O_h·(1 − R).
 
 #if defined VERTEX_SHADER
-void main() {
-    // one triangle over the whole target
-    vec2 p = vec2((gl_VertexID << 1) & 2, gl_VertexID & 2);
-    gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
-}
+#include "fullscreen.glsl"
 #endif
 
 #if defined FRAGMENT_SHADER

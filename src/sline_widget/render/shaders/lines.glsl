@@ -5,11 +5,7 @@
 
 #if defined VERTEX_SHADER
 #include "fields.glsl"
-in vec3 in_position;
-in vec3 in_field_normal;
-in vec2 in_curvature;
-in vec3 in_e1;
-in vec4 in_dcurv;
+#include "field_inputs.glsl"
 out vec3 vs_position;
 out vec3 vs_normal;
 out vec3 vs_fields;  // cos θ, κ_r sin²θ, D_wκ

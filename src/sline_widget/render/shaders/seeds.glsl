@@ -9,11 +9,7 @@
 #include "fields.glsl"
 uniform mat4 view;
 uniform mat4 projection;
-in vec3 in_position;
-in vec3 in_field_normal;
-in vec2 in_curvature;
-in vec3 in_e1;
-in vec4 in_dcurv;
+#include "field_inputs.glsl"
 out vec3 v_model;
 out vec3 v_normal;
 out vec3 v_k;
