@@ -41,9 +41,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import DATA, RESULTS, metadata, table, write_json  # noqa: E402
-
-import numpy as np  # noqa: E402
+import numpy as np
+from _common import DATA, RESULTS, metadata, table, write_json
 
 PIAL = DATA / "brain_cortex_fsaverage5" / "pial_left.gii.gz"
 LIVER = DATA / "organs_hubmap" / "VH_M_Liver.glb"
@@ -95,8 +94,9 @@ def pop_share(a: np.ndarray, b: np.ndarray, radius: float) -> float | None:
 
 
 def run_mesh(which: str, size: int, steps: int, step_deg: float, log) -> tuple[dict, dict]:
-    import sline_widget as sw
     from scipy.ndimage import gaussian_filter
+
+    import sline_widget as sw
 
     scene, name = scene_of(which)
     s = scene[name]
@@ -133,9 +133,9 @@ def run_mesh(which: str, size: int, steps: int, step_deg: float, log) -> tuple[d
             x, y = a[key].astype(np.float32), b[key].astype(np.float32)
             change[key].append(float(np.abs(y - x).mean() / 255))
             blurred[key].append(float(np.abs(gaussian_filter(y, SIGMA) - gaussian_filter(x, SIGMA)).mean() / 255))
-        for key in pops:
+        for key, out in pops.items():
             ps = [p for p in (pop_share(a[key], b[key], pop_px), pop_share(b[key], a[key], pop_px)) if p is not None]
-            pops[key].append(float(np.mean(ps)) if ps else None)
+            out.append(float(np.mean(ps)) if ps else None)
     mean = {k: float(np.mean(v)) for k, v in change.items()}
     bmean = {k: float(np.mean(v)) for k, v in blurred.items()}
     ink = {k: float((views[0][k] > 127).mean()) for k in ("hatch", "lines")}
@@ -162,6 +162,13 @@ def run_mesh(which: str, size: int, steps: int, step_deg: float, log) -> tuple[d
     return res, views
 
 
+def _interleave(images, sep):
+    out = []
+    for im in images:
+        out += [im, sep]
+    return out[:-1]
+
+
 def save_images(which, views, steps, pop_px) -> list[str]:
     from PIL import Image
 
@@ -169,9 +176,9 @@ def save_images(which, views, steps, pop_px) -> list[str]:
     k0 = min(steps // 2, max(steps - 3, 0))
     ids = [min(k0 + i, steps) for i in range(4)]
     hatch = [255 - views[k]["hatch"] for k in ids]  # ink dark on white
-    gap = lambda h: np.full((h, 6), 128, np.uint8)  # noqa: E731
+    gap = lambda h: np.full((h, 6), 128, np.uint8)
     h, w = hatch[0].shape
-    strip = np.hstack(sum(([x, gap(h)] for x in hatch), [])[:-1])
+    strip = np.hstack(_interleave(hatch, gap(h)))
     paths = [RESULTS / f"flicker_{which}_strip.png", RESULTS / f"flicker_{which}_strip_zoom.png",
              RESULTS / f"flicker_{which}_diff.png"]
     Image.fromarray(strip).save(paths[0])
@@ -182,7 +189,7 @@ def save_images(which, views, steps, pop_px) -> list[str]:
     sums = integ[c:, c:] - integ[:-c, c:] - integ[c:, :-c] + integ[:-c, :-c]
     y, x = np.unravel_index(np.argmax(sums), sums.shape)
     crops = [np.kron(im[y:y + c, x:x + c], np.ones((3, 3), np.uint8)) for im in hatch]
-    Image.fromarray(np.hstack(sum(([cr, gap(3 * c)] for cr in crops), [])[:-1])).save(paths[1])
+    Image.fromarray(np.hstack(_interleave(crops, gap(3 * c)))).save(paths[1])
     a, b = views[ids[0]]["hatch"] > 127, views[ids[1]]["hatch"] > 127
     diff = np.full((h, w, 3), 255, np.uint8)
     diff[a & b] = 0
@@ -202,20 +209,20 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     steps = args.steps or (12 if args.quick else 40)
     meshes = ["cortex"] + ([] if args.quick or args.no_liver or not LIVER.exists() else ["liver"])
-    log = lambda m: print(m, flush=True)  # noqa: E731
+    log = lambda m: print(m, flush=True)
     t_start = time.perf_counter()
     load_start = load_avg()
     log(f"load average at start: {load_start}")
     results = [run_mesh(m, args.size, steps, args.step, log)[0] for m in meshes]
     meta = metadata()
 
-    f3 = lambda x: "" if x is None else f"{x:.3f}"  # noqa: E731
-    f2 = lambda x: "" if x is None else f"{x:.2f}"  # noqa: E731
+    f3 = lambda x: "" if x is None else f"{x:.3f}"
+    f2 = lambda x: "" if x is None else f"{x:.2f}"
     log(f"\nflicker at Γ = 3, {steps} steps of {args.step}° azimuth, {args.size}², 4× MSAA; {meta['gl_renderer']}; "
         f"load average {load_start} → {load_avg()}")
     rows = []
     for r in results:
-        m, b = r["mean_change"], r["mean_change_blurred"]
+        m = r["mean_change"]
         rows.append({"mesh": f"{r['mesh']} ({r['faces']})", "dh": f"{m['hatch'] * 1e3:.2f}", "dl": f"{m['lines'] * 1e3:.2f}",
                      "dp": f"{m['phong_luma'] * 1e3:.2f}", "dc": f"{m['phong_layer'] * 1e3:.2f}",
                      "fh": f2(r["flicker_hatch_vs_phong_luma"]), "fhc": f2(r["flicker_hatch_vs_phong_layer"]),

@@ -2,6 +2,7 @@
 
     python benchmarks/stages.py            # 82k and 737k faces, 512² and 1024², MSAA 4 and none (~6 min)
     python benchmarks/stages.py --quick    # 82k faces at 512² only (~1 min)
+    python benchmarks/stages.py --passes 2 # everything twice, each row's lower median kept (~8 min)
 
 Meshes: the fsaverage5 left pial surface (/work/shared/data/brain_cortex_fsaverage5/pial_left.gii.gz, 20480
 faces, closed), every triangle split n×n with benchmarks/phong.py's closed-mesh `split_faces`: n = 2 → 81920
@@ -40,11 +41,17 @@ from collections import defaultdict
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import median, metadata, table, write_json  # noqa: E402
-from phong import PIAL, camera_of, probe_single_sample, run_pyvista, shading_normals, split_faces  # noqa: E402
-from phong import SINGLE_SAMPLE  # noqa: E402
-
-import numpy as np  # noqa: E402
+import numpy as np
+from _common import median, metadata, table, write_json
+from phong import (
+    PIAL,
+    SINGLE_SAMPLE,
+    camera_of,
+    probe_single_sample,
+    run_pyvista,
+    shading_normals,
+    split_faces,
+)
 
 GAMMAS = (0.0, 1.0, 1.5, 2.5, 3.5, 4.5, 5.0)
 MESHES = {"100k": 2, "800k": 6}  # label → n (faces = 20480·n²)
@@ -162,8 +169,8 @@ def make_meshes(labels):
 def bench_group(mesh, size, samples, rounds, timed_rounds, warm_all, timer, log):
     """One (mesh, size, samples) group; returns {gamma: row} and the cameras used (for PyVista)."""
     import sline_widget as sw
-    from sline_widget.render import get_renderer
     from sline_widget.geometry import SurfaceFields
+    from sline_widget.render import get_renderer
 
     r = get_renderer()
     scene = sw.Scene()
@@ -221,6 +228,17 @@ def bench_group(mesh, size, samples, rounds, timed_rounds, warm_all, timer, log)
 
 
 # -- main ---------------------------------------------------------------------------------------------------
+def _better(a: dict, b: dict) -> dict:
+    """Of one row's two passes: the plain total (and CPU time) of the pass with the lower plain median, the split of
+    the pass with the lower timed median (a busy neighbour only ever slows a pass); every pass's median is kept."""
+    best = dict(min(a, b, key=lambda r: r["total_ms"]))
+    t = min(a, b, key=lambda r: r["timed_total_ms"] if r["timed_total_ms"] is not None else float("inf"))
+    best["timed_total_ms"], best["split_ms"] = t["timed_total_ms"], t["split_ms"]
+    best["pass_total_ms"] = a.get("pass_total_ms", [a["total_ms"]]) + [b["total_ms"]]
+    best["pass_cpu_ms"] = a.get("pass_cpu_ms", [a["cpu_ms"]]) + [b["cpu_ms"]]
+    return best
+
+
 def f0(x):
     return "" if x is None else f"{x:.0f}" if x >= 100 else f"{x:.1f}"
 
@@ -236,14 +254,17 @@ def main(argv=None) -> int:
                     help="rounds per group (each: a plain and a timed frame per Γ); default 100k 3, 800k 3, quick 2")
     ap.add_argument("--timed-rounds", type=int, default=None,
                     help="of those, rounds that also render a timed (per-pass) frame; default 100k 3, 800k 2, quick 2")
+    ap.add_argument("--passes", type=int, default=1,
+                    help="repeat everything, keep each row's lowest median (like phong.py); default 1 (≈ 4 min each)")
     ap.add_argument("--no-pyvista", action="store_true")
     args = ap.parse_args(argv)
 
     import sline_widget as sw
     from sline_widget.render import get_renderer
 
+    passes = max(1, args.passes)
     t_start = time.perf_counter()
-    log = lambda m: print(m, flush=True)  # noqa: E731
+    log = lambda m: print(m, flush=True)
     labels = ["100k"] if args.quick else list(MESHES)
     sizes = [512] if args.quick else [512, 1024]
     rounds = {lab: args.rounds or (2 if args.quick else {"100k": 3, "800k": 3}[lab]) for lab in labels}
@@ -263,29 +284,37 @@ def main(argv=None) -> int:
     tmp = tempfile.mkdtemp(prefix="sline_stages_")
 
     ours, warmups, loads, pv, pv_info = {}, {}, {}, {}, {}
-    for label in labels:
-        mesh = meshes[label]["mesh"]
-        log(f"  ours: {label} = {len(mesh.faces)} faces ({len(mesh.vertices)} vertices, closed={mesh.is_closed}), "
-            f"{rounds[label]} rounds ({timed_rounds[label]} with timed frames)")
-        jobs, first = [], True
-        npz = Path(tmp) / f"{label}.npz"
-        np.savez(npz, vertices=mesh.vertices, faces=mesh.faces, normals=shading_normals(mesh))
-        for size in sizes:
-            for samples in (4, 1):
-                rows, cams, warm, ld = bench_group(mesh, size, samples, rounds[label], timed_rounds[label], first, timer,
-                                                   log)
-                first = False
-                ours[(label, size, samples)] = rows
-                warmups[f"{label} {size} {samples}"] = warm
-                loads[f"{label} {size} {samples}"] = ld
-                jobs.append({"label": label, "npz": str(npz), "size": [size, size], "samples": samples,
-                             "cameras": cams, "save": None})
-        if not args.no_pyvista and "error" not in pv_info:
-            log(f"  pyvista: {label} (child process)")
-            got = run_pyvista(jobs, light, color, tmp)
-            pv_info.update({k: v for k, v in got.items() if k != "results"})
-            for r in got.get("results", []):
-                pv[(r["label"], r["size"], r["samples"])] = r
+    for npass in range(passes):
+        for label in labels:
+            mesh = meshes[label]["mesh"]
+            log(f"  pass {npass + 1}/{passes} ours: {label} = {len(mesh.faces)} faces ({len(mesh.vertices)} vertices, "
+                f"closed={mesh.is_closed}), {rounds[label]} rounds ({timed_rounds[label]} with timed frames)")
+            jobs, first = [], npass == 0
+            npz = Path(tmp) / f"{label}.npz"
+            if npass == 0:
+                np.savez(npz, vertices=mesh.vertices, faces=mesh.faces, normals=shading_normals(mesh))
+            for size in sizes:
+                for samples in (4, 1):
+                    rows, cams, warm, ld = bench_group(mesh, size, samples, rounds[label], timed_rounds[label], first,
+                                                       timer, log)
+                    first = False
+                    key = (label, size, samples)
+                    ours[key] = rows if key not in ours else {g: _better(ours[key][g], rows[g]) for g in GAMMAS}
+                    warmups[f"pass {npass + 1} {label} {size} {samples}"] = warm
+                    loads[f"pass {npass + 1} {label} {size} {samples}"] = ld
+                    jobs.append({"label": label, "npz": str(npz), "size": [size, size], "samples": samples,
+                                 "cameras": cams, "save": None})
+            # PyVista right after ours for the same mesh, so both see similar load
+            if not args.no_pyvista and "error" not in pv_info:
+                log(f"  pass {npass + 1}/{passes} pyvista: {label} (child process)")
+                got = run_pyvista(jobs, light, color, tmp)
+                pv_info.update({k: v for k, v in got.items() if k != "results"})
+                for r in got.get("results", []):
+                    key = (r["label"], r["size"], r["samples"])
+                    if key in pv:
+                        r = dict(min(pv[key], r, key=lambda x: x["median_s"]),
+                                 pass_medians_s=pv[key].get("pass_medians_s", [pv[key]["median_s"]]) + [r["median_s"]])
+                    pv[key] = r
     wall = time.perf_counter() - t_start
     load_end = load_avg()
     meta = metadata()
@@ -297,7 +326,8 @@ def main(argv=None) -> int:
     def faces(lab):
         return len(meshes[lab]["mesh"].faces)
 
-    log(f"\nSline frame (render + read-back), ms, median of the plain frames; {meta['gl_renderer']}; "
+    log(f"\nSline frame (render + read-back), ms, median of the plain frames (lowest of {passes} pass(es)); "
+        f"{meta['gl_renderer']}; "
         f"{meta['cpu_count']} CPUs; load average {load_start} at start, {load_end} at end; {meta['date']}")
     log(f"mesh: {source}")
     cols = [("mesh", "mesh"), ("size", "size"), ("aa", "AA")] + [(f"g{g:g}", f"Γ{g:g}") for g in GAMMAS] + \
@@ -379,18 +409,19 @@ def main(argv=None) -> int:
             results.append({"mesh": lab, "faces": faces(lab), "size": size, "samples": smp, "gamma": g,
                             **ours[(lab, size, smp)][g]})
     out = write_json("stages", {
-        "benchmark": "stages", "quick": args.quick, "rounds": rounds, "timed_rounds": timed_rounds, **meta,
+        "benchmark": "stages", "quick": args.quick, "rounds": rounds, "timed_rounds": timed_rounds, "passes": passes,
+        **meta,
         "load_average_start": load_start, "load_average_end": load_end, "load_average_per_group": loads,
         "mesh_source": source,
         "meshes": {k: {"n": v["n"], "faces": len(v["mesh"].faces), "vertices": len(v["mesh"].vertices),
                        "closed": v["mesh"].is_closed, "build_s": v["build_s"]} for k, v in meshes.items()},
-        "gammas": GAMMAS, "passes": PASSES, "results": results, "warm_up": warmups,
+        "gammas": GAMMAS, "pass_names": PASSES, "results": results, "warm_up": warmups,
         "pyvista": {**pv_info, "results": [{**r, "times_ms": [t * 1e3 for t in r["times"]]} for r in pv.values()]},
         "goals": goals,
-        "notes": ["total_ms: plain frames (no finishes); split_ms: timed frames, exclusive ms per pass between "
-                  "ctx.finish() calls; rest = timed total − passes (clear, CPU set-up, flip/copy).",
-                  "seeds = Renderer._hatch minus its full-screen line-search pass; lines = Renderer._lines minus "
-                  "_own_depth; fill_prepass = _fill(depth_only=True).",
+        "notes": [("total_ms: plain frames (no finishes); split_ms: timed frames, exclusive ms per pass between "
+                   "ctx.finish() calls; rest = timed total − passes (clear, CPU set-up, flip/copy)."),
+                  ("seeds = Renderer._hatch minus its full-screen line-search pass; lines = Renderer._lines minus "
+                   "_own_depth; fill_prepass = _fill(depth_only=True)."),
                   "PyVista samples=1 means SetMultiSamples(0).",
                   *([SINGLE_SAMPLE["bug"], SINGLE_SAMPLE["workaround"]] if SINGLE_SAMPLE["bug"] else [])],
         "wall_s": wall})

@@ -1,7 +1,7 @@
 """The live widget in a real browser: drag-to-frame latency and frames per second during a continuous drag.
 
-    python benchmarks/widget.py            # protease (~130k faces) at 512×512, 6 s drags, three streaming settings
-    python benchmarks/widget.py --quick    # one setting, 3 s drag
+    python benchmarks/widget.py            # protease (~130k faces) at 512×512, 6 s drags, interactive_scale 0.5, 0.75, 1
+    python benchmarks/widget.py --quick    # the default setting (0.5), 3 s drag
 
 JupyterLab on 127.0.0.1 and Debian's Chromium driven by Playwright (the harness of tests/test_browser.py).
 Scene: `sw.examples.protease()` with both chains at Γ = 1.5 (silhouette, contours and suggestive contours) and
@@ -44,7 +44,7 @@ for s in scene:
 faces = sum(len(s.mesh.faces) for s in scene)
 w = sw.SlineWidget(scene, width={SIZE}, height={SIZE}, panel=False)
 w"""
-SETTINGS = [(1.0, 80), (0.75, 80), (0.5, 80)]  # (interactive_scale, jpeg_quality)
+SETTINGS = [(0.5, 80), (0.75, 80), (1.0, 80)]  # (interactive_scale, jpeg_quality); the first is the default
 CELLS = [SETUP, "w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
          *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}" for s, q in SETTINGS]]
 
@@ -73,7 +73,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
-    settings = [SETTINGS[1]] if args.quick else SETTINGS
+    settings = SETTINGS[:1] if args.quick else SETTINGS
     seconds = 3.0 if args.quick else 6.0
 
     rows = []

@@ -157,11 +157,19 @@ export function createPanel({ model, sender, showMessage }) {
     return { item, el, name, controls: { visible, gamma, stage, color, opacity, twisty, label } };
   }
 
+  // a control the user is moving is not overwritten by the kernel's echo of an earlier value; once it has
+  // been still for a moment the panel shows what the kernel has again
+  const HOLD_MS = 600;
+  let resync = 0;
   function settable(control, force) {
     if (force || !control) return !!control;
     if (document.activeElement === control && control.type === "number") return false;
     const t = busy.get(control);
-    return !(t && performance.now() - t < 600);
+    const left = t ? t + HOLD_MS - performance.now() : 0;
+    if (left <= 0) return true;
+    clearTimeout(resync);
+    resync = setTimeout(() => update(), left + 20);
+    return false;
   }
 
   function update(force = false) {

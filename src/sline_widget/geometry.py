@@ -110,7 +110,8 @@ class SurfaceFields:
         dominated by mesh-scale roughness (median h·|C|/|k1| is 0.25–0.9 there, against 0.02 on a smooth
         torus grid). On a marching-cubes torus (flying edges on its exact distance field, a/h = 4, 8, 16, the
         setting of the molecular surfaces and label-map models) σ = 1 lowers the RMS error of k1 and k2 2–7×
-        and that of dcurv 12–19×; σ = 1.5–2 is better only on the finest grid. Larger σ erases real detail:
+        and that of dcurv 12–19×; σ = 1.5–2 does better on the two finer grids but worse on the coarsest, and
+        the shared meshes are coarse next to their features. Larger σ erases real detail:
         the median |k1|·F of the fsaverage5 pial surface falls by a third at σ = 1 and by two thirds at σ = 2,
         and on a clean 240×96 torus grid the largest error grows from 4e-4 to 3e-3 in k1 and from 1.7e-3 to
         1e-2 in k2. Pass 0 for clean analytic meshes or when the unsmoothed estimator is wanted.

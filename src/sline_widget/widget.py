@@ -28,12 +28,13 @@ from .render.renderer import get_renderer
 from .scene import Camera, Scene, Structure
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 
+STYLE_FIELDS = tuple(f for f in Structure._fields if f != "group")  # what the panel may set
+
 _STATIC = Path(__file__).parent / "static"
 
 # Every custom message carries one of these as its "type" (the same list is in js/protocol.js).
 # front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export; kernel → front end: export, error.
 MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "error")
-STYLE_FIELDS = ("gamma", "color", "line_color", "opacity", "visible")
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
 
 
@@ -117,8 +118,9 @@ class SlineWidget(anywidget.AnyWidget):
     cleared by the next frame. Empty when all is well."""
     jpeg_quality = traitlets.Int(80).tag(sync=True)
     """int: JPEG quality of the frames streamed while interacting (default 80)."""
-    interactive_scale = traitlets.Float(0.75).tag(sync=True)
-    """float: size of the frames streamed while interacting, relative to the full frame (default 0.75)."""
+    interactive_scale = traitlets.Float(0.5).tag(sync=True)
+    """float: size of the frames streamed while interacting, relative to the full frame (default 0.5: on a
+    CPU renderer the smaller frames come faster and travel lighter; the PNG after the drag is full size)."""
     settle_delay = traitlets.Float(0.3).tag(sync=True)
     """float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3)."""
     max_unacked = traitlets.Int(2).tag(sync=True)
@@ -225,7 +227,7 @@ class SlineWidget(anywidget.AnyWidget):
             s = self._scene[d["name"]]
             current = s.style()
             for field in STYLE_FIELDS:
-                if field in d and d[field] != current[field]:
+                if field in d and d[field] != current.get(field):
                     yield d["name"], field, d[field]
 
     def _batch(self, apply):

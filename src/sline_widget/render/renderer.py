@@ -214,7 +214,7 @@ class Renderer:
             self._targets.move_to_end(key)
             return self._targets[key]
         self._targets[key] = _Target(self.ctx, width, height, samples)
-        while len(self._targets) > 2:  # release attachments of sizes no longer used (a resizing widget)
+        while len(self._targets) > 4:  # release attachments of sizes no longer used (a resizing widget)
             self._targets.popitem(last=False)[1].release()
         return self._targets[key]
 
