@@ -167,7 +167,8 @@ MAX_PEELS = 8
 
 
 class Renderer:
-    """Owns the GL objects of one context; `frame` is safe to call from any thread (one at a time)."""
+    """Owns the GL objects of one context. Call it from one thread: an EGL context is current on one thread
+    at a time (the widget hands its messages to the kernel's main loop for this reason)."""
 
     def __init__(self, ctx=None, tile: int = 4096):
         self.ctx = ctx or get_context()
