@@ -44,13 +44,17 @@ class _MeshBuffers:
         self.basic = ctx.buffer(np.hstack([mesh.vertices, normals]).astype("f4").tobytes())
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
         self.fields = None
+        self.surface_fields = None
+        self.candidates = None  # the faces the line pass looks at this frame, and their VAOs
+        self._corners = None
         self.closed = mesh.is_closed
         self.feature_size = feature_size(mesh.vertices)
         self._vaos: dict = {}
 
     @property
     def nbytes(self) -> int:
-        return self.basic.size + self.index.size + (self.fields.size if self.fields else 0)
+        extra = (self.fields.size if self.fields else 0) + (self.candidates[0].size if self.candidates else 0)
+        return self.basic.size + self.index.size + extra
 
     def vao(self, prog, curvature: bool):
         key = (prog.glo, curvature)
@@ -73,13 +77,57 @@ class _MeshBuffers:
             from ..geometry import SurfaceFields
 
             f = SurfaceFields.compute(self.mesh.vertices, self.mesh.faces)
+            self.surface_fields = f
             data = np.hstack([f.normals, f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
             self.fields = self.ctx.buffer(data.tobytes())
         return self.fields
 
+    def line_faces(self, prog, camera, suggestive: bool):
+        """A VAO over only the faces where <n,l> — or, for suggestive contours, κ_r·sin²θ — changes sign, and
+        their count. The geometry shader decides exactly; this is a generous pre-selection on the CPU (the
+        sign test with a margin for float32), since llvmpipe's geometry shaders cost ~1 µs a face even when
+        they emit nothing, and a frame's contours touch a few per cent of the faces."""
+        f = self.surface_fields
+        p = self.mesh.vertices
+        if self._corners is None:
+            self._corners = [np.ascontiguousarray(self.mesh.faces[:, k]) for k in range(3)]
+        if camera.orthographic:
+            l = np.broadcast_to(np.asarray(camera.direction, np.float64), p.shape)
+        else:
+            l = camera.eye - p
+            l /= np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
+        values = [np.einsum("ij,ij->i", f.normals, l)]
+        if suggestive:
+            x, y = np.einsum("ij,ij->i", f.e1, l), np.einsum("ij,ij->i", f.e2, l)
+            kr_s = f.k1 * x * x + f.k2 * y * y
+            values.append(kr_s / max(float(np.abs(kr_s).max()), 1e-300))
+        keep = np.zeros(len(self.mesh.faces), bool)
+        for v in values:
+            above, below = v >= -1e-5, v <= 1e-5
+            a, b, c = self._corners
+            keep |= (above[a] | above[b] | above[c]) & (below[a] | below[b] | below[c])
+        faces = self.mesh.faces[keep]
+        if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
+            if self.candidates is not None:
+                for obj in (*self.candidates[1].values(), self.candidates[0]):
+                    obj.release()
+            self.candidates = (self.ctx.buffer(reserve=max(faces.nbytes, 12), dynamic=True), {})
+        buffer, vaos = self.candidates
+        if len(faces):
+            buffer.write(faces.astype("i4").tobytes())
+        if prog.glo not in vaos:
+            vaos[prog.glo] = self.ctx.vertex_array(
+                prog, [(self.basic, "3f 3f", "in_position", "in_normal"),
+                       (self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1", "in_dcurv")],
+                buffer, skip_errors=True)
+        return vaos[prog.glo], 3 * len(faces)
+
     def release(self):
         for vao in self._vaos.values():
             vao.release()
+        if self.candidates is not None:
+            for obj in (*self.candidates[1].values(), self.candidates[0]):
+                obj.release()
         for b in (self.basic, self.index, self.fields):
             if b is not None:
                 b.release()
@@ -253,6 +301,7 @@ class Renderer:
 
     def _draw(self, scene, aspect, full_height, w, h, window, transparent, samples, layer):
         ctx, camera = self.ctx, scene.camera
+        self._camera = camera
         target = self._target(w, h, samples)
         target.draw.use()
         clear = (0.0, 0.0, 0.0, 0.0) if transparent or layer else (*scene.background, 1.0)
@@ -479,7 +528,10 @@ class Renderer:
             "line_color": s.line_color if colour is None else (1.0, 1.0, 1.0),
             "opacity": s.opacity if colour is None else 1.0,
         })
-        buffers.vao(prog, True).render()
+        buffers.curvature()
+        vao, count = buffers.line_faces(prog, self._camera, st.suggestive)
+        if count:
+            vao.render(vertices=count)
 
 
     def view_fields(self, mesh, camera) -> dict:
