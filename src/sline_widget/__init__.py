@@ -1,6 +1,6 @@
 """sline-widget: Sline illustrative rendering of biomedical surfaces in Jupyter (Lichtenberg et al., VCBM 2016)."""
 
-from . import examples
+from . import examples, geometry
 from .errors import LoadError
 from .export import save_png
 from .mesh import Mesh
@@ -20,4 +20,4 @@ def __getattr__(name):
 
 
 __all__ = ["Camera", "GLUnavailableError", "Group", "Light", "LoadError", "Mesh", "Scene", "SlineWidget",
-           "Structure", "examples", "gl_info", "render", "save_png"]
+           "Structure", "examples", "geometry", "gl_info", "render", "save_png"]
