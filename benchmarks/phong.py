@@ -74,7 +74,8 @@ def split_faces(vertices: np.ndarray, faces: np.ndarray, n: int):
     return pts, new_faces
 
 
-def make_meshes(labels):
+def make_meshes(labels, splits=SPLITS):
+    """The shared pial surface (or an icosphere) with every triangle split n×n, per label of `splits`."""
     import sline_widget as sw
     from sline_widget.io import load
 
@@ -89,7 +90,7 @@ def make_meshes(labels):
         source = "trimesh icosphere(5), 20480 faces (shared data absent)"
     out = {}
     for label in labels:
-        n = SPLITS[label]
+        n = splits[label]
         t = time.perf_counter()
         v, f = split_faces(base.vertices, base.faces, n)
         mesh = sw.Mesh.from_arrays(v, f, where=f"pial split {n}x{n}")

@@ -44,13 +44,12 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np
 from _common import median, metadata, table, write_json
 from phong import (
-    PIAL,
     SINGLE_SAMPLE,
     camera_of,
     probe_single_sample,
     run_pyvista,
+    make_meshes as split_meshes,
     shading_normals,
-    split_faces,
 )
 
 GAMMAS = (0.0, 1.0, 1.5, 2.5, 3.5, 4.5, 5.0)
@@ -151,18 +150,8 @@ class PassTimer:
 
 # -- meshes -----------------------------------------------------------------------------------------------
 def make_meshes(labels):
-    import sline_widget as sw
-    from sline_widget.io import load
-
-    base = load(PIAL)[0].mesh
-    out = {}
-    for label in labels:
-        n = MESHES[label]
-        t = time.perf_counter()
-        v, f = split_faces(base.vertices, base.faces, n)
-        mesh = sw.Mesh.from_arrays(v, f, where=f"pial split {n}x{n}")
-        out[label] = {"mesh": mesh, "n": n, "build_s": time.perf_counter() - t}
-    return out, f"{PIAL} ({len(base.faces)} faces), split n×n"
+    meshes, source = split_meshes(labels, MESHES)
+    return meshes, f"{source}, split n×n"
 
 
 # -- ours ---------------------------------------------------------------------------------------------------

@@ -201,18 +201,11 @@ class _Topology:
         numpy drops the GIL inside each array operation, and blocks write disjoint columns of the
         per-corner buffers, so threads need no locking.
         """
-        def run(a):
-            s = slice(a, min(a + _BLOCK, self.m))
+        def run(s):
             corner = [c[s] for c in self.corner]
             work(s, _Block(self.vt, corner) if geometry else _Frame(self.frames[:, s], self.fit_ok[s], corner))
 
-        starts = range(0, self.m, _BLOCK)
-        if _THREADS > 1 and len(starts) > 1:
-            with ThreadPoolExecutor(_THREADS) as pool:
-                list(pool.map(run, starts))
-        else:
-            for a in starts:
-                run(a)
+        _pairwise(run, self.m, _BLOCK)
 
     def cols(self, j: int, s: slice) -> slice:
         """The columns of corner j of the faces in `s`, in a (3m,) per-corner buffer."""
@@ -739,7 +732,7 @@ def _row_blocks(work, indptr: np.ndarray, block: int = 1 << 15) -> None:
 
 
 def _pairwise(work, k: int, block: int = 1 << 16) -> None:
-    """work(slice) over consecutive blocks of k pairs, on all cores (as `_Topology.each_block`)."""
+    """work(slice) over consecutive blocks of k items (faces, vertex pairs), on all cores."""
     starts = range(0, k, block)
     slices = [slice(a, min(a + block, k)) for a in starts]
     if _THREADS > 1 and len(slices) > 1:
