@@ -84,7 +84,7 @@ def child(method: str, faces: int, repeat: int) -> dict:
     else:
         from sline_widget import geometry
 
-        smoothing = 0.0 if method == "ours_exact" else geometry.DEFAULT_SMOOTHING
+        smoothing = 0.0 if method == "ours_exact" else geometry.RENDER_SMOOTHING
 
         def run():
             geometry.clear_cache()
@@ -162,8 +162,8 @@ def main(argv=None) -> int:
                         ("peak", "peak MB"),
                         ("e1", "max|Δk1|"), ("e2", "max|Δk2|"), ("speed", "vs libigl"),
                         ("ratio", "libigl err / ours (k1 / k2)")]))
-    print("\nours = SurfaceFields.compute with the default smoothing (all fields: normals, areas, k, e, dcurv, F);"
-          "\nours_exact = smoothing 0; libigl = igl.principal_curvature (k and directions only).")
+    print("\nours = SurfaceFields.compute with the renderer's smoothing σ = 1 edge (all fields: normals, areas, k, e,"
+          " dcurv, F);\nours_exact = the default, smoothing 0; libigl = igl.principal_curvature (k and directions only).")
     load = [round(x, 2) for x in load_before + os.getloadavg()]
     print(f"load average (1, 5, 15 min) before {load[:3]}, after {load[3:]}")
     path = write_json("geometry", {"benchmark": "geometry", "quick": args.quick,

@@ -301,7 +301,7 @@ def bumpy_sphere():
     return v, np.asarray(s.faces)
 
 
-@pytest.mark.parametrize("smoothing", [0.0, geo.DEFAULT_SMOOTHING])
+@pytest.mark.parametrize("smoothing", [0.0, geo.RENDER_SMOOTHING])
 def test_vertex_and_face_permutation_invariance(smoothing):
     v, f = bumpy_sphere()
     a = SurfaceFields.compute(v, f, smoothing=smoothing)
@@ -357,7 +357,7 @@ def broken_mesh():
     return np.concatenate(v), np.concatenate(faces)
 
 
-@pytest.mark.parametrize("smoothing", [0.0, geo.DEFAULT_SMOOTHING])
+@pytest.mark.parametrize("smoothing", [0.0, geo.RENDER_SMOOTHING])
 def test_broken_mesh_gives_finite_fields(smoothing):
     v, f = broken_mesh()
     with np.errstate(divide="raise", over="raise", invalid="raise"):  # no silent 0/0 or overflow either
@@ -395,7 +395,7 @@ def test_smoothing_tames_marching_cubes_noise():
                 np.sqrt(np.mean((sign[:, None] * fl.dcurv - exact.dcurv) ** 2)))
 
     raw = rms_errors(SurfaceFields.compute(mesh, smoothing=0))
-    smooth = rms_errors(SurfaceFields.compute(mesh))
+    smooth = rms_errors(SurfaceFields.compute(mesh, smoothing=geo.RENDER_SMOOTHING))
     assert smooth[0] < raw[0] / 4 and smooth[1] < raw[1] / 4
     assert smooth[2] < raw[2] / 10
 
@@ -404,13 +404,13 @@ def test_smoothing_is_exact_on_linear_normals_and_constant_tensors():
     # the tilted 1-ring weights make each step a local linear fit, and the frame transport is exact: a
     # sphere (n linear in p) and a cylinder (constant tensor) keep their curvature, rims included
     v, f = cylinder_mesh(nz=30)
-    fl = SurfaceFields.compute(v, f, smoothing=geo.DEFAULT_SMOOTHING)
+    fl = SurfaceFields.compute(v, f, smoothing=geo.RENDER_SMOOTHING)
     assert_valid(fl, len(v))
     np.testing.assert_allclose(fl.k1, 2.0, atol=1e-9)
     np.testing.assert_allclose(fl.k2, 0.0, atol=1e-9)
     assert np.abs(fl.dcurv).max() < 1e-9
     s = trimesh.creation.icosphere(subdivisions=3, radius=2.0)
-    for sigma in (geo.DEFAULT_SMOOTHING, 2.5):
+    for sigma in (geo.RENDER_SMOOTHING, 2.5):
         sph = SurfaceFields.compute(s.vertices, s.faces, smoothing=sigma)
         np.testing.assert_allclose(sph.normals, s.vertices / 2.0, atol=1e-12)
         np.testing.assert_allclose(sph.k1, 0.5, atol=1e-10)
@@ -453,7 +453,7 @@ def test_memory_and_disk_cache(tmp_path, monkeypatch):
     geo.clear_cache()
     a = SurfaceFields.compute(v, f, cache_dir=tmp_path)
     assert SurfaceFields.compute(v.copy(), f.astype(np.int64)) is a  # keyed by content, not identity
-    assert SurfaceFields.compute(v, f, smoothing=0) is not a
+    assert SurfaceFields.compute(v, f, smoothing=geo.RENDER_SMOOTHING) is not a  # the parameters are in the key
     files = list(tmp_path.glob("*.npz"))
     assert len(files) == 1
     geo.clear_cache()
@@ -496,7 +496,7 @@ def test_every_shared_mesh_gives_finite_fields():
     for path in files:
         for part in io.load(path):
             m = part.mesh
-            for smoothing in (0.0, geo.DEFAULT_SMOOTHING):
+            for smoothing in (0.0, geo.RENDER_SMOOTHING):
                 fl = SurfaceFields.compute(m, smoothing=smoothing, show_progress=False)
                 try:
                     assert_valid(fl, len(m.vertices))

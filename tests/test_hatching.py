@@ -7,7 +7,7 @@ from scipy import ndimage
 
 import sline_widget as sw
 from conftest import DATA, needs_data
-from sline_widget.geometry import SurfaceFields, view_fields
+from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields, view_fields
 
 CORTEX = DATA / "brain_cortex_fsaverage5" / "pial_left.gii.gz"
 
@@ -38,7 +38,7 @@ def test_cortex_is_hatched_in_its_radially_concave_regions(gl):
     assert ink.mean() > 0.01, "the sulci of a cortex are radially concave: they must be hatched at Γ = 3"
     # hatching appears only where O_h > 0, that is where <k, l> = κ_r sin²θ < 0 (ALGORITHMS §3)
     mesh = scene["pial_left"].mesh
-    fields = SurfaceFields.compute(mesh.vertices, mesh.faces)
+    fields = SurfaceFields.compute(mesh.vertices, mesh.faces, smoothing=RENDER_SMOOTHING)
     ref = view_fields(fields, mesh.vertices, camera_position=scene.camera.eye)
     front = ref.ndotl > 0.05
     xy = scene.camera.project(mesh.vertices[front], size, size)

@@ -7,7 +7,7 @@ import pytest
 import trimesh
 
 import sline_widget as sw
-from sline_widget.geometry import SurfaceFields, view_fields
+from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields, view_fields
 from sline_widget.render import get_renderer
 from sline_widget.stages import LINE_WIDTH
 
@@ -156,7 +156,7 @@ def test_glsl_view_fields_match_the_numpy_reference(gl, orthographic):
     mesh = sw.Mesh.from_arrays(torus(120, 48).vertices, torus(120, 48).faces)
     camera = sw.Camera(azimuth=35, elevation=25, distance=4.0, orthographic=orthographic)
     gpu = get_renderer().view_fields(mesh, camera)
-    fields = SurfaceFields.compute(mesh.vertices, mesh.faces)
+    fields = SurfaceFields.compute(mesh.vertices, mesh.faces, smoothing=RENDER_SMOOTHING)
     ref = (view_fields(fields, mesh.vertices, view_direction=camera.direction) if orthographic
            else view_fields(fields, mesh.vertices, camera_position=camera.eye))
     for name, scale in (("ndotl", 1.0), ("kr_s", 2.5), ("dwkr", 8.0)):

@@ -52,8 +52,11 @@ __all__ = ["SurfaceFields", "ViewFields", "bounding_sphere", "clear_cache", "cor
 CACHE_VERSION = 1
 #: environment variable naming a folder for the on-disk cache (used when `cache_dir` is not given)
 CACHE_ENV = "SLINE_WIDGET_CACHE"
-#: σ of the default diffusion, in mean edge lengths (see `SurfaceFields.compute`)
-DEFAULT_SMOOTHING = 1.0
+#: σ of the diffusion for real (marching-cubes, segmented) meshes, in mean edge lengths — what the renderer
+#: uses (see `SurfaceFields.compute` for how it was chosen)
+RENDER_SMOOTHING = 1.0
+#: smoothing is optional (as in rtsc): by default `compute` gives the plain, exact estimator
+DEFAULT_SMOOTHING = 0.0
 _MEMORY_CACHE: OrderedDict[str, SurfaceFields] = OrderedDict()
 _MEMORY_CACHE_SIZE = 8
 
@@ -106,7 +109,7 @@ class SurfaceFields:
             neither is set
         show_progress : draw a progress bar when the computation takes over a second
 
-        Why σ = 1 edge by default: dcurv is a third derivative, and on every mesh in the shared data it is
+        Why the renderer passes σ = 1 edge (`RENDER_SMOOTHING`): dcurv is a third derivative, and on every mesh in the shared data it is
         dominated by mesh-scale roughness (median h·|C|/|k1| is 0.25–0.9 there, against 0.02 on a smooth
         torus grid). On a marching-cubes torus (flying edges on its exact distance field, a/h = 4, 8, 16, the
         setting of the molecular surfaces and label-map models) σ = 1 lowers the RMS error of k1 and k2 2–7×
@@ -114,7 +117,7 @@ class SurfaceFields:
         the shared meshes are coarse next to their features. Larger σ erases real detail:
         the median |k1|·F of the fsaverage5 pial surface falls by a third at σ = 1 and by two thirds at σ = 2,
         and on a clean 240×96 torus grid the largest error grows from 4e-4 to 3e-3 in k1 and from 1.7e-3 to
-        1e-2 in k2. Pass 0 for clean analytic meshes or when the unsmoothed estimator is wanted.
+        1e-2 in k2. The default, 0, is the unsmoothed estimator, right for clean analytic meshes.
         """
         if isinstance(vertices, Mesh):
             if faces is not None:
