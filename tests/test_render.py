@@ -204,3 +204,32 @@ def test_every_shared_file_renders(gl, name):
     img = sw.render(scene, 96, 72)
     assert_not_blank(img)
     assert [s.name for s in added] == scene.names and all(s.name for s in added)
+
+
+def test_pyvista_off_screen_in_the_same_process(tmp_path):
+    # VTK's EGL window leaves its context current and, on close, terminates the display it shares with ours;
+    # frames before, between and after PyVista screenshots must stay right (run apart: it changes process state)
+    script = tmp_path / "mix.py"
+    script.write_text("""
+import os
+os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = "vtkEGLRenderWindow"
+import numpy as np, pyvista as pv, trimesh, sline_widget as sw
+scene = sw.Scene()
+scene.add(trimesh.creation.icosphere(3), name="ball", color="red")
+first = sw.render(scene, 96, 96)
+for close in (False, True):
+    pl = pv.Plotter(off_screen=True, window_size=(64, 64))
+    pl.add_mesh(pv.Sphere())
+    shot = pl.screenshot(return_img=True)
+    assert shot.std() > 1
+    assert np.array_equal(sw.render(scene, 96, 96), first), close
+    if close:
+        pl.close()
+assert np.array_equal(sw.render(scene, 96, 96), first)
+print("ok")
+""")
+    import subprocess
+    import sys
+
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0 and "ok" in result.stdout, result.stderr[-2000:]

@@ -29,15 +29,65 @@ def get_context():
 
             try:
                 _context = moderngl.create_standalone_context(backend="egl", require=450)
+                _remember_handles(_context)
             except Exception as e:  # moderngl/glcontext raise bare Exceptions naming the missing library
                 raise GLUnavailableError(f"{EGL_HINT}. ({type(e).__name__}: {e})") from None
         return _context
 
 
-def make_current(ctx) -> None:
+def make_current(ctx) -> bool:
     """Make `ctx` current on this thread again: another EGL user in the process (VTK's off-screen
-    renderer, say) may have left its own context current, or none, and frames would come out empty."""
+    renderer, say) leaves its own context current, and moderngl does not switch back by itself. Returns False
+    when ours cannot be made current any more: VTK terminates the EGL display it shares with us on close."""
     ctx.__enter__()  # binds the context; the matching __exit__ would unbind it again, so it is not called
+    egl, handles = _egl(), _handles.get(id(ctx))
+    if egl is None or handles is None:
+        return True
+    if egl.eglGetCurrentContext() != handles[3]:
+        egl.eglMakeCurrent(*handles)
+    return egl.eglGetCurrentContext() == handles[3]
+
+
+def _egl():
+    global _libegl
+    if _libegl is None:
+        import ctypes
+
+        try:
+            _libegl = ctypes.CDLL("libEGL.so.1")
+            for name in ("eglGetCurrentContext", "eglGetCurrentDisplay", "eglGetCurrentSurface"):
+                getattr(_libegl, name).restype = ctypes.c_void_p
+            _libegl.eglMakeCurrent.argtypes = [ctypes.c_void_p] * 4
+        except OSError:
+            _libegl = False
+    return _libegl or None
+
+
+def _remember_handles(ctx) -> None:
+    """The EGL display, surfaces and context of a context just made (it is current then)."""
+    egl = _egl()
+    if egl is not None and egl.eglGetCurrentContext():
+        EGL_DRAW, EGL_READ = 0x3059, 0x305A
+        _handles[id(ctx)] = (egl.eglGetCurrentDisplay(), egl.eglGetCurrentSurface(EGL_DRAW),
+                             egl.eglGetCurrentSurface(EGL_READ), egl.eglGetCurrentContext())
+
+
+_libegl = None
+_handles: dict = {}
+
+
+def ensure_live_context():
+    """The process's context, made anew (with a new renderer) if another EGL user invalidated it."""
+    global _context
+    ctx = get_context()
+    if make_current(ctx):
+        return ctx
+    with _lock:
+        from .renderer import _forget_renderer
+
+        _forget_renderer()  # its GL objects died with the old context
+        _context = None
+    return get_context()
 
 
 def release_context() -> None:

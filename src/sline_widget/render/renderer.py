@@ -24,7 +24,7 @@ import numpy as np
 
 from ..scene import Scene, bounding_sphere
 from ..stages import HATCH, LINE_WIDTH, stages
-from .context import get_context, gl_info, make_current
+from .context import ensure_live_context, get_context, gl_info, make_current
 from .programs import program
 
 MAX_SIZE = 32768
@@ -579,7 +579,9 @@ _renderer_lock = threading.Lock()
 
 
 def get_renderer() -> Renderer:
+    """The process's renderer, rebuilt if its context was lost (see `context.ensure_live_context`)."""
     global _renderer
+    ensure_live_context()
     with _renderer_lock:
         if _renderer is None:
             _renderer = Renderer()
