@@ -301,7 +301,6 @@ class Renderer:
 
     def _draw(self, scene, aspect, full_height, w, h, window, transparent, samples, layer):
         ctx, camera = self.ctx, scene.camera
-        self._camera = camera
         target = self._target(w, h, samples)
         target.draw.use()
         clear = (0.0, 0.0, 0.0, 0.0) if transparent or layer else (*scene.background, 1.0)
@@ -336,19 +335,18 @@ class Renderer:
             for n, (s, st, dist) in enumerate(hatched):
                 inks[s.name] = self._hatch(s, st, common, target.hatch(n), dist, camera, full_height, (w, h))
 
+        target.draw.use()
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = "<="
         # premultiplied colour; alpha accumulates as coverage so a transparent background composites right
         ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
-        target.draw.use()
-        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         show_fill = layer in (None, "shading", "hatching")
         mode = {"shading": 1, "hatching": 2}.get(layer, 0)
         for s, st, _ in opaque:
             self._fill(s, st, common, 1.0 if layer in (None, "shading") else 0.0, mode=mode)
         if layer in (None, "silhouette", "contours", "suggestive"):
             for s, st, _ in lined:
-                self._lines(s, st, common, target, _LAYER_CODE.get(layer, 0), 0.0 if layer else None)
+                self._lines(s, st, common, camera, target, _LAYER_CODE.get(layer, 0), coverage=layer is not None)
                 target.draw.use()
         if len(translucent) == 1:
             # one translucent structure: a depth pre-pass through the same vertex shader, then its nearest layer
@@ -509,7 +507,9 @@ class Renderer:
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         return texture
 
-    def _lines(self, s, st, common, target, layer_code: int, colour: float | None):
+    def _lines(self, s, st, common, camera, target, layer_code: int, coverage: bool = False):
+        """Contours, silhouettes and suggestive contours of one structure; `coverage` draws them in white at
+        full opacity (for the layer images)."""
         buffers = self._mesh(s.mesh)
         F = buffers.feature_size
         width_F = LINE_WIDTH * F
@@ -525,11 +525,11 @@ class Renderer:
             "T_SC": st.T_SC if st.suggestive else 0.0, "t_d_F2": st.t_d / F ** 2,
             "cos_theta_c": math.cos(st.theta_c_sc), "depth_bias": 0.5 * width_F,
             "depth_tolerance": 1e-4 * F, "layer": layer_code,
-            "line_color": s.line_color if colour is None else (1.0, 1.0, 1.0),
-            "opacity": s.opacity if colour is None else 1.0,
+            "line_color": (1.0, 1.0, 1.0) if coverage else s.line_color,
+            "opacity": 1.0 if coverage else s.opacity,
         })
         buffers.curvature()
-        vao, count = buffers.line_faces(prog, self._camera, st.suggestive)
+        vao, count = buffers.line_faces(prog, camera, st.suggestive)
         if count:
             vao.render(vertices=count)
 
