@@ -233,3 +233,15 @@ print("ok")
 
     result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0 and "ok" in result.stdout, result.stderr[-2000:]
+
+
+@needs_data
+def test_hatched_tiles_join_without_seams(gl):
+    scene = sw.Scene()
+    scene.add(DATA / "brain_cortex_fsaverage5" / "pial_left.gii.gz", gamma=3.0)
+    scene.camera.set(azimuth=270, elevation=10)
+    whole = Renderer(tile=4096).frame(scene, 800, 600).astype(int)
+    tiled = Renderer(tile=200).frame(scene, 800, 600).astype(int)
+    diff = np.abs(whole - tiled).max(axis=2)
+    # without the overlap, strokes cut at the 200-px tile borders differ in ~600 pixels
+    assert diff.mean() < 0.02 and (diff > 40).sum() < 60

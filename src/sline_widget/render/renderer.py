@@ -212,6 +212,7 @@ class _Target:
 
 
 MAX_PEELS = 8
+TILE_MARGIN = 128  # pixels: the line search's cap on steps (see `_hatch`)
 
 
 class Renderer:
@@ -290,13 +291,18 @@ class Renderer:
     def _tiled(self, scene, width, height, transparent, samples, layer):
         out = np.empty((height, width, 4), np.uint8)
         tw, th = min(width, self.tile), min(height, self.tile)
+        # tiles overlap by the line search's longest reach, so a hatching stroke that crosses a tile border
+        # finds its seed in the neighbouring tile and no seam shows
+        margin = 0 if (tw, th) == (width, height) else TILE_MARGIN
         for y in range(0, height, th):
             for x in range(0, width, tw):
                 w, h = min(tw, width - x), min(th, height - y)
-                window = (-1 + 2 * x / width, -1 + 2 * (x + w) / width,
-                          1 - 2 * (y + h) / height, 1 - 2 * y / height)
-                out[y:y + h, x:x + w] = self._draw(scene, width / height, height, w, h, window, transparent,
-                                                   samples, layer)
+                x0, y0 = max(x - margin, 0), max(y - margin, 0)
+                x1, y1 = min(x + w + margin, width), min(y + h + margin, height)
+                window = (-1 + 2 * x0 / width, -1 + 2 * x1 / width, 1 - 2 * y1 / height, 1 - 2 * y0 / height)
+                tile = self._draw(scene, width / height, height, x1 - x0, y1 - y0, window, transparent, samples,
+                                  layer)
+                out[y:y + h, x:x + w] = tile[y - y0:y - y0 + h, x - x0:x - x0 + w]
         return out
 
     def _draw(self, scene, aspect, full_height, w, h, window, transparent, samples, layer):
