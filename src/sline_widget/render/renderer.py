@@ -134,21 +134,29 @@ class _MeshBuffers:
 
 
 class _Hatch:
-    """One structure's hatching at one size: the preparation textures and the ink of its line search."""
+    """The preparation textures of the line search, shared by every structure in turn."""
 
     def __init__(self, ctx, size):
         self.prep = ctx.texture(size, 4, dtype="f4")
         self.flow = ctx.texture(size, 4, dtype="f4")
         self.fbo = ctx.framebuffer([self.prep, self.flow], ctx.depth_renderbuffer(size))
-        self.ink = ctx.texture(size, 1, dtype="f4")
-        self.ink_fbo = ctx.framebuffer([self.ink])
 
     def release(self):
-        for fbo in (self.fbo, self.ink_fbo):
-            for a in (*fbo.color_attachments, fbo.depth_attachment):
-                if a is not None:
-                    a.release()
-            fbo.release()
+        for a in (*self.fbo.color_attachments, self.fbo.depth_attachment):
+            a.release()
+        self.fbo.release()
+
+
+class _Ink:
+    """One structure's hatching result, kept until its fill: R ink, G eye distance of the layer it belongs to."""
+
+    def __init__(self, ctx, size):
+        self.texture = ctx.texture(size, 2, dtype="f4")
+        self.fbo = ctx.framebuffer([self.texture])
+
+    def release(self):
+        self.texture.release()
+        self.fbo.release()
 
 
 class _Target:
@@ -161,7 +169,8 @@ class _Target:
         # one sample means a plain buffer: a 1-sample multisampled one cannot be read back
         samples = samples if samples > 1 else 0
         self.samples = samples
-        self.hatches: list[_Hatch] = []
+        self.preparation: _Hatch | None = None
+        self.inks: list[_Ink] = []
         # a depth texture, so the translucent layers can discard what lies behind the opaque ones
         self.depth = ctx.depth_texture(size, samples=samples)
         self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples), self.depth)
@@ -191,13 +200,16 @@ class _Target:
                           "accum_fbo": ctx.framebuffer(accum)}
         return self.peels
 
-    def hatch(self, i: int) -> _Hatch:
-        while len(self.hatches) <= i:
-            self.hatches.append(_Hatch(self.ctx, self.size))
-        return self.hatches[i]
+    def hatch(self, i: int) -> tuple[_Hatch, _Ink]:
+        """The shared preparation textures and the i-th structure's ink."""
+        if self.preparation is None:
+            self.preparation = _Hatch(self.ctx, self.size)
+        while len(self.inks) <= i:
+            self.inks.append(_Ink(self.ctx, self.size))
+        return self.preparation, self.inks[i]
 
     def release(self):
-        for h in self.hatches:
+        for h in ([self.preparation] if self.preparation else []) + self.inks:
             h.release()
         fbos = {self.draw, self.resolve, self.own, *(fbo for _, fbo in self.owns)}
         if self.peels:
@@ -219,7 +231,7 @@ class Renderer:
     """Owns the GL objects of one context. Call it from one thread: an EGL context is current on one thread
     at a time (the widget hands its messages to the kernel's main loop for this reason)."""
 
-    def __init__(self, ctx=None, tile: int = 4096):
+    def __init__(self, ctx=None, tile: int = 2048):
         self.ctx = ctx or get_context()
         info = gl_info()
         self.tile = int(min(tile, info["max_renderbuffer_size"], *info["max_viewport_dims"]))
@@ -339,7 +351,7 @@ class Renderer:
         inks = {}
         if layer != "shading":
             for n, (s, st, dist) in enumerate(hatched):
-                inks[s.name] = self._hatch(s, st, common, target.hatch(n), dist, camera, full_height, (w, h))
+                inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height, (w, h))
 
         target.draw.use()
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
@@ -430,7 +442,7 @@ class Renderer:
         else:
             self.ctx.disable(self.ctx.CULL_FACE)
 
-    def _fill(self, s, st, common, scale: float, ink: "_Hatch | None" = None, mode: int = 0,
+    def _fill(self, s, st, common, scale: float, ink: "_Ink | None" = None, mode: int = 0,
               peel: dict | None = None, ms: bool = False, depth_only: bool = False):
         """Phong with O_pm and hatching ink; `scale` 0 draws depth only, with colour writes on (a colour mask
         sends llvmpipe down a depth-only path whose depths differ from the shaded pass's in the last bit).
@@ -458,13 +470,13 @@ class Renderer:
                          "fade": st.fade, "T_P": st.T_P, "theta_c_p": st.theta_c_p, "feature_size": F,
                          "layer_mode": mode})
         if ink is not None:
-            ink.ink.use(location=2)
-            ink.flow.use(location=3)
-            self._set(prog, {"ink_tex": 2, "flow_tex": 3, "ink_depth_tolerance": 0.02 * F})
+            ink.texture.use(location=2)
+            self._set(prog, {"ink_tex": 2, "ink_depth_tolerance": 0.02 * F})
         self._cull(buffers)
         buffers.vao(prog, curved).render()
 
-    def _hatch(self, s, st, common, hatch: "_Hatch", dist: float, camera, full_height: int, size) -> "_Hatch":
+    def _hatch(self, s, st, common, hatch: _Hatch, ink: _Ink, dist: float, camera, full_height: int,
+               size) -> _Ink:
         """The preparation pass (smart seeds, screen-space k, O_h) and the line search of one structure."""
         ctx = self.ctx
         buffers = self._mesh(s.mesh)
@@ -490,15 +502,15 @@ class Renderer:
         buffers.vao(self.seeds, True).render()
         ctx.disable(ctx.CULL_FACE)
 
-        hatch.ink_fbo.use()
-        hatch.ink_fbo.clear(0.0, 0.0, 0.0, 0.0)
+        ink.fbo.use()
+        ink.fbo.clear(0.0, 0.0, 0.0, 0.0)
         ctx.disable(ctx.DEPTH_TEST)
         hatch.prep.use(location=0)
         hatch.flow.use(location=1)
         self._set(self.line_search, {"prep": 0, "flow": 1, "max_steps": steps, "step_length": 1.0,
                                      "tau_w": HATCH["tau_w"], "depth_jump": 0.1 * F})
         self._fullscreen.render(vertices=3)
-        return hatch
+        return ink
 
     def _own_depth(self, s, common, texture, fbo):
         """The structure's own nearest surface (eye distance per sample, 0 off its footprint)."""

@@ -1,7 +1,7 @@
 // Line search (paper §3.4.3, Algorithm 1 in both directions, Eq. 5; ALGORITHMS §6.3): from each pixel,
 // follow the screen-space light gradient forward and back until a seed's core or halo is hit; the stroke
 // value there, lightened by the contact regions passed through, and the distances walked give the ink.
-// Output: R hatch ink O_h·(1 − R).
+// Output: R hatch ink O_h·(1 − R), G the eye distance of the layer it was found on (for the fill's check).
 
 #if defined VERTEX_SHADER
 #include "fullscreen.glsl"
@@ -20,7 +20,7 @@ void main() {
     ivec2 size = textureSize(flow, 0);
     ivec2 x = ivec2(gl_FragCoord.xy);
     vec4 f0 = texelFetch(flow, x, 0);
-    if (f0.a <= 0.0 || f0.b <= 0.0) { ink = vec4(0.0); return; }  // off the mesh, or no hatching here
+    if (f0.a <= 0.0 || f0.b <= 0.0) { ink = vec4(0.0, f0.a, 0.0, 1.0); return; }  // off the mesh, or no hatching
     vec4 p0 = texelFetch(prep, x, 0);
     float own = p0.a >= 2.0 ? p0.b : -1.0;  // S leaves out the seed covering x
     float R[2];
@@ -54,6 +54,6 @@ void main() {
     }
     float r = (R[0] * I[1] + R[1] * I[0]) / (I[0] + I[1]);
     if (p0.a >= 2.0) r = min(r, p0.r);  // the seed itself stays visible
-    ink = vec4(f0.b * (1.0 - r), 0.0, 0.0, 1.0);
+    ink = vec4(f0.b * (1.0 - r), f0.a, 0.0, 1.0);
 }
 #endif

@@ -51,8 +51,7 @@ uniform float T_P;
 uniform float theta_c_p;
 #endif
 #if defined HATCH
-uniform sampler2D ink_tex;
-uniform sampler2D flow_tex;
+uniform sampler2D ink_tex;  // R ink, G eye distance of the layer the preparation pass saw
 uniform float ink_depth_tolerance;
 #endif
 #if defined PEEL
@@ -106,7 +105,8 @@ void main() {
 #if defined HATCH
     // the hatching of this structure's nearest layer (its preparation pass saw only that one)
     ivec2 px = ivec2(gl_FragCoord.xy);
-    if (abs(texelFetch(flow_tex, px, 0).a + v_position.z) < ink_depth_tolerance) ink = texelFetch(ink_tex, px, 0).r;
+    vec2 ink_at = texelFetch(ink_tex, px, 0).rg;
+    if (abs(ink_at.g + v_position.z) < ink_depth_tolerance) ink = ink_at.r;
 #endif
     if (layer_mode == 1) ink = 0.0;   // the shading layer alone
     if (layer_mode == 2) o_pm = 0.0;  // the hatching layer alone
