@@ -145,13 +145,8 @@ def probe_single_sample() -> dict:
 
 
 def shading_normals(mesh) -> np.ndarray:
-    """The normals the renderer uploads (geometry.vertex_normals where it exists, else Mesh.vertex_normals)."""
-    try:
-        from sline_widget.geometry import vertex_normals
-
-        return vertex_normals(mesh.vertices, mesh.faces)
-    except ImportError:
-        return mesh.vertex_normals
+    """The normals the renderer uploads."""
+    return mesh.vertex_normals
 
 
 def camera_of(scene) -> dict:

@@ -70,15 +70,11 @@ class Mesh:
 
     @property
     def vertex_normals(self) -> np.ndarray:
-        """(n, 3) float64 area-weighted vertex normals, for shading."""
+        """(n, 3) float64 unit vertex normals with Max's weights (`geometry.vertex_normals`), cached."""
         if "vertex_normals" not in self._cache:
-            p = self.vertices[self.faces]
-            fn = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-            n = np.zeros_like(self.vertices)
-            for k in range(3):
-                n += _scatter(self.faces[:, k], fn, len(self.vertices))
-            n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-            self._cache["vertex_normals"] = n
+            from .geometry import vertex_normals
+
+            self._cache["vertex_normals"] = vertex_normals(self.vertices, self.faces)
         return self._cache["vertex_normals"]
 
     @property

@@ -307,6 +307,15 @@ class Camera(_Observed):
         self.elevation = self.elevation + d_elevation
         return self
 
+    def pan(self, dx: float, dy: float) -> "Camera":
+        """Slide the target in the view plane; dx, dy are fractions of the view's height (x right, y down),
+        so the scene follows a pointer that moved by that much."""
+        m = self.view_matrix()
+        visible = 2 * self.distance * math.tan(math.radians(self.fov) / 2)
+        shift = (-self._number(dx, "pan dx") * m[0, :3] + self._number(dy, "pan dy") * m[1, :3]) * visible
+        self.target = tuple(np.asarray(self.target) + shift)
+        return self
+
     def zoom(self, factor: float) -> "Camera":
         """factor > 1 moves closer."""
         self.distance = self.distance / self._number(factor, "zoom factor")

@@ -21,7 +21,6 @@ from collections import deque
 from pathlib import Path
 
 import anywidget
-import numpy as np
 import traitlets
 
 from .render.renderer import get_renderer
@@ -290,10 +289,7 @@ class SlineWidget(anywidget.AnyWidget):
     def _msg_pan(self, c):
         # dx, dy: fractions of the view's height, x right and y down, as the pointer moved
         dx, dy = (_number(c.get(k, 0), f"pan {k}", -100, 100) for k in ("dx", "dy"))
-        cam = self._scene.camera
-        m = cam.view_matrix()
-        visible = 2 * cam.distance * math.tan(math.radians(cam.fov) / 2)
-        cam.target = tuple(np.asarray(cam.target) + (-dx * m[0, :3] + dy * m[1, :3]) * visible)
+        self._scene.camera.pan(dx, dy)
 
     def _msg_fit(self, c):
         self._scene.camera.fit(self._scene)

@@ -2,11 +2,12 @@
 
 Per frame, into one multisampled framebuffer:
 
+0. hatching — per structure at Γ in (2, 5): smart seeds and the line search into its own ink texture;
 1. opaque fills — structures at Γ = 5 with opacity 1 (plain Phong), front to back;
 2. lines — per structure that draws any: its own depth and footprint into a texture, then its contour,
    silhouette and suggestive-contour quads, hidden by its own surface and by what is already filled;
-3. translucent fills — Phong with the per-fragment opacity O_pm (Eqs. 11–12), back to front, each after a
-   depth pre-pass so a shell shows its nearest layer once.
+3. translucent fills — Phong with the per-fragment opacity O_pm (Eqs. 11–12) and the ink: one structure after
+   a depth pre-pass, several by depth peeling, so each shows its nearest layer once in the right order.
 
 A structure below the shading stages fills nothing, so what lies inside or behind it stays visible (focus and
 context). Per-mesh GPU buffers are uploaded once; the curvature fields only when a pass needs them. Output is
@@ -33,19 +34,30 @@ _LAYER_CODE = {"silhouette": 1, "contours": 2, "suggestive": 3}
 _GPU_CACHE_BYTES = 1 << 30
 
 
+def _release(*fbos) -> None:
+    """Release framebuffers and their attachments (each once, however many framebuffers share it)."""
+    done = set()
+    for fbo in fbos:
+        for a in (*fbo.color_attachments, fbo.depth_attachment):
+            if a is not None and a.glo not in done:
+                done.add(a.glo)
+                a.release()
+        fbo.release()
+
+
 class _MeshBuffers:
     """A mesh on the GPU: positions and normals always, the curvature fields when first needed."""
 
     def __init__(self, ctx, mesh):
-        from ..geometry import feature_size, vertex_normals
+        from ..geometry import feature_size
 
         self.ctx, self.mesh = ctx, mesh
-        normals = vertex_normals(mesh.vertices, mesh.faces)
-        self.basic = ctx.buffer(np.hstack([mesh.vertices, normals]).astype("f4").tobytes())
+        self.basic = ctx.buffer(np.hstack([mesh.vertices, mesh.vertex_normals]).astype("f4").tobytes())
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
         self.fields = None
         self.surface_fields = None
         self.candidates = None  # the faces the line pass looks at this frame, and their VAOs
+        self._candidates_for = None  # the view they were selected for (tiles and layers of a frame share it)
         self._corners = None
         self.closed = mesh.is_closed
         self.feature_size = feature_size(mesh.vertices)
@@ -56,15 +68,17 @@ class _MeshBuffers:
         extra = (self.fields.size if self.fields else 0) + (self.candidates[0].size if self.candidates else 0)
         return self.basic.size + self.index.size + extra
 
+    def _attributes(self, curvature: bool) -> list:
+        content = [(self.basic, "3f 3f", "in_position", "in_normal")]
+        if curvature:
+            content.append((self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1", "in_dcurv"))
+        return content
+
     def vao(self, prog, curvature: bool):
         key = (prog.glo, curvature)
         if key not in self._vaos:
-            content = [(self.basic, "3f 3f", "in_position", "in_normal")]
-            if curvature:
-                content.append((self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1",
-                                "in_dcurv"))
             # skip_errors: a variant may not use every attribute (the own-depth pass needs no normal)
-            self._vaos[key] = self.ctx.vertex_array(prog, content, self.index, skip_errors=True)
+            self._vaos[key] = self.ctx.vertex_array(prog, self._attributes(curvature), self.index, skip_errors=True)
         return self._vaos[key]
 
     def curvature(self):
@@ -87,6 +101,9 @@ class _MeshBuffers:
         their count. The geometry shader decides exactly; this is a generous pre-selection on the CPU (the
         sign test with a margin for float32), since llvmpipe's geometry shaders cost ~1 µs a face even when
         they emit nothing, and a frame's contours touch a few per cent of the faces."""
+        view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
+        if view == self._candidates_for and prog.glo in self.candidates[1]:
+            return self.candidates[1][prog.glo], self._candidate_count
         f = self.surface_fields
         p = self.mesh.vertices
         if self._corners is None:
@@ -116,11 +133,9 @@ class _MeshBuffers:
         if len(faces):
             buffer.write(faces.astype("i4").tobytes())
         if prog.glo not in vaos:
-            vaos[prog.glo] = self.ctx.vertex_array(
-                prog, [(self.basic, "3f 3f", "in_position", "in_normal"),
-                       (self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1", "in_dcurv")],
-                buffer, skip_errors=True)
-        return vaos[prog.glo], 3 * len(faces)
+            vaos[prog.glo] = self.ctx.vertex_array(prog, self._attributes(True), buffer, skip_errors=True)
+        self._candidates_for, self._candidate_count = view, 3 * len(faces)
+        return vaos[prog.glo], self._candidate_count
 
     def release(self):
         for vao in self._vaos.values():
@@ -142,9 +157,7 @@ class _Hatch:
         self.fbo = ctx.framebuffer([self.prep, self.flow], ctx.depth_renderbuffer(size))
 
     def release(self):
-        for a in (*self.fbo.color_attachments, self.fbo.depth_attachment):
-            a.release()
-        self.fbo.release()
+        _release(self.fbo)
 
 
 class _Ink:
@@ -155,8 +168,7 @@ class _Ink:
         self.fbo = ctx.framebuffer([self.texture])
 
     def release(self):
-        self.texture.release()
-        self.fbo.release()
+        _release(self.fbo)
 
 
 class _Target:
@@ -214,13 +226,7 @@ class _Target:
         fbos = {self.draw, self.resolve, self.own, *(fbo for _, fbo in self.owns)}
         if self.peels:
             fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
-        released = set()
-        for fbo in fbos:
-            for a in (*fbo.color_attachments, fbo.depth_attachment):
-                if a is not None and a.glo not in released:
-                    released.add(a.glo)
-                    a.release()
-            fbo.release()
+        _release(*fbos)
 
 
 MAX_PEELS = 8
@@ -238,10 +244,8 @@ class Renderer:
         self.max_samples = max(1, int(info["max_samples"]))
         self._programs: dict = {}
         self.own_depth = self.program("surface", OWN_DEPTH=1)
-        self.lines_by_samples = {True: program(self.ctx, "lines", (("MULTISAMPLE", "1"),)),
-                                 False: program(self.ctx, "lines")}
-        self.seeds = program(self.ctx, "seeds")
-        self.line_search = program(self.ctx, "line_search")
+        self.seeds = self.program("seeds")
+        self.line_search = self.program("line_search")
         self._fullscreen = self.ctx.vertex_array(self.line_search, [])
         self.composite = {ms: self.program("composite", **({"MULTISAMPLE": 1} if ms else {}))
                           for ms in (False, True)}
@@ -285,8 +289,8 @@ class Renderer:
               layers: bool = False):
         """(height, width, 4) uint8 RGBA, row 0 at the top; alpha 0 where nothing is drawn if `transparent`.
 
-        layers : also return {name: (height, width) uint8 coverage} for silhouette, contours, suggestive
-            and shading — what each stage alone puts on screen, with the same occlusion as the frame.
+        layers : also return {name: (height, width) uint8 coverage} for silhouette, contours, suggestive,
+            hatching and shading — what each stage alone puts on screen, with the same occlusion as the frame.
         """
         width, height = _size(width, "width"), _size(height, "height")
         samples = max(1, min(int(samples), self.max_samples))
@@ -535,7 +539,7 @@ class Renderer:
         own = self._own_depth(s, common, target.own_depth, target.own)
         target.draw.use()
         own.use(location=0)
-        prog = self.lines_by_samples[target.samples > 1]
+        prog = self.program("lines", **({"MULTISAMPLE": 1} if target.samples > 1 else {}))
         self._set(prog, common)
         T_contour = max(st.T_S, st.T_C)
         self._set(prog, {
