@@ -32,10 +32,12 @@ def read(path: Path) -> list[Part]:
 
 
 def from_object(obj, name: str) -> list[Part]:
-    """A trimesh.Trimesh, a pyvista.PolyData or a (vertices, faces) pair."""
+    """A sline_widget.Mesh (already clean), a trimesh.Trimesh, a pyvista.PolyData or a (vertices, faces) pair."""
     import pyvista as pv
     import trimesh
 
+    if isinstance(obj, Mesh):
+        return [Part(name, obj)]
     if isinstance(obj, trimesh.Trimesh):
         return [Part(name, Mesh.from_arrays(obj.vertices, obj.faces, f"trimesh {name!r}"))]
     if isinstance(obj, trimesh.Scene):
@@ -44,8 +46,8 @@ def from_object(obj, name: str) -> list[Part]:
         return [Part(name, _polydata_mesh(obj, f"pyvista {name!r}"))]
     if isinstance(obj, (tuple, list)) and len(obj) == 2:
         return [Part(name, Mesh.from_arrays(obj[0], obj[1], f"arrays {name!r}"))]
-    raise LoadError(f"cannot add a {type(obj).__name__}: give a file path, a trimesh.Trimesh, "
-                    "a pyvista.PolyData, or a (vertices, faces) pair")
+    raise LoadError(f"cannot add a {type(obj).__name__}: give a file path, a sline_widget.Mesh, "
+                    "a trimesh.Trimesh, a pyvista.PolyData, or a (vertices, faces) pair")
 
 
 def _read_trimesh(path: Path) -> list[Part]:

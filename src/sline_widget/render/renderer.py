@@ -96,12 +96,13 @@ class _MeshBuffers:
             self.fields = self.ctx.buffer(data.tobytes())
         return self.fields
 
-    def line_faces(self, prog, camera, suggestive: bool):
-        """A VAO over only the faces where <n,l> — or, for suggestive contours, κ_r·sin²θ — changes sign, and
-        their count. The geometry shader decides exactly; this is a generous pre-selection on the CPU (the
-        sign test with a margin for float32), since llvmpipe's geometry shaders cost ~1 µs a face even when
-        they emit nothing, and a frame's contours touch a few per cent of the faces."""
-        view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
+    def line_faces(self, prog, camera, cos_theta_c: float | None):
+        """A VAO over only the faces where <n,l> — or, for suggestive contours (`cos_theta_c` given),
+        κ_r·sin²θ — changes sign, and their count. The geometry shader decides exactly; this is a generous
+        pre-selection on the CPU (the sign tests with a margin for float32), since llvmpipe's geometry shaders
+        cost ~1 µs a face even when they emit nothing, and a frame's contours touch a few per cent of the
+        faces."""
+        view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, cos_theta_c)
         if view == self._candidates_for and prog.glo in self.candidates[1]:
             return self.candidates[1][prog.glo], self._candidate_count
         f = self.surface_fields
@@ -113,16 +114,20 @@ class _MeshBuffers:
         else:
             l = camera.eye - p
             l /= np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
-        values = [np.einsum("ij,ij->i", f.normals, l)]
-        if suggestive:
+        a, b, c = self._corners
+
+        def crossing(v, low=0.0, high=0.0):
+            """Faces with a corner at or above `low` and one at or below `high` (with the margin)."""
+            above, below = v >= low - 1e-5, v <= high + 1e-5
+            return (above[a] | above[b] | above[c]) & (below[a] | below[b] | below[c])
+
+        ndotl = np.einsum("ij,ij->i", f.normals, l)
+        keep = crossing(ndotl)
+        if cos_theta_c is not None:
             x, y = np.einsum("ij,ij->i", f.e1, l), np.einsum("ij,ij->i", f.e2, l)
             kr_s = f.k1 * x * x + f.k2 * y * y
-            values.append(kr_s / max(float(np.abs(kr_s).max()), 1e-300))
-        keep = np.zeros(len(self.mesh.faces), bool)
-        for v in values:
-            above, below = v >= -1e-5, v <= 1e-5
-            a, b, c = self._corners
-            keep |= (above[a] | above[b] | above[c]) & (below[a] | below[b] | below[c])
+            # condition 3 of Eq. 9 needs 0 < <n,l> < cos θ_c somewhere on the face
+            keep |= crossing(kr_s / max(float(np.abs(kr_s).max()), 1e-300)) & crossing(ndotl, 0.0, cos_theta_c)
         faces = self.mesh.faces[keep]
         if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
             if self.candidates is not None:
@@ -172,8 +177,8 @@ class _Ink:
 
 
 class _Target:
-    """The multisampled frame, its resolve target, the own-depth texture of the line passes, and the layers
-    of depth peeling."""
+    """The multisampled frame, its resolve target, the structures' own-depth textures, and the layers of
+    depth peeling."""
 
     def __init__(self, ctx, width: int, height: int, samples: int):
         size = (width, height)
@@ -187,9 +192,7 @@ class _Target:
         self.depth = ctx.depth_texture(size, samples=samples)
         self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples), self.depth)
         self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
-        self.own_depth = ctx.texture(size, 1, dtype="f4", samples=samples)
-        self.own = ctx.framebuffer(self.own_depth, ctx.depth_renderbuffer(size, samples=samples))
-        self.owns: list = []  # kept own-depth textures of the translucent structures, for peeling
+        self.owns: list = []  # own-depth textures, one per structure of a frame that needs its own
         self.peels = None
 
     def own_layer(self, i: int):
@@ -223,7 +226,7 @@ class _Target:
     def release(self):
         for h in ([self.preparation] if self.preparation else []) + self.inks:
             h.release()
-        fbos = {self.draw, self.resolve, self.own, *(fbo for _, fbo in self.owns)}
+        fbos = {self.draw, self.resolve, *(fbo for _, fbo in self.owns)}
         if self.peels:
             fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
         _release(*fbos)
@@ -357,6 +360,23 @@ class Renderer:
             for n, (s, st, dist) in enumerate(hatched):
                 inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height, (w, h))
 
+        owns: dict = {}
+
+        def own(s):
+            """(texture, channel) of the structure's own nearest surface: eye distance, 0 off its footprint;
+            made once per frame and shared by its lines, its fill and depth peeling."""
+            if s.name not in owns:
+                ink = inks.get(s.name)
+                if ink is not None and target.samples <= 1:
+                    # the preparation pass of the hatching saw the same nearest layer; its line search kept
+                    # the eye distance, so a full pass over the mesh is saved
+                    owns[s.name] = (ink.texture, "g")
+                else:
+                    texture, fbo = target.own_layer(sum(ch == "r" for _, ch in owns.values()))
+                    owns[s.name] = (self._own_depth(s, common, texture, fbo), "r")
+                    target.draw.use()
+            return owns[s.name]
+
         target.draw.use()
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = "<="
@@ -368,20 +388,18 @@ class Renderer:
             self._fill(s, st, common, 1.0 if layer in (None, "shading") else 0.0, mode=mode)
         if layer in (None, "silhouette", "contours", "suggestive"):
             for s, st, _ in lined:
-                self._lines(s, st, common, camera, target, _LAYER_CODE.get(layer, 0), coverage=layer is not None)
-                target.draw.use()
+                self._lines(s, st, common, camera, target, own(s), _LAYER_CODE.get(layer, 0),
+                            coverage=layer is not None)
         if len(translucent) == 1:
-            # one translucent structure: a depth pre-pass through the same vertex shader, then its nearest layer
+            # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
             ink = inks.get(s.name)
-            visible = show_fill and not (layer == "hatching" and ink is None)
-            self._fill(s, st, common, 0.0, ink=ink, depth_only=True)
-            if visible:
-                self._fill(s, st, common, 1.0, ink=ink, mode=mode)
+            if show_fill and not (layer == "hatching" and ink is None):
+                self._fill(s, st, common, 1.0, ink=ink, mode=mode, ms=target.samples > 1,
+                           own=self._own_uniforms(s, own(s), 7))
         elif translucent:
-            owns = {}
-            for n, (s, st, _) in enumerate(translucent):
-                owns[s.name] = self._own_depth(s, common, *target.own_layer(n))
+            for s, _, _ in translucent:
+                own(s)
             self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer)
 
         ctx.disable(ctx.CULL_FACE)
@@ -412,10 +430,9 @@ class Renderer:
             for s, st, _ in translucent:
                 ink = inks.get(s.name)
                 visible = not (layer == "hatching" and ink is None)
-                owns[s.name].use(location=7)
                 self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, ms=ms,
-                           peel={"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0, "own_depth": 7,
-                                 "own_tolerance": 1e-4 * self._mesh(s.mesh).feature_size})
+                           peel={"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0},
+                           own=self._own_uniforms(s, owns[s.name], 7))
             peels["accum_fbo"].use()
             ctx.enable_only(ctx.BLEND)
             ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
@@ -446,29 +463,36 @@ class Renderer:
         else:
             self.ctx.disable(self.ctx.CULL_FACE)
 
+    def _own_uniforms(self, s, own, location: int) -> dict:
+        texture, channel = own
+        texture.use(location=location)
+        return {"own_depth": location, "own_channel": channel,
+                "own_tolerance": 1e-4 * self._mesh(s.mesh).feature_size}
+
     def _fill(self, s, st, common, scale: float, ink: "_Ink | None" = None, mode: int = 0,
-              peel: dict | None = None, ms: bool = False, depth_only: bool = False):
-        """Phong with O_pm and hatching ink; `scale` 0 draws depth only, with colour writes on (a colour mask
-        sends llvmpipe down a depth-only path whose depths differ from the shaded pass's in the last bit).
-        `mode` 1 draws the shading alone, 2 the hatching alone (for layers). `peel` draws one layer of
-        depth peeling: behind the previous layer and in front of the opaque depth."""
+              peel: dict | None = None, ms: bool = False, own: dict | None = None):
+        """Phong with O_pm and hatching ink; `scale` 0 draws depth only. `mode` 1 draws the shading alone,
+        2 the hatching alone (for layers). `own` (from `_own_uniforms`) keeps only the structure's own nearest
+        layer; `peel` draws one layer of depth peeling: behind the previous layer and in front of the opaque
+        depth."""
         buffers = self._mesh(s.mesh)
         curved = not st.plain_phong
         defines = {"CURVATURE": 1} if curved else {}
         if ink is not None:
             defines["HATCH"] = 1
-        if peel is not None:
-            defines["PEEL"] = 1
+        if own is not None:
+            own = dict(own)
+            defines["OWN_TEST"] = 1
+            defines["OWN_CHANNEL"] = own.pop("own_channel")
             if ms:
                 defines["MULTISAMPLE"] = 1
-        if depth_only:
-            # the same vertex shader as the shaded pass, so the depths agree to the bit
-            defines.pop("HATCH", None)
-            defines["DEPTH_ONLY"] = 1
+        if peel is not None:
+            defines["PEEL"] = 1
         prog = self.program("surface", **defines)
         self._set(prog, common)
-        if peel is not None:
-            self._set(prog, peel)
+        for values in (peel, own):
+            if values is not None:
+                self._set(prog, values)
         F = buffers.feature_size
         self._set(prog, {"color": s.color, "line_color": s.line_color, "opacity": s.opacity * scale,
                          "fade": st.fade, "T_P": st.T_P, "theta_c_p": st.theta_c_p, "feature_size": F,
@@ -529,17 +553,18 @@ class Renderer:
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         return texture
 
-    def _lines(self, s, st, common, camera, target, layer_code: int, coverage: bool = False):
-        """Contours, silhouettes and suggestive contours of one structure; `coverage` draws them in white at
-        full opacity (for the layer images)."""
+    def _lines(self, s, st, common, camera, target, own, layer_code: int, coverage: bool = False):
+        """Contours, silhouettes and suggestive contours of one structure; its own nearest surface `own`
+        (texture, channel) hides its back lines and tells the outline from the inside. `coverage` draws them
+        in white at full opacity (for the layer images)."""
         buffers = self._mesh(s.mesh)
         F = buffers.feature_size
         width_F = LINE_WIDTH * F
-        # its own nearest surface hides its back lines and tells the outline from the inside
-        own = self._own_depth(s, common, target.own_depth, target.own)
         target.draw.use()
-        own.use(location=0)
-        prog = self.program("lines", **({"MULTISAMPLE": 1} if target.samples > 1 else {}))
+        self.ctx.enable_only(self.ctx.DEPTH_TEST | self.ctx.BLEND)  # quads face either way: no culling
+        texture, channel = own
+        texture.use(location=0)
+        prog = self.program("lines", OWN_CHANNEL=channel, **({"MULTISAMPLE": 1} if target.samples > 1 else {}))
         self._set(prog, common)
         T_contour = max(st.T_S, st.T_C)
         self._set(prog, {
@@ -551,7 +576,7 @@ class Renderer:
             "opacity": 1.0 if coverage else s.opacity,
         })
         buffers.curvature()
-        vao, count = buffers.line_faces(prog, camera, st.suggestive)
+        vao, count = buffers.line_faces(prog, camera, math.cos(st.theta_c_sc) if st.suggestive else None)
         if count:
             vao.render(vertices=count)
 

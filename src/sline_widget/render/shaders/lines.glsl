@@ -107,13 +107,13 @@ void main() {
 #endif
 
 #if defined FRAGMENT_SHADER
-// eye distance of the structure's own nearest surface, per sample; 0 off its footprint
+// eye distance of the structure's own nearest surface (in channel OWN_CHANNEL), per sample; 0 off its footprint
 #if defined MULTISAMPLE
 uniform sampler2DMS own_depth;
-#define OWN_DEPTH(p) texelFetch(own_depth, p, gl_SampleID).r
+#define OWN_DEPTH(p) texelFetch(own_depth, p, gl_SampleID).OWN_CHANNEL
 #else
 uniform sampler2D own_depth;
-#define OWN_DEPTH(p) texelFetch(own_depth, p, 0).r
+#define OWN_DEPTH(p) texelFetch(own_depth, p, 0).OWN_CHANNEL
 #endif
 uniform vec3 line_color;
 uniform float opacity;

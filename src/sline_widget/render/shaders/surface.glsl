@@ -1,7 +1,8 @@
 // The filled surface: two-sided Phong under a headlight with Sline's Phong opacity O_pm (Eqs. 11–12,
 // ALGORITHMS §6.5) and the hatching ink, premultiplied by alpha. With OWN_DEPTH it writes the eye distance
-// instead (a structure's own-depth and footprint texture for its line pass). With PEEL it draws one layer of
-// depth peeling: only what lies behind the previous layer and in front of the opaque surfaces and lines.
+// instead (a structure's own-depth and footprint texture). With OWN_TEST it draws only the structure's own
+// nearest layer; with PEEL as well one layer of depth peeling: only what lies behind the previous layer and in
+// front of the opaque surfaces and lines.
 
 #if defined VERTEX_SHADER
 #if defined CURVATURE
@@ -38,11 +39,6 @@ out float frag;
 void main() {
     frag = -v_position.z;
 }
-#elif defined DEPTH_ONLY
-out vec4 frag;
-void main() {
-    frag = vec4(0.0);  // adds nothing under premultiplied blending; only its depth counts
-}
 #else
 #if defined CURVATURE
 in float v_kl;
@@ -54,20 +50,26 @@ uniform float theta_c_p;
 uniform sampler2D ink_tex;  // R ink, G eye distance of the layer the preparation pass saw
 uniform float ink_depth_tolerance;
 #endif
+#if defined OWN_TEST
+// the structure's own nearest surface: eye distance in channel OWN_CHANNEL, 0 off its footprint
+uniform float own_tolerance;
+#if defined MULTISAMPLE
+uniform sampler2DMS own_depth;
+#else
+uniform sampler2D own_depth;
+#endif
+#endif
 #if defined PEEL
 #if defined MULTISAMPLE
 uniform sampler2DMS opaque_depth;
 uniform sampler2DMS previous_depth;
-uniform sampler2DMS own_depth;
-#define DEPTH_AT(t) texelFetch(t, ivec2(gl_FragCoord.xy), gl_SampleID).r
+#define DEPTH_AT(t) texelFetch(t, ivec2(gl_FragCoord.xy), gl_SampleID)
 #else
 uniform sampler2D opaque_depth;
 uniform sampler2D previous_depth;
-uniform sampler2D own_depth;
-#define DEPTH_AT(t) texelFetch(t, ivec2(gl_FragCoord.xy), 0).r
+#define DEPTH_AT(t) texelFetch(t, ivec2(gl_FragCoord.xy), 0)
 #endif
 uniform bool first_layer;
-uniform float own_tolerance;
 #endif
 uniform int layer_mode;  // 0 the frame, 1 shading only, 2 hatching only
 uniform vec3 line_color;
@@ -81,9 +83,21 @@ const float HALF_PI = 1.5707963267948966;
 void main() {
 #if defined PEEL
     // the same program draws every layer, so a surface already peeled has bit-identical depth and goes
-    if (gl_FragCoord.z >= DEPTH_AT(opaque_depth)) discard;
-    if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth)) discard;
-    if (-v_position.z > DEPTH_AT(own_depth) + own_tolerance) discard;  // only its own nearest layer
+    if (gl_FragCoord.z >= DEPTH_AT(opaque_depth).r) discard;
+    if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth).r) discard;
+    // only its own nearest layer, per sample
+    if (-v_position.z > DEPTH_AT(own_depth).OWN_CHANNEL + own_tolerance) discard;
+#elif defined OWN_TEST
+    // only its own nearest layer; with multisampling the farthest of the pixel's samples decides, so a
+    // pixel on the edge of a fold keeps both layers and the depth test sorts its samples
+    float own = 0.0;
+#if defined MULTISAMPLE
+    for (int i = 0; i < textureSamples(own_depth); ++i)
+        own = max(own, texelFetch(own_depth, ivec2(gl_FragCoord.xy), i).OWN_CHANNEL);
+#else
+    own = texelFetch(own_depth, ivec2(gl_FragCoord.xy), 0).OWN_CHANNEL;
+#endif
+    if (-v_position.z > own + own_tolerance) discard;
 #endif
     vec3 n = normalize(v_normal);
     vec3 v = orthographic_view ? vec3(0.0, 0.0, 1.0) : normalize(-v_position);
