@@ -16,8 +16,9 @@ renders, at the same camera (start ± ≤2° azimuth, the same offsets for every
   its wall time (render + resolve + read-back + flip) is the "total" of the tables;
 * a timed frame — the same call with the Renderer's passes wrapped, each between two `ctx.finish()`:
   `_hatch` (split into seeds = the preparation pass, and line search = its full-screen pass),
-  `_lines` (split into own depth = `_own_depth`, and lines = the contour/silhouette/SC geometry-shader pass),
-  `_fill` (split into the translucent depth pre-pass, `depth_only=True`, and the shaded fill), `_peel`,
+  `_own_depth` (a structure's own nearest surface; single-sampled, a hatched structure takes it from its
+  preparation pass instead), `_lines` (the contour/silhouette/SC geometry-shader pass), fill = `_fill` (the
+  forward fill) or `_deferred_fill` (single-sampled: the full-screen fill from the preparation pass), `_peel`,
   the MSAA resolve (`ctx.copy_framebuffer`) and the read-back (`Framebuffer.read`). Times are exclusive
   (a pass's own time, without the passes it calls); "rest" = timed total − the passes (clear, CPU set-up,
   the flip and copy into the output). The finishes cost some overlap, so the split sums to a bit more
@@ -54,7 +55,7 @@ from phong import (
 
 GAMMAS = (0.0, 1.0, 1.5, 2.5, 3.5, 4.5, 5.0)
 MESHES = {"100k": 2, "800k": 6}  # label → n (faces = 20480·n²)
-PASSES = ("seeds", "line_search", "own_depth", "lines", "fill_prepass", "fill", "peel", "resolve", "readback",
+PASSES = ("seeds", "line_search", "own_depth", "lines", "fill", "peel", "resolve", "readback",
           "rest")
 OFFSETS = (0.0, 1.0, -1.0, 2.0, -2.0)  # azimuth offsets from the start view, per round
 
@@ -103,8 +104,8 @@ class PassTimer:
         r._hatch = self._timed("seeds", cls._hatch.__get__(r))
         r._lines = self._timed("lines", cls._lines.__get__(r))
         r._own_depth = self._timed("own_depth", cls._own_depth.__get__(r))
-        r._fill = self._timed(lambda a, kw: "fill_prepass" if kw.get("depth_only") else "fill",
-                              cls._fill.__get__(r))
+        r._fill = self._timed("fill", cls._fill.__get__(r))
+        r._deferred_fill = self._timed("fill", cls._deferred_fill.__get__(r))
         r._peel = self._timed("peel", cls._peel.__get__(r))
         self._fullscreen = r._fullscreen
         timer = self
@@ -124,7 +125,7 @@ class PassTimer:
         self.mgl.Framebuffer.read = read
 
     def uninstall(self):
-        for k in ("_hatch", "_lines", "_own_depth", "_fill", "_peel"):
+        for k in ("_hatch", "_lines", "_own_depth", "_fill", "_deferred_fill", "_peel"):
             self.r.__dict__.pop(k, None)
         self.r._fullscreen = self._fullscreen
         try:
@@ -409,8 +410,8 @@ def main(argv=None) -> int:
         "goals": goals,
         "notes": [("total_ms: plain frames (no finishes); split_ms: timed frames, exclusive ms per pass between "
                    "ctx.finish() calls; rest = timed total − passes (clear, CPU set-up, flip/copy)."),
-                  ("seeds = Renderer._hatch minus its full-screen line-search pass; lines = Renderer._lines minus "
-                   "_own_depth; fill_prepass = _fill(depth_only=True)."),
+                  ("seeds = Renderer._hatch minus its full-screen line-search pass; fill = Renderer._fill or "
+                   "Renderer._deferred_fill."),
                   "PyVista samples=1 means SetMultiSamples(0).",
                   *([SINGLE_SAMPLE["bug"], SINGLE_SAMPLE["workaround"]] if SINGLE_SAMPLE["bug"] else [])],
         "wall_s": wall})

@@ -1,6 +1,7 @@
 """The live widget in a real browser: drag-to-frame latency and frames per second during a continuous drag.
 
-    python benchmarks/widget.py            # protease (~130k faces) at 512×512, 6 s drags, interactive_scale 0.5, 0.75, 1
+    python benchmarks/widget.py            # protease (~130k faces) at 512×512, 6 s drags: interactive_scale 0.5
+                                           # with and without level of detail, then 0.75 and 1
     python benchmarks/widget.py --quick    # the default setting (0.5), 3 s drag
 
 JupyterLab on 127.0.0.1 and Debian's Chromium driven by Playwright (the harness of tests/test_browser.py).
@@ -44,9 +45,11 @@ for s in scene:
 faces = sum(len(s.mesh.faces) for s in scene)
 w = sw.SlineWidget(scene, width={SIZE}, height={SIZE}, panel=False)
 w"""
-SETTINGS = [(0.5, 80), (0.75, 80), (1.0, 80)]  # (interactive_scale, jpeg_quality); the first is the default
+# (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 60k faces on
+# llvmpipe), the second the same without level of detail
+SETTINGS = [(0.5, 80, None), (0.5, 80, 0), (0.75, 80, None), (1.0, 80, None)]
 CELLS = [SETUP, "w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
-         *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}" for s, q in SETTINGS]]
+         *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}; w.interactive_faces = {f}" for s, q, f in SETTINGS]]
 
 
 def drag_circle(page, view, seconds: float, rate: float = 60.0, radius: float = 120.0):
@@ -90,8 +93,8 @@ def main():
             seq = tb.frame_seq(page)
             drag_circle(page, view, 1.5)  # warm-up: uploads, curvature fields, shader variants
             tb.wait_settled(page, seq, timeout=120_000)
-            for scale, quality in settings:
-                tb.run_cell(page, 3 + SETTINGS.index((scale, quality)))
+            for scale, quality, detail in settings:
+                tb.run_cell(page, 3 + SETTINGS.index((scale, quality, detail)))
                 tb.run_cell(page, 1)
                 seq = tb.frame_seq(page)
                 events = drag_circle(page, view, seconds)
@@ -100,15 +103,15 @@ def main():
                 data = json.loads(out[out.index("STATS") + 5:].strip())
                 st = data["stats"]
                 rows.append({"faces": data["faces"], "view": f"{SIZE}x{SIZE}", "interactive_scale": scale,
-                             "jpeg_quality": quality, "drag_s": seconds, "events": events,
+                             "jpeg_quality": quality, "interactive_faces": "auto" if detail is None else detail, "drag_s": seconds, "events": events,
                              "load_1min": round(os.getloadavg()[0], 2), **st})
             browser.close()
     finally:
         tb.stop_lab(proc)
 
-    cols = [("interactive_scale", "scale"), ("events", "events"), ("inputs", "inputs"), ("frames", "frames"),
+    cols = [("interactive_scale", "scale"), ("interactive_faces", "LOD faces"), ("events", "events"), ("inputs", "inputs"), ("frames", "frames"),
             ("fps", "fps"), ("latency_ms", "latency ms"), ("latency_p90_ms", "p90 ms"),
-            ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("input_ms", "input→kernel ms"), ("kernel_ms", "in kernel ms"), ("transit_ms", "transit ms"), ("display_ms", "display ms"),
+            ("streamed_faces", "faces drawn"), ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("input_ms", "input→kernel ms"), ("kernel_ms", "in kernel ms"), ("transit_ms", "transit ms"), ("display_ms", "display ms"),
             ("round_trip_ms", "sent→ack ms"),
             ("frame_kb", "frame KiB"), ("waits", "waits"),
             ("load_1min", "load")]

@@ -155,3 +155,27 @@ def test_gamma_sweep_is_seamless(gl):
     outline_only = 255 * (1 - a) + np.array(scene["pial_left"].line_color) * 255 * a
     assert np.abs(img[..., :3] - outline_only).max() <= 3
     assert np.array_equal(frames[-1], sw.render(cortex_scene(5.0), 160, 120).astype(np.int16))
+
+
+@pytest.mark.parametrize("gamma, opacity", [(2.5, 1.0), (3.5, 0.6), (4.5, 1.0)])
+def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
+    # single-sampled frames shade a lone hatched structure in its preparation pass; what comes out must be
+    # the forward fill's picture, occlusion by an opaque structure in front included
+    from sline_widget.render.renderer import get_renderer
+
+    scene = sw.Scene()
+    scene.add(trimesh.creation.torus(1.0, 0.45, 64, 32), name="torus", gamma=gamma, opacity=opacity)
+    scene.add(trimesh.creation.icosphere(3, radius=0.3).apply_translation((0.9, -0.9, 0.6)), name="ball",
+              color="red")
+    scene.camera.set(azimuth=20, elevation=35)
+    renderer = get_renderer()
+    try:
+        renderer.deferred = False
+        forward = renderer.frame(scene, 200, 150, samples=1).astype(int)
+        renderer.deferred = True
+        deferred = renderer.frame(scene, 200, 150, samples=1).astype(int)
+    finally:
+        renderer.deferred = True
+    _, layers = sw.render(scene, 200, 150, layers=True)
+    assert layers["hatching"].max() > 0, "the inside of the torus is hatched"
+    assert np.abs(forward - deferred).max() <= 1

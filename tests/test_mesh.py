@@ -304,3 +304,13 @@ def test_non_integer_float_face_indices():
 def test_integer_valued_float_face_indices_are_accepted():
     m = Mesh.from_arrays(TRI_V, TRI_F.astype(float), "float faces")
     assert len(m.faces) == 4 and m.faces.dtype == np.int32
+
+
+def test_decimated_copy_has_about_the_faces_asked_and_is_cached():
+    m = sw.Mesh.from_arrays(*(lambda s: (s.vertices, s.faces))(trimesh.creation.icosphere(5)))
+    d = m.decimated(4000)
+    assert 0.9 * 4000 <= len(d.faces) <= 1.1 * 4000
+    assert d is m.decimated(4000) and m.decimated(len(m.faces)) is m
+    assert d.is_closed
+    # the shape stays: every vertex still on the unit sphere, within a fraction of an edge
+    assert np.abs(np.linalg.norm(d.vertices, axis=1) - 1).max() < 0.01

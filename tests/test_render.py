@@ -245,3 +245,22 @@ def test_hatched_tiles_join_without_seams(gl):
     diff = np.abs(whole - tiled).max(axis=2)
     # without the overlap, strokes cut at the 200-px tile borders differ in ~600 pixels
     assert diff.mean() < 0.02 and (diff > 40).sum() < 60
+
+
+def test_level_of_detail_draws_fewer_faces_and_the_same_picture(gl):
+    from sline_widget.render.renderer import get_renderer
+
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(5), name="ball", gamma=3.0)
+    scene.add(trimesh.creation.icosphere(2, radius=0.3).apply_translation((1.2, 0, 0)), name="moon")
+    renderer = get_renderer()
+    full = renderer.frame(scene, 160, 120, samples=1)
+    assert renderer.detail == {}
+    reduced = renderer.frame(scene, 160, 120, samples=1, max_faces=6000)
+    assert set(renderer.detail) == {"ball"}  # the moon has fewer faces than any level: kept whole
+    assert 2000 <= len(renderer.detail["ball"].faces) < 6000
+    drawn = lambda img: (img[..., :3] < 250).any(axis=-1)
+    assert (drawn(full) ^ drawn(reduced)).sum() < 0.02 * drawn(full).sum()
+    assert np.abs(full.astype(int) - reduced).mean() < 3
+    renderer.frame(scene, 160, 120, samples=1)
+    assert renderer.detail == {}

@@ -348,3 +348,24 @@ def test_frame_statistics():
         assert st["fps"] == pytest.approx(10.0) and st["latency_ms"] == 82.0
         assert st["render_ms"] > 0 and st["frame_kb"] > 0
     in_loop(test)
+
+
+def test_streamed_frames_use_the_level_of_detail_and_the_png_the_full_meshes():
+    async def test():
+        scene = sw.Scene()
+        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+        w = sw.SlineWidget(scene, width=80, height=60, settle_delay=0.1, interactive_faces=5000)
+        frames = [(w.frame_info["format"], w.frame_info["faces"])]  # the first frame comes with the widget
+        w.observe(lambda c: frames.append((c.new.get("format"), c.new.get("faces"))), "frame_info")
+        msg(w, "orbit", d_azimuth=10, interacting=True)
+        await until(lambda: len(frames) >= 3)
+        (png, n_full), (jpeg, n_streamed), (png2, n_after) = frames[:3]
+        assert (png, jpeg, png2) == ("png", "jpeg", "png")
+        assert n_full == n_after == 20480 and 2000 <= n_streamed <= 5000
+        w.interactive_faces = 0  # never decimate
+        for seq in range(1, w.frame_seq + 1):
+            msg(w, "ack", seq=seq)
+        msg(w, "orbit", d_azimuth=10, interacting=True)
+        await until(lambda: any(f[0] == "jpeg" for f in frames[3:]))
+        assert [f for f in frames[3:] if f[0] == "jpeg"][0] == ("jpeg", 20480), frames
+    in_loop(test)

@@ -89,6 +89,23 @@ class Mesh:
             self._cache["is_closed"] = bool(np.all(counts == 2))
         return self._cache["is_closed"]
 
+    def decimated(self, faces: int) -> "Mesh":
+        """A copy with about `faces` faces (quadric decimation, vtkQuadricDecimation through PyVista, which
+        keeps the shape's curvature where it matters most), cleaned like any other mesh; cached per count.
+        Itself when it has no more faces than that."""
+        faces = max(int(faces), 4)
+        if faces >= len(self.faces):
+            return self
+        key = ("decimated", faces)
+        if key not in self._cache:
+            import pyvista as pv
+
+            cells = np.hstack([np.full((len(self.faces), 1), 3, np.int64), self.faces]).ravel()
+            reduced = pv.PolyData(np.asarray(self.vertices), cells).decimate(1.0 - faces / len(self.faces))
+            tri = reduced.faces.reshape(-1, 4)[:, 1:]
+            self._cache[key] = Mesh.from_arrays(reduced.points, tri, f"{self!r} decimated to {faces} faces")
+        return self._cache[key]
+
     def __repr__(self) -> str:
         return f"Mesh({len(self.vertices)} vertices, {len(self.faces)} faces)"
 

@@ -23,6 +23,7 @@ from pathlib import Path
 import anywidget
 import traitlets
 
+from .render.context import gl_info
 from .render.renderer import get_renderer
 from .scene import Camera, Scene, Structure
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
@@ -34,6 +35,7 @@ _STATIC = Path(__file__).parent / "static"
 # Every custom message carries one of these as its "type" (the same list is in js/protocol.js).
 # front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export; kernel → front end: export, error.
 MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "error")
+SOFTWARE_INTERACTIVE_FACES = 60_000  # faces drawn per streamed frame on a CPU renderer (`interactive_faces`)
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
 
 
@@ -110,7 +112,8 @@ class SlineWidget(anywidget.AnyWidget):
     frame_seq = traitlets.Int(0).tag(sync=True)
     """int: bumped with every frame (identical bytes are not re-sent by traitlets)."""
     frame_info = traitlets.Dict().tag(sync=True)
-    """dict: about `frame`: seq, width, height, format, render_ms, encode_ms, sent_at (epoch ms), and
+    """dict: about `frame`: seq, width, height, format, render_ms, encode_ms, faces (drawn, after any level of
+    detail), sent_at (epoch ms), and
     `input` — the newest front-end input {view, id} the frame shows (the front end measures latency from it)."""
     error = traitlets.Unicode("").tag(sync=True)
     """str: the last problem (rejected input from the front end, a failed render), shown over the view;
@@ -120,6 +123,11 @@ class SlineWidget(anywidget.AnyWidget):
     interactive_scale = traitlets.Float(0.5).tag(sync=True)
     """float: size of the frames streamed while interacting, relative to the full frame (default 0.5: on a
     CPU renderer the smaller frames come faster and travel lighter; the PNG after the drag is full size)."""
+    interactive_faces = traitlets.Int(None, allow_none=True).tag(sync=True)
+    """int or None: while interacting, draw from decimated copies of the meshes when the shown structures have
+    more faces than this in all (level of detail, as VTK's LOD actors do; the PNG after the drag uses the full
+    meshes). 0 never decimates; None (default) means 60,000 on a CPU renderer such as llvmpipe, whose cost
+    grows with the faces, and no limit on a GPU."""
     settle_delay = traitlets.Float(0.3).tag(sync=True)
     """float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3)."""
     max_unacked = traitlets.Int(2).tag(sync=True)
@@ -405,6 +413,11 @@ class SlineWidget(anywidget.AnyWidget):
             if interactive:
                 self._schedule(self._interactive_until - time.monotonic())
 
+    def _interactive_max_faces(self) -> int | None:
+        if self.interactive_faces is None:
+            return SOFTWARE_INTERACTIVE_FACES if gl_info()["software"] else None
+        return self.interactive_faces if self.interactive_faces > 0 else None
+
     def _render_size(self, scale: float = 1.0) -> tuple[int, int]:
         w, h = self._shown or (self.width, self.height)
         return max(1, round(w * scale)), max(1, round(h * scale))
@@ -416,7 +429,10 @@ class SlineWidget(anywidget.AnyWidget):
         self._dirty = False
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
-            img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1)
+            renderer = get_renderer()
+            img = renderer.frame(self._scene, w, h, samples=4 if lossless else 1,
+                                 max_faces=None if lossless else self._interactive_max_faces())
+            faces = sum(len(renderer.detail.get(s.name, s.mesh).faces) for s in self._scene if s.visible)
             t1 = time.perf_counter()
             data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
@@ -429,6 +445,8 @@ class SlineWidget(anywidget.AnyWidget):
         st["render_ms"].append((t1 - t0) * 1e3)
         st["encode_ms"].append((t2 - t1) * 1e3)
         st["bytes"].append(len(data))
+        if not lossless:
+            st["streamed_faces"].append(faces)
         if self._waiting_since is not None:
             st["kernel_ms"].append((time.monotonic() - self._waiting_since) * 1e3)
             self._waiting_since = None
@@ -438,6 +456,7 @@ class SlineWidget(anywidget.AnyWidget):
             self.frame_seq += 1
             self.frame_info = {"seq": self.frame_seq, "width": w, "height": h, "format": fmt,
                                "render_ms": round((t1 - t0) * 1e3, 2), "encode_ms": round((t2 - t1) * 1e3, 2),
+                               "faces": faces,
                                "input": self._input, "sent_at": time.time() * 1e3}
             self.error = ""
         return True
@@ -447,7 +466,7 @@ class SlineWidget(anywidget.AnyWidget):
         """Start the frame statistics of `stats` afresh (before a measured interaction)."""
         n = 10000
         self._stats = {"frames": 0, "acked": 0, "inputs": 0, "waits": 0,
-                       **{k: deque(maxlen=n) for k in ("render_ms", "encode_ms", "bytes", "latency_ms",
+                       **{k: deque(maxlen=n) for k in ("render_ms", "encode_ms", "bytes", "streamed_faces", "latency_ms",
                                                        "round_trip_ms", "shown_ms", "kernel_ms", "transit_ms",
                                                        "display_ms", "input_ms")}}
 
@@ -462,6 +481,7 @@ class SlineWidget(anywidget.AnyWidget):
             showing it, measured in the browser
         fps : frames shown per second while interacting (JPEG frames, from the browser's display times)
         render_ms, encode_ms, frame_kb : medians per frame; round_trip_ms : frame sent → acknowledged
+        streamed_faces : median faces drawn per frame streamed while interacting (after level of detail)
         input_ms : median time from an input leaving the browser to its handling in the kernel (it waits
             while the kernel renders)
         kernel_ms : median time from the handling of an input to the frame that answers it leaving the kernel
@@ -478,6 +498,7 @@ class SlineWidget(anywidget.AnyWidget):
                 "latency_ms": med(lat), "latency_p90_ms": round(lat[int(0.9 * (len(lat) - 1))], 2) if lat else None,
                 "fps": round(1000 * len(gaps) / sum(gaps), 2) if gaps else None,
                 "render_ms": med(st["render_ms"]), "encode_ms": med(st["encode_ms"]),
+                "streamed_faces": med(st["streamed_faces"]),
                 "input_ms": med(st["input_ms"]), "kernel_ms": med(st["kernel_ms"]), "transit_ms": med(st["transit_ms"]),
                 "display_ms": med(st["display_ms"]), "round_trip_ms": med(st["round_trip_ms"]),
                 "frame_kb": round(statistics.median(st["bytes"]) / 1024, 1) if st["bytes"] else None}

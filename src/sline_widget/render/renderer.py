@@ -23,6 +23,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from ..progress import progress
 from ..scene import Scene, bounding_sphere
 from ..stages import HATCH, LINE_WIDTH, stages
 from .context import ensure_live_context, get_context, gl_info, make_current
@@ -159,21 +160,36 @@ class _Hatch:
     def __init__(self, ctx, size):
         self.prep = ctx.texture(size, 4, dtype="f4")
         self.flow = ctx.texture(size, 4, dtype="f4")
-        self.fbo = ctx.framebuffer([self.prep, self.flow], ctx.depth_renderbuffer(size))
+        self.depth = ctx.depth_renderbuffer(size)
+        self.fbo = ctx.framebuffer([self.prep, self.flow], self.depth)
 
     def release(self):
         _release(self.fbo)
 
 
 class _Ink:
-    """One structure's hatching result, kept until its fill: R ink, G eye distance of the layer it belongs to."""
+    """One structure's hatching result, kept until its fill: R ink, G eye distance of the layer it belongs to;
+    for the deferred fill also the shading of that layer, written by the preparation pass."""
 
     def __init__(self, ctx, size):
+        self.ctx, self.size = ctx, size
         self.texture = ctx.texture(size, 2, dtype="f4")
         self.fbo = ctx.framebuffer([self.texture])
+        self.shading = None
+        self._deferred_fbo = None
+
+    def deferred_fbo(self, hatch: _Hatch):
+        """The preparation targets with this structure's shading texture as a third."""
+        if self._deferred_fbo is None:
+            self.shading = self.ctx.texture(self.size, 4, dtype="f2")
+            self._deferred_fbo = self.ctx.framebuffer([hatch.prep, hatch.flow, self.shading], hatch.depth)
+        return self._deferred_fbo
 
     def release(self):
         _release(self.fbo)
+        if self._deferred_fbo is not None:  # its other attachments belong to the shared _Hatch
+            self._deferred_fbo.release()
+            self.shading.release()
 
 
 class _Target:
@@ -257,6 +273,8 @@ class Renderer:
         self._buffers: OrderedDict[str, _MeshBuffers] = OrderedDict()
         self._targets: OrderedDict[tuple, _Target] = OrderedDict()
         self._lock = threading.Lock()
+        self.deferred = True  # the deferred fill of `_draw` (False: always the forward one, for comparison)
+        self._detail: dict = {}  # structure name → the decimated mesh it is drawn from this frame
 
     def program(self, name: str, **defines):
         """A shader variant, compiled once."""
@@ -277,6 +295,15 @@ class Renderer:
             self._buffers.popitem(last=False)[1].release()
         return entry
 
+    @property
+    def detail(self) -> dict:
+        """{structure name: decimated mesh} of the last frame (empty when it drew the full meshes)."""
+        return dict(self._detail)
+
+    def _mesh_of(self, s) -> _MeshBuffers:
+        """The GPU buffers of the mesh that structure `s` is drawn from in this frame."""
+        return self._mesh(self._detail.get(s.name, s.mesh))
+
     def _target(self, width: int, height: int, samples: int) -> _Target:
         key = (width, height, samples)
         if key in self._targets:
@@ -289,16 +316,20 @@ class Renderer:
 
     # -- frames --------------------------------------------------------------------------------------
     def frame(self, scene: Scene, width: int, height: int, transparent: bool = False, samples: int = 4,
-              layers: bool = False):
+              layers: bool = False, max_faces: int | None = None):
         """(height, width, 4) uint8 RGBA, row 0 at the top; alpha 0 where nothing is drawn if `transparent`.
 
         layers : also return {name: (height, width) uint8 coverage} for silhouette, contours, suggestive,
             hatching and shading — what each stage alone puts on screen, with the same occlusion as the frame.
+        max_faces : draw from decimated copies of the meshes when the shown structures have more faces than
+            this in all (level of detail for frames streamed while the user drags, as VTK's LOD actors do);
+            the copies are made once per mesh and level.
         """
         width, height = _size(width, "width"), _size(height, "height")
         samples = max(1, min(int(samples), self.max_samples))
         with self._lock:
             make_current(self.ctx)
+            self._detail = _reduced_meshes(scene, max_faces)
             image = self._tiled(scene, width, height, transparent, samples, None)
             if transparent:
                 _unpremultiply(image)
@@ -355,10 +386,15 @@ class Renderer:
         translucent = [i for i in items if i[1].fills and not (i[1].plain_phong and i[0].opacity >= 1)]
         lined = [i for i in items if i[1].silhouettes or i[1].contours or i[1].suggestive]
         hatched = [i for i in items if i[1].hatching and not i[1].plain_phong]
+        # one translucent hatched structure, single-sampled (streamed frames): its preparation pass shades the
+        # same nearest layer, and the fill is a full-screen pass instead of a second pass over the mesh
+        deferred = (self.deferred and target.samples <= 1 and layer is None and len(translucent) == 1
+                    and translucent[0][1].hatching and not translucent[0][1].plain_phong)
         inks = {}
         if layer != "shading":
             for n, (s, st, dist) in enumerate(hatched):
-                inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height, (w, h))
+                inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height, (w, h),
+                                           deferred=deferred)
 
         owns: dict = {}
 
@@ -394,7 +430,9 @@ class Renderer:
             # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
             ink = inks.get(s.name)
-            if show_fill and not (layer == "hatching" and ink is None):
+            if deferred:
+                self._deferred_fill(s, ink, common)
+            elif show_fill and not (layer == "hatching" and ink is None):
                 self._fill(s, st, common, 1.0, ink=ink, mode=mode, ms=target.samples > 1,
                            own=self._own_uniforms(s, own(s), 7))
         elif translucent:
@@ -467,7 +505,7 @@ class Renderer:
         texture, channel = own
         texture.use(location=location)
         return {"own_depth": location, "own_channel": channel,
-                "own_tolerance": 1e-4 * self._mesh(s.mesh).feature_size}
+                "own_tolerance": 1e-4 * self._mesh_of(s).feature_size}
 
     def _fill(self, s, st, common, scale: float, ink: "_Ink | None" = None, mode: int = 0,
               peel: dict | None = None, ms: bool = False, own: dict | None = None):
@@ -475,7 +513,7 @@ class Renderer:
         2 the hatching alone (for layers). `own` (from `_own_uniforms`) keeps only the structure's own nearest
         layer; `peel` draws one layer of depth peeling: behind the previous layer and in front of the opaque
         depth."""
-        buffers = self._mesh(s.mesh)
+        buffers = self._mesh_of(s)
         curved = not st.plain_phong
         defines = {"CURVATURE": 1} if curved else {}
         if ink is not None:
@@ -494,20 +532,41 @@ class Renderer:
             if values is not None:
                 self._set(prog, values)
         F = buffers.feature_size
-        self._set(prog, {"color": s.color, "line_color": s.line_color, "opacity": s.opacity * scale,
-                         "fade": st.fade, "T_P": st.T_P, "theta_c_p": st.theta_c_p, "feature_size": F,
-                         "layer_mode": mode})
+        self._set(prog, {"line_color": s.line_color, "opacity": s.opacity * scale, "layer_mode": mode,
+                         **self._shading_uniforms(s, st)})
         if ink is not None:
             ink.texture.use(location=2)
             self._set(prog, {"ink_tex": 2, "ink_depth_tolerance": 0.02 * F})
         self._cull(buffers)
         buffers.vao(prog, curved).render()
 
-    def _hatch(self, s, st, common, hatch: _Hatch, ink: _Ink, dist: float, camera, full_height: int,
-               size) -> _Ink:
-        """The preparation pass (smart seeds, screen-space k, O_h) and the line search of one structure."""
+    def _shading_uniforms(self, s, st) -> dict:
+        return {"color": s.color, "fade": st.fade, "T_P": st.T_P, "theta_c_p": st.theta_c_p,
+                "feature_size": self._mesh_of(s).feature_size}
+
+    def _deferred_fill(self, s, ink: _Ink, common):
+        """The fill of a structure whose preparation pass shaded its nearest layer (`_hatch(deferred=True)`)."""
         ctx = self.ctx
-        buffers = self._mesh(s.mesh)
+        prog = self.program("deferred_fill")
+        ink.shading.use(location=2)
+        ink.texture.use(location=3)
+        self._set(prog, {"projection": common["projection"], "shading_tex": 2, "ink_tex": 3,
+                         "line_color": s.line_color, "opacity": s.opacity})
+        ctx.disable(ctx.CULL_FACE)
+        self._fullscreen_vao(prog).render(vertices=3)
+
+    def _fullscreen_vao(self, prog):
+        key = ("fullscreen", prog.glo)
+        if key not in self._programs:
+            self._programs[key] = self.ctx.vertex_array(prog, [])
+        return self._programs[key]
+
+    def _hatch(self, s, st, common, hatch: _Hatch, ink: _Ink, dist: float, camera, full_height: int,
+               size, deferred: bool = False) -> _Ink:
+        """The preparation pass (smart seeds, screen-space k, O_h; with `deferred` the shading as well) and the
+        line search of one structure."""
+        ctx = self.ctx
+        buffers = self._mesh_of(s)
         F = buffers.feature_size
         # cell size follows F and the camera distance in power-of-two steps (paper §3.4.5), so seeds keep
         # their size on screen while zooming and swim only when the level changes
@@ -518,16 +577,18 @@ class Renderer:
                                      * math.tan(math.radians(camera.fov) / 2))
         steps = 1 if s.hatching == "stipple" else int(min(max(round(HATCH["reach"] * cell * px_per_unit), 2), 128))
 
-        hatch.fbo.use()
-        hatch.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        fbo = ink.deferred_fbo(hatch) if deferred else hatch.fbo
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.enable_only(ctx.DEPTH_TEST)
-        self._set(self.seeds, common)
-        lo = s.mesh.bounds[0]
-        self._set(self.seeds, {"viewport": size, "grid_origin": tuple(lo - 0.5 * cell), "cell": cell,
-                               "halo": s.halo, "beta": HATCH["beta"], "feature_size": F,
-                               "theta_c_h": st.theta_c_h})
+        seeds = self.program("seeds", DEFERRED=1) if deferred else self.seeds
+        self._set(seeds, common)
+        lo = buffers.mesh.bounds[0]
+        self._set(seeds, {"viewport": size, "grid_origin": tuple(lo - 0.5 * cell), "cell": cell,
+                          "halo": s.halo, "beta": HATCH["beta"], "theta_c_h": st.theta_c_h,
+                          **self._shading_uniforms(s, st)})
         self._cull(buffers)
-        buffers.vao(self.seeds, True).render()
+        buffers.vao(seeds, True).render()
         ctx.disable(ctx.CULL_FACE)
 
         ink.fbo.use()
@@ -543,7 +604,7 @@ class Renderer:
     def _own_depth(self, s, common, texture, fbo):
         """The structure's own nearest surface (eye distance per sample, 0 off its footprint)."""
         ctx = self.ctx
-        buffers = self._mesh(s.mesh)
+        buffers = self._mesh_of(s)
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.enable_only(ctx.DEPTH_TEST)
@@ -557,7 +618,7 @@ class Renderer:
         """Contours, silhouettes and suggestive contours of one structure; its own nearest surface `own`
         (texture, channel) hides its back lines and tells the outline from the inside. `coverage` draws them
         in white at full opacity (for the layer images)."""
-        buffers = self._mesh(s.mesh)
+        buffers = self._mesh_of(s)
         F = buffers.feature_size
         width_F = LINE_WIDTH * F
         target.draw.use()
@@ -606,6 +667,29 @@ class Renderer:
             vao.release()
             out.release()
         return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
+
+
+MIN_DETAIL = 2000  # faces: a structure is never decimated below this
+
+
+def _level(faces: float) -> int:
+    return int(2 ** (math.floor(2 * math.log2(max(faces, 1))) / 2))
+
+
+def _reduced_meshes(scene: Scene, max_faces: int | None) -> dict:
+    """{name: decimated mesh} so that the shown structures have about `max_faces` faces in all, each cut by
+    the same fraction; the counts are rounded down to powers of √2, so a level is reused from frame to frame."""
+    if max_faces is None:
+        return {}
+    shown = [s for s in scene if s.visible and s.opacity > 0]
+    total = sum(len(s.mesh.faces) for s in shown)
+    if total <= max_faces:
+        return {}
+    keep = max_faces / total
+    targets = {s.name: (s.mesh, max(_level(len(s.mesh.faces) * keep), MIN_DETAIL))
+               for s in shown}
+    todo = {name: v for name, v in targets.items() if v[1] < len(v[0].faces)}
+    return {name: mesh.decimated(n) for name, (mesh, n) in progress(todo.items(), "level of detail", len(todo))}
 
 
 def _size(value, what: str) -> int:

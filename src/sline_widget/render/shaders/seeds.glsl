@@ -4,6 +4,9 @@
 // as core, halo, contact or outside, and trimmed across the projected light gradient k'.
 //   prep: R stroke value, G permeability ρ, B seed id, A region (0 outside or trimmed, 1 contact, 2 halo, 3 core)
 //   flow: RG screen-space direction of k (unit, pixels), B hatch opacity O_h, A eye distance (0 off the mesh)
+// With DEFERRED it shades the same nearest layer as well (deferred_fill.glsl adds the ink), so a single-sampled
+// frame rasterises the mesh once for hatching and fill together:
+//   shading: RGB Phong colour, A Phong opacity O_pm
 
 #if defined VERTEX_SHADER
 #include "fields.glsl"
@@ -14,6 +17,12 @@ out vec3 v_model;
 out vec3 v_normal;
 out vec3 v_k;
 out float v_eye_depth;
+#if defined DEFERRED
+in vec3 in_normal;
+out vec3 v_position;  // eye space
+out vec3 v_shading_normal;  // the mesh's own normal, eye space, as the forward fill shades with
+out float v_kl;
+#endif
 void main() {
     ViewFields f = view_fields(in_position, in_field_normal, in_curvature, in_e1, in_dcurv);
     v_model = in_position;
@@ -21,6 +30,11 @@ void main() {
     v_k = f.k;
     vec4 e = view * vec4(in_position, 1.0);
     v_eye_depth = -e.z;
+#if defined DEFERRED
+    v_position = e.xyz;
+    v_shading_normal = mat3(view) * in_normal;
+    v_kl = dot(f.k, to_eye(in_position));
+#endif
     gl_Position = projection * e;
 }
 #endif
@@ -34,15 +48,20 @@ uniform vec3 grid_origin;
 uniform float cell;           // cs, model units
 uniform float halo;           // stroke value of the halo (0.6 in the paper)
 uniform float beta;           // contact-region factor (1.8 in the paper)
-uniform float feature_size;
 uniform float theta_c_h;      // Eq. 10
+#include "shading.glsl"
 in vec3 v_model;
 in vec3 v_normal;
 in vec3 v_k;
 in float v_eye_depth;
 layout(location = 0) out vec4 prep;
 layout(location = 1) out vec4 flow;
-const float HALF_PI = 1.5707963267948966;
+#if defined DEFERRED
+in vec3 v_position;
+in vec3 v_shading_normal;
+in float v_kl;
+layout(location = 2) out vec4 shading;
+#endif
 
 uint hash(uvec4 v) {
     uint h = v.x * 0x8da6b343u ^ v.y * 0xd8163841u ^ v.z * 0xcb1ab31fu ^ v.w * 0x165667b1u;
@@ -103,5 +122,8 @@ void main() {
         o_h = clamp(-dot(v_k, l) * feature_size * w_a, 0.0, 1.0);
     }
     flow = vec4(dl > 0.0 ? d / dl : vec2(0.0), o_h, v_eye_depth);
+#if defined DEFERRED
+    shading = shade(v_position, v_shading_normal, gl_FrontFacing, v_kl, true);
+#endif
 }
 #endif

@@ -42,10 +42,8 @@ void main() {
 #else
 #if defined CURVATURE
 in float v_kl;
-uniform float feature_size;
-uniform float T_P;
-uniform float theta_c_p;
 #endif
+#include "shading.glsl"
 #if defined HATCH
 uniform sampler2D ink_tex;  // R ink, G eye distance of the layer the preparation pass saw
 uniform float ink_depth_tolerance;
@@ -73,13 +71,8 @@ uniform bool first_layer;
 #endif
 uniform int layer_mode;  // 0 the frame, 1 shading only, 2 hatching only
 uniform vec3 line_color;
-uniform float fade;  // Γ > 4: O_pm = (1 − fade)·O_p + fade
-uniform vec3 color;
 uniform float opacity;
-uniform bool orthographic_view;
-uniform vec4 light;  // ambient, diffuse, specular, shininess
 out vec4 frag;
-const float HALF_PI = 1.5707963267948966;
 void main() {
 #if defined PEEL
     // the same program draws every layer, so a surface already peeled has bit-identical depth and goes
@@ -99,37 +92,20 @@ void main() {
 #endif
     if (-v_position.z > own + own_tolerance) discard;
 #endif
-    vec3 n = normalize(v_normal);
-    vec3 v = orthographic_view ? vec3(0.0, 0.0, 1.0) : normalize(-v_position);
-    // open surfaces show their inside: light the side that faces the eye
-    if (!gl_FrontFacing) n = -n;
-    float ndotl = max(dot(n, v), 0.0);
-    float o_p = 0.0;
 #if defined CURVATURE
-    if (theta_c_p < HALF_PI - 1e-4) {
-        float w_a = clamp((acos(ndotl) - theta_c_p) / (HALF_PI - theta_c_p), 0.0, 1.0);
-        // Eq. 11 read with +T_P (ALGORITHMS §7); <k,l> = −<k,v> is made dimensionless by F and saturated,
-        // since F·κ reaches 50 on small folds and would switch Phong on at once as T_P leaves 0
-        float w_k = (1.0 - exp(-max(v_kl * feature_size, 0.0))) * (1.0 - T_P) + T_P;
-        o_p = clamp(w_a * w_k, 0.0, 1.0);
-    }
+    vec4 shaded = shade(v_position, v_normal, gl_FrontFacing, v_kl, true);
+#else
+    vec4 shaded = shade(v_position, v_normal, gl_FrontFacing, 0.0, false);
 #endif
-    float o_pm = (1.0 - fade) * o_p + fade;
     float ink = 0.0;
 #if defined HATCH
     // the hatching of this structure's nearest layer (its preparation pass saw only that one)
-    ivec2 px = ivec2(gl_FragCoord.xy);
-    vec2 ink_at = texelFetch(ink_tex, px, 0).rg;
+    vec2 ink_at = texelFetch(ink_tex, ivec2(gl_FragCoord.xy), 0).rg;
     if (abs(ink_at.g + v_position.z) < ink_depth_tolerance) ink = ink_at.r;
 #endif
-    if (layer_mode == 1) ink = 0.0;   // the shading layer alone
-    if (layer_mode == 2) o_pm = 0.0;  // the hatching layer alone
-    // black-on-Phong compositing (ALGORITHMS §6.5): ink covers what shading leaves and darkens the rest
-    float alpha = o_pm + ink * (1.0 - o_pm);
-    float specular = pow(max(dot(reflect(-v, n), v), 0.0), light.w);
-    vec3 c = min(color * (light.x + light.y * ndotl) + light.z * specular, vec3(1.0));
-    vec3 premultiplied = o_pm * (1.0 - ink) * c + (alpha - o_pm * (1.0 - ink)) * line_color;
-    frag = vec4(premultiplied, alpha) * opacity;
+    if (layer_mode == 1) ink = 0.0;        // the shading layer alone
+    if (layer_mode == 2) shaded.a = 0.0;   // the hatching layer alone
+    frag = ink_over(shaded, ink, line_color) * opacity;
 }
 #endif
 #endif
