@@ -5,6 +5,9 @@ how much plain Phong shading changes over the same orbit.
     python benchmarks/flicker.py --quick      # cortex only, 12 steps
     python benchmarks/flicker.py --no-liver
 
+and, for zooming, the jump of the hatching across a power-of-two step of the seed grid with the seeds fading
+between the levels and without (`zoom_jump`).
+
 Meshes: the fsaverage5 left pial surface as it is (20480 faces; lateral view, azimuth −90°), and the HuBMAP male
 liver's `VH_M_liver_capsule` alone (the other structures of VH_M_Liver.glb removed, camera fitted to it).
 
@@ -199,6 +202,48 @@ def save_images(which, views, steps, pop_px) -> list[str]:
     return [str(p) for p in paths] + [f"views {ids}, zoom window x {x}, y {y}, {c}² ×3"]
 
 
+def zoom_jump(size: int = 480, fades=(0.5, 0.0)) -> list[dict]:
+    """Coherence across a power-of-two step of the seed grid while zooming (paper §3.4.5): the cortex at
+    Γ = 3 at x = log2(distance / fit) = 0.925 … 1.045 in steps of 0.03 (the cell doubles at x = 1), each
+    hatch layer magnified about the centre to its size at x = 1 and blurred (σ = 1 px), so the middle 120 px
+    show the same piece of cortex; jump = the change over the step across x = 1 / the mean of the others.
+    Once with the seeds fading to the next level (`HATCH["level_fade"]`), once switching at once (0)."""
+    import sline_widget as sw
+    from scipy import ndimage
+    from sline_widget.stages import HATCH
+
+    R = sys.modules["sline_widget.render.renderer"]
+    scene, name = scene_of("cortex")
+    scene[name].gamma = 3.0
+    s = scene[name]
+    fit = R.get_renderer()._mesh(s.mesh).feature_size / np.sin(np.radians(scene.camera.fov) / 2)
+    centre, _ = R.bounding_sphere(s)
+    xs = np.round(np.arange(0.925, 1.046, 0.03), 3)
+    rows, saved = [], HATCH["level_fade"]
+    try:
+        for fade in fades:
+            HATCH["level_fade"] = fade
+            crops, ms = [], []
+            for x in xs:
+                scene.camera.distance *= 2 ** x * fit / float(np.linalg.norm(scene.camera.eye - centre))
+                t = time.perf_counter()
+                _, layers = sw.render(scene, size, size, layers=True)
+                ms.append((time.perf_counter() - t) * 1e3)
+                m, c = 2 ** x / 2, (size - 1) / 2
+                same = ndimage.affine_transform(layers["hatching"].astype(float), np.diag([1 / m, 1 / m]),
+                                                offset=(c - c / m, c - c / m), order=1)
+                h = size // 2
+                crops.append(ndimage.gaussian_filter(same[h - 60:h + 60, h - 60:h + 60], 1.0))
+            d = [float(np.abs(a - b).mean()) for a, b in zip(crops, crops[1:])]
+            k = int(np.searchsorted(xs, 1.0)) - 1  # the step from below x = 1 to above it
+            others = [v for i, v in enumerate(d) if i != k]
+            rows.append({"level_fade": fade, "steps": d, "jump": d[k] / float(np.mean(others)),
+                         "render_ms_with_layers": ms})
+    finally:
+        HATCH["level_fade"] = saved
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="cortex only, 12 steps")
@@ -245,10 +290,15 @@ def main(argv=None) -> int:
         "moving; 0 = all strokes move with the surface).")
     for r in results:
         log(f"  images: {', '.join(r['files'])}")
+    zoom = zoom_jump()
+    log("\nzoom across a power-of-two step of the seed grid (cortex, Γ = 3): change over the step / the other "
+        "3 % zoom steps (1 = no jump)")
+    log(table([{"fade": f"{z['level_fade']:g}", "jump": f"{z['jump']:.2f}"} for z in zoom],
+              [("fade", "level_fade"), ("jump", "jump")]))
     wall = time.perf_counter() - t_start
     log(f"wall {wall:.0f} s")
     out = write_json("flicker", {"benchmark": "flicker", "quick": args.quick, **meta, "load_average_start": load_start,
-                                 "load_average_end": load_avg(), "sigma_px": SIGMA, "results": results,
+                                 "load_average_end": load_avg(), "sigma_px": SIGMA, "results": results, "zoom": zoom,
                                  "wall_s": wall})
     log(f"wrote {out}")
     return 0

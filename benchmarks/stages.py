@@ -80,7 +80,6 @@ class PassTimer:
         self._stack: list[float] = []
         self._orig_read = moderngl.Framebuffer.read
         self._orig_copy = None
-        self._fullscreen = None
 
     def _timed(self, name, fn):
         def run(*a, **kw):
@@ -107,14 +106,7 @@ class PassTimer:
         r._fill = self._timed("fill", cls._fill.__get__(r))
         r._deferred_fill = self._timed("fill", cls._deferred_fill.__get__(r))
         r._peel = self._timed("peel", cls._peel.__get__(r))
-        self._fullscreen = r._fullscreen
-        timer = self
-
-        class _Fullscreen:  # the line-search pass: the only user of r._fullscreen
-            def render(self, *a, **kw):
-                return timer._timed("line_search", timer._fullscreen.render)(*a, **kw)
-
-        r._fullscreen = _Fullscreen()
+        r._line_search = self._timed("line_search", cls._line_search.__get__(r))
         self._orig_copy = self.ctx.copy_framebuffer
         self.ctx.copy_framebuffer = self._timed("resolve", self._orig_copy)
         orig_read = self._orig_read
@@ -125,9 +117,8 @@ class PassTimer:
         self.mgl.Framebuffer.read = read
 
     def uninstall(self):
-        for k in ("_hatch", "_lines", "_own_depth", "_fill", "_deferred_fill", "_peel"):
+        for k in ("_hatch", "_lines", "_own_depth", "_fill", "_deferred_fill", "_peel", "_line_search"):
             self.r.__dict__.pop(k, None)
-        self.r._fullscreen = self._fullscreen
         try:
             del self.ctx.copy_framebuffer  # back to the class's method
         except AttributeError:

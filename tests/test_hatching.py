@@ -179,3 +179,38 @@ def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
     _, layers = sw.render(scene, 200, 150, layers=True)
     assert layers["hatching"].max() > 0, "the inside of the torus is hatched"
     assert np.abs(forward - deferred).max() <= 1
+
+
+@needs_data
+def test_seeds_fade_into_the_next_grid_level_while_zooming(gl, monkeypatch):
+    # the cell size doubles at every power-of-two step of the camera distance (paper §3.4.5); just before and
+    # just after such a step the hatching must look alike, not switch to a pattern twice as coarse at once
+    import sys
+
+    from sline_widget.stages import HATCH
+
+    R = sys.modules["sline_widget.render.renderer"]
+    scene = cortex_scene(3.0)
+    s = scene["pial_left"]
+    fit = R.get_renderer()._mesh(s.mesh).feature_size / np.sin(np.radians(scene.camera.fov) / 2)
+    centre, _ = R.bounding_sphere(s)
+
+    def hatching_at(x):  # x = log2(distance / fit)
+        scene.camera.distance *= 2 ** x * fit / float(np.linalg.norm(scene.camera.eye - centre))
+        _, layers = sw.render(scene, 480, 480, layers=True)
+        # magnified about the centre to the size at x = 1 (the same piece of cortex in the middle 120 px),
+        # blurred a little so that sub-pixel motion of the strokes counts less than a change of pattern
+        m, c = 2 ** x / 2, 239.5
+        same = ndimage.affine_transform(layers["hatching"].astype(float), np.diag([1 / m, 1 / m]),
+                                        offset=(c - c / m, c - c / m), order=1)
+        return ndimage.gaussian_filter(same[180:300, 180:300], 1.0)
+
+    def jump():  # a 3 % zoom over the power-of-two step, against the same zoom within one level
+        before = hatching_at(0.985)
+        return np.abs(hatching_at(1.015) - before).mean() / np.abs(hatching_at(0.955) - before).mean()
+
+    assert hatching_at(1.0).mean() > 5
+    faded = jump()
+    monkeypatch.setitem(HATCH, "level_fade", 0.0)
+    switched = jump()
+    assert faded < 1.3 and switched > 1.6 and switched > 1.5 * faded, (faded, switched)

@@ -17,9 +17,11 @@ THETA_C_MIN = math.radians(15.0)
 T_D_MIN = 1.0
 LINE_WIDTH = 0.006  # Eq. 8
 # line-search hatching (§3.4): cell size cs in units of F, the contact factor β, the damping τ_w of
-# Algorithm 1, and how far the search reaches in cell sizes. [choice] ALGORITHMS §6: cs, τ_w and the reach
-# are not given in the paper; these read well on the shared organ, brain and protein surfaces.
-HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5}
+# Algorithm 1, how far the search reaches in cell sizes, and the share of each power-of-two level of the cell
+# size over which the seeds fade to the next level's (the paper's proposal against popping; 0 switches at
+# once). [choice] ALGORITHMS §6: cs, τ_w, the reach and the fade are not given in the paper; these read well
+# on the shared organ, brain and protein surfaces.
+HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5, "level_fade": 0.5}
 HATCH_STYLES = ("lines", "stipple")
 
 

@@ -160,8 +160,9 @@ class _Hatch:
     def __init__(self, ctx, size):
         self.prep = ctx.texture(size, 4, dtype="f4")
         self.flow = ctx.texture(size, 4, dtype="f4")
+        self.coarse = ctx.texture(size, 4, dtype="f4")  # the seeds of the next grid level, while fading to it
         self.depth = ctx.depth_renderbuffer(size)
-        self.fbo = ctx.framebuffer([self.prep, self.flow], self.depth)
+        self.fbo = ctx.framebuffer([self.prep, self.flow, self.coarse], self.depth)
 
     def release(self):
         _release(self.fbo)
@@ -182,7 +183,8 @@ class _Ink:
         """The preparation targets with this structure's shading texture as a third."""
         if self._deferred_fbo is None:
             self.shading = self.ctx.texture(self.size, 4, dtype="f2")
-            self._deferred_fbo = self.ctx.framebuffer([hatch.prep, hatch.flow, self.shading], hatch.depth)
+            self._deferred_fbo = self.ctx.framebuffer([hatch.prep, hatch.flow, hatch.coarse, self.shading],
+                                                      hatch.depth)
         return self._deferred_fbo
 
     def release(self):
@@ -252,6 +254,16 @@ MAX_PEELS = 8
 TILE_MARGIN = 128  # pixels: the line search's cap on steps (see `_hatch`)
 
 
+def _level_blend(x: float) -> float:
+    """How far the seeds have faded to the next grid level at x = log2(distance / fit) (a smoothstep over
+    the last `HATCH["level_fade"]` of the level)."""
+    fade = HATCH["level_fade"]
+    if fade <= 0:
+        return 0.0
+    t = min(max((x - math.ceil(x) + fade) / fade, 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
 class Renderer:
     """Owns the GL objects of one context. Call it from one thread: an EGL context is current on one thread
     at a time (the widget hands its messages to the kernel's main loop for this reason)."""
@@ -264,8 +276,6 @@ class Renderer:
         self._programs: dict = {}
         self.own_depth = self.program("surface", OWN_DEPTH=1)
         self.seeds = self.program("seeds")
-        self.line_search = self.program("line_search")
-        self._fullscreen = self.ctx.vertex_array(self.line_search, [])
         self.composite = {ms: self.program("composite", **({"MULTISAMPLE": 1} if ms else {}))
                           for ms in (False, True)}
         self._composite_vaos = {ms: self.ctx.vertex_array(p, []) for ms, p in self.composite.items()}
@@ -571,11 +581,17 @@ class Renderer:
         # cell size follows F and the camera distance in power-of-two steps (paper §3.4.5), so seeds keep
         # their size on screen while zooming and swim only when the level changes
         fit = F / math.sin(math.radians(camera.fov) / 2)
-        level = 2.0 ** math.ceil(math.log2(max(dist / fit, 1e-6)))
+        x = math.log2(max(dist / fit, 1e-6))
+        level = 2.0 ** math.ceil(x)
+        # over the last part of a level the seeds fade to those of the next, twice as large, so a zoom never
+        # switches the pattern at once
+        blend = _level_blend(x)
         cell = HATCH["cell"] * F * level
         px_per_unit = full_height / (2 * (camera.distance if camera.orthographic else dist)
                                      * math.tan(math.radians(camera.fov) / 2))
-        steps = 1 if s.hatching == "stipple" else int(min(max(round(HATCH["reach"] * cell * px_per_unit), 2), 128))
+        reach = HATCH["reach"] * cell * px_per_unit
+        steps = 1 if s.hatching == "stipple" else int(min(max(round(reach), 2), TILE_MARGIN))
+        coarse_steps = 2 if s.hatching == "stipple" else int(min(max(round(2 * reach), 2), TILE_MARGIN))
 
         fbo = ink.deferred_fbo(hatch) if deferred else hatch.fbo
         fbo.use()
@@ -584,7 +600,7 @@ class Renderer:
         seeds = self.program("seeds", DEFERRED=1) if deferred else self.seeds
         self._set(seeds, common)
         lo = buffers.mesh.bounds[0]
-        self._set(seeds, {"viewport": size, "grid_origin": tuple(lo - 0.5 * cell), "cell": cell,
+        self._set(seeds, {"viewport": size, "bounds_lo": tuple(lo), "cell": cell, "coarse_blend": blend,
                           "halo": s.halo, "beta": HATCH["beta"], "theta_c_h": st.theta_c_h,
                           **self._shading_uniforms(s, st)})
         self._cull(buffers)
@@ -596,10 +612,16 @@ class Renderer:
         ctx.disable(ctx.DEPTH_TEST)
         hatch.prep.use(location=0)
         hatch.flow.use(location=1)
-        self._set(self.line_search, {"prep": 0, "flow": 1, "max_steps": steps, "step_length": 1.0,
-                                     "tau_w": HATCH["tau_w"], "depth_jump": 0.1 * F})
-        self._fullscreen.render(vertices=3)
+        hatch.coarse.use(location=2)
+        search = self.program("line_search", **({"COARSE": 1} if blend > 0 else {}))
+        self._set(search, {"prep": 0, "flow": 1, "coarse": 2, "coarse_blend": blend,
+                           "max_steps": steps, "coarse_steps": coarse_steps, "step_length": 1.0,
+                           "tau_w": HATCH["tau_w"], "depth_jump": 0.1 * F})
+        self._line_search(search)
         return ink
+
+    def _line_search(self, prog):
+        self._fullscreen_vao(prog).render(vertices=3)
 
     def _own_depth(self, s, common, texture, fbo):
         """The structure's own nearest surface (eye distance per sample, 0 off its footprint)."""

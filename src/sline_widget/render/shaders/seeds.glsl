@@ -4,6 +4,9 @@
 // as core, halo, contact or outside, and trimmed across the projected light gradient k'.
 //   prep: R stroke value, G permeability ρ, B seed id, A region (0 outside or trimmed, 1 contact, 2 halo, 3 core)
 //   flow: RG screen-space direction of k (unit, pixels), B hatch opacity O_h, A eye distance (0 off the mesh)
+//   coarse: prep on the grid of twice the cell size, written while the camera distance nears the next
+//     power-of-two level (`coarse_blend` > 0), so the line search fades the seeds from one grid to the next
+//     instead of switching (the paper's proposal against popping, §3.4.5)
 // With DEFERRED it shades the same nearest layer as well (deferred_fill.glsl adds the ink), so a single-sampled
 // frame rasterises the mesh once for hatching and fill together:
 //   shading: RGB Phong colour, A Phong opacity O_pm
@@ -44,8 +47,9 @@ void main() {
 uniform mat4 view;
 uniform mat4 projection;
 uniform vec2 viewport;        // the tile's size in pixels
-uniform vec3 grid_origin;
+uniform vec3 bounds_lo;       // the mesh's box corner: the grids start half a cell below it
 uniform float cell;           // cs, model units
+uniform float coarse_blend;   // > 0: also classify against the grid of 2·cs
 uniform float halo;           // stroke value of the halo (0.6 in the paper)
 uniform float beta;           // contact-region factor (1.8 in the paper)
 uniform float theta_c_h;      // Eq. 10
@@ -56,11 +60,12 @@ in vec3 v_k;
 in float v_eye_depth;
 layout(location = 0) out vec4 prep;
 layout(location = 1) out vec4 flow;
+layout(location = 2) out vec4 coarse;
 #if defined DEFERRED
 in vec3 v_position;
 in vec3 v_shading_normal;
 in float v_kl;
-layout(location = 2) out vec4 shading;
+layout(location = 3) out vec4 shading;
 #endif
 
 uint hash(uvec4 v) {
@@ -69,31 +74,28 @@ uint hash(uvec4 v) {
     return h;
 }
 
-void main() {
-    vec3 n = normalize(v_normal);
-    if (!gl_FrontFacing) n = -n;
-    vec3 p = v_model;
-    vec3 l = to_eye(p);
-    float ndotl = clamp(dot(n, l), 0.0, 1.0);
-
+// the seed of the cell face that point p (normal n, the face's cos θ = ndotl) projects onto, on the grid of
+// cell size `cs`: (stroke value, permeability, seed id, region)
+vec4 seed_at(vec3 p, vec3 n, float ndotl, float cs) {
+    vec3 grid_origin = bounds_lo - 0.5 * cs;
     // the cell face whose normal is closest to n: the dominant axis and its sign
     vec3 an = abs(n);
     int axis = an.x >= an.y && an.x >= an.z ? 0 : (an.y >= an.z ? 1 : 2);
     float sigma = n[axis] >= 0.0 ? 1.0 : -1.0;
     vec3 face = vec3(0.0);
     face[axis] = sigma;
-    vec3 g = floor((p - grid_origin) / cell);
-    float plane = grid_origin[axis] + cell * (g[axis] + (sigma > 0.0 ? 1.0 : 0.0));
+    vec3 g = floor((p - grid_origin) / cs);
+    float plane = grid_origin[axis] + cs * (g[axis] + (sigma > 0.0 ? 1.0 : 0.0));
     vec3 pp = p + ((plane - p[axis]) / n[axis]) * n;  // projected along the normal (Fig. 3)
-    vec3 cg = floor((pp - grid_origin) / cell);
-    vec3 centre = grid_origin + cell * (cg + 0.5);
+    vec3 cg = floor((pp - grid_origin) / cs);
+    vec3 centre = grid_origin + cs * (cg + 0.5);
     centre[axis] = plane;
     cg[axis] = g[axis];
 
     vec3 kt = v_k - dot(v_k, face) * face;
     float kl = length(kt);
     vec3 kp = kl > 0.0 ? kt / kl : vec3(0.0);
-    float sr = 0.25 * cell * (2.0 - ndotl);  // Eq. 3: larger seeds on faces that turn away
+    float sr = 0.25 * cs * (2.0 - ndotl);  // Eq. 3: larger seeds on faces that turn away
     vec3 offset = pp - centre;
     float r = length(offset);
     bool valid = abs(dot(kp, offset)) < 0.25 * sr;  // Eq. 2: d1, d2 of opposite sign
@@ -105,7 +107,17 @@ void main() {
         else if (r < beta * sr) { permeability = (r - sr) / ((beta - 1.0) * sr); region = 1.0; }  // Eq. 4
     }
     uint id = hash(uvec4(ivec4(cg, axis * 2 + (sigma > 0.0 ? 1 : 0)) + ivec4(1 << 20))) & 0xFFFFFFu;
-    prep = vec4(stroke, permeability, float(id) / 16777216.0, region);
+    return vec4(stroke, permeability, float(id) / 16777216.0, region);
+}
+
+void main() {
+    vec3 n = normalize(v_normal);
+    if (!gl_FrontFacing) n = -n;
+    vec3 p = v_model;
+    vec3 l = to_eye(p);
+    float ndotl = clamp(dot(n, l), 0.0, 1.0);
+    prep = seed_at(p, n, ndotl, cell);
+    if (coarse_blend > 0.0) coarse = seed_at(p, n, ndotl, 2.0 * cell);
 
     // k on screen: the derivative of the projected point along k (ALGORITHMS §6.2)
     vec4 h = projection * view * vec4(p, 1.0);
