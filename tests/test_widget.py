@@ -18,6 +18,7 @@ from PIL import Image
 
 import sline_widget as sw
 from sline_widget import widget as widget_module
+from sline_widget.render import detail
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -357,6 +358,9 @@ def test_streamed_frames_use_the_level_of_detail_and_the_png_the_full_meshes():
         w = sw.SlineWidget(scene, width=80, height=60, settle_delay=0.1, interactive_faces=5000)
         frames = [(w.frame_info["format"], w.frame_info["faces"])]  # the first frame comes with the widget
         w.observe(lambda c: frames.append((c.new.get("format"), c.new.get("faces"))), "frame_info")
+        # the decimated copies are made in the background while the first frames stream at full detail
+        assert not detail.prepare(scene, 5000)
+        detail.prepare(scene, 5000, wait=True)
         msg(w, "orbit", d_azimuth=10, interacting=True)
         await until(lambda: len(frames) >= 3)
         (png, n_full), (jpeg, n_streamed), (png2, n_after) = frames[:3]

@@ -89,6 +89,10 @@ class Mesh:
             self._cache["is_closed"] = bool(np.all(counts == 2))
         return self._cache["is_closed"]
 
+    def has_decimated(self, faces: int) -> bool:
+        """Whether `decimated(faces)` is ready without work."""
+        return max(int(faces), 4) >= len(self.faces) or ("decimated", max(int(faces), 4)) in self._cache
+
     def decimated(self, faces: int) -> "Mesh":
         """A copy with about `faces` faces (quadric decimation, vtkQuadricDecimation through PyVista, which
         keeps the shape's curvature where it matters most), cleaned like any other mesh; cached per count.

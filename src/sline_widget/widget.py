@@ -23,6 +23,7 @@ from pathlib import Path
 import anywidget
 import traitlets
 
+from .render import detail
 from .render.context import gl_info
 from .render.renderer import get_renderer
 from .scene import Camera, Scene, Structure
@@ -414,9 +415,12 @@ class SlineWidget(anywidget.AnyWidget):
                 self._schedule(self._interactive_until - time.monotonic())
 
     def _interactive_max_faces(self) -> int | None:
+        """The face budget of a streamed frame; None (the full meshes) until its decimated copies are ready."""
         if self.interactive_faces is None:
-            return SOFTWARE_INTERACTIVE_FACES if gl_info()["software"] else None
-        return self.interactive_faces if self.interactive_faces > 0 else None
+            budget = SOFTWARE_INTERACTIVE_FACES if gl_info()["software"] else None
+        else:
+            budget = self.interactive_faces if self.interactive_faces > 0 else None
+        return budget if budget is not None and detail.prepare(self._scene, budget) else None
 
     def _render_size(self, scale: float = 1.0) -> tuple[int, int]:
         w, h = self._shown or (self.width, self.height)

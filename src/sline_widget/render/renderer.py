@@ -23,10 +23,10 @@ from collections import OrderedDict
 
 import numpy as np
 
-from ..progress import progress
 from ..scene import Scene, bounding_sphere
 from ..stages import HATCH, LINE_WIDTH, stages
 from .context import ensure_live_context, get_context, gl_info, make_current
+from .detail import reduced_meshes
 from .programs import program
 
 MAX_SIZE = 32768
@@ -332,14 +332,14 @@ class Renderer:
         layers : also return {name: (height, width) uint8 coverage} for silhouette, contours, suggestive,
             hatching and shading — what each stage alone puts on screen, with the same occlusion as the frame.
         max_faces : draw from decimated copies of the meshes when the shown structures have more faces than
-            this in all (level of detail for frames streamed while the user drags, as VTK's LOD actors do);
-            the copies are made once per mesh and level.
+            this in all (level of detail for frames streamed while the user drags, `detail.py`); the
+            copies are made once per mesh and level.
         """
         width, height = _size(width, "width"), _size(height, "height")
         samples = max(1, min(int(samples), self.max_samples))
         with self._lock:
             make_current(self.ctx)
-            self._detail = _reduced_meshes(scene, max_faces)
+            self._detail = reduced_meshes(scene, max_faces)
             image = self._tiled(scene, width, height, transparent, samples, None)
             if transparent:
                 _unpremultiply(image)
@@ -689,29 +689,6 @@ class Renderer:
             vao.release()
             out.release()
         return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
-
-
-MIN_DETAIL = 2000  # faces: a structure is never decimated below this
-
-
-def _level(faces: float) -> int:
-    return int(2 ** (math.floor(2 * math.log2(max(faces, 1))) / 2))
-
-
-def _reduced_meshes(scene: Scene, max_faces: int | None) -> dict:
-    """{name: decimated mesh} so that the shown structures have about `max_faces` faces in all, each cut by
-    the same fraction; the counts are rounded down to powers of √2, so a level is reused from frame to frame."""
-    if max_faces is None:
-        return {}
-    shown = [s for s in scene if s.visible and s.opacity > 0]
-    total = sum(len(s.mesh.faces) for s in shown)
-    if total <= max_faces:
-        return {}
-    keep = max_faces / total
-    targets = {s.name: (s.mesh, max(_level(len(s.mesh.faces) * keep), MIN_DETAIL))
-               for s in shown}
-    todo = {name: v for name, v in targets.items() if v[1] < len(v[0].faces)}
-    return {name: mesh.decimated(n) for name, (mesh, n) in progress(todo.items(), "level of detail", len(todo))}
 
 
 def _size(value, what: str) -> int:
