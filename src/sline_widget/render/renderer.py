@@ -115,20 +115,22 @@ class _MeshBuffers:
         else:
             l = camera.eye - p
             l /= np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
-        a, b, c = self._corners
-
-        def crossing(v, low=0.0, high=0.0):
-            """Faces with a corner at or above `low` and one at or below `high` (with the margin)."""
-            above, below = v >= low - 1e-5, v <= high + 1e-5
-            return (above[a] | above[b] | above[c]) & (below[a] | below[b] | below[c])
-
+        # per vertex, one bit per test: at or above / at or below each threshold (with the margin); a face
+        # crosses a threshold when its corners, OR-ed together, have both bits of that test
         ndotl = np.einsum("ij,ij->i", f.normals, l)
-        keep = crossing(ndotl)
+        code = (ndotl >= -1e-5).view(np.uint8) | (ndotl <= 1e-5).view(np.uint8) << 1
         if cos_theta_c is not None:
             x, y = np.einsum("ij,ij->i", f.e1, l), np.einsum("ij,ij->i", f.e2, l)
             kr_s = f.k1 * x * x + f.k2 * y * y
+            eps = 1e-5 * max(float(np.abs(kr_s).max()), 1e-300)
+            code |= (kr_s >= -eps).view(np.uint8) << 2 | (kr_s <= eps).view(np.uint8) << 3
             # condition 3 of Eq. 9 needs 0 < <n,l> < cos θ_c somewhere on the face
-            keep |= crossing(kr_s / max(float(np.abs(kr_s).max()), 1e-300)) & crossing(ndotl, 0.0, cos_theta_c)
+            code |= (ndotl <= cos_theta_c + 1e-5).view(np.uint8) << 4
+        a, b, c = self._corners
+        faces_code = code[a] | code[b] | code[c]
+        keep = (faces_code & 0b11) == 0b11
+        if cos_theta_c is not None:
+            keep |= (faces_code & 0b11101) == 0b11101
         faces = self.mesh.faces[keep]
         if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
             if self.candidates is not None:
