@@ -1,5 +1,5 @@
-// The side panel: the structures as a collapsible tree of groups, each row with visibility, colour, opacity
-// and a Γ slider labelled with the Sline stages; a group's row sets all its members. Edits go to the kernel as
+// The side panel: the structures as a collapsible tree of groups, each row with visibility, colour, opacity,
+// a Γ slider labelled with the Sline stages and the stippling switch; a group's row sets all its members. Edits go to the kernel as
 // `style` messages; what the kernel accepted comes back in the `structures` trait and is shown here.
 
 function make(tag, className, props = {}) {
@@ -122,7 +122,10 @@ export function createPanel({ model, sender, showMessage }) {
     gamma.setAttribute("list", ticks.id);
     gamma.setAttribute("aria-label", `Γ of ${name}`);
     const stage = make("span", "sline-stage");
-    line.append(gamma, stage);
+    const stippleLabel = make("label", "sline-stipple", { title: "stippled hatching: dots instead of strokes" });
+    const stipple = make("input", "", { type: "checkbox" });
+    stippleLabel.append(stipple, document.createTextNode("⁘"));
+    line.append(gamma, stage, stippleLabel);
     el.append(head, line);
 
     twisty.addEventListener("click", () => {
@@ -142,6 +145,10 @@ export function createPanel({ model, sender, showMessage }) {
     };
     gamma.addEventListener("input", onGamma(true));
     gamma.addEventListener("change", onGamma(false));
+    stipple.addEventListener("change", () => {
+      touch(stipple);
+      edit(name, "hatching", stipple.checked ? "stipple" : "lines", false);
+    });
     if (color) {
       color.addEventListener("input", () => (touch(color), edit(name, "color", color.value, true)));
       color.addEventListener("change", () => (touch(color), edit(name, "color", color.value, false)));
@@ -154,7 +161,7 @@ export function createPanel({ model, sender, showMessage }) {
       });
       opacity.addEventListener("keydown", (e) => e.key === "Enter" && opacity.blur());
     }
-    return { item, el, name, controls: { visible, gamma, stage, color, opacity, twisty, label } };
+    return { item, el, name, controls: { visible, gamma, stage, stipple, color, opacity, twisty, label } };
   }
 
   // a control the user is moving is not overwritten by the kernel's echo of an earlier value; once it has
@@ -191,6 +198,11 @@ export function createPanel({ model, sender, showMessage }) {
         c.visible.indeterminate = shown > 0 && shown < members.length;
       }
       row.el.classList.toggle("sline-hidden-structure", shown === 0);
+      const stippled = members.filter((s) => s.hatching === "stipple").length;
+      if (settable(c.stipple, force)) {
+        c.stipple.checked = stippled === members.length;
+        c.stipple.indeterminate = stippled > 0 && stippled < members.length;
+      }
       if (c.color && settable(c.color, force)) c.color.value = members[0].color;
       if (c.opacity && settable(c.opacity, force)) c.opacity.value = String(members[0].opacity);
       if (row.item.group !== undefined) c.twisty.textContent = collapsed.has(row.name) ? "▸" : "▾";

@@ -288,6 +288,26 @@ def test_python_change_moves_the_slider(session):
     wait_settled(page, seq)
 
 
+def test_stipple_switch_sets_the_hatching_style(session):
+    page, _ = session
+    switch = page.locator('.sline-widget [data-structure="moon"] .sline-stipple input')
+    seq = frame_seq(page)
+    switch.check()
+    wait_settled(page, seq)
+    assert state(page)["styles"]["moon"]["hatching"] == "stipple"
+    group = page.locator('.sline-widget [data-group="demo"] .sline-stipple input')
+    page.wait_for_function("(el) => el.indeterminate", arg=group.element_handle(), timeout=10_000)
+    seq = frame_seq(page)
+    group.click()  # an indeterminate checkbox turns checked: every member stippled
+    wait_settled(page, seq)
+    styles = state(page)["styles"]
+    assert styles["ball"]["hatching"] == styles["moon"]["hatching"] == "stipple"
+    seq = frame_seq(page)
+    group.click()
+    wait_settled(page, seq)
+    assert not group.is_checked() and state(page)["styles"]["ball"]["hatching"] == "lines"
+
+
 def test_bad_input_is_shown_and_the_kernel_keeps_working(session):
     page, _ = session
     opacity = page.locator('.sline-widget [data-structure="moon"] input.sline-opacity')
