@@ -14,15 +14,14 @@ import asyncio
 import base64
 import io as _io
 import math
-import statistics
 import threading
 import time
-from collections import deque
 from pathlib import Path
 
 import anywidget
 import traitlets
 
+from .frame_stats import FrameStats
 from .render import detail
 from .render.context import gl_info
 from .render.renderer import get_renderer
@@ -274,10 +273,7 @@ class SlineWidget(anywidget.AnyWidget):
             self._last_input = time.monotonic()
             if self._waiting_since is None:
                 self._waiting_since = self._last_input
-            sent = content.get("sent_at")  # the browser's clock: meaningful when it runs on this machine
-            if isinstance(sent, (int, float)) and not isinstance(sent, bool) and math.isfinite(sent):
-                self._stats["input_ms"].append(time.time() * 1e3 - sent)
-            self._stats["inputs"] += 1
+            self._stats.input(content.get("sent_at"))
             if content.get("interacting"):
                 self._interactive_until = self._last_input + self.settle_delay
         if self._dirty:
@@ -339,19 +335,7 @@ class SlineWidget(anywidget.AnyWidget):
             for old in [s for s in self._in_flight if s < seq]:  # a view skips frames superseded in decoding
                 self._in_flight.pop(old)
             if sent is not None:
-                st = self._stats
-                st["acked"] += 1
-                st["round_trip_ms"].append((time.monotonic() - sent) * 1e3)
-                latencies = c.get("latencies") or []
-                st["latency_ms"].extend(float(x) for x in latencies if isinstance(x, (int, float))
-                                        and not isinstance(x, bool) and math.isfinite(x) and x >= 0)
-                for key in ("transit_ms", "display_ms"):
-                    x = c.get(key)
-                    if isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x):
-                        st[key].append(float(x))
-                shown = c.get("shown_ms")
-                if c.get("format") == "jpeg" and isinstance(shown, (int, float)):
-                    st["shown_ms"].append(float(shown))
+                self._stats.ack(c, (time.monotonic() - sent) * 1e3)
         self._schedule()
 
     def _msg_export(self, c):
@@ -406,7 +390,7 @@ class SlineWidget(anywidget.AnyWidget):
                 if now - sent > ACK_TIMEOUT:
                     del self._in_flight[seq]
             if len(self._in_flight) >= self.max_unacked:
-                self._stats["waits"] += 1
+                self._stats.waits += 1
                 self._schedule(min(self._in_flight.values()) + ACK_TIMEOUT - now)
                 return
         if self._render(lossless=not interactive) and live:
@@ -444,16 +428,9 @@ class SlineWidget(anywidget.AnyWidget):
             return False
         t2 = time.perf_counter()
         fmt = "png" if lossless else "jpeg"
-        st = self._stats
-        st["frames"] += 1
-        st["render_ms"].append((t1 - t0) * 1e3)
-        st["encode_ms"].append((t2 - t1) * 1e3)
-        st["bytes"].append(len(data))
-        if not lossless:
-            st["streamed_faces"].append(faces)
-        if self._waiting_since is not None:
-            st["kernel_ms"].append((time.monotonic() - self._waiting_since) * 1e3)
-            self._waiting_since = None
+        waited = None if self._waiting_since is None else (time.monotonic() - self._waiting_since) * 1e3
+        self._stats.frame((t1 - t0) * 1e3, (t2 - t1) * 1e3, len(data), None if lossless else faces, waited)
+        self._waiting_since = None
         with self.hold_sync():
             self.frame_format = fmt
             self.frame = data
@@ -468,11 +445,7 @@ class SlineWidget(anywidget.AnyWidget):
     # -- statistics --------------------------------------------------------------------------------------------
     def reset_stats(self) -> None:
         """Start the frame statistics of `stats` afresh (before a measured interaction)."""
-        n = 10000
-        self._stats = {"frames": 0, "acked": 0, "inputs": 0, "waits": 0,
-                       **{k: deque(maxlen=n) for k in ("render_ms", "encode_ms", "bytes", "streamed_faces", "latency_ms",
-                                                       "round_trip_ms", "shown_ms", "kernel_ms", "transit_ms",
-                                                       "display_ms", "input_ms")}}
+        self._stats = FrameStats()
 
     @property
     def stats(self) -> dict:
@@ -491,21 +464,7 @@ class SlineWidget(anywidget.AnyWidget):
         kernel_ms : median time from the handling of an input to the frame that answers it leaving the kernel
         transit_ms : frame sent by the kernel → arrived in the browser; display_ms : arrived → shown
         """
-        st = self._stats
-        med = (lambda xs: round(statistics.median(xs), 2) if xs else None)
-        lat = sorted(st["latency_ms"])
-        shown = list(st["shown_ms"])
-        # frames per second within bursts: gaps over 1 s (between two drags) are not counted
-        gaps = [b - a for a, b in zip(shown, shown[1:]) if 0 < b - a < 1000]
-        return {"frames": st["frames"], "acked": st["acked"], "inputs": st["inputs"], "waits": st["waits"],
-                "in_flight": len(self._in_flight),
-                "latency_ms": med(lat), "latency_p90_ms": round(lat[int(0.9 * (len(lat) - 1))], 2) if lat else None,
-                "fps": round(1000 * len(gaps) / sum(gaps), 2) if gaps else None,
-                "render_ms": med(st["render_ms"]), "encode_ms": med(st["encode_ms"]),
-                "streamed_faces": med(st["streamed_faces"]),
-                "input_ms": med(st["input_ms"]), "kernel_ms": med(st["kernel_ms"]), "transit_ms": med(st["transit_ms"]),
-                "display_ms": med(st["display_ms"]), "round_trip_ms": med(st["round_trip_ms"]),
-                "frame_kb": round(statistics.median(st["bytes"]) / 1024, 1) if st["bytes"] else None}
+        return self._stats.summary(len(self._in_flight))
 
     # -- figures ---------------------------------------------------------------------------------------------
     def save_png(self, path, width: int | None = None, height: int | None = None, scale: float = 1.0,
