@@ -373,3 +373,27 @@ def test_streamed_frames_use_the_level_of_detail_and_the_png_the_full_meshes():
         await until(lambda: any(f[0] == "jpeg" for f in frames[3:]))
         assert [f for f in frames[3:] if f[0] == "jpeg"][0] == ("jpeg", 20480), frames
     in_loop(test)
+
+
+def test_interactive_faces_must_be_none_zero_or_a_count():
+    w = sw.SlineWidget(make_scene(), width=40, height=30)
+    with pytest.raises(traitlets.TraitError, match="interactive_faces"):
+        w.interactive_faces = -5
+    assert w.interactive_faces is None
+    w.interactive_faces = 0
+
+
+def test_a_failing_decimation_keeps_the_full_meshes(monkeypatch):
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(5), name="ball")
+    calls = []
+
+    def broken(mesh, faces):
+        calls.append(faces)
+        raise RuntimeError("decimation failed")
+
+    monkeypatch.setattr(sw.Mesh, "decimated", broken)
+    assert not detail.prepare(scene, 5000)
+    with pytest.raises(RuntimeError):
+        detail.prepare(scene, 5000, wait=True)
+    assert not detail.prepare(scene, 5000) and len(calls) == 1, "a failed job is not started again"

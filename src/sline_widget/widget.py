@@ -210,6 +210,14 @@ class SlineWidget(anywidget.AnyWidget):
             self._scene.camera.set(**change["new"])
             self._sync_state()  # normalised values (azimuth mod 360, clamped elevation)
 
+    @traitlets.validate("interactive_faces")
+    def _valid_interactive_faces(self, proposal):
+        n = proposal["value"]
+        if n is not None and n < 0:
+            raise traitlets.TraitError(f"interactive_faces must be None (automatic), 0 (never decimate) or a "
+                                       f"number of faces, got {n}")
+        return n
+
     @traitlets.validate("structures")
     def _valid_structures(self, proposal):
         if not self._syncing:

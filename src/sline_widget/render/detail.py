@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import math
 import threading
+import weakref
 from concurrent.futures import ThreadPoolExecutor
 
 MIN_FACES = 2000  # a structure is never decimated below this
 
 _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sline-widget-detail")
-_pending: dict = {}
+_jobs: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # mesh → {faces: the job making that copy}
 _lock = threading.Lock()
 
 
@@ -44,16 +45,17 @@ def reduced_meshes(scene, max_faces: int | None) -> dict:
 
 def prepare(scene, max_faces: int | None, wait: bool = False) -> bool:
     """Whether the decimated copies for `max_faces` are ready; if not, make them on a background thread
-    (or now, with `wait`)."""
+    (or now, with `wait`). A copy that failed is not tried again: frames keep that structure's full mesh."""
     missing = [(mesh, n) for mesh, n in targets(scene, max_faces).values() if not mesh.has_decimated(n)]
-    if not missing:
-        return True
-    key = tuple((mesh.digest, n) for mesh, n in missing)
+    jobs = []
     with _lock:
-        job = _pending.get(key)
-        if job is None or job.done():
-            job = _pending[key] = _pool.submit(lambda: [mesh.decimated(n) for mesh, n in missing])
+        for mesh, n in missing:
+            of_mesh = _jobs.setdefault(mesh, {})
+            if n not in of_mesh:
+                of_mesh[n] = _pool.submit(mesh.decimated, n)
+            jobs.append(of_mesh[n])
     if wait:
-        job.result()
+        for job in jobs:
+            job.result()
         return True
-    return False
+    return not missing
