@@ -216,7 +216,7 @@ def zoom_jump(size: int = 480, fades=(0.5, 0.0)) -> list[dict]:
     scene, name = scene_of("cortex")
     scene[name].gamma = 3.0
     s = scene[name]
-    fit = R.get_renderer()._mesh(s.mesh).feature_size / np.sin(np.radians(scene.camera.fov) / 2)
+    fit = s.mesh.feature_size / np.sin(np.radians(scene.camera.fov) / 2)
     centre, _ = R.bounding_sphere(s)
     xs = np.round(np.arange(0.925, 1.046, 0.03), 3)
     rows, saved = [], HATCH["level_fade"]

@@ -192,7 +192,7 @@ def test_seeds_fade_into_the_next_grid_level_while_zooming(gl, monkeypatch):
     R = sys.modules["sline_widget.render.renderer"]
     scene = cortex_scene(3.0)
     s = scene["pial_left"]
-    fit = R.get_renderer()._mesh(s.mesh).feature_size / np.sin(np.radians(scene.camera.fov) / 2)
+    fit = s.mesh.feature_size / np.sin(np.radians(scene.camera.fov) / 2)
     centre, _ = R.bounding_sphere(s)
 
     def hatching_at(x):  # x = log2(distance / fit)

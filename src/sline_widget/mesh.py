@@ -62,6 +62,16 @@ class Mesh:
         return self._cache["digest"]
 
     @property
+    def feature_size(self) -> float:
+        """F, the bounding-sphere radius (`geometry.feature_size`), cached: the length Sline's widths and
+        thresholds are measured in."""
+        if "feature_size" not in self._cache:
+            from .geometry import feature_size
+
+            self._cache["feature_size"] = feature_size(self.vertices)
+        return self._cache["feature_size"]
+
+    @property
     def face_normals(self) -> np.ndarray:
         """(m, 3) float64 unit normals of the faces."""
         p = self.vertices[self.faces]

@@ -50,8 +50,6 @@ class _MeshBuffers:
     """A mesh on the GPU: positions and normals always, the curvature fields when first needed."""
 
     def __init__(self, ctx, mesh):
-        from ..geometry import feature_size
-
         self.ctx, self.mesh = ctx, mesh
         self.basic = ctx.buffer(np.hstack([mesh.vertices, mesh.vertex_normals]).astype("f4").tobytes())
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
@@ -61,7 +59,6 @@ class _MeshBuffers:
         self._candidates_for = None  # the view they were selected for (tiles and layers of a frame share it)
         self._corners = None
         self.closed = mesh.is_closed
-        self.feature_size = feature_size(mesh.vertices)
         self._vaos: dict = {}
 
     @property
@@ -517,7 +514,7 @@ class Renderer:
         texture, channel = own
         texture.use(location=location)
         return {"own_depth": location, "own_channel": channel,
-                "own_tolerance": 1e-4 * self._mesh_of(s).feature_size}
+                "own_tolerance": 1e-4 * s.mesh.feature_size}
 
     def _fill(self, s, st, common, scale: float, ink: "_Ink | None" = None, mode: int = 0,
               peel: dict | None = None, ms: bool = False, own: dict | None = None):
@@ -543,7 +540,7 @@ class Renderer:
         for values in (peel, own):
             if values is not None:
                 self._set(prog, values)
-        F = buffers.feature_size
+        F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         self._set(prog, {"line_color": s.line_color, "opacity": s.opacity * scale, "layer_mode": mode,
                          **self._shading_uniforms(s, st)})
         if ink is not None:
@@ -554,7 +551,7 @@ class Renderer:
 
     def _shading_uniforms(self, s, st) -> dict:
         return {"color": s.color, "fade": st.fade, "T_P": st.T_P, "theta_c_p": st.theta_c_p,
-                "feature_size": self._mesh_of(s).feature_size}
+                "feature_size": s.mesh.feature_size}
 
     def _deferred_fill(self, s, ink: _Ink, common):
         """The fill of a structure whose preparation pass shaded its nearest layer (`_hatch(deferred=True)`)."""
@@ -579,7 +576,7 @@ class Renderer:
         line search of one structure."""
         ctx = self.ctx
         buffers = self._mesh_of(s)
-        F = buffers.feature_size
+        F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         # cell size follows F and the camera distance in power-of-two steps (paper §3.4.5), so seeds keep
         # their size on screen while zooming and swim only when the level changes
         fit = F / math.sin(math.radians(camera.fov) / 2)
@@ -601,7 +598,7 @@ class Renderer:
         ctx.enable_only(ctx.DEPTH_TEST)
         seeds = self.program("seeds", DEFERRED=1) if deferred else self.seeds
         self._set(seeds, common)
-        lo = buffers.mesh.bounds[0]
+        lo = s.mesh.bounds[0]
         self._set(seeds, {"viewport": size, "bounds_lo": tuple(lo), "cell": cell, "coarse_blend": blend,
                           "halo": s.halo, "beta": HATCH["beta"], "theta_c_h": st.theta_c_h,
                           **self._shading_uniforms(s, st)})
@@ -643,7 +640,7 @@ class Renderer:
         (texture, channel) hides its back lines and tells the outline from the inside. `coverage` draws them
         in white at full opacity (for the layer images)."""
         buffers = self._mesh_of(s)
-        F = buffers.feature_size
+        F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         width_F = LINE_WIDTH * F
         target.draw.use()
         self.ctx.enable_only(self.ctx.DEPTH_TEST | self.ctx.BLEND)  # quads face either way: no culling
