@@ -185,11 +185,9 @@ def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
 def test_seeds_fade_into_the_next_grid_level_while_zooming(gl, monkeypatch):
     # the cell size doubles at every power-of-two step of the camera distance (paper §3.4.5); just before and
     # just after such a step the hatching must look alike, not switch to a pattern twice as coarse at once
-    import sys
-
+    from sline_widget.render import renderer as R
     from sline_widget.stages import HATCH
 
-    R = sys.modules["sline_widget.render.renderer"]
     scene = cortex_scene(3.0)
     s = scene["pial_left"]
     fit = s.mesh.feature_size / np.sin(np.radians(scene.camera.fov) / 2)
