@@ -1,11 +1,37 @@
-"""Image files: PNG of any size through Pillow (the well-kept imaging library; zlib PNG with metadata)."""
+"""Image files and bytes: PNG (any size, with the scene as metadata) and JPEG through Pillow, the well-kept
+imaging library (zlib PNG with text chunks, libjpeg)."""
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 from .render import render
 from .scene import Scene
+
+
+def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | None = None) -> bytes:
+    """PNG bytes of an (h, w, 4) uint8 image; `level` the zlib effort (1 for streaming, 6 for files); with
+    `scene`, the software and the scene's JSON as text chunks, so a figure says how it was made."""
+    from PIL import Image, PngImagePlugin
+
+    meta = None
+    if scene is not None:
+        meta = PngImagePlugin.PngInfo()
+        meta.add_text("Software", "sline-widget")
+        meta.add_text("sline-widget-scene", scene.to_json(indent=None))
+    buf = io.BytesIO()
+    Image.fromarray(rgba if transparent else rgba[..., :3]).save(buf, format="PNG", pnginfo=meta,
+                                                                 compress_level=level)
+    return buf.getvalue()
+
+
+def encode_jpeg(rgba, quality: int = 80) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(rgba[..., :3]).save(buf, format="JPEG", quality=quality)
+    return buf.getvalue()
 
 
 def save_png(scene: Scene, path, width: int = 1600, height: int = 1200, transparent: bool = False) -> Path:
@@ -14,17 +40,11 @@ def save_png(scene: Scene, path, width: int = 1600, height: int = 1200, transpar
     transparent : an alpha channel with the background left clear, for figures laid over other material.
     Returns the path written.
     """
-    from PIL import Image, PngImagePlugin
-
     path = Path(path).expanduser()
     if path.suffix.lower() != ".png":
         raise ValueError(f"{path}: save_png writes PNG files; give a path ending in .png")
     if not path.parent.exists():
         raise ValueError(f"{path}: the folder {path.parent} does not exist")
     img = render(scene, width, height, transparent=transparent)
-    meta = PngImagePlugin.PngInfo()
-    meta.add_text("Software", "sline-widget")
-    meta.add_text("sline-widget-scene", scene.to_json(indent=None))
-    mode = "RGBA" if transparent else "RGB"
-    Image.fromarray(img if transparent else img[..., :3], mode).save(path, pnginfo=meta, compress_level=6)
+    path.write_bytes(encode_png(img, transparent, level=6, scene=scene))
     return path

@@ -355,25 +355,24 @@ def bounding_sphere(what, tight: bool = False) -> tuple[np.ndarray, float]:
     farthest vertex (one pass over the vertices: for framing, not for every frame).
     """
     if isinstance(what, Scene):
-        boxes = [s.mesh.bounds for s in what if s.visible] or [s.mesh.bounds for s in what]
-    elif isinstance(what, (Structure, Group)):
-        boxes = [s.mesh.bounds for s in ([what] if isinstance(what, Structure) else what.members)]
+        meshes = [s.mesh for s in what if s.visible] or [s.mesh for s in what]
+    elif isinstance(what, Structure):
+        meshes = [what.mesh]
+    elif isinstance(what, Group):
+        meshes = [s.mesh for s in what.members]
     elif isinstance(what, Mesh):
-        boxes = [what.bounds]
-    else:
-        boxes = [np.asarray(what, float).reshape(2, 3)]
+        meshes = [what]
+    else:  # a (2, 3) box
+        meshes = None
+    boxes = [np.asarray(what, float).reshape(2, 3)] if meshes is None else [m.bounds for m in meshes]
     if not boxes:
         return np.zeros(3), 1.0
     b = np.stack(boxes)
     lo, hi = b[:, 0].min(axis=0), b[:, 1].max(axis=0)
     centre = (lo + hi) / 2
     radius = float(np.linalg.norm(hi - lo)) / 2
-    if tight:
-        meshes = ([s.mesh for s in what if s.visible] or [s.mesh for s in what]) if isinstance(what, Scene) else (
-            [what.mesh] if isinstance(what, Structure) else [s.mesh for s in what.members]
-            if isinstance(what, Group) else [what] if isinstance(what, Mesh) else [])
-        if meshes:
-            radius = max(float(np.sqrt(((m.vertices - centre) ** 2).sum(axis=1).max())) for m in meshes)
+    if tight and meshes:  # None (a box) or empty: the box's sphere
+        radius = max(float(np.sqrt(((m.vertices - centre) ** 2).sum(axis=1).max())) for m in meshes)
     return centre, max(radius, 1e-9)
 
 
@@ -450,11 +449,7 @@ class Scene:
 
     @camera.setter
     def camera(self, camera: Camera):
-        if not isinstance(camera, Camera):
-            raise ValueError(f"scene.camera must be a Camera, got {type(camera).__name__}")
-        object.__setattr__(camera, "_owner", self)
-        self._camera = camera
-        self._changed(camera, "camera")
+        self._attach("camera", camera, Camera)
 
     @property
     def light(self) -> Light:
@@ -462,11 +457,15 @@ class Scene:
 
     @light.setter
     def light(self, light: Light):
-        if not isinstance(light, Light):
-            raise ValueError(f"scene.light must be a Light, got {type(light).__name__}")
-        object.__setattr__(light, "_owner", self)
-        self._light = light
-        self._changed(light, "light")
+        self._attach("light", light, Light)
+
+    def _attach(self, name: str, part, cls) -> None:
+        """Make `part` (the camera or the light) this scene's, reporting its changes here."""
+        if not isinstance(part, cls):
+            raise ValueError(f"scene.{name} must be a {cls.__name__}, got {type(part).__name__}")
+        object.__setattr__(part, "_owner", self)
+        setattr(self, f"_{name}", part)
+        self._changed(part, name)
 
     @property
     def background(self) -> tuple[float, float, float]:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import asyncio
 import base64
-import io as _io
 import math
 import threading
 import time
@@ -21,6 +20,7 @@ from pathlib import Path
 import anywidget
 import traitlets
 
+from .export import encode_jpeg, encode_png
 from .frame_stats import FrameStats
 from .render import detail
 from .render.context import gl_info
@@ -37,22 +37,6 @@ _STATIC = Path(__file__).parent / "static"
 MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "error")
 SOFTWARE_INTERACTIVE_FACES = 60_000  # faces drawn per streamed frame on a CPU renderer (`interactive_faces`)
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
-
-
-def encode_png(rgba, transparent: bool = False, level: int = 1) -> bytes:
-    from PIL import Image
-
-    buf = _io.BytesIO()
-    Image.fromarray(rgba if transparent else rgba[..., :3]).save(buf, format="PNG", compress_level=level)
-    return buf.getvalue()
-
-
-def encode_jpeg(rgba, quality: int = 80) -> bytes:
-    from PIL import Image
-
-    buf = _io.BytesIO()
-    Image.fromarray(rgba[..., :3]).save(buf, format="JPEG", quality=quality)
-    return buf.getvalue()
 
 
 def _number(value, what: str, lo: float = -math.inf, hi: float = math.inf) -> float:
@@ -169,16 +153,18 @@ class SlineWidget(anywidget.AnyWidget):
     # -- Python side ---------------------------------------------------------------------------------------
     def _on_scene_change(self, scene, obj, what):
         if not self._syncing:
-            self._sync_state()
+            # a camera move (every pointer event of a drag) needs only the camera trait
+            self._sync_state(structures=obj is not scene.camera)
         self._dirty = True
         if not self._holding:
             self._schedule()
 
-    def _sync_state(self):
+    def _sync_state(self, structures: bool = True):
         self._syncing = True
         try:
             with self.hold_sync():
-                self.structures = [s.style() for s in self._scene]
+                if structures:
+                    self.structures = [s.style() for s in self._scene]
                 self.camera = self._scene.camera.state()
         finally:
             self._syncing = False
@@ -349,16 +335,9 @@ class SlineWidget(anywidget.AnyWidget):
     def _msg_export(self, c):
         scale = _number(c.get("scale", self.export_scale), "export scale", 0.1, 16)
         w, h = self._render_size(scale * self.pixel_ratio)
-        from PIL import Image, PngImagePlugin
-
         img = get_renderer().frame(self._scene, w, h)
-        meta = PngImagePlugin.PngInfo()
-        meta.add_text("Software", "sline-widget")
-        meta.add_text("sline-widget-scene", self._scene.to_json(indent=None))
-        buf = _io.BytesIO()
-        Image.fromarray(img[..., :3]).save(buf, format="PNG", pnginfo=meta, compress_level=6)
         self._reply(c, {"type": "export", "filename": "sline-widget.png", "width": w, "height": h},
-                    [buf.getvalue()])
+                    [encode_png(img, level=6, scene=self._scene)])
 
     # -- frames ----------------------------------------------------------------------------------------------
     def _schedule(self, delay: float = 0.0):
@@ -428,7 +407,8 @@ class SlineWidget(anywidget.AnyWidget):
             renderer = get_renderer()
             img = renderer.frame(self._scene, w, h, samples=4 if lossless else 1,
                                  max_faces=None if lossless else self._interactive_max_faces())
-            faces = sum(len(renderer.detail.get(s.name, s.mesh).faces) for s in self._scene if s.visible)
+            drawn = renderer.detail
+            faces = sum(len(drawn.get(s.name, s.mesh).faces) for s in self._scene if s.visible)
             t1 = time.perf_counter()
             data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view

@@ -136,7 +136,7 @@ class _MeshBuffers:
             self.candidates = (self.ctx.buffer(reserve=max(faces.nbytes, 12), dynamic=True), {})
         buffer, vaos = self.candidates
         if len(faces):
-            buffer.write(faces.astype("i4").tobytes())
+            buffer.write(faces.astype("i4", copy=False).tobytes())
         if prog.glo not in vaos:
             vaos[prog.glo] = self.ctx.vertex_array(prog, self._attributes(True), buffer, skip_errors=True)
         self._candidates_for, self._candidate_count = view, 3 * len(faces)
@@ -274,10 +274,7 @@ class Renderer:
         self.max_samples = max(1, int(info["max_samples"]))
         self._programs: dict = {}
         self.own_depth = self.program("surface", OWN_DEPTH=1)
-        self.seeds = self.program("seeds")
-        self.composite = {ms: self.program("composite", **({"MULTISAMPLE": 1} if ms else {}))
-                          for ms in (False, True)}
-        self._composite_vaos = {ms: self.ctx.vertex_array(p, []) for ms, p in self.composite.items()}
+        self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)
 
         self._buffers: OrderedDict[str, _MeshBuffers] = OrderedDict()
         self._targets: OrderedDict[tuple, _Target] = OrderedDict()
@@ -394,11 +391,11 @@ class Renderer:
         opaque = sorted((i for i in items if i[1].plain_phong and i[0].opacity >= 1), key=lambda i: i[2])
         translucent = [i for i in items if i[1].fills and not (i[1].plain_phong and i[0].opacity >= 1)]
         lined = [i for i in items if i[1].silhouettes or i[1].contours or i[1].suggestive]
-        hatched = [i for i in items if i[1].hatching and not i[1].plain_phong]
+        hatched = [i for i in items if i[1].hatching]
         # one translucent hatched structure, single-sampled (streamed frames): its preparation pass shades the
         # same nearest layer, and the fill is a full-screen pass instead of a second pass over the mesh
         deferred = (self.deferred and target.samples <= 1 and layer is None and len(translucent) == 1
-                    and translucent[0][1].hatching and not translucent[0][1].plain_phong)
+                    and translucent[0][1].hatching)
         inks = {}
         if layer != "shading":
             for n, (s, st, dist) in enumerate(hatched):
@@ -442,8 +439,7 @@ class Renderer:
             if deferred:
                 self._deferred_fill(s, ink, common)
             elif show_fill and not (layer == "hatching" and ink is None):
-                self._fill(s, st, common, 1.0, ink=ink, mode=mode, ms=target.samples > 1,
-                           own=self._own_uniforms(s, own(s), 7))
+                self._fill(s, st, common, 1.0, ink=ink, mode=mode, own=own(s))
         elif translucent:
             for s, _, _ in translucent:
                 own(s)
@@ -463,7 +459,7 @@ class Renderer:
         holds at most one layer per structure and as many peels as structures suffice."""
         ctx = self.ctx
         peels = target.peel_buffers()
-        ms = target.samples > 1
+        ms = target.samples > 1  # the peel layers, like the frame
         peels["accum_fbo"].use()
         peels["accum_fbo"].clear(0.0, 0.0, 0.0, 0.0)
         target.depth.use(location=4)
@@ -477,9 +473,9 @@ class Renderer:
             for s, st, _ in translucent:
                 ink = inks.get(s.name)
                 visible = not (layer == "hatching" and ink is None)
-                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, ms=ms,
+                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode,
                            peel={"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0},
-                           own=self._own_uniforms(s, owns[s.name], 7))
+                           own=owns[s.name])
             peels["accum_fbo"].use()
             ctx.enable_only(ctx.BLEND)
             ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
@@ -493,8 +489,9 @@ class Renderer:
 
     def _composite(self, texture, ms: bool):
         texture.use(location=6)
-        self._set(self.composite[ms], {"source": 6})
-        self._composite_vaos[ms].render(vertices=3)
+        prog = self.program("composite", **({"MULTISAMPLE": 1} if ms else {}))
+        self._set(prog, {"source": 6})
+        self._fullscreen(prog)
 
     def _set(self, prog, values: dict):
         for k, v in values.items():
@@ -510,37 +507,32 @@ class Renderer:
         else:
             self.ctx.disable(self.ctx.CULL_FACE)
 
-    def _own_uniforms(self, s, own, location: int) -> dict:
-        texture, channel = own
-        texture.use(location=location)
-        return {"own_depth": location, "own_channel": channel,
-                "own_tolerance": 1e-4 * s.mesh.feature_size}
-
     def _fill(self, s, st, common, scale: float, ink: "_Ink | None" = None, mode: int = 0,
-              peel: dict | None = None, ms: bool = False, own: dict | None = None):
+              peel: dict | None = None, own: tuple | None = None):
         """Phong with O_pm and hatching ink; `scale` 0 draws depth only. `mode` 1 draws the shading alone,
-        2 the hatching alone (for layers). `own` (from `_own_uniforms`) keeps only the structure's own nearest
-        layer; `peel` draws one layer of depth peeling: behind the previous layer and in front of the opaque
-        depth."""
+        2 the hatching alone (for layers). `own`, the structure's own nearest surface (texture, channel),
+        keeps only that layer, per sample when the texture is multisampled; `peel` draws one layer of depth
+        peeling: behind the previous layer and in front of the opaque depth."""
         buffers = self._mesh_of(s)
+        F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         curved = not st.plain_phong
         defines = {"CURVATURE": 1} if curved else {}
         if ink is not None:
             defines["HATCH"] = 1
         if own is not None:
-            own = dict(own)
+            texture, defines["OWN_CHANNEL"] = own
             defines["OWN_TEST"] = 1
-            defines["OWN_CHANNEL"] = own.pop("own_channel")
-            if ms:
+            if texture.samples > 1:  # depth peeling's other layers are multisampled alike
                 defines["MULTISAMPLE"] = 1
         if peel is not None:
             defines["PEEL"] = 1
         prog = self.program("surface", **defines)
         self._set(prog, common)
-        for values in (peel, own):
-            if values is not None:
-                self._set(prog, values)
-        F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
+        if peel is not None:
+            self._set(prog, peel)
+        if own is not None:
+            texture.use(location=7)
+            self._set(prog, {"own_depth": 7, "own_tolerance": 1e-4 * F})
         self._set(prog, {"line_color": s.line_color, "opacity": s.opacity * scale, "layer_mode": mode,
                          **self._shading_uniforms(s, st)})
         if ink is not None:
@@ -562,13 +554,13 @@ class Renderer:
         self._set(prog, {"projection": common["projection"], "shading_tex": 2, "ink_tex": 3,
                          "line_color": s.line_color, "opacity": s.opacity})
         ctx.disable(ctx.CULL_FACE)
-        self._fullscreen_vao(prog).render(vertices=3)
+        self._fullscreen(prog)
 
-    def _fullscreen_vao(self, prog):
-        key = ("fullscreen", prog.glo)
-        if key not in self._programs:
-            self._programs[key] = self.ctx.vertex_array(prog, [])
-        return self._programs[key]
+    def _fullscreen(self, prog):
+        """One triangle over the whole target (fullscreen.glsl)."""
+        if prog.glo not in self._fullscreen_vaos:
+            self._fullscreen_vaos[prog.glo] = self.ctx.vertex_array(prog, [])
+        self._fullscreen_vaos[prog.glo].render(vertices=3)
 
     def _hatch(self, s, st, common, hatch: _Hatch, ink: _Ink, dist: float, camera, full_height: int,
                size, deferred: bool = False) -> _Ink:
@@ -596,7 +588,7 @@ class Renderer:
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.enable_only(ctx.DEPTH_TEST)
-        seeds = self.program("seeds", DEFERRED=1) if deferred else self.seeds
+        seeds = self.program("seeds", **({"DEFERRED": 1} if deferred else {}))
         self._set(seeds, common)
         lo = s.mesh.bounds[0]
         self._set(seeds, {"viewport": size, "bounds_lo": tuple(lo), "cell": cell, "coarse_blend": blend,
@@ -620,7 +612,7 @@ class Renderer:
         return ink
 
     def _line_search(self, prog):
-        self._fullscreen_vao(prog).render(vertices=3)
+        self._fullscreen(prog)
 
     def _own_depth(self, s, common, texture, fbo):
         """The structure's own nearest surface (eye distance per sample, 0 off its footprint)."""
@@ -662,7 +654,6 @@ class Renderer:
         if count:
             vao.render(vertices=count)
 
-
     def view_fields(self, mesh, camera) -> dict:
         """The view-dependent fields as the shaders compute them (fields.glsl), read back per vertex:
         {ndotl, kr_s, dwkr: (n,), k: (n, 3)} — for comparing the GLSL with `geometry.view_fields`."""
@@ -677,9 +668,7 @@ class Renderer:
             prog = self._capture
             self._set(prog, {"eye_model": tuple(camera.eye), "toward_eye": tuple(camera.direction),
                              "orthographic": camera.orthographic})
-            vao = self.ctx.vertex_array(prog, [(b.basic, "3f 3f", "in_position", "in_normal"),
-                                               (b.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature",
-                                                "in_e1", "in_dcurv")], skip_errors=True)
+            vao = self.ctx.vertex_array(prog, b._attributes(True), skip_errors=True)
             n = len(mesh.vertices)
             self._target(1, 1, 1).draw.use()  # Mesa wants a complete framebuffer even for transform feedback
             out = self.ctx.buffer(reserve=n * 6 * 4)

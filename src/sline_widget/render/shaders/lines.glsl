@@ -59,6 +59,18 @@ void emit(vec3 p, vec3 n, float across, int kind) {
     EmitVertex();
 }
 
+// the quad between the crossings at t_j on edge (i, j) and t_k on edge (i, k), `extent` widths long
+void quad(int i, int j, int k, float tj, float tk, float extent, int kind) {
+    vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
+    vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
+    vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
+    emit(pa, na, 0.0, kind);
+    emit(pa, na, extent, kind);
+    emit(pb, nb, 0.0, kind);
+    emit(pb, nb, extent, kind);
+    EndPrimitive();
+}
+
 void main() {
     vec3 c = vec3(vs_fields[0].x, vs_fields[1].x, vs_fields[2].x);
     vec3 kr = vec3(vs_fields[0].y, vs_fields[1].y, vs_fields[2].y);
@@ -68,15 +80,7 @@ void main() {
         int i = lone(c);
         if (i >= 0) {
             int j = (i + 1) % 3, k = (i + 2) % 3;
-            float tj = c[i] / (c[i] - c[j]), tk = c[i] / (c[i] - c[k]);
-            vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
-            vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
-            vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
-            emit(pa, na, 0.0, CONTOUR);
-            emit(pa, na, T_contour, CONTOUR);
-            emit(pb, nb, 0.0, CONTOUR);
-            emit(pb, nb, T_contour, CONTOUR);
-            EndPrimitive();
+            quad(i, j, k, c[i] / (c[i] - c[j]), c[i] / (c[i] - c[k]), T_contour, CONTOUR);
         }
     }
 
@@ -91,16 +95,7 @@ void main() {
             // condition 2 (D_ŵκ = D_wκ / sin θ > t_d) and condition 3 (θ > θ_c, front-facing) at both ends
             bool pass = da > t_d_F2 * sa && db > t_d_F2 * sb
                      && ca > 0.0 && cb > 0.0 && ca < cos_theta_c && cb < cos_theta_c;
-            if (pass) {
-                vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
-                vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
-                vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
-                emit(pa, na, 0.0, SUGGESTIVE);
-                emit(pa, na, 1.0, SUGGESTIVE);
-                emit(pb, nb, 0.0, SUGGESTIVE);
-                emit(pb, nb, 1.0, SUGGESTIVE);
-                EndPrimitive();
-            }
+            if (pass) quad(i, j, k, tj, tk, 1.0, SUGGESTIVE);
         }
     }
 }
