@@ -113,7 +113,7 @@ def main():
             ("fps", "fps"), ("latency_ms", "latency ms"), ("latency_p90_ms", "p90 ms"),
             ("streamed_faces", "faces drawn"), ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("input_ms", "input→kernel ms"), ("kernel_ms", "in kernel ms"), ("transit_ms", "transit ms"), ("display_ms", "display ms"),
             ("round_trip_ms", "sent→ack ms"),
-            ("frame_kb", "frame KiB"), ("waits", "waits"),
+            ("frame_kb", "frame KiB"), ("waits", "waits"), ("messages", "messages"),
             ("load_1min", "load")]
     print(f"\nprotease, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
           f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")

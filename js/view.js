@@ -3,6 +3,12 @@
 // frame, so nothing here has to agree with the kernel's camera state.
 
 const ORBIT_DEG_PER_PX = 0.4;
+// Camera moves sent but not yet shown in a frame, beyond which new moves wait for the next frame and go with
+// its acknowledgement: one message per frame while dragging (measured: 2 gave no more frames per second and a
+// longer latency). A move unanswered this long (the kernel had
+// nothing to draw for it) no longer holds the others back.
+const MAX_UNSHOWN_MOVES = 1;
+const UNSHOWN_TIMEOUT_MS = 400;
 const WHEEL_ZOOM_PER_PX = 0.0015;
 
 function make(tag, className, props = {}) {
@@ -51,7 +57,8 @@ export function createView({ model, sender }) {
   watchRatio();
 
   // -- frames: show each, then acknowledge it (the kernel keeps at most max_unacked in flight) --------------
-  const pending = new Map(); // input id → time of the first pointer event folded into it
+  const pending = new Map(); // id of a message with camera moves → {event: time of its first pointer event, sent}
+  const decoded = []; // frames decoded since the last message, acknowledged by the next one
   let url = null;
   async function showFrame() {
     const bytes = model.get("frame");
@@ -66,29 +73,37 @@ export function createView({ model, sender }) {
       await img.decode();
     } catch {
       URL.revokeObjectURL(next); // superseded by a newer frame before it was decoded
-      sender.send("ack", { seq, format, latencies: [] });
+      decoded.push({ seq, format, superseded: true });
+      flushNextFrame();
       return;
     }
-    await new Promise((resolve) => requestAnimationFrame(resolve));
     if (url) URL.revokeObjectURL(url);
     url = next;
-    const shown = performance.now();
+    view.dataset.frameSeq = String(seq); // hooks for tests and the benchmark
+    view.dataset.frameFormat = format;
+    decoded.push({ seq, format, info, arrived });
+    // acknowledged in the animation frame that shows it; sending then, not at once, also measured faster: the
+    // kernel's next render does not compete with the browser's painting of this frame
+    flushNextFrame();
+  }
+
+  function ackOf(frame, shown) {
+    if (frame.superseded) return { type: "ack", seq: frame.seq, format: frame.format, latencies: [] };
     const latencies = [];
-    const input = info.input;
+    const input = frame.info.input;
     if (input && input.view === sender.view) {
-      for (const [id, t] of pending) {
+      for (const [id, { event }] of pending) {
         if (id <= input.id) {
-          latencies.push(shown - t);
+          latencies.push(shown - event);
           pending.delete(id);
         }
       }
     }
-    view.dataset.frameSeq = String(seq); // hooks for tests and the benchmark
-    view.dataset.frameFormat = format;
     // the kernel's clock and this one are the same machine's only when both run on it; the kernel drops
     // nonsense values
-    const transit = info.sent_at ? performance.timeOrigin + arrived - info.sent_at : null;
-    sender.send("ack", { seq, format, latencies, shown_ms: shown, transit_ms: transit, display_ms: shown - arrived });
+    const transit = frame.info.sent_at ? performance.timeOrigin + frame.arrived - frame.info.sent_at : null;
+    return { type: "ack", seq: frame.seq, format: frame.format, latencies, shown_ms: shown, transit_ms: transit,
+             display_ms: shown - frame.arrived };
   }
 
   function showError() {
@@ -98,10 +113,25 @@ export function createView({ model, sender }) {
   }
   message.addEventListener("click", () => (message.hidden = true));
 
-  // -- input: batched per animation frame, sent as relative moves --------------------------------------------
+  // -- input: sent as relative moves, merged per animation frame and, while a move waits for its frame, until
+  // that frame comes. Moves and acknowledgements go as one message: every message makes the kernel
+  // report busy and idle, which JupyterLab answers with ~10 ms of work on this thread (favicon, toolbar), the
+  // thread that shows the frames.
   const batch = { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, t: null };
   let raf = 0;
   let lastFlush = -Infinity;
+  let unshownTimer = 0;
+  function unshown() {
+    const now = performance.now();
+    let count = 0, oldest = Infinity;
+    for (const [id, { sent }] of pending) {
+      if (now - sent < UNSHOWN_TIMEOUT_MS) {
+        count += 1;
+        oldest = Math.min(oldest, sent);
+      } else pending.delete(id);
+    }
+    return { count, retry: oldest + UNSHOWN_TIMEOUT_MS - now };
+  }
   function queue(event, change) {
     if (batch.t === null) batch.t = event.timeStamp || performance.now();
     batch.daz += change.daz || 0;
@@ -111,21 +141,38 @@ export function createView({ model, sender }) {
     batch.dy += change.dy || 0;
     if (raf) return;
     // the first move after a pause goes at once; later ones are merged per animation frame
-    if (performance.now() - lastFlush > 20) flush();
-    else raf = requestAnimationFrame(flush);
+    if (performance.now() - lastFlush > 20) flush(false);
+    else flushNextFrame();
   }
-  function flush() {
-    raf = 0;
+  function flushNextFrame() {
+    if (!raf) raf = requestAnimationFrame(() => flush(true));
+  }
+  function flush(inAnimationFrame) {
+    if (inAnimationFrame) raf = 0;
     lastFlush = performance.now();
-    const t = batch.t;
-    const now = performance.timeOrigin + performance.now();
-    const sent = [];
-    if (batch.daz || batch.del)
-      sent.push(sender.send("orbit", { d_azimuth: batch.daz, d_elevation: batch.del, interacting: true, sent_at: now }));
-    if (batch.zoom !== 1) sent.push(sender.send("zoom", { factor: batch.zoom, interacting: true, sent_at: now }));
-    if (batch.dx || batch.dy) sent.push(sender.send("pan", { dx: batch.dx, dy: batch.dy, interacting: true, sent_at: now }));
-    for (const id of sent) pending.set(id, t);
-    Object.assign(batch, { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, t: null });
+    // a frame counts as shown in the animation frame after its decoding, not before
+    const parts = inAnimationFrame ? decoded.splice(0).map((f) => ackOf(f, performance.now())) : [];
+    const moving = batch.t !== null;
+    const { count, retry } = unshown();
+    const moves = moving && count < MAX_UNSHOWN_MOVES;
+    if (moves) {
+      const now = performance.timeOrigin + performance.now();
+      if (batch.daz || batch.del)
+        parts.push({ type: "orbit", d_azimuth: batch.daz, d_elevation: batch.del, interacting: true, sent_at: now });
+      if (batch.zoom !== 1) parts.push({ type: "zoom", factor: batch.zoom, interacting: true, sent_at: now });
+      if (batch.dx || batch.dy) parts.push({ type: "pan", dx: batch.dx, dy: batch.dy, interacting: true, sent_at: now });
+    } else if (moving && !unshownTimer) {
+      unshownTimer = setTimeout(() => {
+        unshownTimer = 0;
+        flushNextFrame();
+      }, retry);
+    }
+    if (!parts.length) return;
+    const id = parts.length === 1 ? sender.send(parts[0].type, parts[0]) : sender.send("batch", { parts });
+    if (moves) {
+      pending.set(id, { event: batch.t, sent: performance.now() });
+      Object.assign(batch, { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, t: null });
+    }
   }
 
   const pointers = new Map();
@@ -229,6 +276,7 @@ export function createView({ model, sender }) {
       clearTimeout(resizeTimer);
       ratioQuery?.removeEventListener("change", onRatio);
       if (raf) cancelAnimationFrame(raf);
+      clearTimeout(unshownTimer);
       model.off("change:frame_seq", showFrame);
       model.off("change:error", showError);
       model.off("change:width", applySize);

@@ -260,6 +260,30 @@ def test_a_burst_of_input_gives_one_frame_of_the_newest_state():
     in_loop(test)
 
 
+def test_a_batch_applies_its_parts_in_order_and_rejects_what_is_malformed():
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60)
+        az, seq = w.scene.camera.azimuth, w.frame_seq
+        msg(w, "orbit", d_azimuth=5, interacting=True)
+        await until(lambda: w.frame_seq > seq)
+        last = msg(w, "batch", parts=[{"type": "ack", "seq": w.frame_seq, "format": "jpeg", "latencies": [40.0]},
+                                      {"type": "orbit", "d_azimuth": 3, "interacting": True},
+                                      {"type": "zoom", "factor": 0.5, "interacting": True}])
+        await until(lambda: w.frame_info["input"]["id"] == last)
+        assert w.camera["azimuth"] == pytest.approx((az + 8) % 360)
+        st = w.stats
+        assert st["acked"] == 1 and st["inputs"] == 3 and st["messages"] == 2 and st["latency_ms"] == 40.0
+        distance = w.camera["distance"]
+        msg(w, "batch", parts=[{"type": "zoom", "factor": 0.5}, {"type": "orbit", "d_azimuth": "a lot"}])
+        assert "orbit d_azimuth must be a number" in w.error and w.camera["distance"] == pytest.approx(distance / 0.5)
+        for parts in ("orbit", [{"type": "batch", "parts": []}], [["zoom"]]):
+            w.error = ""
+            msg(w, "batch", parts=parts)
+            assert "not a message the kernel takes" in w.error, parts
+        assert w.camera["distance"] == pytest.approx(distance / 0.5)
+    in_loop(test)
+
+
 def test_at_most_two_frames_are_unacknowledged():
     async def test():
         w = sw.SlineWidget(make_scene(), width=80, height=60)
@@ -343,7 +367,8 @@ def test_frame_statistics():
             msg(w, "orbit", d_azimuth=2, interacting=True)
             await until(lambda: w.stats["frames"] == i + 1)
             shown += 100.0  # the browser shows one every 100 ms
-            msg(w, "ack", seq=w.frame_seq, format="jpeg", latencies=[80.0 + i], shown_ms=shown)
+            msg(w, "batch", parts=[{"type": "ack", "seq": w.frame_seq, "format": "jpeg", "latencies": [80.0 + i],
+                                    "shown_ms": shown}])
         st = w.stats
         assert st["frames"] == st["acked"] == 5 and st["in_flight"] == 0
         assert st["fps"] == pytest.approx(10.0) and st["latency_ms"] == 82.0

@@ -19,7 +19,7 @@ class FrameStats:
     """Counters and the last 10,000 values of each series."""
 
     def __init__(self, keep: int = 10000):
-        self.frames = self.acked = self.inputs = self.waits = 0
+        self.frames = self.acked = self.inputs = self.waits = self.messages = 0
         self.series = {k: deque(maxlen=keep) for k in _SERIES}
 
     def input(self, sent_at) -> None:
@@ -62,6 +62,7 @@ class FrameStats:
         # frames per second within bursts: gaps over 1 s (between two drags) are not counted
         gaps = [b - a for a, b in zip(shown, shown[1:]) if 0 < b - a < 1000]
         return {"frames": self.frames, "acked": self.acked, "inputs": self.inputs, "waits": self.waits,
+                "messages": self.messages,
                 "in_flight": in_flight,
                 "latency_ms": med(lat), "latency_p90_ms": round(lat[int(0.9 * (len(lat) - 1))], 2) if lat else None,
                 "fps": round(1000 * len(gaps) / sum(gaps), 2) if gaps else None,

@@ -33,8 +33,9 @@ STYLE_FIELDS = tuple(f for f in Structure._fields if f != "group")  # what the p
 _STATIC = Path(__file__).parent / "static"
 
 # Every custom message carries one of these as its "type" (the same list is in js/protocol.js).
-# front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export; kernel → front end: export, error.
-MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "error")
+# front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export, and batch (several of these as
+# `parts`); kernel → front end: export, error.
+MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "batch", "error")
 SOFTWARE_INTERACTIVE_FACES = 60_000  # faces drawn per streamed frame on a CPU renderer (`interactive_faces`)
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
 
@@ -127,7 +128,6 @@ class SlineWidget(anywidget.AnyWidget):
         self._shown: tuple[int, int] | None = None  # CSS size the view shows, when the front end has said
         self._dirty = True  # the scene changed since the last frame
         self._interactive_until = 0.0
-        self._last_input = 0.0
         self._waiting_since: float | None = None  # arrival of the oldest input no frame shows yet
         self._input: dict | None = None  # newest applied front-end input: {view, id}
         self._in_flight: dict[int, float] = {}  # frame seq → monotonic time sent
@@ -249,6 +249,22 @@ class SlineWidget(anywidget.AnyWidget):
         if self._live() and threading.get_ident() != self._home:
             self._loop.call_soon_threadsafe(self._on_msg, _widget, content, buffers)
             return
+        self._stats.messages += 1
+        if isinstance(content, dict) and content.get("type") == "batch":
+            # a view sends what one animation frame gathered (camera moves, acks) as one message: each message
+            # to the kernel makes it publish busy and idle, which JupyterLab turns into toolbar and favicon
+            # updates on the browser's main thread, the thread that also shows the frames
+            parts = content.get("parts")
+            if not isinstance(parts, list) or not all(isinstance(c, dict) and c.get("type") != "batch" for c in parts):
+                parts = [{"type": "batch (malformed)"}]
+            for part in parts:
+                self._handle({**part, "id": content.get("id"), "view": content.get("view")})
+        else:
+            self._handle(content)
+        if self._dirty:
+            self._schedule()
+
+    def _handle(self, content):
         kind = content.get("type") if isinstance(content, dict) else None
         handler = getattr(self, f"_msg_{kind}", None) if kind in MESSAGES else None
         self._holding = True
@@ -259,19 +275,17 @@ class SlineWidget(anywidget.AnyWidget):
         except Exception as e:  # bad input (or a failed export): say so in the view, keep going
             self.error = f"rejected {kind or 'message'}: {_message(e)}"
             self._reply(content, {"type": "error", "request": kind, "message": self.error})
-            kind = None
+            return
         finally:
             self._holding = False
         if kind in ("orbit", "zoom", "pan", "fit", "camera", "style"):
             self._input = {"view": content.get("view"), "id": content.get("id")}
-            self._last_input = time.monotonic()
+            now = time.monotonic()
             if self._waiting_since is None:
-                self._waiting_since = self._last_input
+                self._waiting_since = now
             self._stats.input(content.get("sent_at"))
             if content.get("interacting"):
-                self._interactive_until = self._last_input + self.settle_delay
-        if self._dirty:
-            self._schedule()
+                self._interactive_until = now + self.settle_delay
 
     def _reply(self, request, content, buffers=None):
         if isinstance(request, dict):
@@ -368,10 +382,6 @@ class SlineWidget(anywidget.AnyWidget):
                 self._schedule(self._interactive_until - now)
             if not lossy or interactive:
                 return
-        if live and now - self._last_input < 0.003:
-            # messages are still arriving (a burst queued during the last render): take them all first
-            self._schedule(0.003)
-            return
         if live:
             for seq, sent in list(self._in_flight.items()):
                 if now - sent > ACK_TIMEOUT:
@@ -441,6 +451,8 @@ class SlineWidget(anywidget.AnyWidget):
 
         frames, acked : frames rendered and sent, and acknowledged by a view
         inputs : front-end inputs applied (a burst of them is answered by one frame)
+        messages : messages from the front end (a view sends one per frame while dragging: the moves gathered
+            meanwhile with the acknowledgement)
         waits : times the kernel held a frame back because `max_unacked` frames were in flight
         latency_ms : median (and latency_p90_ms) from a front-end input to the display of the first frame
             showing it, measured in the browser
