@@ -157,14 +157,26 @@ class _Hatch:
     """The preparation textures of the line search, shared by every structure in turn."""
 
     def __init__(self, ctx, size):
+        self.ctx = ctx
         self.prep = ctx.texture(size, 4, dtype="f4")
         self.flow = ctx.texture(size, 4, dtype="f4")
         self.coarse = ctx.texture(size, 4, dtype="f4")  # the seeds of the next grid level, while fading to it
         self.depth = ctx.depth_renderbuffer(size)
-        self.fbo = ctx.framebuffer([self.prep, self.flow, self.coarse], self.depth)
+        self._fbos = {}
+
+    def targets(self, fade: bool) -> list:
+        """What the preparation pass writes: prep and flow, and the coarse seeds while fading (an output
+        less to store per fragment the rest of the time)."""
+        return [self.prep, self.flow, self.coarse] if fade else [self.prep, self.flow]
+
+    def fbo(self, fade: bool):
+        if fade not in self._fbos:
+            self._fbos[fade] = self.ctx.framebuffer(self.targets(fade), self.depth)
+        return self._fbos[fade]
 
     def release(self):
-        _release(self.fbo)
+        for obj in (*self._fbos.values(), self.prep, self.flow, self.coarse, self.depth):
+            obj.release()
 
 
 class _Ink:
@@ -176,20 +188,21 @@ class _Ink:
         self.texture = ctx.texture(size, 2, dtype="f4")
         self.fbo = ctx.framebuffer([self.texture])
         self.shading = None
-        self._deferred_fbo = None
+        self._deferred_fbos = {}
 
-    def deferred_fbo(self, hatch: _Hatch):
-        """The preparation targets with this structure's shading texture as a third."""
-        if self._deferred_fbo is None:
+    def deferred_fbo(self, hatch: _Hatch, fade: bool):
+        """The preparation targets with this structure's shading texture after them."""
+        if self.shading is None:
             self.shading = self.ctx.texture(self.size, 4, dtype="f2")
-            self._deferred_fbo = self.ctx.framebuffer([hatch.prep, hatch.flow, hatch.coarse, self.shading],
-                                                      hatch.depth)
-        return self._deferred_fbo
+        if fade not in self._deferred_fbos:
+            self._deferred_fbos[fade] = self.ctx.framebuffer(hatch.targets(fade) + [self.shading], hatch.depth)
+        return self._deferred_fbos[fade]
 
     def release(self):
         _release(self.fbo)
-        if self._deferred_fbo is not None:  # its other attachments belong to the shared _Hatch
-            self._deferred_fbo.release()
+        for fbo in self._deferred_fbos.values():  # their other attachments belong to the shared _Hatch
+            fbo.release()
+        if self.shading is not None:
             self.shading.release()
 
 
@@ -584,14 +597,15 @@ class Renderer:
         steps = 1 if s.hatching == "stipple" else int(min(max(round(reach), 2), TILE_MARGIN))
         coarse_steps = 2 if s.hatching == "stipple" else int(min(max(round(2 * reach), 2), TILE_MARGIN))
 
-        fbo = ink.deferred_fbo(hatch) if deferred else hatch.fbo
+        fade = blend > 0
+        fbo = ink.deferred_fbo(hatch, fade) if deferred else hatch.fbo(fade)
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.enable_only(ctx.DEPTH_TEST)
-        seeds = self.program("seeds", **({"DEFERRED": 1} if deferred else {}))
+        seeds = self.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if fade else {}))
         self._set(seeds, common)
         lo = s.mesh.bounds[0]
-        self._set(seeds, {"viewport": size, "bounds_lo": tuple(lo), "cell": cell, "coarse_blend": blend,
+        self._set(seeds, {"viewport": size, "bounds_lo": tuple(lo), "cell": cell,
                           "halo": s.halo, "beta": HATCH["beta"], "theta_c_h": st.theta_c_h,
                           **self._shading_uniforms(s, st)})
         self._cull(buffers)
@@ -604,7 +618,7 @@ class Renderer:
         hatch.prep.use(location=0)
         hatch.flow.use(location=1)
         hatch.coarse.use(location=2)
-        search = self.program("line_search", **({"COARSE": 1} if blend > 0 else {}))
+        search = self.program("line_search", **({"COARSE": 1} if fade else {}))
         self._set(search, {"prep": 0, "flow": 1, "coarse": 2, "coarse_blend": blend,
                            "max_steps": steps, "coarse_steps": coarse_steps, "step_length": 1.0,
                            "tau_w": HATCH["tau_w"], "depth_jump": 0.1 * F})

@@ -5,7 +5,7 @@
 //   prep: R stroke value, G permeability ρ, B seed id, A region (0 outside or trimmed, 1 contact, 2 halo, 3 core)
 //   flow: RG screen-space direction of k (unit, pixels), B hatch opacity O_h, A eye distance (0 off the mesh)
 //   coarse: prep on the grid of twice the cell size, written while the camera distance nears the next
-//     power-of-two level (`coarse_blend` > 0), so the line search fades the seeds from one grid to the next
+//     power-of-two level (with FADE), so the line search fades the seeds from one grid to the next
 //     instead of switching (the paper's proposal against popping, §3.4.5)
 // With DEFERRED it shades the same nearest layer as well (deferred_fill.glsl adds the ink), so a single-sampled
 // frame rasterises the mesh once for hatching and fill together:
@@ -49,7 +49,6 @@ uniform mat4 projection;
 uniform vec2 viewport;        // the tile's size in pixels
 uniform vec3 bounds_lo;       // the mesh's box corner: the grids start half a cell below it
 uniform float cell;           // cs, model units
-uniform float coarse_blend;   // > 0: also classify against the grid of 2·cs
 uniform float halo;           // stroke value of the halo (0.6 in the paper)
 uniform float beta;           // contact-region factor (1.8 in the paper)
 uniform float theta_c_h;      // Eq. 10
@@ -60,12 +59,18 @@ in vec3 v_k;
 in float v_eye_depth;
 layout(location = 0) out vec4 prep;
 layout(location = 1) out vec4 flow;
+#if defined FADE
 layout(location = 2) out vec4 coarse;
+#endif
 #if defined DEFERRED
 in vec3 v_position;
 in vec3 v_shading_normal;
 in float v_kl;
+#if defined FADE
 layout(location = 3) out vec4 shading;
+#else
+layout(location = 2) out vec4 shading;
+#endif
 #endif
 
 uint hash(uvec4 v) {
@@ -117,7 +122,9 @@ void main() {
     vec3 l = to_eye(p);
     float ndotl = clamp(dot(n, l), 0.0, 1.0);
     prep = seed_at(p, n, ndotl, cell);
-    if (coarse_blend > 0.0) coarse = seed_at(p, n, ndotl, 2.0 * cell);
+#if defined FADE
+    coarse = seed_at(p, n, ndotl, 2.0 * cell);
+#endif
 
     // k on screen: the derivative of the projected point along k (ALGORITHMS §6.2)
     vec4 h = projection * view * vec4(p, 1.0);
