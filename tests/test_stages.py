@@ -41,6 +41,9 @@ def test_eq9_and_eq10_thresholds():
     assert stages(1.0, t_d_max=5.0).t_d == pytest.approx(5.0)
     assert stages(2.5).theta_c_h == pytest.approx(math.pi / 4)
     assert stages(3.5).theta_c_p == pytest.approx(math.pi / 4)
+    # above Γ = 4 Eq. 12 weights the Γ = 4 Phong opacity: Eq. 11 stays at T_P = 1 while T_P falls
+    assert stages(3.5).T_P_eq11 == stages(3.5).T_P == 0.5
+    assert stages(4.5).T_P == 0.5 and stages(4.5).T_P_eq11 == 1.0 and stages(4.5).theta_c_p == 0.0
 
 
 def test_which_passes_gamma_needs():

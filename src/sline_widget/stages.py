@@ -50,6 +50,7 @@ class Stages:
     fade : for Γ > 4 the illustrative layers fade out; O_pm = (1 − fade)·O_p + fade (Eq. 12)
     theta_c_sc, t_d : suggestive-contour gates, conditions 3 and 2 (Eq. 9); t_d is divided by F²
     theta_c_h, theta_c_p : angular windows of hatching (Eq. 10) and Phong opacity (Eq. 11)
+    T_P_eq11 : the T_P that Eq. 11's O_p is evaluated at: T_P up to Γ = 4, then 1 (see `stages`)
     """
 
     gamma: float
@@ -63,6 +64,7 @@ class Stages:
     t_d: float
     theta_c_h: float
     theta_c_p: float
+    T_P_eq11: float
 
     @property
     def silhouettes(self) -> bool:
@@ -106,12 +108,17 @@ def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN,
         T_S = T_C = T_SC = T_H = T_P = 1.0 - fade
     t_d_max = 2.0 * t_d_min if t_d_max is None else t_d_max
     half_pi = math.pi / 2
+    # [choice] Eq. 12 weights the Γ = 4 Phong opacity: above Γ = 4, O_p keeps T_P = 1 (its window and w_k) and
+    # the falling T_P only weights it, so O_pm = T_P·O_p + (1 − T_P) moves linearly to 1. Evaluated at the
+    # falling T_P, Eq. 11 narrows Phong's window again while Eq. 12 raises its floor, and the picture changed
+    # ~5× faster just before Γ = 5 than just after Γ = 4 (benchmarks/sweep.py on the cortex).
+    T_P_eq11 = 1.0 if fade > 0 else T_P
     return Stages(
         gamma=g, T_S=T_S, T_C=T_C, T_SC=T_SC, T_H=T_H, T_P=T_P, fade=fade,
         theta_c_sc=half_pi - (half_pi - theta_c_min) * T_SC,
         t_d=(1 - T_SC) * t_d_max + T_SC * t_d_min,
         theta_c_h=half_pi * (1 - T_H),
-        theta_c_p=half_pi * (1 - T_P),
+        theta_c_p=half_pi * (1 - T_P_eq11), T_P_eq11=T_P_eq11,
     )
 
 

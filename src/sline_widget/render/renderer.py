@@ -555,7 +555,7 @@ class Renderer:
         buffers.vao(prog, curved).render()
 
     def _shading_uniforms(self, s, st) -> dict:
-        return {"color": s.color, "fade": st.fade, "T_P": st.T_P, "theta_c_p": st.theta_c_p,
+        return {"color": s.color, "fade": st.fade, "T_P": st.T_P_eq11, "theta_c_p": st.theta_c_p,
                 "feature_size": s.mesh.feature_size}
 
     def _deferred_fill(self, s, ink: _Ink, common):

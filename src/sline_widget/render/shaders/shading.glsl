@@ -4,7 +4,7 @@
 
 uniform vec3 color;
 uniform float fade;  // Γ > 4: O_pm = (1 − fade)·O_p + fade
-uniform float T_P;
+uniform float T_P;        // Eq. 11's (Stages.T_P_eq11: 1 above Γ = 4, where Eq. 12 weights O_p)
 uniform float theta_c_p;
 uniform float feature_size;
 uniform bool orthographic_view;
@@ -25,7 +25,10 @@ vec4 shade(vec3 p, vec3 n, bool front_facing, float kl, bool curved) {
         // Eq. 11 read with +T_P (ALGORITHMS §7); <k,l> = −<k,v> is made dimensionless by F and saturated,
         // since F·κ reaches 50 on small folds and would switch Phong on at once as T_P leaves 0
         float w_k = (1.0 - exp(-max(kl * feature_size, 0.0))) * (1.0 - T_P) + T_P;
-        o_p = clamp(w_a * w_k, 0.0, 1.0);
+        // [choice] times √T_P (1 at T_P = 1): as T_P leaves 0, Eq. 6's rescaled window makes grazing faces
+        // (sulcal walls seen edge-on) jump to near full opacity at once, the largest step of the Γ sweep
+        // (0.52 of 255 at Γ 3 → 3.02 on the cortex, then 0.09); T_P itself would make the stage end steeply
+        o_p = clamp(sqrt(T_P) * w_a * w_k, 0.0, 1.0);
     }
     float specular = pow(max(dot(reflect(-v, n), v), 0.0), light.w);
     vec3 c = min(color * (light.x + light.y * ndotl) + light.z * specular, vec3(1.0));
