@@ -3,6 +3,7 @@
     python benchmarks/widget.py            # protease (~130k faces) at 512×512, 6 s drags: interactive_scale 0.5
                                            # with and without level of detail, then 0.75 and 1
     python benchmarks/widget.py --quick    # the default setting (0.5), 3 s drag
+    python benchmarks/widget.py --quick --seconds 6   # the default setting, a drag of 6 s
 
 JupyterLab on 127.0.0.1 and Debian's Chromium driven by Playwright (the harness of tests/test_browser.py).
 Scene: `sw.examples.protease()` with both chains at Γ = 1.5 (silhouette, contours and suggestive contours) and
@@ -75,9 +76,10 @@ def main():
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--seconds", type=float, help="length of each drag (default 6, 3 with --quick)")
     args = ap.parse_args()
     settings = SETTINGS[:1] if args.quick else SETTINGS
-    seconds = 3.0 if args.quick else 6.0
+    seconds = args.seconds or (3.0 if args.quick else 6.0)
 
     rows = []
     root = Path(tempfile.mkdtemp(prefix="sline-bench-"))
