@@ -1,14 +1,15 @@
 // The view: shows the frames the kernel streams, turns pointer input into camera messages, reports its size.
-// The kernel owns the camera; the view sends only relative moves (orbit, zoom, pan), batched per animation
-// frame, so nothing here has to agree with the kernel's camera state.
+// The kernel owns the camera; the view sends only relative moves (orbit, zoom, pan), batched per frame, so
+// nothing here has to agree with the kernel's camera state.
 
 const ORBIT_DEG_PER_PX = 0.4;
 // Camera moves sent but not yet shown in a frame, beyond which new moves wait for the next frame and go with
 // its acknowledgement: one message per frame while dragging (measured: 2 gave no more frames per second and a
-// longer latency). A move unanswered this long (the kernel had
-// nothing to draw for it) no longer holds the others back.
+// longer latency). A move unanswered for UNSHOWN_TIMEOUT_MS (the kernel had nothing to draw for it) no longer
+// holds the others back; its latency still counts if a frame shows it within FORGET_MS.
 const MAX_UNSHOWN_MOVES = 1;
 const UNSHOWN_TIMEOUT_MS = 400;
+const FORGET_MS = 10000;
 const WHEEL_ZOOM_PER_PX = 0.0015;
 
 function make(tag, className, props = {}) {
@@ -114,9 +115,9 @@ export function createView({ model, sender }) {
   message.addEventListener("click", () => (message.hidden = true));
 
   // -- input: sent as relative moves, merged per animation frame and, while a move waits for its frame, until
-  // that frame comes. Moves and acknowledgements go as one message: every message makes the kernel
-  // report busy and idle, which JupyterLab answers with ~10 ms of work on this thread (favicon, toolbar), the
-  // thread that shows the frames.
+  // that frame comes. Moves and acknowledgements go as one message: every message makes the kernel report busy
+  // and idle, which JupyterLab answers with ~13 ms of work on this thread (favicon, toolbar), the thread that
+  // shows the frames.
   const batch = { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, t: null };
   let raf = 0;
   let lastFlush = -Infinity;
@@ -128,7 +129,7 @@ export function createView({ model, sender }) {
       if (now - sent < UNSHOWN_TIMEOUT_MS) {
         count += 1;
         oldest = Math.min(oldest, sent);
-      } else pending.delete(id);
+      } else if (now - sent > FORGET_MS) pending.delete(id);
     }
     return { count, retry: oldest + UNSHOWN_TIMEOUT_MS - now };
   }
