@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import statistics
+import time
 from collections import deque
 
 _SERIES = ("render_ms", "encode_ms", "bytes", "streamed_faces", "latency_ms", "round_trip_ms", "shown_ms",
@@ -24,8 +25,6 @@ class FrameStats:
 
     def input(self, sent_at) -> None:
         """A front-end input applied; `sent_at` is the browser's clock (meaningful on this machine)."""
-        import time
-
         self.inputs += 1
         if _finite(sent_at):
             self.series["input_ms"].append(time.time() * 1e3 - sent_at)

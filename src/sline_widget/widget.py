@@ -250,17 +250,7 @@ class SlineWidget(anywidget.AnyWidget):
             self._loop.call_soon_threadsafe(self._on_msg, _widget, content, buffers)
             return
         self._stats.messages += 1
-        if isinstance(content, dict) and content.get("type") == "batch":
-            # a view sends what one animation frame gathered (camera moves, acks) as one message: each message
-            # to the kernel makes it publish busy and idle, which JupyterLab turns into toolbar and favicon
-            # updates on the browser's main thread, the thread that also shows the frames
-            parts = content.get("parts")
-            if not isinstance(parts, list) or not all(isinstance(c, dict) and c.get("type") != "batch" for c in parts):
-                parts = [{"type": "batch (malformed)"}]
-            for part in parts:
-                self._handle({**part, "id": content.get("id"), "view": content.get("view")})
-        else:
-            self._handle(content)
+        self._handle(content)
         if self._dirty:
             self._schedule()
 
@@ -291,6 +281,18 @@ class SlineWidget(anywidget.AnyWidget):
         if isinstance(request, dict):
             content = {"id": request.get("id"), "view": request.get("view"), **content}
         self.send(content, buffers)
+
+    def _msg_batch(self, c):
+        # what one animation frame of a view gathered (camera moves, acknowledgements), in order: each message
+        # to the kernel makes it publish busy and idle, which JupyterLab answers on the browser's main thread
+        parts = c.get("parts")
+        bad = [parts] if not isinstance(parts, list) else [
+            p for p in parts if not isinstance(p, dict) or p.get("type") == "batch"]
+        if bad:
+            raise ValueError(f"batch parts must be a list of messages; {bad[0]!r} is not a message the kernel "
+                             f"takes in a batch")
+        for part in parts:
+            self._handle({**part, "id": c.get("id"), "view": c.get("view")})
 
     def _msg_orbit(self, c):
         self._scene.camera.orbit(_number(c.get("d_azimuth", 0), "orbit d_azimuth", -3600, 3600),
