@@ -387,9 +387,12 @@ class Renderer:
         near = max(d - radius * 1.01, (d + radius) * 1e-4)
         far = d + radius * 1.01
         view = camera.view_matrix()
+        projection = camera.projection_matrix(aspect, near, far, window)
         common = {
             "view": view.T.astype("f4").tobytes(),
-            "projection": camera.projection_matrix(aspect, near, far, window).T.astype("f4").tobytes(),
+            "projection": projection.T.astype("f4").tobytes(),
+            # one product per frame: a shader compiler does not hoist it out of the per-fragment code
+            "view_projection": (projection @ view).T.astype("f4").tobytes(),
             "eye_model": tuple(eye), "toward_eye": tuple(camera.direction),
             "orthographic": camera.orthographic, "orthographic_view": camera.orthographic,
         }

@@ -44,8 +44,7 @@ void main() {
 
 #if defined FRAGMENT_SHADER
 #include "fields.glsl"
-uniform mat4 view;
-uniform mat4 projection;
+uniform mat4 view_projection;
 uniform vec2 viewport;        // the tile's size in pixels
 uniform vec3 bounds_lo;       // the mesh's box corner: the grids start half a cell below it
 uniform float cell;           // cs, model units
@@ -127,8 +126,8 @@ void main() {
 #endif
 
     // k on screen: the derivative of the projected point along k (ALGORITHMS §6.2)
-    vec4 h = projection * view * vec4(p, 1.0);
-    vec4 dh = projection * view * vec4(v_k, 0.0);
+    vec4 h = view_projection * vec4(p, 1.0);
+    vec4 dh = view_projection * vec4(v_k, 0.0);
     vec2 d = (dh.xy * h.w - h.xy * dh.w) / (h.w * h.w) * 0.5 * viewport;
     float dl = length(d);
 
