@@ -284,6 +284,27 @@ def test_a_batch_applies_its_parts_in_order_and_rejects_what_is_malformed():
     in_loop(test)
 
 
+def test_a_message_updates_the_camera_trait_once_however_much_it_moves():
+    # every trait update is a message to the browser, on the thread that shows the frames
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60)
+        updates = []
+        w.observe(lambda c: updates.append(c.new), "camera")
+        az, el = w.camera["azimuth"], w.camera["elevation"]
+        msg(w, "orbit", d_azimuth=4, d_elevation=2)
+        assert len(updates) == 1 and updates[0]["azimuth"] == pytest.approx(az + 4)
+        assert updates[0]["elevation"] == pytest.approx(el + 2)
+        msg(w, "batch", parts=[{"type": "orbit", "d_azimuth": 1, "d_elevation": 1}, {"type": "zoom", "factor": 2},
+                               {"type": "pan", "dx": 0.1, "dy": 0}])
+        assert len(updates) == 2 and updates[1] == w.scene.camera.state()
+        msg(w, "batch", parts=[{"type": "zoom", "factor": 2}, {"type": "orbit", "d_azimuth": "a lot"}])
+        assert "a lot" in w.error and len(updates) == 3, "what was applied before the bad part is synced"
+        assert updates[2] == w.scene.camera.state()
+        w.scene.camera.azimuth = 10  # from Python: synced at once, as before
+        assert len(updates) == 4 and w.camera["azimuth"] == pytest.approx(10)
+    in_loop(test)
+
+
 def test_at_most_two_frames_are_unacknowledged():
     async def test():
         w = sw.SlineWidget(make_scene(), width=80, height=60)
@@ -422,3 +443,21 @@ def test_a_failing_decimation_keeps_the_full_meshes(monkeypatch):
     with pytest.raises(RuntimeError):
         detail.prepare(scene, 5000, wait=True)
     assert not detail.prepare(scene, 5000) and len(calls) == 1, "a failed job is not started again"
+
+
+def test_the_level_of_detail_job_makes_the_fields_the_frames_draw_with(monkeypatch):
+    from sline_widget import geometry as geo
+    from sline_widget.render import get_renderer
+
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(5), name="ball", gamma=2.5)
+    detail.prepare(scene, 5000, wait=True)
+    (reduced,) = detail.reduced_meshes(scene, 5000).values()
+
+    def recompute(*args):
+        raise AssertionError("the frame computed the decimated mesh's fields itself")
+
+    monkeypatch.setattr(geo, "_compute", recompute)
+    geo.clear_cache()  # the copy keeps its own, whatever the shared cache holds
+    get_renderer().frame(scene, 40, 30, samples=1, max_faces=5000)
+    assert get_renderer().detail["ball"] is reduced

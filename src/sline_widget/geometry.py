@@ -32,6 +32,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import threading
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -59,6 +60,7 @@ RENDER_SMOOTHING = 1.0
 DEFAULT_SMOOTHING = 0.0
 _MEMORY_CACHE: OrderedDict[str, SurfaceFields] = OrderedDict()
 _MEMORY_CACHE_SIZE = 8
+_MEMORY_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,11 +137,18 @@ class SurfaceFields:
         smoothing = float(smoothing)
         if not (np.isfinite(smoothing) and smoothing >= 0):
             raise ValueError(f"smoothing must be a finite number >= 0, got {smoothing!r}")
+        # a Mesh keeps its own fields for as long as it lives (the decimated copies of the level of detail,
+        # made on a background thread before their first frame, must not fall out of the small shared cache)
+        own = vertices._cache if isinstance(vertices, Mesh) else {}
+        if ("surface_fields", smoothing) in own:
+            return own["surface_fields", smoothing]
         key = _key(v, f, mesh_digest, smoothing)
-        hit = _MEMORY_CACHE.get(key)
-        if hit is not None:
-            _MEMORY_CACHE.move_to_end(key)
-            return hit
+        with _MEMORY_LOCK:  # the level-of-detail thread computes fields too
+            hit = _MEMORY_CACHE.get(key)
+            if hit is not None:
+                _MEMORY_CACHE.move_to_end(key)
+                own["surface_fields", smoothing] = hit
+                return hit
         folder = cache_dir if cache_dir is not None else os.environ.get(CACHE_ENV) or None
         path = Path(folder).expanduser() / f"{key}.npz" if folder else None
         result = _load(path, len(v)) if path is not None else None
@@ -147,9 +156,11 @@ class SurfaceFields:
             result = cls(**_compute(v, f, smoothing, show_progress))
             if path is not None:
                 _save(path, result)
-        _MEMORY_CACHE[key] = result
-        while len(_MEMORY_CACHE) > _MEMORY_CACHE_SIZE:
-            _MEMORY_CACHE.popitem(last=False)
+        with _MEMORY_LOCK:
+            _MEMORY_CACHE[key] = result
+            while len(_MEMORY_CACHE) > _MEMORY_CACHE_SIZE:
+                _MEMORY_CACHE.popitem(last=False)
+        own["surface_fields", smoothing] = result
         return result
 
     @property

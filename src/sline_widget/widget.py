@@ -135,6 +135,7 @@ class SlineWidget(anywidget.AnyWidget):
         self._timer_due = math.inf
         self._syncing = False
         self._holding = False  # while a front-end message is applied: one frame for all it changes
+        self._unsynced: set[str] = set()  # what that message changed, synced to the traits once at its end
         # the kernel's main thread and loop: JupyterLab may deliver comm messages on a subshell's thread, but
         # the scene, the GL context and the comm sends belong here
         self._home = threading.get_ident()
@@ -154,7 +155,11 @@ class SlineWidget(anywidget.AnyWidget):
     def _on_scene_change(self, scene, obj, what):
         if not self._syncing:
             # a camera move (every pointer event of a drag) needs only the camera trait
-            self._sync_state(structures=obj is not scene.camera)
+            part = "camera" if obj is scene.camera else "structures"
+            if self._holding:  # an orbit sets azimuth and elevation: one trait update, not two, per message
+                self._unsynced.add(part)
+            else:
+                self._sync_state(structures=part == "structures")
         self._dirty = True
         if not self._holding:
             self._schedule()
@@ -250,14 +255,19 @@ class SlineWidget(anywidget.AnyWidget):
             self._loop.call_soon_threadsafe(self._on_msg, _widget, content, buffers)
             return
         self._stats.messages += 1
-        self._handle(content)
+        try:
+            self._handle(content)
+        finally:
+            if self._unsynced:
+                self._sync_state(structures="structures" in self._unsynced)
+                self._unsynced.clear()
         if self._dirty:
             self._schedule()
 
     def _handle(self, content):
         kind = content.get("type") if isinstance(content, dict) else None
         handler = getattr(self, f"_msg_{kind}", None) if kind in MESSAGES else None
-        self._holding = True
+        holding, self._holding = self._holding, True  # a batch's parts are held by the batch
         try:
             if handler is None:
                 raise ValueError(f"{kind!r} is not a message the kernel takes")
@@ -267,7 +277,7 @@ class SlineWidget(anywidget.AnyWidget):
             self._reply(content, {"type": "error", "request": kind, "message": self.error})
             return
         finally:
-            self._holding = False
+            self._holding = holding
         if kind in ("orbit", "zoom", "pan", "fit", "camera", "style"):
             self._input = {"view": content.get("view"), "id": content.get("id")}
             now = time.monotonic()

@@ -1,8 +1,9 @@
 """Level of detail for the frames streamed while the user drags: decimated copies of the meshes, so that a
 CPU renderer draws a bounded number of faces (as VTK's LOD actors and ParaView's LOD threshold do).
 
-The copies (`Mesh.decimated`) are made once per mesh and level. `prepare` makes them on a background thread,
-so a first drag over a large scene is never held up; `reduced_meshes` is what a frame draws from.
+The copies (`Mesh.decimated`) are made once per mesh and level. `prepare` makes them, and the curvature fields
+the renderer draws them with, on a background thread, so a first drag over a large scene is never held up;
+`reduced_meshes` is what a frame draws from.
 """
 
 from __future__ import annotations
@@ -43,19 +44,28 @@ def reduced_meshes(scene, max_faces: int | None) -> dict:
     return {name: mesh.decimated(n) for name, (mesh, n) in targets(scene, max_faces).items()}
 
 
+def _make(mesh, faces: int):
+    """The decimated copy, with the fields the renderer draws it with put in their memory cache."""
+    from ..geometry import RENDER_SMOOTHING, SurfaceFields
+
+    reduced = mesh.decimated(faces)
+    if reduced is not mesh:
+        SurfaceFields.compute(reduced, smoothing=RENDER_SMOOTHING, show_progress=False)
+    return reduced
+
+
 def prepare(scene, max_faces: int | None, wait: bool = False) -> bool:
     """Whether the decimated copies for `max_faces` are ready; if not, make them on a background thread
     (or now, with `wait`). A copy that failed is not tried again: frames keep that structure's full mesh."""
-    missing = [(mesh, n) for mesh, n in targets(scene, max_faces).values() if not mesh.has_decimated(n)]
     jobs = []
     with _lock:
-        for mesh, n in missing:
+        for mesh, n in targets(scene, max_faces).values():
             of_mesh = _jobs.setdefault(mesh, {})
             if n not in of_mesh:
-                of_mesh[n] = _pool.submit(mesh.decimated, n)
+                of_mesh[n] = _pool.submit(_make, mesh, n)
             jobs.append(of_mesh[n])
     if wait:
         for job in jobs:
             job.result()
         return True
-    return not missing
+    return all(job.done() and job.exception() is None for job in jobs)

@@ -88,7 +88,7 @@ class _MeshBuffers:
         if self.fields is None:
             from ..geometry import RENDER_SMOOTHING, SurfaceFields
 
-            f = SurfaceFields.compute(self.mesh.vertices, self.mesh.faces, smoothing=RENDER_SMOOTHING)
+            f = SurfaceFields.compute(self.mesh, smoothing=RENDER_SMOOTHING)
             self.surface_fields = f
             data = np.hstack([f.normals, f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
             self.fields = self.ctx.buffer(data.tobytes())
