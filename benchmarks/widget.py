@@ -14,6 +14,8 @@ held down and moved in a circle at 60 events per second; after release the lossl
 
 latency : from a pointer event to the display of the first frame that shows it (measured in the browser, the
     display time taken one animation frame after the image decoded), median and 90th percentile over all events
+    (each of the events the browser merged, `getCoalescedEvents`); "oldest" is the median over frames of the
+    latency of the oldest event each frame answers (the events gathered into one message wait longest)
 fps : frames shown per second during the drag (browser display times)
 render_ms / encode_ms : per streamed frame in the kernel
 
@@ -113,6 +115,7 @@ def main():
 
     cols = [("interactive_scale", "scale"), ("interactive_faces", "LOD faces"), ("events", "events"), ("inputs", "inputs"), ("frames", "frames"),
             ("fps", "fps"), ("latency_ms", "latency ms"), ("latency_p90_ms", "p90 ms"),
+            ("oldest_latency_ms", "oldest ms"),
             ("streamed_faces", "faces drawn"), ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("input_ms", "input→kernel ms"), ("kernel_ms", "in kernel ms"), ("transit_ms", "transit ms"), ("display_ms", "display ms"),
             ("round_trip_ms", "sent→ack ms"),
             ("frame_kb", "frame KiB"), ("waits", "waits"), ("messages", "messages"),

@@ -58,7 +58,8 @@ export function createView({ model, sender }) {
   watchRatio();
 
   // -- frames: show each, then acknowledge it (the kernel keeps at most max_unacked in flight) --------------
-  const pending = new Map(); // id of a message with camera moves → {event: time of its first pointer event, sent}
+  // id of a message with camera moves → {events: the times of the pointer events merged into it, sent}
+  const pending = new Map();
   const decoded = []; // frames decoded since the last message, acknowledged by the next one
   let url = null;
   async function showFrame() {
@@ -90,12 +91,14 @@ export function createView({ model, sender }) {
 
   function ackOf(frame, shown) {
     if (frame.superseded) return { type: "ack", seq: frame.seq, format: frame.format, latencies: [] };
-    const latencies = [];
+    // every pointer event's latency, and each message's oldest (the event that waited longest for it)
+    const latencies = [], oldest = [];
     const input = frame.info.input;
     if (input && input.view === sender.view) {
-      for (const [id, { event }] of pending) {
+      for (const [id, { events }] of pending) {
         if (id <= input.id) {
-          latencies.push(shown - event);
+          for (const t of events) latencies.push(shown - t);
+          oldest.push(shown - events[0]);
           pending.delete(id);
         }
       }
@@ -103,8 +106,8 @@ export function createView({ model, sender }) {
     // the kernel's clock and this one are the same machine's only when both run on it; the kernel drops
     // nonsense values
     const transit = frame.info.sent_at ? performance.timeOrigin + frame.arrived - frame.info.sent_at : null;
-    return { type: "ack", seq: frame.seq, format: frame.format, latencies, shown_ms: shown, transit_ms: transit,
-             display_ms: shown - frame.arrived };
+    return { type: "ack", seq: frame.seq, format: frame.format, latencies, oldest_latencies: oldest,
+             shown_ms: shown, transit_ms: transit, display_ms: shown - frame.arrived };
   }
 
   function showError() {
@@ -118,7 +121,7 @@ export function createView({ model, sender }) {
   // that frame comes. Moves and acknowledgements go as one message: every message makes the kernel report busy
   // and idle, which JupyterLab answers with ~13 ms of work on this thread (favicon, toolbar), the thread that
   // shows the frames.
-  const batch = { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, t: null };
+  const batch = { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, events: [] };
   let raf = 0;
   let lastFlush = -Infinity;
   let unshownTimer = 0;
@@ -134,7 +137,10 @@ export function createView({ model, sender }) {
     return { count, retry: oldest + UNSHOWN_TIMEOUT_MS - now };
   }
   function queue(event, change) {
-    if (batch.t === null) batch.t = event.timeStamp || performance.now();
+    // the browser may merge pointer events into one per animation frame; each counts for the latency
+    const merged = event.getCoalescedEvents?.() || [];
+    const times = merged.length ? merged.map((e) => e.timeStamp) : [event.timeStamp || performance.now()];
+    batch.events.push(...times);
     batch.daz += change.daz || 0;
     batch.del += change.del || 0;
     batch.zoom *= change.zoom || 1;
@@ -153,7 +159,7 @@ export function createView({ model, sender }) {
     lastFlush = performance.now();
     // a frame counts as shown in the animation frame after its decoding, not before
     const parts = inAnimationFrame ? decoded.splice(0).map((f) => ackOf(f, performance.now())) : [];
-    const moving = batch.t !== null;
+    const moving = batch.events.length > 0;
     const { count, retry } = unshown();
     const moves = moving && count < MAX_UNSHOWN_MOVES;
     if (moves) {
@@ -171,8 +177,8 @@ export function createView({ model, sender }) {
     if (!parts.length) return;
     const id = parts.length === 1 ? sender.send(parts[0].type, parts[0]) : sender.send("batch", { parts });
     if (moves) {
-      pending.set(id, { event: batch.t, sent: performance.now() });
-      Object.assign(batch, { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, t: null });
+      pending.set(id, { events: batch.events, sent: performance.now() });
+      Object.assign(batch, { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, events: [] });
     }
   }
 

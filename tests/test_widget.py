@@ -388,11 +388,14 @@ def test_frame_statistics():
             msg(w, "orbit", d_azimuth=2, interacting=True)
             await until(lambda: w.stats["frames"] == i + 1)
             shown += 100.0  # the browser shows one every 100 ms
-            msg(w, "batch", parts=[{"type": "ack", "seq": w.frame_seq, "format": "jpeg", "latencies": [80.0 + i],
+            # three pointer events merged into the move this frame answers, the oldest 100 ms before it showed
+            msg(w, "batch", parts=[{"type": "ack", "seq": w.frame_seq, "format": "jpeg",
+                                    "latencies": [100.0 + i, 80.0 + i, 60.0 + i], "oldest_latencies": [100.0 + i],
                                     "shown_ms": shown}])
         st = w.stats
         assert st["frames"] == st["acked"] == 5 and st["in_flight"] == 0
-        assert st["fps"] == pytest.approx(10.0) and st["latency_ms"] == 82.0
+        assert st["fps"] == pytest.approx(10.0) and st["latency_ms"] == 82.0 and st["oldest_latency_ms"] == 102.0
+        assert st["latency_p90_ms"] == 102.0
         assert st["render_ms"] > 0 and st["frame_kb"] > 0
     in_loop(test)
 

@@ -8,7 +8,8 @@ import statistics
 import time
 from collections import deque
 
-_SERIES = ("render_ms", "encode_ms", "bytes", "streamed_faces", "latency_ms", "round_trip_ms", "shown_ms",
+_SERIES = ("render_ms", "encode_ms", "bytes", "streamed_faces", "latency_ms", "oldest_latency_ms", "round_trip_ms",
+           "shown_ms",
            "kernel_ms", "transit_ms", "display_ms", "input_ms")
 
 
@@ -46,7 +47,10 @@ class FrameStats:
         s = self.series
         self.acked += 1
         s["round_trip_ms"].append(round_trip_ms)
-        s["latency_ms"].extend(float(x) for x in content.get("latencies") or [] if _finite(x) and x >= 0)
+        for key, series in (("latencies", "latency_ms"), ("oldest_latencies", "oldest_latency_ms")):
+            values = content.get(key)
+            if isinstance(values, list):
+                s[series].extend(float(x) for x in values if _finite(x) and x >= 0)
         for key in ("transit_ms", "display_ms"):
             if _finite(content.get(key)):
                 s[key].append(float(content[key]))
@@ -64,6 +68,7 @@ class FrameStats:
                 "messages": self.messages,
                 "in_flight": in_flight,
                 "latency_ms": med(lat), "latency_p90_ms": round(lat[int(0.9 * (len(lat) - 1))], 2) if lat else None,
+                "oldest_latency_ms": med(s["oldest_latency_ms"]),
                 "fps": round(1000 * len(gaps) / sum(gaps), 2) if gaps else None,
                 "render_ms": med(s["render_ms"]), "encode_ms": med(s["encode_ms"]),
                 "streamed_faces": med(s["streamed_faces"]),

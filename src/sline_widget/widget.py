@@ -466,8 +466,9 @@ class SlineWidget(anywidget.AnyWidget):
         messages : messages from the front end (a view sends one per frame while dragging: the moves gathered
             meanwhile with the acknowledgement)
         waits : times the kernel held a frame back because `max_unacked` frames were in flight
-        latency_ms : median (and latency_p90_ms) from a front-end input to the display of the first frame
-            showing it, measured in the browser
+        latency_ms : median (and latency_p90_ms) over the pointer (or wheel) events from one to the display of
+            the first frame showing it, measured in the browser; oldest_latency_ms : the median over frames of
+            that of the oldest event each answers (the events a view merges into one message wait longest)
         fps : frames shown per second while interacting (JPEG frames, from the browser's display times)
         render_ms, encode_ms, frame_kb : medians per frame; round_trip_ms : frame sent → acknowledged
         streamed_faces : median faces drawn per frame streamed while interacting (after level of detail)
