@@ -45,7 +45,7 @@ def reduced_meshes(scene, max_faces: int | None) -> dict:
 
 
 def _make(mesh, faces: int):
-    """The decimated copy, with the fields the renderer draws it with put in their memory cache."""
+    """The decimated copy, with the curvature fields the renderer draws it with (kept on the copy)."""
     from ..geometry import RENDER_SMOOTHING, SurfaceFields
 
     reduced = mesh.decimated(faces)
