@@ -9,8 +9,7 @@ import time
 from collections import deque
 
 _SERIES = ("render_ms", "encode_ms", "bytes", "streamed_faces", "latency_ms", "oldest_latency_ms", "round_trip_ms",
-           "shown_ms",
-           "kernel_ms", "transit_ms", "display_ms", "input_ms")
+           "shown_ms", "kernel_ms", "transit_ms", "display_ms", "input_ms")
 
 
 def _finite(x) -> bool:
