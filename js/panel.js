@@ -1,6 +1,7 @@
 // The side panel: the structures as a collapsible tree of groups, each row with visibility, colour, opacity,
-// a Γ slider labelled with the Sline stages and the stippling switch; a group's row sets all its members. Edits go to the kernel as
-// `style` messages; what the kernel accepted comes back in the `structures` trait and is shown here.
+// a Γ slider labelled with the Sline stages and the stippling switch; a group's row sets all its members.
+// Edits go to the kernel as `style` messages; what the kernel accepted comes back in the `structures` trait
+// and is shown here.
 
 function make(tag, className, props = {}) {
   const node = document.createElement(tag);

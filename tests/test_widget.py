@@ -453,7 +453,8 @@ def test_the_level_of_detail_job_makes_the_fields_the_frames_draw_with(monkeypat
     from sline_widget.render import get_renderer
 
     scene = sw.Scene()
-    scene.add(trimesh.creation.icosphere(5), name="ball", gamma=2.5)
+    # a mesh no other test draws: the renderer keeps GPU buffers (and their fields) per mesh content
+    scene.add(trimesh.creation.icosphere(5).apply_scale(1.2345), name="ball", gamma=2.5)
     detail.prepare(scene, 5000, wait=True)
     (reduced,) = detail.reduced_meshes(scene, 5000).values()
 

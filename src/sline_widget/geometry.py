@@ -137,17 +137,11 @@ class SurfaceFields:
         smoothing = float(smoothing)
         if not (np.isfinite(smoothing) and smoothing >= 0):
             raise ValueError(f"smoothing must be a finite number >= 0, got {smoothing!r}")
-        # a Mesh keeps its own fields for as long as it lives (the decimated copies of the level of detail,
-        # made on a background thread before their first frame, must not fall out of the small shared cache)
-        own = vertices._cache if isinstance(vertices, Mesh) else {}
-        if ("surface_fields", smoothing) in own:
-            return own["surface_fields", smoothing]
         key = _key(v, f, mesh_digest, smoothing)
         with _MEMORY_LOCK:  # the level-of-detail thread computes fields too
             hit = _MEMORY_CACHE.get(key)
             if hit is not None:
                 _MEMORY_CACHE.move_to_end(key)
-                own["surface_fields", smoothing] = hit
                 return hit
         folder = cache_dir if cache_dir is not None else os.environ.get(CACHE_ENV) or None
         path = Path(folder).expanduser() / f"{key}.npz" if folder else None
@@ -160,7 +154,6 @@ class SurfaceFields:
             _MEMORY_CACHE[key] = result
             while len(_MEMORY_CACHE) > _MEMORY_CACHE_SIZE:
                 _MEMORY_CACHE.popitem(last=False)
-        own["surface_fields", smoothing] = result
         return result
 
     @property

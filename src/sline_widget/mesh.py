@@ -71,6 +71,17 @@ class Mesh:
             self._cache["feature_size"] = feature_size(self.vertices)
         return self._cache["feature_size"]
 
+    def surface_fields(self, smoothing: float, show_progress: bool = True):
+        """`SurfaceFields.compute` of this mesh, kept for as long as the mesh lives: the decimated copies of
+        the level of detail get theirs on a background thread before their first frame, and must not fall out
+        of the small shared cache meanwhile."""
+        key = ("surface_fields", float(smoothing))
+        if key not in self._cache:
+            from .geometry import SurfaceFields
+
+            self._cache[key] = SurfaceFields.compute(self, smoothing=smoothing, show_progress=show_progress)
+        return self._cache[key]
+
     @property
     def face_normals(self) -> np.ndarray:
         """(m, 3) float64 unit normals of the faces."""

@@ -86,9 +86,9 @@ class _MeshBuffers:
         (smoothed against marching-cubes noise), which the curvature belongs to.
         """
         if self.fields is None:
-            from ..geometry import RENDER_SMOOTHING, SurfaceFields
+            from ..geometry import RENDER_SMOOTHING
 
-            f = SurfaceFields.compute(self.mesh, smoothing=RENDER_SMOOTHING)
+            f = self.mesh.surface_fields(RENDER_SMOOTHING)
             self.surface_fields = f
             data = np.hstack([f.normals, f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
             self.fields = self.ctx.buffer(data.tobytes())
