@@ -142,6 +142,42 @@ def test_line_colour_is_per_structure(gl):
     assert (img[ink][:, 2] > 200).all() and (img[ink][:, 0] < 60).all()
 
 
+@pytest.mark.parametrize("size", [120, 200])
+def test_a_line_thinner_than_a_pixel_stays_unbroken_in_a_single_sampled_frame(gl, size):
+    # the streamed frames of the widget: no multisampling, often half size. The outline of a ball is then
+    # a fraction of a pixel wide; it must still show all round, faint, not as dashes.
+    scene = scene_of(trimesh.creation.icosphere(5), 0.0)
+    img = get_renderer().frame(scene, size, size, samples=1).astype(float)
+    ys, xs = np.nonzero(255 - img[..., :3].mean(-1) > 2)
+    angle = np.degrees(np.arctan2(ys - size / 2 + 0.5, xs - size / 2 + 0.5)) % 360
+    assert LINE_WIDTH * size / 2 < 0.7, "the line is thinner than a pixel"
+    assert np.bincount((angle // 2).astype(int), minlength=180).min() > 0, "ink in every 2° of the outline"
+
+
+@pytest.mark.parametrize("others", ["alone", "translucent ball", "outlined ball in front"])
+@pytest.mark.parametrize("gamma", [3.5, 4.2, 4.5, 4.8])
+def test_lines_darken_a_translucent_fill_and_never_show_the_background_through_it(gl, gamma, others):
+    # a line lies on a fill or in front of it: where it is faint (its edges, its fade-out above Γ = 4) the
+    # pixel mixes line and fill, never line and the background behind the fill. Alone, the torus takes the
+    # one-translucent-structure path; with a second translucent structure, or with the lines of another
+    # one, depth peeling.
+    scene = scene_of(trimesh.creation.torus(1.0, 0.45, 96, 48), gamma, azimuth=20, elevation=35, distance=7)
+    ball = trimesh.creation.icosphere(4, radius=0.5)
+    if others == "translucent ball":
+        scene.add(ball.apply_translation((2.2, 0, 0)), name="ball", gamma=gamma)
+    elif others == "outlined ball in front":
+        scene.add(ball.apply_translation((0.3, -1.0, 1.2)), name="ball", gamma=0.5)
+    img, layers = sw.render(scene, 240, 180, layers=True)
+    assert layers["contours"].sum() > 0
+    for s in scene:
+        s.gamma, s.visible = 5.0, s.gamma >= 3
+    phong = sw.render(scene, 240, 180)[..., :3].astype(float)
+    alpha = layers["shading"].astype(float)[..., None] / 255  # the fills' own opacity O_pm per pixel
+    fill_over_background = alpha * phong + (1 - alpha) * 255
+    # a hole shows up to ~200 levels of background; a pixel on a fold mixes samples of two depths (≲ 10)
+    assert (img[..., :3] - fill_over_background).max() <= 12
+
+
 def test_gamma_five_is_plain_phong_and_nearby_gamma_is_close(gl):
     scene = scene_of(trimesh.creation.icosphere(4), 5.0, distance=5)
     five, layers = sw.render(scene, 160, 160, layers=True)

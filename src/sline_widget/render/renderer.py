@@ -393,7 +393,7 @@ class Renderer:
             "projection": projection.T.astype("f4").tobytes(),
             # one product per frame: a shader compiler does not hoist it out of the per-fragment code
             "view_projection": (projection @ view).T.astype("f4").tobytes(),
-            "eye_model": tuple(eye), "toward_eye": tuple(camera.direction),
+            "viewport": (w, h), "eye_model": tuple(eye), "toward_eye": tuple(camera.direction),
             "orthographic": camera.orthographic, "orthographic_view": camera.orthographic,
         }
         light = scene.light
@@ -408,14 +408,21 @@ class Renderer:
         translucent = [i for i in items if i[1].fills and not (i[1].plain_phong and i[0].opacity >= 1)]
         lined = [i for i in items if i[1].silhouettes or i[1].contours or i[1].suggestive]
         hatched = [i for i in items if i[1].hatching]
+        # Lines go over the fill they lie on and under the translucent fills in front of them. Drawn before a
+        # translucent fill, the depth of a line's faint part (its edges, its fade above Γ = 4) would keep the
+        # fill from the pixels under it. So the lines of a lone translucent structure follow its fill; with
+        # several, or with the lines of others, every line joins the depth peeling.
+        drawn_lines = lined if layer in (None, "silhouette", "contours", "suggestive") else []
+        peeled = len(translucent) > 1 or (len(translucent) == 1
+                                          and any(s is not translucent[0][0] for s, _, _ in drawn_lines))
         # one translucent hatched structure, single-sampled (streamed frames): its preparation pass shades the
         # same nearest layer, and the fill is a full-screen pass instead of a second pass over the mesh
         deferred = (self.deferred and target.samples <= 1 and layer is None and len(translucent) == 1
-                    and translucent[0][1].hatching)
+                    and not peeled and translucent[0][1].hatching)
         inks = {}
         if layer != "shading":
             for n, (s, st, dist) in enumerate(hatched):
-                inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height, (w, h),
+                inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height,
                                            deferred=deferred)
 
         owns: dict = {}
@@ -444,11 +451,21 @@ class Renderer:
         mode = {"shading": 1, "hatching": 2}.get(layer, 0)
         for s, st, _ in opaque:
             self._fill(s, st, common, 1.0 if layer in (None, "shading") else 0.0, mode=mode)
-        if layer in (None, "silhouette", "contours", "suggestive"):
-            for s, st, _ in lined:
-                self._lines(s, st, common, camera, target, own(s), _LAYER_CODE.get(layer, 0),
-                            coverage=layer is not None)
-        if len(translucent) == 1:
+        code, coverage = _LAYER_CODE.get(layer, 0), layer is not None
+        lines = [(s, st) for s, st, _ in drawn_lines]
+
+        def draw_lines(which, fbo=target.draw, peel=None):
+            for s, st in which:
+                self._lines(s, st, common, camera, fbo, target.samples, own(s), code, coverage, peel)
+
+        if peeled:
+            for s, _, _ in translucent:
+                own(s)
+            for s, _ in lines:
+                own(s)
+            self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer,
+                       (lambda fbo, peel: draw_lines(lines, fbo, peel)) if lines else None)
+        elif translucent:
             # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
             ink = inks.get(s.name)
@@ -456,10 +473,9 @@ class Renderer:
                 self._deferred_fill(s, ink, common)
             elif show_fill and not (layer == "hatching" and ink is None):
                 self._fill(s, st, common, 1.0, ink=ink, mode=mode, own=own(s))
-        elif translucent:
-            for s, _, _ in translucent:
-                own(s)
-            self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer)
+            draw_lines(lines)
+        else:
+            draw_lines(lines)
 
         ctx.disable(ctx.CULL_FACE)
         if target.resolve is not target.draw:
@@ -467,31 +483,40 @@ class Renderer:
         img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
         return img[::-1]
 
-    def _peel(self, translucent, inks, owns, common, target, scale, mode, layer):
+    def _peel(self, translucent, inks, owns, common, target, scale, mode, layer, draw_lines=None):
         """Depth peeling (Everitt 2001): the nearest remaining translucent layer per sample, one pass per
         layer, composited front to back — correct for nested and overlapping structures in any order.
 
         Each structure shows its own nearest layer only (as with one translucent structure), so a sample
-        holds at most one layer per structure and as many peels as structures suffice."""
+        holds at most one layer per structure and as many peels as structures suffice. `draw_lines(fbo,
+        peel)` puts into each layer the lines between it and the layer before, over its fill; one more pass
+        takes the lines behind the last layer."""
         ctx = self.ctx
         peels = target.peel_buffers()
         ms = target.samples > 1  # the peel layers, like the frame
         peels["accum_fbo"].use()
         peels["accum_fbo"].clear(0.0, 0.0, 0.0, 0.0)
         target.depth.use(location=4)
-        for k in range(min(len(translucent), MAX_PEELS)):
+        passes = min(len(translucent), MAX_PEELS)
+        for k in range(passes + (draw_lines is not None)):
             fbo = peels["fbos"][k % 2]
             fbo.use()
             fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
             ctx.enable_only(ctx.DEPTH_TEST)  # the nearest fragment wins; blending happens when compositing
             ctx.depth_func = "<"
             peels["depths"][(k + 1) % 2].use(location=5)
-            for s, st, _ in translucent:
+            peel = {"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0}
+            for s, st, _ in translucent[:len(translucent) if k < passes else 0]:
                 ink = inks.get(s.name)
                 visible = not (layer == "hatching" and ink is None)
-                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode,
-                           peel={"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0},
+                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, peel=peel,
                            own=owns[s.name])
+            if draw_lines is not None:
+                ctx.depth_func = "<="
+                ctx.depth_mask = False  # the layer's depth stays its fill's, the next layer's bound
+                ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
+                draw_lines(fbo, peel)
+                ctx.depth_mask = True
             peels["accum_fbo"].use()
             ctx.enable_only(ctx.BLEND)
             ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
@@ -579,7 +604,7 @@ class Renderer:
         self._fullscreen_vaos[prog.glo].render(vertices=3)
 
     def _hatch(self, s, st, common, hatch: _Hatch, ink: _Ink, dist: float, camera, full_height: int,
-               size, deferred: bool = False) -> _Ink:
+               deferred: bool = False) -> _Ink:
         """The preparation pass (smart seeds, screen-space k, O_h; with `deferred` the shading as well) and the
         line search of one structure."""
         ctx = self.ctx
@@ -608,7 +633,7 @@ class Renderer:
         seeds = self.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if fade else {}))
         self._set(seeds, common)
         lo = s.mesh.bounds[0]
-        self._set(seeds, {"viewport": size, "bounds_lo": tuple(lo), "cell": cell,
+        self._set(seeds, {"bounds_lo": tuple(lo), "cell": cell,
                           "halo": s.halo, "beta": HATCH["beta"], "theta_c_h": st.theta_c_h,
                           **self._shading_uniforms(s, st)})
         self._cull(buffers)
@@ -644,19 +669,24 @@ class Renderer:
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         return texture
 
-    def _lines(self, s, st, common, camera, target, own, layer_code: int, coverage: bool = False):
-        """Contours, silhouettes and suggestive contours of one structure; its own nearest surface `own`
-        (texture, channel) hides its back lines and tells the outline from the inside. `coverage` draws them
-        in white at full opacity (for the layer images)."""
+    def _lines(self, s, st, common, camera, fbo, samples: int, own, layer_code: int, coverage: bool = False,
+               peel: dict | None = None):
+        """Contours, silhouettes and suggestive contours of one structure into `fbo`; its own nearest surface
+        `own` (texture, channel) hides its back lines and tells the outline from the inside. `coverage` draws
+        them in white at full opacity (for the layer images); `peel`, one layer of depth peeling."""
         buffers = self._mesh_of(s)
         F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         width_F = LINE_WIDTH * F
-        target.draw.use()
+        fbo.use()
         self.ctx.enable_only(self.ctx.DEPTH_TEST | self.ctx.BLEND)  # quads face either way: no culling
         texture, channel = own
         texture.use(location=0)
-        prog = self.program("lines", OWN_CHANNEL=channel, **({"MULTISAMPLE": 1} if target.samples > 1 else {}))
+        defines = {"OWN_CHANNEL": channel, **({"MULTISAMPLE": 1} if samples > 1 else {}),
+                   **({"PEEL": 1} if peel is not None else {})}
+        prog = self.program("lines", **defines)
         self._set(prog, common)
+        if peel is not None:
+            self._set(prog, peel)
         T_contour = max(st.T_S, st.T_C)
         self._set(prog, {
             "own_depth": 0, "width_F": width_F, "T_contour": T_contour, "T_S": st.T_S, "T_C": st.T_C,

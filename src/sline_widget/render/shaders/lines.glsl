@@ -26,6 +26,8 @@ in vec3 vs_normal[];
 in vec3 vs_fields[];
 uniform mat4 view;
 uniform mat4 projection;
+uniform mat4 view_projection;
+uniform vec2 viewport;      // the tile's size in pixels
 uniform float width_F;      // width · F in model units (Eq. 8 without T)
 uniform float T_contour;    // max(T_S, T_C): the contour quad's length in widths
 uniform float T_SC;         // > 0: look for suggestive contours
@@ -59,15 +61,26 @@ void emit(vec3 p, vec3 n, float across, int kind) {
     EmitVertex();
 }
 
+// `extent` widths from p along n, but at least a pixel on screen: a thinner quad misses the pixel centres in
+// places, so a line in a small or single-sampled frame would break into dashes (the fragment shader makes
+// what is wider than the line as faint as the line is thin). At most MAX_REACH widths, where n points
+// nearly at the eye and a pixel would be far out toward the camera.
+const float MAX_REACH = 16.0;
+float reach(vec3 p, vec3 n, float extent) {
+    vec4 a = view_projection * vec4(p, 1.0), b = view_projection * vec4(p + width_F * n, 1.0);
+    float pixels = length((b.xy / b.w - a.xy / a.w) * 0.5 * viewport);
+    return max(extent, min(1.0 / max(pixels, 1e-6), MAX_REACH));
+}
+
 // the quad between the crossings at t_j on edge (i, j) and t_k on edge (i, k), `extent` widths long
 void quad(int i, int j, int k, float tj, float tk, float extent, int kind) {
     vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
     vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
     vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
     emit(pa, na, 0.0, kind);
-    emit(pa, na, extent, kind);
+    emit(pa, na, reach(pa, na, extent), kind);
     emit(pb, nb, 0.0, kind);
-    emit(pb, nb, extent, kind);
+    emit(pb, nb, reach(pb, nb, extent), kind);
     EndPrimitive();
 }
 
@@ -104,11 +117,19 @@ void main() {
 #if defined FRAGMENT_SHADER
 // eye distance of the structure's own nearest surface (in channel OWN_CHANNEL), per sample; 0 off its footprint
 #if defined MULTISAMPLE
-uniform sampler2DMS own_depth;
-#define OWN_DEPTH(p) texelFetch(own_depth, p, gl_SampleID).OWN_CHANNEL
+#define SAMPLER sampler2DMS
+#define AT(t, p) texelFetch(t, p, gl_SampleID)
 #else
-uniform sampler2D own_depth;
-#define OWN_DEPTH(p) texelFetch(own_depth, p, 0).OWN_CHANNEL
+#define SAMPLER sampler2D
+#define AT(t, p) texelFetch(t, p, 0)
+#endif
+uniform SAMPLER own_depth;
+#define OWN_DEPTH(p) AT(own_depth, p).OWN_CHANNEL
+#if defined PEEL
+// one layer of depth peeling (renderer._peel): in front of the opaque surfaces, behind the layer before
+uniform SAMPLER opaque_depth;
+uniform SAMPLER previous_depth;
+uniform bool first_layer;
 #endif
 uniform vec3 line_color;
 uniform float opacity;
@@ -122,6 +143,10 @@ in float g_eye_depth;
 flat in int g_kind;
 out vec4 frag;
 void main() {
+#if defined PEEL
+    if (gl_FragCoord.z >= AT(opaque_depth, ivec2(gl_FragCoord.xy)).r) discard;
+    if (!first_layer && gl_FragCoord.z <= AT(previous_depth, ivec2(gl_FragCoord.xy)).r) discard;
+#endif
     float own = OWN_DEPTH(ivec2(gl_FragCoord.xy));
     bool covered = own > 0.0;
     if (covered && g_eye_depth > own + depth_tolerance) discard;  // behind its own surface
