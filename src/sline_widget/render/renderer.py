@@ -410,11 +410,10 @@ class Renderer:
         hatched = [i for i in items if i[1].hatching]
         # Lines go over the fill they lie on and under the translucent fills in front of them. Drawn before a
         # translucent fill, the depth of a line's faint part (its edges, its fade above Γ = 4) would keep the
-        # fill from the pixels under it. So the lines of a lone translucent structure follow its fill; with
-        # several, or with the lines of others, every line joins the depth peeling.
+        # fill from the pixels under it. So with one translucent structure, the lines behind its nearest layer
+        # go before its fill and the rest after it; with several, every line joins the depth peeling.
         drawn_lines = lined if layer in (None, "silhouette", "contours", "suggestive") else []
-        peeled = len(translucent) > 1 or (len(translucent) == 1
-                                          and any(s is not translucent[0][0] for s, _, _ in drawn_lines))
+        peeled = len(translucent) > 1
         # one translucent hatched structure, single-sampled (streamed frames): its preparation pass shades the
         # same nearest layer, and the fill is a full-screen pass instead of a second pass over the mesh
         deferred = (self.deferred and target.samples <= 1 and layer is None and len(translucent) == 1
@@ -454,9 +453,9 @@ class Renderer:
         code, coverage = _LAYER_CODE.get(layer, 0), layer is not None
         lines = [(s, st) for s, st, _ in drawn_lines]
 
-        def draw_lines(which, fbo=target.draw, peel=None):
+        def draw_lines(which, fbo=target.draw, peel=None, split=None):
             for s, st in which:
-                self._lines(s, st, common, camera, fbo, target.samples, own(s), code, coverage, peel)
+                self._lines(s, st, common, camera, fbo, target.samples, own(s), code, coverage, peel, split)
 
         if peeled:
             for s, _, _ in translucent:
@@ -468,12 +467,16 @@ class Renderer:
         elif translucent:
             # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
+            others = [(o, ost) for o, ost in lines if o is not s]
+            layer_depth = own(s)
+            draw_lines(others, split=(layer_depth, True))
             ink = inks.get(s.name)
             if deferred:
                 self._deferred_fill(s, ink, common)
             elif show_fill and not (layer == "hatching" and ink is None):
-                self._fill(s, st, common, 1.0, ink=ink, mode=mode, own=own(s))
-            draw_lines(lines)
+                self._fill(s, st, common, 1.0, ink=ink, mode=mode, own=layer_depth)
+            draw_lines([(o, ost) for o, ost in lines if o is s])
+            draw_lines(others, split=(layer_depth, False))
         else:
             draw_lines(lines)
 
@@ -670,10 +673,11 @@ class Renderer:
         return texture
 
     def _lines(self, s, st, common, camera, fbo, samples: int, own, layer_code: int, coverage: bool = False,
-               peel: dict | None = None):
+               peel: dict | None = None, split: tuple | None = None):
         """Contours, silhouettes and suggestive contours of one structure into `fbo`; its own nearest surface
         `own` (texture, channel) hides its back lines and tells the outline from the inside. `coverage` draws
-        them in white at full opacity (for the layer images); `peel`, one layer of depth peeling."""
+        them in white at full opacity (for the layer images); `peel`, one layer of depth peeling; `split`
+        ((texture, channel), behind), only the part behind another structure's nearest layer or the rest."""
         buffers = self._mesh_of(s)
         F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         width_F = LINE_WIDTH * F
@@ -683,10 +687,16 @@ class Renderer:
         texture.use(location=0)
         defines = {"OWN_CHANNEL": channel, **({"MULTISAMPLE": 1} if samples > 1 else {}),
                    **({"PEEL": 1} if peel is not None else {})}
+        if split is not None:
+            (split_texture, defines["SPLIT_CHANNEL"]), behind = split
+            defines["SPLIT"] = 1
+            split_texture.use(location=1)
         prog = self.program("lines", **defines)
         self._set(prog, common)
         if peel is not None:
             self._set(prog, peel)
+        if split is not None:
+            self._set(prog, {"split_depth": 1, "split_behind": behind})
         T_contour = max(st.T_S, st.T_C)
         self._set(prog, {
             "own_depth": 0, "width_F": width_F, "T_contour": T_contour, "T_S": st.T_S, "T_C": st.T_C,
