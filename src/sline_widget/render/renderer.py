@@ -4,10 +4,12 @@ Per frame, into one multisampled framebuffer:
 
 0. hatching — per structure at Γ in (2, 5): smart seeds and the line search into its own ink texture;
 1. opaque fills — structures at Γ = 5 with opacity 1 (plain Phong), front to back;
-2. lines — per structure that draws any: its own depth and footprint into a texture, then its contour,
-   silhouette and suggestive-contour quads, hidden by its own surface and by what is already filled;
-3. translucent fills — Phong with the per-fragment opacity O_pm (Eqs. 11–12) and the ink: one structure after
-   a depth pre-pass, several by depth peeling, so each shows its nearest layer once in the right order.
+2. translucent fills — Phong with the per-fragment opacity O_pm (Eqs. 11–12) and the ink: one structure after
+   a depth pre-pass, several by depth peeling, so each shows its nearest layer once in the right order;
+3. lines — per structure that draws any: its own depth and footprint into a texture, then its contour,
+   silhouette and suggestive-contour quads, hidden by its own surface and the opaque fills, over the fill
+   they lie on and under the translucent fills in front of them (with one translucent structure the part
+   behind its nearest layer goes before its fill; with several, the lines join the peeling).
 
 A structure below the shading stages fills nothing, so what lies inside or behind it stays visible (focus and
 context). Per-mesh GPU buffers are uploaded once; the curvature fields only when a pass needs them. Output is
@@ -417,7 +419,7 @@ class Renderer:
         # one translucent hatched structure, single-sampled (streamed frames): its preparation pass shades the
         # same nearest layer, and the fill is a full-screen pass instead of a second pass over the mesh
         deferred = (self.deferred and target.samples <= 1 and layer is None and len(translucent) == 1
-                    and not peeled and translucent[0][1].hatching)
+                    and translucent[0][1].hatching)
         inks = {}
         if layer != "shading":
             for n, (s, st, dist) in enumerate(hatched):
