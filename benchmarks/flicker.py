@@ -210,7 +210,7 @@ def zoom_jump(size: int = 480, fades=(0.5, 0.0)) -> list[dict]:
     Once with the seeds fading to the next level (`HATCH["level_fade"]`), once switching at once (0)."""
     import sline_widget as sw
     from scipy import ndimage
-    from sline_widget.render import renderer as R
+    from sline_widget.rendering import renderer as R
     from sline_widget.stages import HATCH
 
     scene, name = scene_of("cortex")

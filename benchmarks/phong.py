@@ -104,7 +104,7 @@ SINGLE_SAMPLE = {"bug": None, "workaround": None}
 
 def _probe_frame(size: int):
     import sline_widget as sw
-    from sline_widget.render import get_renderer
+    from sline_widget.rendering import get_renderer
 
     r = get_renderer()
     scene = sw.Scene()
@@ -119,7 +119,7 @@ def probe_single_sample() -> dict:
     """Does `frame(samples=1)` give a real image? It asked moderngl for samples=1 attachments, which are
     *multisampled* (1 sample): glReadPixels cannot read them (GL_INVALID_OPERATION, a black alpha-0 frame).
     If so, work around it here (not in src): this process's context maps samples=1 to 0 (not multisampled)."""
-    from sline_widget.render import get_renderer
+    from sline_widget.rendering import get_renderer
 
     err, opaque = _probe_frame(32)
     if err == "GL_NO_ERROR" and opaque == 1.0:
@@ -158,7 +158,7 @@ def camera_of(scene) -> dict:
 
 def bench_ours(mesh, sizes, frames, samples_list):
     import sline_widget as sw
-    from sline_widget.render import get_renderer
+    from sline_widget.rendering import get_renderer
 
     renderer = get_renderer()
     results, cameras, images = {}, {}, {}
@@ -196,7 +196,7 @@ def breakdown(mesh, w, h, samples, repeat=5) -> dict:
     per-vertex and per-triangle work (llvmpipe runs the vertex stage and binning on the calling thread).
     """
     import sline_widget as sw
-    from sline_widget.render import get_renderer
+    from sline_widget.rendering import get_renderer
     from sline_widget.scene import bounding_sphere
 
     r = get_renderer()

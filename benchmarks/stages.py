@@ -151,7 +151,7 @@ def bench_group(mesh, size, samples, rounds, timed_rounds, warm_all, timer, log)
     """One (mesh, size, samples) group; returns {gamma: row} and the cameras used (for PyVista)."""
     import sline_widget as sw
     from sline_widget.geometry import SurfaceFields
-    from sline_widget.render import get_renderer
+    from sline_widget.rendering import get_renderer
 
     r = get_renderer()
     scene = sw.Scene()
@@ -241,7 +241,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     import sline_widget as sw
-    from sline_widget.render import get_renderer
+    from sline_widget.rendering import get_renderer
 
     passes = max(1, args.passes)
     t_start = time.perf_counter()

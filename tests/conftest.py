@@ -14,7 +14,7 @@ os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 @pytest.fixture
 def gl():
     """The process's GL context, checked for a pending GL error before and after the test."""
-    from sline_widget.render.context import get_context
+    from sline_widget.rendering.context import get_context
 
     ctx = get_context()
     assert ctx.error == "GL_NO_ERROR"

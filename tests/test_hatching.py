@@ -164,7 +164,7 @@ def test_gamma_sweep_is_seamless(gl):
 def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
     # single-sampled frames shade a lone hatched structure in its preparation pass; what comes out must be
     # the forward fill's picture, occlusion by an opaque structure in front included
-    from sline_widget.render.renderer import get_renderer
+    from sline_widget.rendering.renderer import get_renderer
 
     scene = sw.Scene()
     scene.add(trimesh.creation.torus(1.0, 0.45, 64, 32), name="torus", gamma=gamma, opacity=opacity)
@@ -188,7 +188,7 @@ def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
 def test_seeds_fade_into_the_next_grid_level_while_zooming(gl, monkeypatch):
     # the cell size doubles at every power-of-two step of the camera distance (paper §3.4.5); just before and
     # just after such a step the hatching must look alike, not switch to a pattern twice as coarse at once
-    from sline_widget.render import renderer as R
+    from sline_widget.rendering import renderer as R
     from sline_widget.stages import HATCH
 
     scene = cortex_scene(3.0)

@@ -8,7 +8,7 @@ import trimesh
 
 import sline_widget as sw
 from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields, view_fields
-from sline_widget.render import get_renderer
+from sline_widget.rendering import get_renderer
 from sline_widget.stages import LINE_WIDTH
 
 

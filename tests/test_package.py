@@ -13,7 +13,7 @@ def test_wheel_carries_the_js_bundle_and_sample_data(tmp_path):
     (wheel,) = tmp_path.glob("sline_widget-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     for expected in ("sline_widget/static/widget.js", "sline_widget/static/widget.css",
-                     "sline_widget/examples/data/1hvr.pdb", "sline_widget/render/shaders/surface.glsl", "sline_widget/render/shaders/lines.glsl"):
+                     "sline_widget/examples/data/1hvr.pdb", "sline_widget/rendering/shaders/surface.glsl", "sline_widget/rendering/shaders/lines.glsl"):
         assert expected in names
     assert not [n for n in names if "node_modules" in n or n.startswith("tests/")]
     entry = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("entry_points.txt"))).decode()

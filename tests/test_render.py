@@ -7,7 +7,7 @@ from PIL import Image
 
 import sline_widget as sw
 from conftest import DATA, assert_not_blank, needs_data
-from sline_widget.render import Renderer
+from sline_widget.rendering import Renderer
 
 
 def ball_scene(**style):
@@ -147,7 +147,7 @@ def test_gl_info_names_the_renderer():
 def test_missing_egl_says_which_packages(monkeypatch):
     import moderngl
 
-    from sline_widget.render import context
+    from sline_widget.rendering import context
 
     def no_egl(**kwargs):
         raise Exception("libEGL.so: cannot open shared object file")
@@ -248,7 +248,7 @@ def test_hatched_tiles_join_without_seams(gl):
 
 
 def test_level_of_detail_draws_fewer_faces_and_the_same_picture(gl):
-    from sline_widget.render.renderer import get_renderer
+    from sline_widget.rendering.renderer import get_renderer
 
     scene = sw.Scene()
     scene.add(trimesh.creation.icosphere(5), name="ball", gamma=3.0)

@@ -18,7 +18,7 @@ from PIL import Image
 
 import sline_widget as sw
 from sline_widget import widget as widget_module
-from sline_widget.render import detail
+from sline_widget.rendering import detail
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -450,7 +450,7 @@ def test_a_failing_decimation_keeps_the_full_meshes(monkeypatch):
 
 def test_the_level_of_detail_job_makes_the_fields_the_frames_draw_with(monkeypatch):
     from sline_widget import geometry as geo
-    from sline_widget.render import get_renderer
+    from sline_widget.rendering import get_renderer
 
     scene = sw.Scene()
     # a mesh no other test draws: the renderer keeps GPU buffers (and their fields) per mesh content

@@ -4,7 +4,7 @@ from . import examples, geometry
 from .errors import LoadError
 from .export import save_png
 from .mesh import Mesh
-from .render import GLUnavailableError, gl_info, render
+from .rendering import GLUnavailableError, gl_info, render
 from .scene import Camera, Group, Light, Scene, Structure
 
 __version__ = "0.1.0"

@@ -6,7 +6,7 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-from .render import render
+from .rendering import render
 from .scene import Scene
 
 

@@ -1,5 +1,5 @@
 """SlineWidget: a `Scene` live in a notebook (anywidget). Traits and message handlers only; the math is in
-scene.py and render/.
+scene.py and rendering/.
 
 Streaming follows jupyter_rfb (DESIGN.md, Widget): while the user drags, small JPEG frames; a lossless PNG
 `settle_delay` seconds after the last interaction; at most `max_unacked` frames unacknowledged by the front end.
@@ -22,9 +22,9 @@ import traitlets
 
 from .export import encode_jpeg, encode_png
 from .frame_stats import FrameStats
-from .render import detail
-from .render.context import gl_info
-from .render.renderer import get_renderer
+from .rendering import detail
+from .rendering.context import gl_info
+from .rendering.renderer import get_renderer
 from .scene import Camera, Scene, Structure
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 
