@@ -1,5 +1,6 @@
 // The side panel: the structures as a collapsible tree of groups, each row with visibility, colour, opacity,
-// a Γ slider labelled with the Sline stages and the stippling switch; a group's row sets all its members.
+// a Γ slider labelled with the Sline stages and, behind its ⋯ button, the style of its lines and hatching
+// (line colour, stippling, halo); a group's row sets all its members.
 // Edits go to the kernel as `style` messages; what the kernel accepted comes back in the `structures` trait
 // and is shown here.
 
@@ -123,11 +124,28 @@ export function createPanel({ model, sender, showMessage }) {
     gamma.setAttribute("list", ticks.id);
     gamma.setAttribute("aria-label", `Γ of ${name}`);
     const stage = make("span", "sline-stage");
-    const stippleLabel = make("label", "sline-stipple", { title: "stippled hatching: dots instead of strokes" });
+    const more = make("button", "sline-more", { type: "button", textContent: "⋯",
+      title: "line colour, stippling and halo" });
+    more.setAttribute("aria-expanded", "false");
+    line.append(gamma, stage, more);
+    // the style of lines and hatching, folded away: set once per figure, not while exploring
+    const drawer = make("div", "sline-style", { hidden: true });
+    const lineColorLabel = make("label", "sline-line-color", { title: "colour of the lines and hatching strokes" });
+    const lineColor = make("input", "", { type: "color" });
+    lineColorLabel.append(lineColor, document.createTextNode("lines"));
+    const stippleLabel = make("label", "sline-stipple", { title: "stippled hatching: dots instead of strokes (paper Fig. 10)" });
     const stipple = make("input", "", { type: "checkbox" });
-    stippleLabel.append(stipple, document.createTextNode("⁘"));
-    line.append(gamma, stage, stippleLabel);
-    el.append(head, line);
+    stippleLabel.append(stipple, document.createTextNode("⁘ stipple"));
+    const haloLabel = make("label", "sline-halo",
+      { title: "the stroke value around each seed (0.6 in the paper); lower gives darker, fuller hatching" });
+    const halo = make("input", "", { type: "number", min: "0", max: "1", step: "0.1" });
+    haloLabel.append(document.createTextNode("halo"), halo);
+    drawer.append(lineColorLabel, stippleLabel, haloLabel);
+    el.append(head, line, drawer);
+    more.addEventListener("click", () => {
+      drawer.hidden = !drawer.hidden;
+      more.setAttribute("aria-expanded", String(!drawer.hidden));
+    });
 
     twisty.addEventListener("click", () => {
       if (collapsed.has(name)) collapsed.delete(name);
@@ -154,15 +172,19 @@ export function createPanel({ model, sender, showMessage }) {
       color.addEventListener("input", () => (touch(color), edit(name, "color", color.value, true)));
       color.addEventListener("change", () => (touch(color), edit(name, "color", color.value, false)));
     }
-    if (opacity) {
-      // sent as typed: the kernel checks the range and says so when it is wrong
-      opacity.addEventListener("change", () => {
-        touch(opacity);
-        edit(name, "opacity", opacity.value === "" ? null : Number(opacity.value), false);
+    lineColor.addEventListener("input", () => (touch(lineColor), edit(name, "line_color", lineColor.value, true)));
+    lineColor.addEventListener("change", () => (touch(lineColor), edit(name, "line_color", lineColor.value, false)));
+    // numbers are sent as typed: the kernel checks the range and says so when it is wrong
+    for (const [input, field] of [[opacity, "opacity"], [halo, "halo"]]) {
+      if (!input) continue;
+      input.addEventListener("change", () => {
+        touch(input);
+        edit(name, field, input.value === "" ? null : Number(input.value), false);
       });
-      opacity.addEventListener("keydown", (e) => e.key === "Enter" && opacity.blur());
+      input.addEventListener("keydown", (e) => e.key === "Enter" && input.blur());
     }
-    return { item, el, name, controls: { visible, gamma, stage, stipple, color, opacity, twisty, label } };
+    return { item, el, name,
+             controls: { visible, gamma, stage, stipple, halo, lineColor, color, opacity, twisty, label } };
   }
 
   // a control the user is moving is not overwritten by the kernel's echo of an earlier value; once it has
@@ -204,6 +226,9 @@ export function createPanel({ model, sender, showMessage }) {
         c.stipple.checked = stippled === members.length;
         c.stipple.indeterminate = stippled > 0 && stippled < members.length;
       }
+      const halos = members.map((s) => s.halo);
+      if (settable(c.halo, force)) c.halo.value = halos.every((h) => h === halos[0]) ? String(halos[0]) : "";
+      if (settable(c.lineColor, force)) c.lineColor.value = members[0].line_color;
       if (c.color && settable(c.color, force)) c.color.value = members[0].color;
       if (c.opacity && settable(c.opacity, force)) c.opacity.value = String(members[0].opacity);
       if (row.item.group !== undefined) c.twisty.textContent = collapsed.has(row.name) ? "▸" : "▾";

@@ -288,8 +288,18 @@ def test_python_change_moves_the_slider(session):
     wait_settled(page, seq)
 
 
+def open_style(page, row: str):
+    """Open the style drawer of a row (`data-structure=…` or `data-group=…`) behind its ⋯ button."""
+    button = page.locator(f'.sline-widget [{row}] .sline-more')
+    if button.get_attribute("aria-expanded") != "true":
+        button.click()
+    page.locator(f'.sline-widget [{row}] .sline-style').wait_for(state="visible", timeout=10_000)
+
+
 def test_stipple_switch_sets_the_hatching_style(session):
     page, _ = session
+    open_style(page, 'data-structure="moon"')
+    open_style(page, 'data-group="demo"')
     switch = page.locator('.sline-widget [data-structure="moon"] .sline-stipple input')
     seq = frame_seq(page)
     switch.check()
@@ -306,6 +316,41 @@ def test_stipple_switch_sets_the_hatching_style(session):
     group.click()
     wait_settled(page, seq)
     assert not group.is_checked() and state(page)["styles"]["ball"]["hatching"] == "lines"
+
+
+def test_style_drawer_sets_line_colour_and_halo_of_a_structure_and_of_a_group(session):
+    page, _ = session
+    open_style(page, 'data-structure="moon"')
+    open_style(page, 'data-group="demo"')
+    colour = page.locator('.sline-widget [data-structure="moon"] .sline-line-color input')
+    seq = frame_seq(page)
+    colour.fill("#0000ff")
+    wait_settled(page, seq)
+    assert state(page)["styles"]["moon"]["line_color"] == "#0000ff"
+    box = page.locator('.sline-widget [data-structure="moon"] .sline-halo input')
+    assert box.input_value() == "0.6"
+    seq = frame_seq(page)
+    box.fill("0.3")
+    box.press("Enter")
+    wait_settled(page, seq)
+    assert state(page)["styles"]["moon"]["halo"] == 0.3
+    group = page.locator('.sline-widget [data-group="demo"] .sline-halo input')
+    page.wait_for_function("(el) => el.value === ''", arg=group.element_handle(), timeout=10_000)  # mixed
+    seq = frame_seq(page)
+    group.fill("0.8")
+    group.press("Enter")
+    wait_settled(page, seq)
+    styles = state(page)["styles"]
+    assert styles["ball"]["halo"] == styles["moon"]["halo"] == 0.8
+    page.wait_for_function("(el) => el.value === '0.8'", arg=box.element_handle(), timeout=10_000)
+    box.fill("1.5")  # out of range: said in the view, the box shows the kernel's value again
+    box.press("Enter")
+    message = page.locator(".sline-widget .sline-message")
+    message.wait_for(state="visible", timeout=10_000)
+    assert "halo" in message.inner_text()
+    page.wait_for_function("(el) => el.value === '0.8'", arg=box.element_handle(), timeout=10_000)
+    assert state(page)["styles"]["moon"]["halo"] == 0.8
+    message.click()
 
 
 def test_bad_input_is_shown_and_the_kernel_keeps_working(session):

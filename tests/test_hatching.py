@@ -116,6 +116,16 @@ def test_transparent_structures_over_an_opaque_one(gl):
 
 
 @needs_data
+def test_a_darker_halo_gives_darker_fuller_hatching(gl):
+    # the halo's stroke value (paper §3.4.1, 0.6 there): 0 inks the whole halo ring, 1 leaves only the cores
+    inks = []
+    for halo in (0.0, 0.6, 1.0):
+        _, layers = sw.render(cortex_scene(3.0, halo=halo), 200, 150, layers=True)
+        inks.append(layers["hatching"].astype(float).sum())
+    assert inks[0] > inks[1] > inks[2] > 0
+
+
+@needs_data
 def test_gamma_five_is_exactly_plain_phong(gl):
     scene = cortex_scene(5.0)
     a, layers = sw.render(scene, 200, 200, layers=True)

@@ -202,3 +202,13 @@ def test_hatching_style_and_halo():
     again = sw.Scene.from_json(scene.to_json(), meshes={"a": trimesh.creation.icosphere(3),
                                                          "b": trimesh.creation.icosphere(3)})
     assert again["a"].hatching == "stipple" and again["b"].halo == 0.3
+
+
+def test_add_takes_the_hatching_style_and_halo_and_checks_them_before_loading():
+    scene = sw.Scene()
+    (s,) = scene.add(trimesh.creation.icosphere(2), name="dots", hatching="stipple", halo=0.2)
+    assert s.hatching == "stipple" and s.halo == 0.2
+    for bad, match in (({"hatching": "crosshatch"}, "hatching"), ({"halo": 1.5}, "halo")):
+        with pytest.raises(ValueError, match=match):
+            scene.add(trimesh.creation.icosphere(2), name="x", **bad)
+    assert scene.names == ["dots"]

@@ -478,7 +478,7 @@ class Scene:
 
     # -- structures -----------------------------------------------------------------------------------
     def add(self, source, name: str | None = None, gamma=5.0, color=None, opacity=1.0, group: str | None = None,
-            visible: bool = True, line_color="#1a1a1a", **options) -> list[Structure]:
+            visible: bool = True, line_color="#1a1a1a", hatching="lines", halo=0.6, **options) -> list[Structure]:
         """Add every part of `source`; returns the structures added.
 
         source : a file path (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii .gii.gz, .pdb .cif and their .gz),
@@ -486,6 +486,7 @@ class Scene:
         name : the structure's name when the source has one part (default: the file stem or "structure").
         color : a CSS name, "#rrggbb" or (r, g, b) in 0–1; None picks the next palette colour per structure.
         group : put the parts under this group (in front of the file's own group path).
+        hatching, halo : the hatching style and the halo's stroke value (see `Structure`).
         options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``.
 
         Raises LoadError (a ValueError) naming the file and the problem; the scene is then unchanged.
@@ -497,6 +498,9 @@ class Scene:
         if color is not None:
             to_rgb(color)
         to_rgb(line_color, "line_color")
+        if hatching not in HATCH_STYLES:
+            raise ValueError(f"hatching must be one of {HATCH_STYLES}, got {hatching!r}")
+        check_unit(halo, "halo")
         parts = io.load(source, name=name, **options)
         structures, taken = [], set(self._structures)
         for i, part in enumerate(parts):
@@ -511,6 +515,7 @@ class Scene:
                 ref = {"memory": unique}
             structures.append(Structure(
                 unique, part.mesh, gamma=gamma, line_color=line_color, opacity=opacity, visible=visible, group=g,
+                hatching=hatching, halo=halo,
                 color=color if color is not None else PALETTE[(self._added + i) % len(PALETTE)],
                 kind=part.kind, source=ref))
         self._added += len(structures)
