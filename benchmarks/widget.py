@@ -4,10 +4,12 @@
                                            # with and without level of detail, then 0.75 and 1
     python benchmarks/widget.py --quick    # the default setting (0.5), 3 s drag
     python benchmarks/widget.py --quick --seconds 6   # the default setting, a drag of 6 s
+    python benchmarks/widget.py --hatched  # chain A at Γ = 3.5 (hatching and the Phong fade-in) instead of 1.5
 
 JupyterLab on 127.0.0.1 and Debian's Chromium driven by Playwright (the harness of tests/test_browser.py).
 Scene: `sw.examples.protease()` with both chains at Γ = 1.5 (silhouette, contours and suggestive contours) and
-the inhibitor at Γ = 5 (Phong) — every stage the renderer has, ~130k faces — in a 512×512 view at
+the inhibitor at Γ = 5 (Phong), ~130k faces; with --hatched, chain A at Γ = 3.5 adds the hatching and the
+translucent Phong fill, so every stage is on screen; in a 512×512 view at
 devicePixelRatio 1. After a warm-up drag (GPU uploads, curvature fields), `w.reset_stats()`, then the mouse is
 held down and moved in a circle at 60 events per second; after release the lossless frame is awaited and
 `w.stats` is read from the kernel.
@@ -40,18 +42,18 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 from _common import metadata, table, write_json  # noqa: E402
 
 SIZE = 512
-SETUP = f"""import json, sline_widget as sw
+SETUP = """import json, sline_widget as sw
 scene = sw.examples.protease()
 for s in scene:
     if s.kind == "chain":
-        s.gamma = 1.5
+        s.gamma = {gamma_a} if s.name.endswith("_A") else 1.5
 faces = sum(len(s.mesh.faces) for s in scene)
-w = sw.SlineWidget(scene, width={SIZE}, height={SIZE}, panel=False)
+w = sw.SlineWidget(scene, width={size}, height={size}, panel=False)
 w"""
 # (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 60k faces on
 # llvmpipe), the second the same without level of detail
 SETTINGS = [(0.5, 80, None), (0.5, 80, 0), (0.75, 80, None), (1.0, 80, None)]
-CELLS = [SETUP, "w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
+CELLS = ["", "w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
          *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}; w.interactive_faces = {f}" for s, q, f in SETTINGS]]
 
 
@@ -79,13 +81,16 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--seconds", type=float, help="length of each drag (default 6, 3 with --quick)")
+    ap.add_argument("--hatched", action="store_true", help="chain A at Γ 3.5: hatching on screen as well")
     args = ap.parse_args()
+    gamma_a = 3.5 if args.hatched else 1.5
+    cells = [SETUP.format(gamma_a=gamma_a, size=SIZE), *CELLS[1:]]
     settings = SETTINGS[:1] if args.quick else SETTINGS
     seconds = args.seconds or (3.0 if args.quick else 6.0)
 
     rows = []
     root = Path(tempfile.mkdtemp(prefix="sline-bench-"))
-    proc, url = tb.start_lab(root, CELLS, name="bench.ipynb")
+    proc, url = tb.start_lab(root, cells, name="bench.ipynb")
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=tb.CHROMIUM, args=tb.ARGS)
@@ -120,11 +125,12 @@ def main():
             ("round_trip_ms", "sent→ack ms"),
             ("frame_kb", "frame KiB"), ("waits", "waits"), ("messages", "messages"),
             ("load_1min", "load")]
-    print(f"\nprotease, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
+    print(f"\nprotease (chain A at Γ {gamma_a}), {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
           f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")
     print(table(rows, cols))
-    path = write_json("widget", {"benchmark": "widget drag in JupyterLab + Chromium", "machine": metadata(),
-                                 "scene": "sw.examples.protease(), chains at gamma 1.5, ligand at 5",
+    path = write_json("widget_hatched" if args.hatched else "widget", {"benchmark": "widget drag in JupyterLab + Chromium", "machine": metadata(),
+                                 "scene": f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, "
+                                          "ligand at 5",
                                  "goal": {"fps_min": 10, "latency_median_ms_max": 120},
                                  "browser_errors": errors, "rows": rows, "notes": __doc__})
     print(f"\nwrote {path}")
