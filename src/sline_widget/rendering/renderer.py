@@ -511,7 +511,7 @@ class Renderer:
             ctx.depth_func = "<"
             peels["depths"][(k + 1) % 2].use(location=5)
             peel = {"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0}
-            for s, st, _ in translucent[:len(translucent) if k < passes else 0]:
+            for s, st, _ in translucent if k < passes else []:  # the last pass: lines only
                 ink = inks.get(s.name)
                 visible = not (layer == "hatching" and ink is None)
                 self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, peel=peel,
