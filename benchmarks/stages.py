@@ -17,7 +17,8 @@ renders, at the same camera (start ± ≤2° azimuth, the same offsets for every
 * a timed frame — the same call with the Renderer's passes wrapped, each between two `ctx.finish()`:
   `_hatch` (split into seeds = the preparation pass, and line search = its full-screen pass),
   `_own_depth` (a structure's own nearest surface; single-sampled, a hatched structure takes it from its
-  preparation pass instead), `_lines` (the contour/silhouette/SC geometry-shader pass), fill = `_fill` (the
+  preparation pass instead), lines = `_lines` (the contour/silhouette/SC geometry-shader pass) with, when
+  translucent fills are drawn, `_line_layer` and `_composite_lines`, fill = `_fill` (the
   forward fill) or `_deferred_fill` (single-sampled: the full-screen fill from the preparation pass), `_peel`,
   the MSAA resolve (`ctx.copy_framebuffer`) and the read-back (`Framebuffer.read`). Times are exclusive
   (a pass's own time, without the passes it calls); "rest" = timed total − the passes (clear, CPU set-up,
@@ -102,6 +103,8 @@ class PassTimer:
         r, cls = self.r, type(self.r)
         r._hatch = self._timed("seeds", cls._hatch.__get__(r))
         r._lines = self._timed("lines", cls._lines.__get__(r))
+        r._line_layer = self._timed("lines", cls._line_layer.__get__(r))
+        r._composite_lines = self._timed("lines", cls._composite_lines.__get__(r))
         r._own_depth = self._timed("own_depth", cls._own_depth.__get__(r))
         r._fill = self._timed("fill", cls._fill.__get__(r))
         r._deferred_fill = self._timed("fill", cls._deferred_fill.__get__(r))
@@ -117,7 +120,7 @@ class PassTimer:
         self.mgl.Framebuffer.read = read
 
     def uninstall(self):
-        for k in ("_hatch", "_lines", "_own_depth", "_fill", "_deferred_fill", "_peel", "_line_search"):
+        for k in ("_hatch", "_lines", "_line_layer", "_composite_lines", "_own_depth", "_fill", "_deferred_fill", "_peel", "_line_search"):
             self.r.__dict__.pop(k, None)
         try:
             del self.ctx.copy_framebuffer  # back to the class's method

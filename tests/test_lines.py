@@ -178,6 +178,21 @@ def test_lines_darken_a_translucent_fill_and_never_show_the_background_through_i
     assert (img[..., :3] - fill_over_background).max() <= 12
 
 
+def test_faint_lines_leave_the_depth_peeling_of_the_fills_alone(gl):
+    # two half-transparent structures are depth-peeled; at Γ 4.99 their lines have all but faded, and the
+    # frame must be the Γ = 5 one. A line that wrote depth into a peel layer would make the next pass peel
+    # its own fill again behind it: twice the fill along every line.
+    def scene_at(gamma):
+        scene = scene_of(trimesh.creation.torus(1.0, 0.45, 96, 48), gamma, azimuth=20, elevation=35, distance=7)
+        scene["m"].opacity = 0.5
+        scene.add(trimesh.creation.icosphere(4, radius=0.5).apply_translation((2.2, 0, 0)), name="ball",
+                  gamma=gamma, opacity=0.5)
+        return scene
+
+    faint, plain = (sw.render(scene_at(g), 240, 180).astype(int) for g in (4.99, 5.0))
+    assert np.abs(faint - plain).max() <= 4
+
+
 def test_gamma_five_is_plain_phong_and_nearby_gamma_is_close(gl):
     scene = scene_of(trimesh.creation.icosphere(4), 5.0, distance=5)
     five, layers = sw.render(scene, 160, 160, layers=True)

@@ -226,6 +226,7 @@ class _Target:
         self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
         self.owns: list = []  # own-depth textures, one per structure of a frame that needs its own
         self.peels = None
+        self.lines = None
 
     def own_layer(self, i: int):
         """The i-th kept (own-depth texture, framebuffer) pair."""
@@ -234,6 +235,14 @@ class _Target:
             self.owns.append((tex, self.ctx.framebuffer(tex, self.ctx.depth_renderbuffer(self.size,
                                                                                         samples=self.samples))))
         return self.owns[i]
+
+    def line_layer(self):
+        """(colour, depth, framebuffer) of the line layer: every line of a frame with translucent fills."""
+        if self.lines is None:
+            colour = self.ctx.texture(self.size, 4, samples=self.samples)
+            depth = self.ctx.depth_texture(self.size, samples=self.samples)
+            self.lines = (colour, depth, self.ctx.framebuffer(colour, depth))
+        return self.lines
 
     def peel_buffers(self):
         """Two depth layers to ping-pong, one colour layer, and the accumulation of the layers so far."""
@@ -261,6 +270,8 @@ class _Target:
         fbos = {self.draw, self.resolve, *(fbo for _, fbo in self.owns)}
         if self.peels:
             fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
+        if self.lines:
+            fbos.add(self.lines[2])
         _release(*fbos)
 
 
@@ -412,8 +423,11 @@ class Renderer:
         hatched = [i for i in items if i[1].hatching]
         # Lines go over the fill they lie on and under the translucent fills in front of them. Drawn before a
         # translucent fill, the depth of a line's faint part (its edges, its fade above Γ = 4) would keep the
-        # fill from the pixels under it. So with one translucent structure, the lines behind its nearest layer
-        # go before its fill and the rest after it; with several, every line joins the depth peeling.
+        # fill from the pixels under it. So a lone translucent structure's own lines follow its fill; where
+        # lines can lie behind a translucent fill (the lines of others, or several translucent structures)
+        # they are drawn once into a layer of their own and composited: with one translucent structure the
+        # part behind its nearest layer before its fill and the rest after it; with several, into every layer
+        # of the depth peeling.
         drawn_lines = lined if layer in (None, "silhouette", "contours", "suggestive") else []
         peeled = len(translucent) > 1
         # one translucent hatched structure, single-sampled (streamed frames): its preparation pass shades the
@@ -455,32 +469,36 @@ class Renderer:
         code, coverage = _LAYER_CODE.get(layer, 0), layer is not None
         lines = [(s, st) for s, st, _ in drawn_lines]
 
-        def draw_lines(which, fbo=target.draw, peel=None, split=None):
-            for s, st in which:
-                self._lines(s, st, common, camera, fbo, target.samples, own(s), code, coverage, peel, split)
+        def draw_lines():
+            for s, st in lines:
+                self._lines(s, st, common, camera, target.draw, target.samples, own(s), code, coverage)
 
-        if peeled:
+        line_layer = None
+        if peeled or (translucent and any(s is not translucent[0][0] for s, _ in lines)):
             for s, _, _ in translucent:
                 own(s)
-            for s, _ in lines:
-                own(s)
+            line_layer = self._line_layer(lines, common, camera, target, own, code, coverage)
+        if peeled:
             self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer,
-                       (lambda fbo, peel: draw_lines(lines, fbo, peel)) if lines else None)
+                       line_layer and (lambda fbo, peel: self._composite_lines(line_layer, fbo, target, peel=peel)))
         elif translucent:
             # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
-            others = [(o, ost) for o, ost in lines if o is not s]
             layer_depth = own(s)
-            draw_lines(others, split=(layer_depth, True))
+            split = {"split_tolerance": 1e-4 * s.mesh.feature_size, "projection": common["projection"]}
+            if line_layer:
+                self._composite_lines(line_layer, target.draw, target, split=(layer_depth, True, split))
             ink = inks.get(s.name)
             if deferred:
                 self._deferred_fill(s, ink, common)
             elif show_fill and not (layer == "hatching" and ink is None):
                 self._fill(s, st, common, 1.0, ink=ink, mode=mode, own=layer_depth)
-            draw_lines([(o, ost) for o, ost in lines if o is s])
-            draw_lines(others, split=(layer_depth, False))
+            if line_layer:
+                self._composite_lines(line_layer, target.draw, target, split=(layer_depth, False, split))
+            else:
+                draw_lines()  # its own lines only: over its fill, like over an opaque one
         else:
-            draw_lines(lines)
+            draw_lines()
 
         ctx.disable(ctx.CULL_FACE)
         if target.resolve is not target.draw:
@@ -488,12 +506,12 @@ class Renderer:
         img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
         return img[::-1]
 
-    def _peel(self, translucent, inks, owns, common, target, scale, mode, layer, draw_lines=None):
+    def _peel(self, translucent, inks, owns, common, target, scale, mode, layer, composite_lines=None):
         """Depth peeling (Everitt 2001): the nearest remaining translucent layer per sample, one pass per
         layer, composited front to back — correct for nested and overlapping structures in any order.
 
         Each structure shows its own nearest layer only (as with one translucent structure), so a sample
-        holds at most one layer per structure and as many peels as structures suffice. `draw_lines(fbo,
+        holds at most one layer per structure and as many peels as structures suffice. `composite_lines(fbo,
         peel)` puts into each layer the lines between it and the layer before, over its fill; one more pass
         takes the lines behind the last layer."""
         ctx = self.ctx
@@ -503,7 +521,7 @@ class Renderer:
         peels["accum_fbo"].clear(0.0, 0.0, 0.0, 0.0)
         target.depth.use(location=4)
         passes = min(len(translucent), MAX_PEELS)
-        for k in range(passes + (draw_lines is not None)):
+        for k in range(passes + (composite_lines is not None)):
             fbo = peels["fbos"][k % 2]
             fbo.use()
             fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -516,12 +534,8 @@ class Renderer:
                 visible = not (layer == "hatching" and ink is None)
                 self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, peel=peel,
                            own=owns[s.name])
-            if draw_lines is not None:
-                ctx.depth_func = "<="
-                ctx.depth_mask = False  # the layer's depth stays its fill's, the next layer's bound
-                ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
-                draw_lines(fbo, peel)
-                ctx.depth_mask = True
+            if composite_lines is not None:
+                composite_lines(fbo, peel)  # without writing depth: the layer's stays its fill's
             peels["accum_fbo"].use()
             ctx.enable_only(ctx.BLEND)
             ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
@@ -674,12 +688,52 @@ class Renderer:
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         return texture
 
+    def _line_layer(self, lines, common, camera, target, own, layer_code: int, coverage: bool):
+        """Every line of the frame into the target's line layer, hidden by the opaque fills; the nearest line
+        wins a sample. Returns (colour, depth) for `_composite_lines`."""
+        colour, depth, fbo = target.line_layer()
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        target.depth.use(location=4)
+        for s, st in lines:
+            self._lines(s, st, common, camera, fbo, target.samples, own(s), layer_code, coverage, opaque_depth=4)
+        target.draw.use()
+        return colour, depth
+
+    def _composite_lines(self, line_layer, fbo, target, peel: dict | None = None, split: tuple | None = None):
+        """The line layer into `fbo` at its own depth, without writing depth: `split` ((texture, channel),
+        behind, uniforms) keeps only the part behind a structure's nearest layer, or only the rest; `peel`
+        one layer of depth peeling (the part behind the layer before)."""
+        ctx = self.ctx
+        colour, depth = line_layer
+        fbo.depth_mask = False  # a Framebuffer's, applied by use(): the depth stays the fills'
+        fbo.use()
+        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
+        ctx.depth_func = "<="
+        ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
+        colour.use(location=6)
+        depth.use(location=7)
+        defines = {**({"MULTISAMPLE": 1} if target.samples > 1 else {}), **({"PEEL": 1} if peel is not None else {})}
+        if split is not None:
+            (split_texture, defines["SPLIT_CHANNEL"]), behind, values = split
+            defines["SPLIT"] = 1
+            split_texture.use(location=1)
+        prog = self.program("line_layer", **defines)
+        self._set(prog, {"line_colour": 6, "line_depth": 7})
+        if peel is not None:
+            self._set(prog, peel)
+        if split is not None:
+            self._set(prog, {"split_depth": 1, "split_behind": behind, **values})
+        self._fullscreen(prog)
+        fbo.depth_mask = True
+        fbo.use()
+
     def _lines(self, s, st, common, camera, fbo, samples: int, own, layer_code: int, coverage: bool = False,
-               peel: dict | None = None, split: tuple | None = None):
+               opaque_depth: int | None = None):
         """Contours, silhouettes and suggestive contours of one structure into `fbo`; its own nearest surface
         `own` (texture, channel) hides its back lines and tells the outline from the inside. `coverage` draws
-        them in white at full opacity (for the layer images); `peel`, one layer of depth peeling; `split`
-        ((texture, channel), behind), only the part behind another structure's nearest layer or the rest."""
+        them in white at full opacity (for the layer images); `opaque_depth`, the texture unit of the opaque
+        fills' depth, hides them where `fbo` has a depth buffer of its own (the line layer)."""
         buffers = self._mesh_of(s)
         F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         width_F = LINE_WIDTH * F
@@ -688,17 +742,11 @@ class Renderer:
         texture, channel = own
         texture.use(location=0)
         defines = {"OWN_CHANNEL": channel, **({"MULTISAMPLE": 1} if samples > 1 else {}),
-                   **({"PEEL": 1} if peel is not None else {})}
-        if split is not None:
-            (split_texture, defines["SPLIT_CHANNEL"]), behind = split
-            defines["SPLIT"] = 1
-            split_texture.use(location=1)
+                   **({"OPAQUE_TEST": 1} if opaque_depth is not None else {})}
         prog = self.program("lines", **defines)
         self._set(prog, common)
-        if peel is not None:
-            self._set(prog, peel)
-        if split is not None:
-            self._set(prog, {"split_depth": 1, "split_behind": behind})
+        if opaque_depth is not None:
+            self._set(prog, {"opaque_depth": opaque_depth})
         T_contour = max(st.T_S, st.T_C)
         self._set(prog, {
             "own_depth": 0, "width_F": width_F, "T_contour": T_contour, "T_S": st.T_S, "T_C": st.T_C,

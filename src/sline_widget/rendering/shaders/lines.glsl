@@ -125,17 +125,9 @@ void main() {
 #endif
 uniform SAMPLER own_depth;
 #define OWN_DEPTH(p) AT(own_depth, p).OWN_CHANNEL
-#if defined SPLIT
-// the nearest layer of the one translucent structure (channel SPLIT_CHANNEL): only what lies behind it, drawn
-// before its fill, or only the rest, drawn after it
-uniform SAMPLER split_depth;
-uniform bool split_behind;
-#endif
-#if defined PEEL
-// one layer of depth peeling (renderer._peel): in front of the opaque surfaces, behind the layer before
+#if defined OPAQUE_TEST
+// drawn into a line layer (renderer._line_layer) with a depth buffer of its own: hidden by the opaque fills
 uniform SAMPLER opaque_depth;
-uniform SAMPLER previous_depth;
-uniform bool first_layer;
 #endif
 uniform vec3 line_color;
 uniform float opacity;
@@ -149,13 +141,8 @@ in float g_eye_depth;
 flat in int g_kind;
 out vec4 frag;
 void main() {
-#if defined PEEL
+#if defined OPAQUE_TEST
     if (gl_FragCoord.z >= AT(opaque_depth, ivec2(gl_FragCoord.xy)).r) discard;
-    if (!first_layer && gl_FragCoord.z <= AT(previous_depth, ivec2(gl_FragCoord.xy)).r) discard;
-#endif
-#if defined SPLIT
-    float split = AT(split_depth, ivec2(gl_FragCoord.xy)).SPLIT_CHANNEL;
-    if ((split > 0.0 && g_eye_depth > split + depth_tolerance) != split_behind) discard;
 #endif
     float own = OWN_DEPTH(ivec2(gl_FragCoord.xy));
     bool covered = own > 0.0;
