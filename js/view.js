@@ -189,7 +189,9 @@ export function createView({ model, sender }) {
     return { dist: Math.hypot(a.x - b.x, a.y - b.y) || 1, x: (a.x + b.x) / 2, y: (a.y + b.y) / 2 };
   }
   function onDown(e) {
-    if (e.target === handle || e.button === 1) return;
+    // the resize handle and the message (click to hide) are not the scene: captured by the view, their
+    // click would go to it
+    if (e.target === handle || e.target === message || e.button === 1) return;
     view.setPointerCapture(e.pointerId);
     pointers.set(e.pointerId, { x: e.clientX, y: e.clientY });
     mode = pointers.size >= 2 ? "pinch" : e.button === 2 || e.shiftKey ? "pan" : "orbit";

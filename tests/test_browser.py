@@ -346,11 +346,12 @@ def test_style_drawer_sets_line_colour_and_halo_of_a_structure_and_of_a_group(se
     box.fill("1.5")  # out of range: said in the view, the box shows the kernel's value again
     box.press("Enter")
     message = page.locator(".sline-widget .sline-message")
-    message.wait_for(state="visible", timeout=10_000)
-    assert "halo" in message.inner_text()
+    page.wait_for_function("(el) => !el.hidden && el.textContent.includes('halo')",
+                           arg=message.element_handle(), timeout=10_000)
     page.wait_for_function("(el) => el.value === '0.8'", arg=box.element_handle(), timeout=10_000)
     assert state(page)["styles"]["moon"]["halo"] == 0.8
     message.click()
+    message.wait_for(state="hidden", timeout=10_000)
 
 
 def test_bad_input_is_shown_and_the_kernel_keeps_working(session):
@@ -359,8 +360,9 @@ def test_bad_input_is_shown_and_the_kernel_keeps_working(session):
     opacity.fill("7")
     opacity.press("Enter")
     message = page.locator(".sline-widget .sline-message")
-    message.wait_for(state="visible", timeout=10_000)
-    assert "opacity" in message.inner_text()
+    # the kernel's word on this edit, not one still shown from before
+    page.wait_for_function("(el) => !el.hidden && el.textContent.includes('opacity')",
+                           arg=message.element_handle(), timeout=10_000)
     page.wait_for_function("(el) => Number(el.value) === 1", arg=opacity.element_handle(), timeout=10_000)
     s = state(page)
     assert s["styles"]["moon"]["opacity"] == 1.0 and "opacity" in s["error"]

@@ -8,13 +8,7 @@
 #endif
 
 #if defined FRAGMENT_SHADER
-#if defined MULTISAMPLE
-#define SAMPLER sampler2DMS
-#define AT(t, p) texelFetch(t, p, gl_SampleID)
-#else
-#define SAMPLER sampler2D
-#define AT(t, p) texelFetch(t, p, 0)
-#endif
+#include "samples.glsl"
 uniform SAMPLER line_colour;  // premultiplied
 uniform SAMPLER line_depth;
 #if defined SPLIT

@@ -116,13 +116,7 @@ void main() {
 
 #if defined FRAGMENT_SHADER
 // eye distance of the structure's own nearest surface (in channel OWN_CHANNEL), per sample; 0 off its footprint
-#if defined MULTISAMPLE
-#define SAMPLER sampler2DMS
-#define AT(t, p) texelFetch(t, p, gl_SampleID)
-#else
-#define SAMPLER sampler2D
-#define AT(t, p) texelFetch(t, p, 0)
-#endif
+#include "samples.glsl"
 uniform SAMPLER own_depth;
 #define OWN_DEPTH(p) AT(own_depth, p).OWN_CHANNEL
 #if defined OPAQUE_TEST
