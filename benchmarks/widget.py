@@ -53,7 +53,7 @@ w"""
 # (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 60k faces on
 # llvmpipe), the second the same without level of detail
 SETTINGS = [(0.5, 80, None), (0.5, 80, 0), (0.75, 80, None), (1.0, 80, None)]
-CELLS = ["", "w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
+CELLS = ["w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
          *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}; w.interactive_faces = {f}" for s, q, f in SETTINGS]]
 
 
@@ -84,7 +84,7 @@ def main():
     ap.add_argument("--hatched", action="store_true", help="chain A at Γ 3.5: hatching on screen as well")
     args = ap.parse_args()
     gamma_a = 3.5 if args.hatched else 1.5
-    cells = [SETUP.format(gamma_a=gamma_a, size=SIZE), *CELLS[1:]]
+    cells = [SETUP.format(gamma_a=gamma_a, size=SIZE), *CELLS]  # the set-up is cell 0
     settings = SETTINGS[:1] if args.quick else SETTINGS
     seconds = args.seconds or (3.0 if args.quick else 6.0)
 
@@ -128,11 +128,11 @@ def main():
     print(f"\nprotease (chain A at Γ {gamma_a}), {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
           f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")
     print(table(rows, cols))
-    path = write_json("widget_hatched" if args.hatched else "widget", {"benchmark": "widget drag in JupyterLab + Chromium", "machine": metadata(),
-                                 "scene": f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, "
-                                          "ligand at 5",
-                                 "goal": {"fps_min": 10, "latency_median_ms_max": 120},
-                                 "browser_errors": errors, "rows": rows, "notes": __doc__})
+    path = write_json("widget_hatched" if args.hatched else "widget", {
+        "benchmark": "widget drag in JupyterLab + Chromium", "machine": metadata(),
+        "scene": f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, ligand at 5",
+        "goal": {"fps_min": 10, "latency_median_ms_max": 120},
+        "browser_errors": errors, "rows": rows, "notes": __doc__})
     print(f"\nwrote {path}")
 
 

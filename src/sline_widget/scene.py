@@ -47,6 +47,12 @@ def to_hex(rgb) -> str:
     return "#" + "".join(f"{round(c * 255):02x}" for c in rgb)
 
 
+def check_hatching(value, what: str = "hatching") -> str:
+    if value not in HATCH_STYLES:
+        raise ValueError(f"{what} must be one of {HATCH_STYLES}, got {value!r}")
+    return value
+
+
 def check_unit(value, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f"{what} must be a number in [0, 1], got {value!r}")
@@ -127,9 +133,7 @@ class Structure(_Observed):
         return bool(v)
 
     def _check_hatching(self, v):
-        if v not in HATCH_STYLES:
-            raise ValueError(f"hatching of {self.name!r} must be one of {HATCH_STYLES}, got {v!r}")
-        return v
+        return check_hatching(v, f"hatching of {self.name!r}")
 
     def _check_halo(self, v):
         return check_unit(v, f"halo of {self.name!r}")
@@ -498,8 +502,7 @@ class Scene:
         if color is not None:
             to_rgb(color)
         to_rgb(line_color, "line_color")
-        if hatching not in HATCH_STYLES:
-            raise ValueError(f"hatching must be one of {HATCH_STYLES}, got {hatching!r}")
+        check_hatching(hatching)
         check_unit(halo, "halo")
         parts = io.load(source, name=name, **options)
         structures, taken = [], set(self._structures)

@@ -8,8 +8,8 @@ Per frame, into one multisampled framebuffer:
    a depth pre-pass, several by depth peeling, so each shows its nearest layer once in the right order;
 3. lines — per structure that draws any: its own depth and footprint into a texture, then its contour,
    silhouette and suggestive-contour quads, hidden by its own surface and the opaque fills, over the fill
-   they lie on and under the translucent fills in front of them (with one translucent structure the part
-   behind its nearest layer goes before its fill; with several, the lines join the peeling).
+   they lie on and under the translucent fills in front of them (where a line can lie behind a translucent
+   fill, all lines go through a line layer composited before and after that fill, or into each peel layer).
 
 A structure below the shading stages fills nothing, so what lies inside or behind it stays visible (focus and
 context). Per-mesh GPU buffers are uploaded once; the curvature fields only when a pass needs them. Output is
@@ -56,7 +56,6 @@ class _MeshBuffers:
         self.basic = ctx.buffer(np.hstack([mesh.vertices, mesh.vertex_normals]).astype("f4").tobytes())
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
         self.fields = None
-        self.surface_fields = None
         self.candidates = None  # the faces the line pass looks at this frame, and their VAOs
         self._candidates_for = None  # the view they were selected for (tiles and layers of a frame share it)
         self._corners = None
@@ -91,7 +90,6 @@ class _MeshBuffers:
             from ..geometry import RENDER_SMOOTHING
 
             f = self.mesh.surface_fields(RENDER_SMOOTHING)
-            self.surface_fields = f
             data = np.hstack([f.normals, f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
             self.fields = self.ctx.buffer(data.tobytes())
         return self.fields
@@ -105,7 +103,9 @@ class _MeshBuffers:
         view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, cos_theta_c)
         if view == self._candidates_for and prog.glo in self.candidates[1]:
             return self.candidates[1][prog.glo], self._candidate_count
-        f = self.surface_fields
+        from ..geometry import RENDER_SMOOTHING
+
+        f = self.mesh.surface_fields(RENDER_SMOOTHING)  # kept on the mesh since `curvature()`
         p = self.mesh.vertices
         if self._corners is None:
             self._corners = [np.ascontiguousarray(self.mesh.faces[:, k]) for k in range(3)]
@@ -473,14 +473,15 @@ class Renderer:
             for s, st in lines:
                 self._lines(s, st, common, camera, target.draw, target.samples, own(s), code, coverage)
 
+        for s, _, _ in translucent:  # made now: depth peeling reads them from `owns`
+            own(s)
         line_layer = None
-        if peeled or (translucent and any(s is not translucent[0][0] for s, _ in lines)):
-            for s, _, _ in translucent:
-                own(s)
+        if lines and (peeled or (translucent and any(s is not translucent[0][0] for s, _ in lines))):
             line_layer = self._line_layer(lines, common, camera, target, own, code, coverage)
         if peeled:
-            self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer,
-                       line_layer and (lambda fbo, peel: self._composite_lines(line_layer, fbo, target, peel=peel)))
+            composite = None if line_layer is None else (
+                lambda fbo, peel: self._composite_lines(line_layer, fbo, target, peel=peel))
+            self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer, composite)
         elif translucent:
             # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
