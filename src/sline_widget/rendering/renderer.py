@@ -94,13 +94,13 @@ class _MeshBuffers:
             self.fields = self.ctx.buffer(data.tobytes())
         return self.fields
 
-    def line_faces(self, prog, camera, cos_theta_c: float | None):
-        """A VAO over only the faces where <n,l> — or, for suggestive contours (`cos_theta_c` given),
-        κ_r·sin²θ — changes sign, and their count. The geometry shader decides exactly; this is a generous
-        pre-selection on the CPU (the sign tests with a margin for float32), since llvmpipe's geometry shaders
-        cost ~1 µs a face even when they emit nothing, and a frame's contours touch a few per cent of the
-        faces."""
-        view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, cos_theta_c)
+    def line_faces(self, prog, camera, suggestive: tuple[float, float] | None):
+        """A VAO over only the faces where <n,l> — or, for suggestive contours (`suggestive` = (cos θ_c,
+        t_d / F²) given), κ_r·sin²θ — changes sign, and their count. The geometry shader decides exactly; this
+        is a generous pre-selection on the CPU (the tests with a margin for float32), since llvmpipe's geometry
+        shaders cost ~1 µs a face even when they emit nothing, and a frame's contours touch a few per cent of
+        the faces."""
+        view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
         if view == self._candidates_for and prog.glo in self.candidates[1]:
             return self.candidates[1][prog.glo], self._candidate_count
         from ..geometry import RENDER_SMOOTHING
@@ -118,18 +118,24 @@ class _MeshBuffers:
         # crosses a threshold when its corners, OR-ed together, have both bits of that test
         ndotl = np.einsum("ij,ij->i", f.normals, l)
         code = (ndotl >= -1e-5).view(np.uint8) | (ndotl <= 1e-5).view(np.uint8) << 1
-        if cos_theta_c is not None:
+        if suggestive is not None:
+            cos_theta_c, t_d_F2 = suggestive
             x, y = np.einsum("ij,ij->i", f.e1, l), np.einsum("ij,ij->i", f.e2, l)
             kr_s = f.k1 * x * x + f.k2 * y * y
             eps = 1e-5 * max(float(np.abs(kr_s).max()), 1e-300)
             code |= (kr_s >= -eps).view(np.uint8) << 2 | (kr_s <= eps).view(np.uint8) << 3
             # condition 3 of Eq. 9 needs 0 < <n,l> < cos θ_c somewhere on the face
             code |= (ndotl <= cos_theta_c + 1e-5).view(np.uint8) << 4
+            # condition 2, D_wκ > t_d·sin θ at a crossing, interpolated from the corners: some corner exceeds
+            # t_d·sin θ_c (θ > θ_c there). Two thirds of the faces the sign tests keep on a cortex fail it.
+            dwkr = _dwkr(f, ndotl, x, y)
+            bound = t_d_F2 * (math.sqrt(max(1.0 - cos_theta_c ** 2, 0.0)) if t_d_F2 > 0 else 1.0)
+            code |= (dwkr >= bound - 1e-4 * max(float(np.abs(dwkr).max()), 1e-300)).view(np.uint8) << 5
         a, b, c = self._corners
         faces_code = code[a] | code[b] | code[c]
         keep = (faces_code & 0b11) == 0b11
-        if cos_theta_c is not None:
-            keep |= (faces_code & 0b11101) == 0b11101
+        if suggestive is not None:
+            keep |= (faces_code & 0b111101) == 0b111101
         faces = self.mesh.faces[keep]
         if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
             if self.candidates is not None:
@@ -276,6 +282,7 @@ class _Target:
 
 
 MAX_PEELS = 8
+HIDDEN_MARGIN = 1.0  # F: how far behind its structure's own surface a line quad is dropped before drawing
 TILE_MARGIN = 128  # pixels: the line search's cap on steps (see `_hatch`)
 
 
@@ -753,12 +760,13 @@ class Renderer:
             "own_depth": 0, "width_F": width_F, "T_contour": T_contour, "T_S": st.T_S, "T_C": st.T_C,
             "T_SC": st.T_SC if st.suggestive else 0.0, "t_d_F2": st.t_d / F ** 2,
             "cos_theta_c": math.cos(st.theta_c_sc), "depth_bias": 0.5 * width_F,
-            "depth_tolerance": 1e-4 * F, "layer": layer_code,
+            "depth_tolerance": 1e-4 * F, "hidden_margin": HIDDEN_MARGIN * F, "layer": layer_code,
             "line_color": (1.0, 1.0, 1.0) if coverage else s.line_color,
             "opacity": 1.0 if coverage else s.opacity,
         })
         buffers.curvature()
-        vao, count = buffers.line_faces(prog, camera, math.cos(st.theta_c_sc) if st.suggestive else None)
+        vao, count = buffers.line_faces(prog, camera,
+                                        (math.cos(st.theta_c_sc), st.t_d / F ** 2) if st.suggestive else None)
         if count:
             vao.render(vertices=count)
 
@@ -785,6 +793,17 @@ class Renderer:
             vao.release()
             out.release()
         return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
+
+
+def _dwkr(f, ndotl, x, y):
+    """D_wκ per vertex as fields.glsl computes it, from <n,l> and the view direction's (e1, e2) coordinates."""
+    C = f.dcurv
+    s2 = x * x + y * y
+    safe = np.maximum(s2, 1e-300)
+    tau = (f.k2 - f.k1) * x * y / safe
+    dwkr = (x * x * (C[:, 0] * x + 3 * C[:, 1] * y) + y * y * (3 * C[:, 2] * x + C[:, 3] * y)) / safe
+    dwkr -= 2 * ndotl * tau * tau
+    return np.where(s2 > 1e-12, dwkr, 0.0)
 
 
 def _size(value, what: str) -> int:

@@ -68,8 +68,8 @@ void main() {
         vec2 prev = f0.xy * (s == 0 ? -1.0 : 1.0);
         vec2 pos = vec2(x) + 0.5;
         float depth = f0.a;
+        vec2 dir = f0.xy;  // k at the walk's current pixel: the flow texel the last step read
         for (int i = 1; i <= steps; ++i) {
-            vec2 dir = texelFetch(flow, ivec2(pos), 0).xy;
             if (dot(dir, prev) < 0.0) dir = -dir;  // k flips across κ_w = 0: keep going the same way
             if (dot(dir, dir) == 0.0) dir = prev;
             pos += step_length * dir;
@@ -79,6 +79,7 @@ void main() {
             vec4 fq = texelFetch(flow, q, 0);
             if (fq.a <= 0.0 || abs(fq.a - depth) > depth_jump) break;  // off the mesh or over a contour
             depth = fq.a;
+            dir = fq.xy;
             if (i <= max_steps) visit(fine[s], texelFetch(prep, q, 0), i);
 #if defined COARSE
             visit(wide[s], texelFetch(coarse, q, 0), i);

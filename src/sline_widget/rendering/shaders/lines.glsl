@@ -19,6 +19,11 @@ void main() {
 
 #if defined GEOMETRY_SHADER
 #include "fields.glsl"
+#if defined MULTISAMPLE
+#define OWN_SAMPLER sampler2DMS
+#else
+#define OWN_SAMPLER sampler2D
+#endif
 layout(triangles) in;
 layout(triangle_strip, max_vertices = 8) out;
 in vec3 vs_position[];
@@ -50,13 +55,32 @@ int lone(vec3 f) {
     return -1;
 }
 
-void emit(vec3 p, vec3 n, float across, int kind) {
+// the structure's own nearest surface (eye distance, 0 off its footprint), read by the fragment shader per
+// sample; here at sample 0, to drop quads that lie behind it whole
+uniform OWN_SAMPLER own_depth;
+uniform float hidden_margin;  // model units behind the own surface that no end of a quad can reach out of
+
+struct Corner { vec4 clip; float eye_depth; };
+
+Corner corner(vec3 p, vec3 n, float across) {
     vec3 q = p + across * width_F * n;
     q += depth_bias * to_eye(q);  // along the view ray: the screen position stays
     vec4 e = view * vec4(q, 1.0);
-    gl_Position = projection * e;
+    return Corner(projection * e, -e.z);
+}
+
+bool hidden(Corner c) {
+    if (c.clip.w <= 0.0) return false;
+    ivec2 p = ivec2(floor((c.clip.xy / c.clip.w * 0.5 + 0.5) * viewport));
+    if (any(lessThan(p, ivec2(0))) || any(greaterThanEqual(p, ivec2(viewport)))) return false;
+    float own = texelFetch(own_depth, p, 0).OWN_CHANNEL;
+    return own > 0.0 && c.eye_depth > own + hidden_margin;
+}
+
+void emit(Corner c, float across, int kind) {
+    gl_Position = c.clip;
     g_across = across;
-    g_eye_depth = -e.z;
+    g_eye_depth = c.eye_depth;
     g_kind = kind;
     EmitVertex();
 }
@@ -77,10 +101,15 @@ void quad(int i, int j, int k, float tj, float tk, float extent, int kind) {
     vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
     vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
     vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
-    emit(pa, na, 0.0, kind);
-    emit(pa, na, reach(pa, na, extent), kind);
-    emit(pb, nb, 0.0, kind);
-    emit(pb, nb, reach(pb, nb, extent), kind);
+    float ra = reach(pa, na, extent), rb = reach(pb, nb, extent);
+    Corner a0 = corner(pa, na, 0.0), a1 = corner(pa, na, ra), b0 = corner(pb, nb, 0.0), b1 = corner(pb, nb, rb);
+    // a contour behind the structure's own surface (the far side, the depths of a fold) would be discarded
+    // fragment by fragment; dropped here, it costs llvmpipe no primitive
+    if (hidden(a0) && hidden(a1) && hidden(b0) && hidden(b1)) return;
+    emit(a0, 0.0, kind);
+    emit(a1, ra, kind);
+    emit(b0, 0.0, kind);
+    emit(b1, rb, kind);
     EndPrimitive();
 }
 
