@@ -125,6 +125,27 @@ def test_a_darker_halo_gives_darker_fuller_hatching(gl):
     assert inks[0] > inks[1] > inks[2] > 0
 
 
+def test_a_decimated_copy_hatches_about_as_much_as_its_original(gl):
+    """The frames streamed during a drag are drawn from decimated copies (level of detail); their curvature
+    is smoothed over as much of the surface as the original's, so the hatching does not thin out until the
+    full-detail frame after the drag brings it back. (Smoothed over σ = 1 of its own, longer edges, the
+    copy of this chain at 23k faces kept 56% of the ink, at 12k 33%.)"""
+    from sline_widget.rendering import detail, get_renderer
+
+    scene = sw.examples.protease()
+    for s in scene:
+        s.visible = s.name == "1hvr_A"
+    scene["1hvr_A"].gamma = 3.0
+    renderer = get_renderer()
+    _, full = renderer.frame(scene, 256, 256, samples=1, layers=True)
+    full_ink = full["hatching"].mean()
+    assert full_ink > 3
+    for budget in (23_000, 12_000):
+        _, reduced = renderer.frame(scene, 256, 256, samples=1, layers=True, max_faces=budget)
+        assert len(renderer.detail["1hvr_A"].faces) <= budget
+        assert reduced["hatching"].mean() > 0.7 * full_ink, budget
+
+
 @needs_data
 def test_gamma_five_is_exactly_plain_phong(gl):
     scene = cortex_scene(5.0)

@@ -71,6 +71,22 @@ class Mesh:
             self._cache["feature_size"] = feature_size(self.vertices)
         return self._cache["feature_size"]
 
+    @property
+    def mean_edge(self) -> float:
+        """The mean length of the faces' edges (as `SurfaceFields` measures its smoothing in), cached."""
+        if "mean_edge" not in self._cache:
+            p = self.vertices[self.faces]
+            self._cache["mean_edge"] = float(np.linalg.norm(p[:, [1, 2, 0]] - p, axis=2).mean())
+        return self._cache["mean_edge"]
+
+    def render_fields(self, show_progress: bool = True):
+        """The curvature fields the renderer draws this mesh with: `surface_fields` at σ = RENDER_SMOOTHING
+        edges, or for a decimated copy at the σ that spans as much of the surface as its original's does.
+        The copy's edges are longer, so its own σ would smooth it more, and the hatching and suggestive
+        contours of a streamed frame would thin out against the still frame that follows (on the protease's
+        chain decimated to 23k faces, ink 4.2 at σ = 1 and 6.5 at σ = 0.52 against 7.5 at full detail)."""
+        return self.surface_fields(self._render_smoothing(), show_progress)
+
     def surface_fields(self, smoothing: float, show_progress: bool = True):
         """`SurfaceFields.compute` of this mesh, kept for as long as the mesh lives: the decimated copies of
         the level of detail get theirs on a background thread before their first frame, and must not fall out
@@ -128,8 +144,15 @@ class Mesh:
             cells = np.hstack([np.full((len(self.faces), 1), 3, np.int64), self.faces]).ravel()
             reduced = pv.PolyData(np.asarray(self.vertices), cells).decimate(1.0 - faces / len(self.faces))
             tri = reduced.faces.reshape(-1, 4)[:, 1:]
-            self._cache[key] = Mesh.from_arrays(reduced.points, tri, f"{self!r} decimated to {faces} faces")
+            copy = Mesh.from_arrays(reduced.points, tri, f"{self!r} decimated to {faces} faces")
+            copy._cache["render_smoothing"] = self._render_smoothing() * self.mean_edge / copy.mean_edge
+            self._cache[key] = copy
         return self._cache[key]
+
+    def _render_smoothing(self) -> float:
+        from .geometry import RENDER_SMOOTHING
+
+        return self._cache.get("render_smoothing", RENDER_SMOOTHING)
 
     def __repr__(self) -> str:
         return f"Mesh({len(self.vertices)} vertices, {len(self.faces)} faces)"

@@ -46,11 +46,9 @@ def reduced_meshes(scene, max_faces: int | None) -> dict:
 
 def _make(mesh, faces: int):
     """The decimated copy, with the curvature fields the renderer draws it with (kept on the copy)."""
-    from ..geometry import RENDER_SMOOTHING
-
     reduced = mesh.decimated(faces)
     if reduced is not mesh:
-        reduced.surface_fields(RENDER_SMOOTHING, show_progress=False)
+        reduced.render_fields(show_progress=False)
     return reduced
 
 

@@ -87,9 +87,7 @@ class _MeshBuffers:
         (smoothed against marching-cubes noise), which the curvature belongs to.
         """
         if self.fields is None:
-            from ..geometry import RENDER_SMOOTHING
-
-            f = self.mesh.surface_fields(RENDER_SMOOTHING)
+            f = self.mesh.render_fields()
             data = np.hstack([f.normals, f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
             self.fields = self.ctx.buffer(data.tobytes())
         return self.fields
@@ -103,9 +101,7 @@ class _MeshBuffers:
         view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
         if view == self._candidates_for and prog.glo in self.candidates[1]:
             return self.candidates[1][prog.glo], self._candidate_count
-        from ..geometry import RENDER_SMOOTHING
-
-        f = self.mesh.surface_fields(RENDER_SMOOTHING)  # kept on the mesh since `curvature()`
+        f = self.mesh.render_fields()  # kept on the mesh since `curvature()`
         p = self.mesh.vertices
         if self._corners is None:
             self._corners = [np.ascontiguousarray(self.mesh.faces[:, k]) for k in range(3)]
