@@ -163,7 +163,7 @@ def test_gamma_sweep_is_seamless(gl):
     than the others, the stages join without a jump, Γ = 0 is the outline alone and Γ = 5 plain Phong.
 
     (The fill stages change many more pixels per step than the line stages, so steps are compared with the
-    median of their own stage; over the whole sweep the largest step is ~14x the median of all steps, and
+    median of their own stage; over the whole sweep the largest step is ~9x the median of all steps, and
     benchmarks/sweep.py shows why no easing within the stages can bring that to 4 on the liver.)
     """
     scene = cortex_scene(0.0)
@@ -181,6 +181,7 @@ def test_gamma_sweep_is_seamless(gl):
     for k in range(1, 5):  # the first step into each stage: no jump at the join, nor against the steps after
         assert steps[50 * k] <= 4 * max(medians[k - 1], medians[k])
         assert steps[50 * k] <= 3 * max(np.median(steps[50 * k + 1:50 * k + 6]), 0.01), (k, steps[50 * k])
+    assert steps[150:200].max() <= 1.5 * medians[3], "the Phong fade-in (Γ 3–4) changes the picture evenly"
     assert steps[200:].max() <= 1.5 * medians[4], "the fade to plain Phong (Γ > 4) is linear"
 
     scene["pial_left"].gamma = 0.0

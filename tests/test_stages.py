@@ -40,9 +40,11 @@ def test_eq9_and_eq10_thresholds():
     assert stages(1.0).t_d == pytest.approx(2.0)  # t_d = (2 − T_SC)·t_d,min
     assert stages(1.0, t_d_max=5.0).t_d == pytest.approx(5.0)
     assert stages(2.5).theta_c_h == pytest.approx(math.pi / 4)
-    assert stages(3.5).theta_c_p == pytest.approx(math.pi / 4)
+    # below Γ = 4 Eq. 11 is evaluated at √T_P, so the Phong fade-in changes the picture evenly
+    assert stages(3.25).T_P == 0.25 and stages(3.25).T_P_eq11 == pytest.approx(0.5)
+    assert stages(3.25).theta_c_p == pytest.approx(math.pi / 4)
+    assert stages(3.0).T_P_eq11 == 0.0 and stages(4.0).T_P_eq11 == 1.0
     # above Γ = 4 Eq. 12 weights the Γ = 4 Phong opacity: Eq. 11 stays at T_P = 1 while T_P falls
-    assert stages(3.5).T_P_eq11 == stages(3.5).T_P == 0.5
     assert stages(4.5).T_P == 0.5 and stages(4.5).T_P_eq11 == 1.0 and stages(4.5).theta_c_p == 0.0
 
 

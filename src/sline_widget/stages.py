@@ -50,7 +50,7 @@ class Stages:
     fade : for Γ > 4 the illustrative layers fade out; O_pm = (1 − fade)·O_p + fade (Eq. 12)
     theta_c_sc, t_d : suggestive-contour gates, conditions 3 and 2 (Eq. 9); t_d is divided by F²
     theta_c_h, theta_c_p : angular windows of hatching (Eq. 10) and Phong opacity (Eq. 11)
-    T_P_eq11 : the T_P that Eq. 11's O_p is evaluated at: T_P up to Γ = 4, then 1 (see `stages`)
+    T_P_eq11 : the T_P that Eq. 11's O_p is evaluated at: √T_P up to Γ = 4, then 1 (see `stages`)
     """
 
     gamma: float
@@ -112,7 +112,11 @@ def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN,
     # the falling T_P only weights it, so O_pm = T_P·O_p + (1 − T_P) moves linearly to 1. Evaluated at the
     # falling T_P, Eq. 11 narrows Phong's window again while Eq. 12 raises its floor, and the picture changed
     # ~5× faster just before Γ = 5 than just after Γ = 4 (benchmarks/sweep.py on the cortex).
-    T_P_eq11 = 1.0 if fade > 0 else T_P
+    # [choice] below Γ = 4, Eq. 11 at √T_P: evaluated at T_P itself, the Phong fade-in changes the picture
+    # ever faster through the stage (per 0.02 of Γ 0.03 → 0.57 of 255 on the cortex, 0.01 → 0.65 on the liver,
+    # benchmarks/sweep.py) and then drops to the even 0.33–0.38 of the last stage; at √T_P it runs at about
+    # 0.35 throughout on both and on into Γ > 4 without a kink. Γ = 3 and Γ = 4 stay as they were.
+    T_P_eq11 = 1.0 if fade > 0 else math.sqrt(T_P)
     return Stages(
         gamma=g, T_S=T_S, T_C=T_C, T_SC=T_SC, T_H=T_H, T_P=T_P, fade=fade,
         theta_c_sc=half_pi - (half_pi - theta_c_min) * T_SC,

@@ -25,10 +25,10 @@ vec4 shade(vec3 p, vec3 n, bool front_facing, float kl, bool curved) {
         // Eq. 11 read with +T_P (ALGORITHMS §7); <k,l> = −<k,v> is made dimensionless by F and saturated,
         // since F·κ reaches 50 on small folds and would switch Phong on at once as T_P leaves 0
         float w_k = (1.0 - exp(-max(kl * feature_size, 0.0))) * (1.0 - T_P) + T_P;
-        // [choice] times √T_P (1 at T_P = 1): as T_P leaves 0, Eq. 6's rescaled window makes grazing faces
-        // (sulcal walls seen edge-on) jump to near full opacity at once, the largest step of the Γ sweep
-        // (0.52 of 255 at Γ 3 → 3.02 on the cortex, then 0.09); T_P itself would make the stage end steeply
-        o_p = clamp(sqrt(T_P) * w_a * w_k, 0.0, 1.0);
+        // [choice] times T_P (√(Γ − 3) here, stages.py; 1 above Γ = 4): as T_P leaves 0, Eq. 6's rescaled
+        // window makes grazing faces (sulcal walls seen edge-on) jump to near full opacity at once, the
+        // largest step of the Γ sweep (0.52 of 255 at Γ 3 → 3.02 on the cortex, then 0.09)
+        o_p = clamp(T_P * w_a * w_k, 0.0, 1.0);
     }
     float specular = pow(max(dot(reflect(-v, n), v), 0.0), light.w);
     vec3 c = min(color * (light.x + light.y * ndotl) + light.z * specular, vec3(1.0));
