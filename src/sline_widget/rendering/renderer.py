@@ -302,6 +302,7 @@ class Renderer:
         self.tile = int(min(tile, info["max_renderbuffer_size"], *info["max_viewport_dims"]))
         self.max_samples = max(1, int(info["max_samples"]))
         self._programs: dict = {}
+        self._uniforms: dict = {}  # program → ({name: member}, {name: the value last written}), for `_set`
         self.own_depth = self.program("surface", OWN_DEPTH=1)
         self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)
 
@@ -558,12 +559,18 @@ class Renderer:
         self._fullscreen(prog)
 
     def _set(self, prog, values: dict):
+        """Set the uniforms of `prog` that it has, writing only those whose value changed since the last
+        write (a moderngl Program has no __contains__, so `name in prog` would walk all its members)."""
+        if prog not in self._uniforms:
+            self._uniforms[prog] = ({name: prog[name] for name in prog}, {})
+        members, last = self._uniforms[prog]
         for k, v in values.items():
-            if k in prog:
+            if k in members and last.get(k, last) != v:
                 if isinstance(v, bytes):
-                    prog[k].write(v)
+                    members[k].write(v)
                 else:
-                    prog[k].value = v
+                    members[k].value = v
+                last[k] = v
 
     def _cull(self, buffers):
         if buffers.closed:
