@@ -407,9 +407,7 @@ def test_streamed_frames_use_the_level_of_detail_and_the_png_the_full_meshes():
         w = sw.SlineWidget(scene, width=80, height=60, settle_delay=0.1, interactive_faces=5000)
         frames = [(w.frame_info["format"], w.frame_info["faces"])]  # the first frame comes with the widget
         w.observe(lambda c: frames.append((c.new.get("format"), c.new.get("faces"))), "frame_info")
-        # the decimated copies are made in the background while the first frames stream at full detail
-        assert not detail.prepare(scene, 5000)
-        detail.prepare(scene, 5000, wait=True)
+        detail.prepare(scene, 5000, wait=True)  # made in the background since the first frame
         msg(w, "orbit", d_azimuth=10, interacting=True)
         await until(lambda: len(frames) >= 3)
         (png, n_full), (jpeg, n_streamed), (png2, n_after) = frames[:3]
@@ -468,6 +466,16 @@ def test_slow_streamed_frames_lower_the_automatic_budget(monkeypatch):
             msg(w, "ack", seq=w.frame_seq)
         assert streamed[0] == streamed[2] > streamed[3] == streamed[5] > streamed[6] == streamed[8], streamed
         assert streamed[0] <= 5000 and streamed[6] >= 2000
+    in_loop(test)
+
+
+def test_the_copies_for_streaming_are_made_before_the_first_drag():
+    async def test():
+        scene = sw.Scene()
+        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+        assert not detail.ready(scene, 4321)
+        sw.SlineWidget(scene, width=80, height=60, interactive_faces=4321)  # its first frame, no drag
+        await until(lambda: detail.ready(scene, 4321), timeout=30)
     in_loop(test)
 
 

@@ -445,7 +445,11 @@ class SlineWidget(anywidget.AnyWidget):
             drawn = renderer.detail
             faces = sum(len(drawn.get(s.name, s.mesh).faces) for s in self._scene if s.visible)
             t1 = time.perf_counter()
-            if not lossless:
+            if lossless:
+                # start the decimated copies for the next drag now, while the user looks at the picture, so
+                # its first frames need not draw the full meshes (a no-op once they are made)
+                self._interactive_max_faces()
+            else:
                 self._auto_faces.observe((t1 - t0) * 1e3, budget)
             data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view

@@ -69,6 +69,16 @@ def prepare(scene, max_faces: int | None, wait: bool = False) -> bool:
     return all(job.done() and job.exception() is None for job in jobs)
 
 
+def ready(scene, max_faces: int | None) -> bool:
+    """Whether the decimated copies for `max_faces` are made, without starting any."""
+    with _lock:
+        for mesh, n in targets(scene, max_faces).values():
+            job = _jobs.get(mesh, {}).get(n)
+            if job is None or not job.done() or job.exception() is not None:
+                return False
+    return True
+
+
 class AdaptiveBudget:
     """The face budget of streamed frames fitted to the time they take to render, as VTK's LOD actors fit
     their detail to an allotted render time: a CPU renderer's cost grows with the faces, and a machine shared
