@@ -50,8 +50,8 @@ for s in scene:
 faces = sum(len(s.mesh.faces) for s in scene)
 w = sw.SlineWidget(scene, width={size}, height={size}, panel=False)
 w"""
-# (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail on llvmpipe:
-# 60k faces, fewer while frames render slower than 50 ms), the second the same without level of detail
+# (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 60k faces on
+# llvmpipe), the second the same without level of detail
 SETTINGS = [(0.5, 80, None), (0.5, 80, 0), (0.75, 80, None), (1.0, 80, None)]
 CELLS = ["w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
          *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}; w.interactive_faces = {f}" for s, q, f in SETTINGS]]

@@ -422,53 +422,6 @@ def test_streamed_frames_use_the_level_of_detail_and_the_png_the_full_meshes():
     in_loop(test)
 
 
-def test_the_automatic_budget_follows_the_render_time_a_level_at_a_time():
-    b = detail.AdaptiveBudget(60_000, 15_000, target_ms=50.0)
-    for ms in (90, 40, 95):  # slow in the median of three
-        b.observe(ms, 60_000)
-    assert b.faces == 42_426
-    for ms in (200, 200):
-        b.observe(ms, 60_000)  # drawn before the new level was ready: not counted
-    b.observe(200, 42_426)
-    assert b.faces == 42_426, "a level changes after a window of frames drawn at it"
-    for _ in range(12):
-        b.observe(500, b.faces)
-    assert b.faces == 15_000, "never fewer than the least"
-    for ms in (30, 30, 30):  # √2 · 30 = 42 ms < 50: room for a level more
-        b.observe(ms, 15_000)
-    assert b.faces == 21_213
-    for ms in (40, 40, 40):  # √2 · 40 = 57 ms: stay
-        b.observe(ms, 21_213)
-    assert b.faces == 21_213
-    for _ in range(12):
-        b.observe(1, b.faces)
-    assert b.faces == 60_000, "never more than the most"
-
-
-@pytest.mark.skipif(not sw.gl_info()["software"], reason="the automatic level of detail is for CPU renderers")
-def test_slow_streamed_frames_lower_the_automatic_budget(monkeypatch):
-    monkeypatch.setattr(widget_module, "SOFTWARE_INTERACTIVE_FACES", 5000)
-    monkeypatch.setattr(widget_module, "SOFTWARE_LEAST_FACES", 2500)
-    monkeypatch.setattr(widget_module, "INTERACTIVE_RENDER_MS", 1e-3)  # every frame is too slow
-
-    async def test():
-        scene = sw.Scene()
-        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
-        for budget in (5000, 3536, 2500):
-            detail.prepare(scene, budget, wait=True)
-        w = sw.SlineWidget(scene, width=80, height=60, settle_delay=5.0)
-        streamed = []
-        w.observe(lambda c: streamed.append(c.new["faces"]) if c.new.get("format") == "jpeg" else None,
-                  "frame_info")
-        for k in range(9):
-            msg(w, "orbit", d_azimuth=5, interacting=True)
-            await until(lambda: len(streamed) > k)
-            msg(w, "ack", seq=w.frame_seq)
-        assert streamed[0] == streamed[2] > streamed[3] == streamed[5] > streamed[6] == streamed[8], streamed
-        assert streamed[0] <= 5000 and streamed[6] >= 2000
-    in_loop(test)
-
-
 def test_the_copies_for_streaming_are_made_before_the_first_drag():
     async def test():
         scene = sw.Scene()

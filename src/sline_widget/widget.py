@@ -36,11 +36,7 @@ _STATIC = Path(__file__).parent / "static"
 # front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export, and batch (several of these as
 # `parts`); kernel → front end: export, error.
 MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "batch", "error")
-# automatic level of detail on a CPU renderer (`interactive_faces` None): at most this many faces per streamed
-# frame, fewer while frames take longer than the target render time, never fewer than the least
-SOFTWARE_INTERACTIVE_FACES = 60_000
-SOFTWARE_LEAST_FACES = 15_000
-INTERACTIVE_RENDER_MS = 50.0  # with transit and display, a drag-to-frame latency of about 120 ms
+SOFTWARE_INTERACTIVE_FACES = 60_000  # faces drawn per streamed frame on a CPU renderer (`interactive_faces`)
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
 
 
@@ -115,9 +111,8 @@ class SlineWidget(anywidget.AnyWidget):
     interactive_faces = traitlets.Int(None, allow_none=True).tag(sync=True)
     """int or None: while interacting, draw from decimated copies of the meshes when the shown structures have
     more faces than this in all (level of detail, as VTK's LOD actors do; the PNG after the drag uses the full
-    meshes). 0 never decimates; None (default) means no limit on a GPU and, on a CPU renderer such as llvmpipe
-    whose cost grows with the faces, 60,000 or, while streamed frames take over 50 ms to render, down to
-    15,000 (`detail.AdaptiveBudget`)."""
+    meshes). 0 never decimates; None (default) means 60,000 on a CPU renderer such as llvmpipe, whose cost
+    grows with the faces, and no limit on a GPU."""
     settle_delay = traitlets.Float(0.3).tag(sync=True)
     """float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3)."""
     max_unacked = traitlets.Int(2).tag(sync=True)
@@ -136,9 +131,6 @@ class SlineWidget(anywidget.AnyWidget):
         self._waiting_since: float | None = None  # arrival of the oldest input no frame shows yet
         self._input: dict | None = None  # newest applied front-end input: {view, id}
         self._in_flight: dict[int, float] = {}  # frame seq → monotonic time sent
-        self._auto_faces = detail.AdaptiveBudget(SOFTWARE_INTERACTIVE_FACES, SOFTWARE_LEAST_FACES,
-                                                 INTERACTIVE_RENDER_MS)
-        self._auto_ready: int | None = None  # the automatic budget whose decimated copies were ready last
         self._timer = None
         self._timer_due = math.inf
         self._syncing = False
@@ -416,17 +408,12 @@ class SlineWidget(anywidget.AnyWidget):
                 self._schedule(self._interactive_until - time.monotonic())
 
     def _interactive_max_faces(self) -> int | None:
-        """The face budget of a streamed frame; None (the full meshes) until its decimated copies are ready.
-        The automatic budget keeps the last level whose copies are ready while those of a new one are made."""
-        if self.interactive_faces is not None:
-            budget = self.interactive_faces or None
-            return budget if budget is not None and detail.prepare(self._scene, budget) else None
-        if not gl_info()["software"]:
-            return None
-        if detail.prepare(self._scene, self._auto_faces.faces):
-            self._auto_ready = self._auto_faces.faces
-        ready = self._auto_ready
-        return ready if ready is not None and detail.prepare(self._scene, ready) else None
+        """The face budget of a streamed frame; None (the full meshes) until its decimated copies are ready."""
+        if self.interactive_faces is None:
+            budget = SOFTWARE_INTERACTIVE_FACES if gl_info()["software"] else None
+        else:
+            budget = self.interactive_faces if self.interactive_faces > 0 else None
+        return budget if budget is not None and detail.prepare(self._scene, budget) else None
 
     def _render_size(self, scale: float = 1.0) -> tuple[int, int]:
         w, h = self._shown or (self.width, self.height)
@@ -440,8 +427,8 @@ class SlineWidget(anywidget.AnyWidget):
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
             renderer = get_renderer()
-            budget = None if lossless else self._interactive_max_faces()
-            img = renderer.frame(self._scene, w, h, samples=4 if lossless else 1, max_faces=budget)
+            img = renderer.frame(self._scene, w, h, samples=4 if lossless else 1,
+                                 max_faces=None if lossless else self._interactive_max_faces())
             drawn = renderer.detail
             faces = sum(len(drawn.get(s.name, s.mesh).faces) for s in self._scene if s.visible)
             t1 = time.perf_counter()
@@ -449,8 +436,6 @@ class SlineWidget(anywidget.AnyWidget):
                 # start the decimated copies for the next drag now, while the user looks at the picture, so
                 # its first frames need not draw the full meshes (a no-op once they are made)
                 self._interactive_max_faces()
-            else:
-                self._auto_faces.observe((t1 - t0) * 1e3, budget)
             data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
             self.error = f"render failed: {type(e).__name__}: {e}"

@@ -77,35 +77,3 @@ def ready(scene, max_faces: int | None) -> bool:
             if job is None or not job.done() or job.exception() is not None:
                 return False
     return True
-
-
-class AdaptiveBudget:
-    """The face budget of streamed frames fitted to the time they take to render, as VTK's LOD actors fit
-    their detail to an allotted render time: a CPU renderer's cost grows with the faces, and a machine shared
-    with the browser renders the same frame up to twice as slowly from one minute to the next.
-
-    Each `observe`d frame drawn at the current budget counts. After `window` of them, the budget drops by a
-    level (√2 fewer faces) when their median render time is over `target_ms`·`slack`, and rises by one, up
-    to `most`, when √2 times it would still be under `target_ms` (the time grows more slowly than the faces,
-    so a level up never overshoots by more than that). Frames drawn while the copies of a new level are being
-    made count for nothing.
-    """
-
-    def __init__(self, most: int, least: int, target_ms: float, slack: float = 1.25, window: int = 3):
-        self.most, self.least, self.target_ms, self.slack, self.window = most, least, target_ms, slack, window
-        self.faces = most
-        self._times: list[float] = []
-
-    def observe(self, render_ms: float, budget: int | None) -> None:
-        """A streamed frame that took `render_ms`, drawn with `budget` (None: the full meshes)."""
-        if budget != self.faces:
-            return
-        self._times.append(render_ms)
-        if len(self._times) < self.window:
-            return
-        typical = sorted(self._times)[len(self._times) // 2]
-        self._times = []
-        if typical > self.target_ms * self.slack and self.faces > self.least:
-            self.faces = max(round(self.faces / math.sqrt(2)), self.least)
-        elif typical * math.sqrt(2) < self.target_ms and self.faces < self.most:
-            self.faces = min(round(self.faces * math.sqrt(2)), self.most)
