@@ -866,17 +866,23 @@ def view_fields(fields: SurfaceFields, vertices, camera_position=None, view_dire
     x = np.einsum("ij,ij->i", fields.e1, l)
     y = np.einsum("ij,ij->i", fields.e2, l)
     k1, k2 = fields.k1, fields.k2
+    kr_s = k1 * x * x + k2 * y * y
+    dwkr = radial_derivative(fields, cos, x, y)
+    dwkr_unit = dwkr / np.maximum(np.sqrt(x * x + y * y), eps)
+    k = (k1 * x)[:, None] * fields.e1 + (k2 * y)[:, None] * fields.e2
+    return ViewFields(cos, kr_s, dwkr, dwkr_unit, k)
+
+
+def radial_derivative(fields: SurfaceFields, cos, x, y, head_on: float = 0.0) -> np.ndarray:
+    """D_wκ per vertex from cos θ and l's coordinates (x, y) in the (e1, e2) frame (`view_fields`); 0 where
+    sin²θ = x² + y² ≤ `head_on` (fields.glsl uses 1e-12), where the radial direction is undefined."""
     a, b, c, d = fields.dcurv.T
     xx, yy = x * x, y * y
     s2 = xx + yy
-    inv = np.where(s2 > 0, 1.0 / np.where(s2 > 0, s2, 1.0), 0.0)
-    kr_s = k1 * xx + k2 * yy
-    tau = (k2 - k1) * x * y * inv
+    inv = np.where(s2 > head_on, 1.0 / np.where(s2 > head_on, s2, 1.0), 0.0)
+    tau = (fields.k2 - fields.k1) * x * y * inv
     dwkr = (xx * (a * x + 3 * b * y) + yy * (3 * c * x + d * y)) * inv - 2 * cos * tau * tau
-    dwkr = np.where(s2 > 0, dwkr, 0.0)
-    dwkr_unit = dwkr / np.maximum(np.sqrt(s2), eps)
-    k = (k1 * x)[:, None] * fields.e1 + (k2 * y)[:, None] * fields.e2
-    return ViewFields(cos, kr_s, dwkr, dwkr_unit, k)
+    return np.where(s2 > head_on, dwkr, 0.0)
 
 
 # -- small vector helpers on (3, m) arrays ---------------------------------------------------------------------

@@ -25,6 +25,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from ..geometry import radial_derivative
 from ..scene import Scene, bounding_sphere
 from ..stages import HATCH, LINE_WIDTH, stages
 from .context import ensure_live_context, get_context, gl_info, make_current
@@ -124,7 +125,7 @@ class _MeshBuffers:
             code |= (ndotl <= cos_theta_c + 1e-5).view(np.uint8) << 4
             # condition 2, D_wκ > t_d·sin θ at a crossing, interpolated from the corners: some corner exceeds
             # t_d·sin θ_c (θ > θ_c there). Two thirds of the faces the sign tests keep on a cortex fail it.
-            dwkr = _dwkr(f, ndotl, x, y)
+            dwkr = radial_derivative(f, ndotl, x, y, head_on=1e-12)  # as fields.glsl computes it
             bound = t_d_F2 * (math.sqrt(max(1.0 - cos_theta_c ** 2, 0.0)) if t_d_F2 > 0 else 1.0)
             code |= (dwkr >= bound - 1e-4 * max(float(np.abs(dwkr).max()), 1e-300)).view(np.uint8) << 5
         a, b, c = self._corners
@@ -796,17 +797,6 @@ class Renderer:
             vao.release()
             out.release()
         return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
-
-
-def _dwkr(f, ndotl, x, y):
-    """D_wκ per vertex as fields.glsl computes it, from <n,l> and the view direction's (e1, e2) coordinates."""
-    C = f.dcurv
-    s2 = x * x + y * y
-    safe = np.maximum(s2, 1e-300)
-    tau = (f.k2 - f.k1) * x * y / safe
-    dwkr = (x * x * (C[:, 0] * x + 3 * C[:, 1] * y) + y * y * (3 * C[:, 2] * x + C[:, 3] * y)) / safe
-    dwkr -= 2 * ndotl * tau * tau
-    return np.where(s2 > 1e-12, dwkr, 0.0)
 
 
 def _size(value, what: str) -> int:
