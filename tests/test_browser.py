@@ -113,6 +113,14 @@ def wait_settled(page, after_seq: int, timeout: float = 30_000) -> int:
     return frame_seq(page)
 
 
+def settle(page, *actions) -> int:
+    """Do `actions` in turn and wait for the lossless frame that follows them; returns its sequence number."""
+    seq = frame_seq(page)
+    for action in actions:
+        action()
+    return wait_settled(page, seq)
+
+
 def frame_seq(page) -> int:
     return int(page.locator(".sline-widget .sline-view").get_attribute("data-frame-seq") or 0)
 
@@ -181,9 +189,7 @@ def test_drag_orbits_the_python_camera_and_changes_the_picture(session):
     page, _ = session
     before_camera = state(page)["camera"]
     before = shot(page)
-    seq = frame_seq(page)
-    drag(page, page.locator(".sline-widget .sline-view"), 120, 40)
-    wait_settled(page, seq)
+    settle(page, lambda: drag(page, page.locator(".sline-widget .sline-view"), 120, 40))
     after_camera = state(page)["camera"]
     assert abs(after_camera["azimuth"] - before_camera["azimuth"]) > 10
     assert after_camera["elevation"] > before_camera["elevation"]
@@ -262,9 +268,7 @@ def test_the_frame_follows_the_size_of_the_cell(session):
         page.wait_for_function("(w) => document.querySelector('img.sline-frame').naturalWidth === w", arg=width,
                                timeout=10_000)
     finally:
-        seq = frame_seq(page)
-        page.set_viewport_size({"width": 1200, "height": 900})
-        wait_settled(page, seq)
+        settle(page, lambda: page.set_viewport_size({"width": 1200, "height": 900}))
 
 
 def test_slider_sets_gamma_in_python_and_the_picture(session):
@@ -301,20 +305,14 @@ def test_stipple_switch_sets_the_hatching_style(session):
     open_style(page, 'data-structure="moon"')
     open_style(page, 'data-group="demo"')
     switch = page.locator('.sline-widget [data-structure="moon"] .sline-stipple input')
-    seq = frame_seq(page)
-    switch.check()
-    wait_settled(page, seq)
+    settle(page, switch.check)
     assert state(page)["styles"]["moon"]["hatching"] == "stipple"
     group = page.locator('.sline-widget [data-group="demo"] .sline-stipple input')
     page.wait_for_function("(el) => el.indeterminate", arg=group.element_handle(), timeout=10_000)
-    seq = frame_seq(page)
-    group.click()  # an indeterminate checkbox turns checked: every member stippled
-    wait_settled(page, seq)
+    settle(page, group.click)  # an indeterminate checkbox turns checked: every member stippled
     styles = state(page)["styles"]
     assert styles["ball"]["hatching"] == styles["moon"]["hatching"] == "stipple"
-    seq = frame_seq(page)
-    group.click()
-    wait_settled(page, seq)
+    settle(page, group.click)
     assert not group.is_checked() and state(page)["styles"]["ball"]["hatching"] == "lines"
 
 
@@ -323,23 +321,15 @@ def test_style_drawer_sets_line_colour_and_halo_of_a_structure_and_of_a_group(se
     open_style(page, 'data-structure="moon"')
     open_style(page, 'data-group="demo"')
     colour = page.locator('.sline-widget [data-structure="moon"] .sline-line-color input')
-    seq = frame_seq(page)
-    colour.fill("#0000ff")
-    wait_settled(page, seq)
+    settle(page, lambda: colour.fill("#0000ff"))
     assert state(page)["styles"]["moon"]["line_color"] == "#0000ff"
     box = page.locator('.sline-widget [data-structure="moon"] .sline-halo input')
     assert box.input_value() == "0.6"
-    seq = frame_seq(page)
-    box.fill("0.3")
-    box.press("Enter")
-    wait_settled(page, seq)
+    settle(page, lambda: box.fill("0.3"), lambda: box.press("Enter"))
     assert state(page)["styles"]["moon"]["halo"] == 0.3
     group = page.locator('.sline-widget [data-group="demo"] .sline-halo input')
     page.wait_for_function("(el) => el.value === ''", arg=group.element_handle(), timeout=10_000)  # mixed
-    seq = frame_seq(page)
-    group.fill("0.8")
-    group.press("Enter")
-    wait_settled(page, seq)
+    settle(page, lambda: group.fill("0.8"), lambda: group.press("Enter"))
     styles = state(page)["styles"]
     assert styles["ball"]["halo"] == styles["moon"]["halo"] == 0.8
     page.wait_for_function("(el) => el.value === '0.8'", arg=box.element_handle(), timeout=10_000)
@@ -366,9 +356,7 @@ def test_bad_input_is_shown_and_the_kernel_keeps_working(session):
     page.wait_for_function("(el) => Number(el.value) === 1", arg=opacity.element_handle(), timeout=10_000)
     s = state(page)
     assert s["styles"]["moon"]["opacity"] == 1.0 and "opacity" in s["error"]
-    seq = frame_seq(page)
-    drag(page, page.locator(".sline-widget .sline-view"), -60, 0)
-    wait_settled(page, seq)
+    settle(page, lambda: drag(page, page.locator(".sline-widget .sline-view"), -60, 0))
     assert state(page)["error"] == ""
 
 

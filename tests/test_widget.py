@@ -432,6 +432,34 @@ def test_the_copies_for_streaming_are_made_before_the_first_drag():
     in_loop(test)
 
 
+def test_frames_stream_from_the_full_meshes_until_the_copies_are_made(monkeypatch):
+    made = threading.Event()
+    make = detail._make
+    monkeypatch.setattr(detail, "_make", lambda mesh, faces: made.wait(30) and make(mesh, faces))
+
+    async def test():
+        scene = sw.Scene()
+        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+        w = sw.SlineWidget(scene, width=80, height=60, settle_delay=5.0, interactive_faces=3210)
+        streamed = []
+        w.observe(lambda c: streamed.append(c.new["faces"]) if c.new.get("format") == "jpeg" else None,
+                  "frame_info")
+        msg(w, "orbit", d_azimuth=5, interacting=True)
+        await until(lambda: streamed)
+        assert streamed == [20480], "the copy is still being made: the full mesh, not a wait"
+        made.set()
+        await until(lambda: detail.ready(scene, 3210), timeout=30)
+        msg(w, "ack", seq=w.frame_seq)
+        msg(w, "orbit", d_azimuth=5, interacting=True)
+        await until(lambda: len(streamed) > 1)
+        assert streamed[1] <= 3210, streamed
+
+    try:
+        in_loop(test)
+    finally:
+        made.set()
+
+
 def test_interactive_faces_must_be_none_zero_or_a_count():
     w = sw.SlineWidget(make_scene(), width=40, height=30)
     with pytest.raises(traitlets.TraitError, match="interactive_faces"):
