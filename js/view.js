@@ -3,10 +3,12 @@
 // nothing here has to agree with the kernel's camera state.
 
 const ORBIT_DEG_PER_PX = 0.4;
-// Camera moves sent but not yet shown in a frame, beyond which new moves wait for the next frame and go with
-// its acknowledgement: one message per frame while dragging (measured: 2 gave no more frames per second and a
-// longer latency). A move unanswered for UNSHOWN_TIMEOUT_MS (the kernel had nothing to draw for it) no longer
-// holds the others back; its latency still counts if a frame shows it within FORGET_MS.
+// Camera moves sent but not yet answered by a frame, beyond which new moves wait for the next frame: one
+// message per frame while dragging. They go as soon as the frame arrives, not once it is shown, so the kernel
+// renders the next frame while the browser decodes and paints this one (measured on the hatched protease:
+// 18–19 fps against 14.7, the same latency; with pointerrawupdate, below, 10 ms less). A move unanswered for
+// UNSHOWN_TIMEOUT_MS (the kernel had nothing to draw for it) no longer holds the others back; its latency still
+// counts if a frame shows it within FORGET_MS.
 const MAX_UNSHOWN_MOVES = 1;
 const UNSHOWN_TIMEOUT_MS = 400;
 const FORGET_MS = 10000;
@@ -58,9 +60,11 @@ export function createView({ model, sender }) {
   watchRatio();
 
   // -- frames: show each, then acknowledge it (the kernel keeps at most max_unacked in flight) --------------
-  // id of a message with camera moves → {events: the times of the pointer events merged into it, sent}
+  // id of a message with camera moves → {events: the times of the pointer events merged into it, sent,
+  // answered: whether a frame that shows them has arrived}
   const pending = new Map();
-  const decoded = []; // frames decoded since the last message, acknowledged by the next one
+  const decoded = []; // frames decoded since the last animation frame
+  const acks = []; // acknowledgements of shown frames, sent with the next message
   let url = null;
   async function showFrame() {
     const bytes = model.get("frame");
@@ -69,6 +73,8 @@ export function createView({ model, sender }) {
     const format = model.get("frame_format");
     const info = model.get("frame_info") || {};
     const arrived = performance.now();
+    answered(info);
+    if (batch.events.length) flush(false);
     const next = URL.createObjectURL(new Blob([bytes], { type: `image/${format}` }));
     img.src = next;
     try {
@@ -84,9 +90,13 @@ export function createView({ model, sender }) {
     view.dataset.frameSeq = String(seq); // hooks for tests and the benchmark
     view.dataset.frameFormat = format;
     decoded.push({ seq, format, info, arrived });
-    // acknowledged in the animation frame that shows it; sending then, not at once, also measured faster: the
-    // kernel's next render does not compete with the browser's painting of this frame
-    flushNextFrame();
+    flushNextFrame(); // shown in that animation frame: its acknowledgement is written then
+  }
+
+  function answered(info) {
+    const input = info.input;
+    if (input && input.view === sender.view)
+      for (const [id, move] of pending) if (id <= input.id) move.answered = true;
   }
 
   function ackOf(frame, shown) {
@@ -118,9 +128,9 @@ export function createView({ model, sender }) {
   message.addEventListener("click", () => (message.hidden = true));
 
   // -- input: sent as relative moves, merged per animation frame and, while a move waits for its frame, until
-  // that frame comes. Moves and acknowledgements go as one message: every message makes the kernel report busy
-  // and idle, which JupyterLab answers with ~13 ms of work on this thread (favicon, toolbar), the thread that
-  // shows the frames.
+  // that frame arrives. Acknowledgements wait for the next moves and go in the same message (unless no move is
+  // on its way): every message makes the kernel report busy and idle, which JupyterLab answers with ~13 ms of
+  // work on this thread (favicon, toolbar), the thread that shows the frames.
   const batch = { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, events: [] };
   let raf = 0;
   let lastFlush = -Infinity;
@@ -128,7 +138,8 @@ export function createView({ model, sender }) {
   function unshown() {
     const now = performance.now();
     let count = 0, oldest = Infinity;
-    for (const [id, { sent }] of pending) {
+    for (const [id, { sent, answered }] of pending) {
+      if (answered) continue;
       if (now - sent < UNSHOWN_TIMEOUT_MS) {
         count += 1;
         oldest = Math.min(oldest, sent);
@@ -158,17 +169,19 @@ export function createView({ model, sender }) {
     if (inAnimationFrame) raf = 0;
     lastFlush = performance.now();
     // a frame counts as shown in the animation frame after its decoding, not before
-    const parts = inAnimationFrame ? decoded.splice(0).map((f) => ackOf(f, performance.now())) : [];
+    if (inAnimationFrame) acks.push(...decoded.splice(0).map((f) => ackOf(f, performance.now())));
     const moving = batch.events.length > 0;
     const { count, retry } = unshown();
     const moves = moving && count < MAX_UNSHOWN_MOVES;
+    // acknowledgements wait for the moves the kernel is rendering for, unless there are none
+    const parts = moves || !count ? acks.splice(0) : [];
     if (moves) {
       const now = performance.timeOrigin + performance.now();
       if (batch.daz || batch.del)
         parts.push({ type: "orbit", d_azimuth: batch.daz, d_elevation: batch.del, interacting: true, sent_at: now });
       if (batch.zoom !== 1) parts.push({ type: "zoom", factor: batch.zoom, interacting: true, sent_at: now });
       if (batch.dx || batch.dy) parts.push({ type: "pan", dx: batch.dx, dy: batch.dy, interacting: true, sent_at: now });
-    } else if (moving && !unshownTimer) {
+    } else if ((moving || acks.length) && !unshownTimer) {
       unshownTimer = setTimeout(() => {
         unshownTimer = 0;
         flushNextFrame();
@@ -177,7 +190,7 @@ export function createView({ model, sender }) {
     if (!parts.length) return;
     const id = parts.length === 1 ? sender.send(parts[0].type, parts[0]) : sender.send("batch", { parts });
     if (moves) {
-      pending.set(id, { events: batch.events, sent: performance.now() });
+      pending.set(id, { events: batch.events, sent: performance.now(), answered: false });
       Object.assign(batch, { daz: 0, del: 0, zoom: 1, dx: 0, dy: 0, events: [] });
     }
   }
@@ -232,7 +245,10 @@ export function createView({ model, sender }) {
   const noMenu = (e) => e.preventDefault();
 
   view.addEventListener("pointerdown", onDown);
-  view.addEventListener("pointermove", onMove);
+  // pointerrawupdate (Chromium) arrives as soon as the pointer moves, not with the next animation frame, so a
+  // move can go with a frame that arrives in between
+  const moveEvent = "onpointerrawupdate" in view ? "pointerrawupdate" : "pointermove";
+  view.addEventListener(moveEvent, onMove);
   view.addEventListener("pointerup", onUp);
   view.addEventListener("pointercancel", onUp);
   view.addEventListener("wheel", onWheel, { passive: false });

@@ -194,8 +194,12 @@ def test_drag_orbits_the_python_camera_and_changes_the_picture(session):
     assert abs(after_camera["azimuth"] - before_camera["azimuth"]) > 10
     assert after_camera["elevation"] > before_camera["elevation"]
     assert np.abs(shot(page) - before).mean() > 1, "the picture moved"
-    st = state(page)["stats"]
-    assert st["acked"] >= 1 and st["in_flight"] <= 2
+    # every frame is acknowledged once shown, also those whose acknowledgement waited for the next moves
+    for _ in range(5):
+        st = state(page)["stats"]
+        if st["in_flight"] == 0:
+            break
+    assert st["acked"] >= 1 and st["in_flight"] == 0 and st["waits"] == 0
 
 
 def test_wheel_zooms_shift_drag_pans_double_click_fits(session):
