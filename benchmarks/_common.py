@@ -44,6 +44,17 @@ def _cpu_model() -> str:
     return platform.processor()
 
 
+def yardstick_ms() -> float:
+    """How fast the machine is at the moment: a pure-Python loop of 2 million increments, in ms. The shared host
+    here runs the same code up to twice as slowly at times, without reporting steal time; a figure is only
+    comparable to one taken at a similar yardstick."""
+    t = time.perf_counter()
+    i = 0
+    while i < 2_000_000:
+        i += 1
+    return round((time.perf_counter() - t) * 1e3, 1)
+
+
 def timed(fn, repeat: int) -> list[float]:
     out = []
     for _ in range(repeat):

@@ -22,7 +22,9 @@ fps : frames shown per second during the drag (browser display times)
 render_ms / encode_ms : per streamed frame in the kernel
 
 The host is shared: `load` is the 1-minute load average after each drag (2 cores; other work on the machine
-slows the kernel's llvmpipe frames and the browser alike). Writes benchmarks/results/widget.json.
+slows the kernel's llvmpipe frames and the browser alike), `yardstick` how long a pure-Python loop took just
+before the drag (_common.yardstick_ms: ≈ 160 ms when this machine is fast, up to ≈ 280 when it is slow).
+Writes benchmarks/results/widget.json.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
-from _common import metadata, table, write_json  # noqa: E402
+from _common import metadata, table, write_json, yardstick_ms  # noqa: E402
 
 SIZE = 512
 SETUP = """import json, sline_widget as sw
@@ -106,6 +108,7 @@ def main():
                 tb.run_cell(page, 3 + SETTINGS.index((scale, quality, detail)))
                 tb.run_cell(page, 1)
                 seq = tb.frame_seq(page)
+                yardstick = yardstick_ms()
                 events = drag_circle(page, view, seconds)
                 tb.wait_settled(page, seq, timeout=60_000)
                 out = tb.run_cell(page, 2)
@@ -113,7 +116,7 @@ def main():
                 st = data["stats"]
                 rows.append({"faces": data["faces"], "view": f"{SIZE}x{SIZE}", "interactive_scale": scale,
                              "jpeg_quality": quality, "interactive_faces": "auto" if detail is None else detail, "drag_s": seconds, "events": events,
-                             "load_1min": round(os.getloadavg()[0], 2), **st})
+                             "load_1min": round(os.getloadavg()[0], 2), "yardstick_ms": yardstick, **st})
             browser.close()
     finally:
         tb.stop_lab(proc)
@@ -124,7 +127,7 @@ def main():
             ("streamed_faces", "faces drawn"), ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("input_ms", "input→kernel ms"), ("kernel_ms", "in kernel ms"), ("transit_ms", "transit ms"), ("display_ms", "display ms"),
             ("round_trip_ms", "sent→ack ms"),
             ("frame_kb", "frame KiB"), ("waits", "waits"), ("messages", "messages"),
-            ("load_1min", "load")]
+            ("load_1min", "load"), ("yardstick_ms", "yardstick ms")]
     print(f"\nprotease (chain A at Γ {gamma_a}), {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
           f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")
     print(table(rows, cols))

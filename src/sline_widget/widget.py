@@ -467,14 +467,15 @@ class SlineWidget(anywidget.AnyWidget):
 
         frames, acked : frames rendered and sent, and acknowledged by a view
         inputs : front-end inputs applied (a burst of them is answered by one frame)
-        messages : messages from the front end (a view sends one per frame while dragging: the moves gathered
-            meanwhile with the acknowledgement)
+        messages : messages from the front end (a view sends one per frame while dragging, when the frame
+            arrives: the moves gathered meanwhile and the acknowledgements of the frames shown since)
         waits : times the kernel held a frame back because `max_unacked` frames were in flight
         latency_ms : median (and latency_p90_ms) over the pointer (or wheel) events from one to the display of
             the first frame showing it, measured in the browser; oldest_latency_ms : the median over frames of
             that of the oldest event each answers (the events a view merges into one message wait longest)
         fps : frames shown per second while interacting (JPEG frames, from the browser's display times)
-        render_ms, encode_ms, frame_kb : medians per frame; round_trip_ms : frame sent → acknowledged
+        render_ms, encode_ms, frame_kb : medians per frame; round_trip_ms : frame sent → acknowledged (while
+            dragging, about two frames: an acknowledgement goes with the moves sent when the next frame arrives)
         streamed_faces : median faces drawn per frame streamed while interacting (after level of detail)
         input_ms : median time from an input leaving the browser to its handling in the kernel (it waits
             while the kernel renders)
