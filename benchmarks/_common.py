@@ -44,15 +44,23 @@ def _cpu_model() -> str:
     return platform.processor()
 
 
-def yardstick_ms() -> float:
-    """How fast the machine is at the moment: a pure-Python loop of 2 million increments, in ms. The shared host
-    here runs the same code up to twice as slowly at times, without reporting steal time; a figure is only
-    comparable to one taken at a similar yardstick."""
+def _count(n: int) -> float:
     t = time.perf_counter()
     i = 0
-    while i < 2_000_000:
+    while i < n:
         i += 1
-    return round((time.perf_counter() - t) * 1e3, 1)
+    return (time.perf_counter() - t) * 1e3
+
+
+def yardstick_ms() -> float:
+    """How fast the machine is at the moment: the slower of two pure-Python loops of 2 million increments, run
+    at once (one per core of this 2-core machine), in ms. The shared host runs the same code up to twice as
+    slowly at times without reporting steal time; a figure is comparable only to one taken at a similar
+    yardstick."""
+    import multiprocessing
+
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        return round(max(pool.map(_count, [2_000_000] * 2)), 1)
 
 
 def timed(fn, repeat: int) -> list[float]:
