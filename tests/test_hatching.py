@@ -216,6 +216,30 @@ def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
     assert np.abs(forward - deferred).max() <= 1
 
 
+@pytest.mark.parametrize("gamma", [3.5, 4.5])
+def test_deferred_depth_peeling_equals_the_forward_one(gl, gamma):
+    # several translucent hatched structures in a single-sampled frame: each layer of depth peeling takes
+    # their shaded nearest layers from their preparation passes instead of drawing their meshes again
+    from sline_widget.rendering.renderer import get_renderer
+
+    scene = sw.Scene()
+    scene.add(trimesh.creation.torus(1.0, 0.45, 64, 32), name="torus", gamma=gamma, opacity=0.8)
+    scene.add(trimesh.creation.icosphere(3, radius=0.5).apply_translation((0.9, 0.0, 0.2)), name="inside",
+              gamma=gamma, color="green")
+    scene.add(trimesh.creation.icosphere(3, radius=0.3).apply_translation((-0.9, -0.9, 0.6)), name="ball",
+              color="red")
+    scene.camera.set(azimuth=20, elevation=35)
+    renderer = get_renderer()
+    try:
+        renderer.deferred = False
+        forward = renderer.frame(scene, 200, 150, samples=1).astype(int)
+        renderer.deferred = True
+        deferred = renderer.frame(scene, 200, 150, samples=1).astype(int)
+    finally:
+        renderer.deferred = True
+    assert np.abs(forward - deferred).max() <= 1
+
+
 @needs_data
 def test_seeds_fade_into_the_next_grid_level_while_zooming(gl, monkeypatch):
     # the cell size doubles at every power-of-two step of the camera distance (paper §3.4.5); just before and

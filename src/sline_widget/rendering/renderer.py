@@ -436,16 +436,17 @@ class Renderer:
         # of the depth peeling.
         drawn_lines = lined if layer in (None, "silhouette", "contours", "suggestive") else []
         peeled = len(translucent) > 1
-        # one translucent hatched structure, single-sampled (streamed frames): its preparation pass shades the
-        # same nearest layer, and the fill is a full-screen pass instead of a second pass over the mesh
-        deferred = (self.deferred and target.samples <= 1 and layer is None and len(translucent) == 1
-                    and translucent[0][1].hatching)
-        inks = {}
+        # translucent hatched structures in a single-sampled frame (streamed frames): the preparation pass
+        # shades the same nearest layer, and the fill is a full-screen pass instead of a second pass over the
+        # mesh (with depth peeling, instead of one pass over the mesh per layer)
+        deferred = ({s.name for s, st, _ in translucent if st.hatching}
+                    if self.deferred and target.samples <= 1 and layer is None else set())
+        inks, footprints = {}, {}
         if layer != "shading":
             for n, (s, st, dist) in enumerate(hatched):
-                footprint = _screen_rect(self._mesh_of(s).mesh.bounds, view_projection, w, h)
+                footprints[s.name] = _screen_rect(self._mesh_of(s).mesh.bounds, view_projection, w, h)
                 inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height,
-                                           footprint, deferred=deferred)
+                                           footprints[s.name], deferred=s.name in deferred)
 
         owns: dict = {}
 
@@ -488,7 +489,8 @@ class Renderer:
         if peeled:
             composite = None if line_layer is None else (
                 lambda fbo, peel: self._composite_lines(line_layer, fbo, target, peel=peel))
-            self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer, composite)
+            self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer, composite,
+                       {name: footprints[name] for name in deferred})
         elif translucent:
             # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
@@ -497,7 +499,7 @@ class Renderer:
             if line_layer:
                 self._composite_lines(line_layer, target.draw, target, split=(layer_depth, True, split))
             ink = inks.get(s.name)
-            if deferred:
+            if s.name in deferred:
                 self._deferred_fill(s, ink, common)
             elif show_fill and not (layer == "hatching" and ink is None):
                 self._fill(s, st, common, 1.0, ink=ink, mode=mode, own=layer_depth)
@@ -514,14 +516,17 @@ class Renderer:
         img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
         return img[::-1]
 
-    def _peel(self, translucent, inks, owns, common, target, scale, mode, layer, composite_lines=None):
+    def _peel(self, translucent, inks, owns, common, target, scale, mode, layer, composite_lines=None,
+              deferred: dict | None = None):
         """Depth peeling (Everitt 2001): the nearest remaining translucent layer per sample, one pass per
         layer, composited front to back — correct for nested and overlapping structures in any order.
 
         Each structure shows its own nearest layer only (as with one translucent structure), so a sample
         holds at most one layer per structure and as many peels as structures suffice. `composite_lines(fbo,
         peel)` puts into each layer the lines between it and the layer before, over its fill; one more pass
-        takes the lines behind the last layer."""
+        takes the lines behind the last layer. `deferred` {name: box on screen} are the structures whose
+        preparation pass shaded their nearest layer: a full-screen pass within the box instead of their mesh."""
+        deferred = deferred or {}
         ctx = self.ctx
         peels = target.peel_buffers()
         ms = target.samples > 1  # the peel layers, like the frame
@@ -539,6 +544,9 @@ class Renderer:
             peel = {"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0}
             for s, st, _ in translucent if k < passes else []:  # the last pass: lines only
                 ink = inks.get(s.name)
+                if s.name in deferred:
+                    self._deferred_fill(s, ink, common, peel=peel, footprint=deferred[s.name])
+                    continue
                 visible = not (layer == "hatching" and ink is None)
                 self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, peel=peel,
                            own=owns[s.name])
@@ -619,16 +627,21 @@ class Renderer:
         return {"color": s.color, "fade": st.fade, "T_P": st.T_P_eq11, "theta_c_p": st.theta_c_p,
                 "feature_size": s.mesh.feature_size}
 
-    def _deferred_fill(self, s, ink: _Ink, common):
-        """The fill of a structure whose preparation pass shaded its nearest layer (`_hatch(deferred=True)`)."""
+    def _deferred_fill(self, s, ink: _Ink, common, peel: dict | None = None, footprint: tuple | None = None):
+        """The fill of a structure whose preparation pass shaded its nearest layer (`_hatch(deferred=True)`),
+        or with `peel` its part of one layer of depth peeling; only within `footprint` (its box on screen)."""
         ctx = self.ctx
-        prog = self.program("deferred_fill")
+        prog = self.program("deferred_fill", **({"PEEL": 1} if peel is not None else {}))
         ink.shading.use(location=2)
         ink.texture.use(location=3)
         self._set(prog, {"projection": common["projection"], "shading_tex": 2, "ink_tex": 3,
                          "line_color": s.line_color, "opacity": s.opacity})
+        if peel is not None:
+            self._set(prog, peel)
         ctx.disable(ctx.CULL_FACE)
+        ctx.scissor = footprint
         self._fullscreen(prog)
+        ctx.scissor = None
 
     def _fullscreen(self, prog):
         """One triangle over the whole target (fullscreen.glsl)."""
