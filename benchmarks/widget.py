@@ -5,6 +5,8 @@
     python benchmarks/widget.py --quick    # the default setting (0.5), 3 s drag
     python benchmarks/widget.py --quick --seconds 6   # the default setting, a drag of 6 s
     python benchmarks/widget.py --hatched  # chain A at Γ = 3.5 (hatching and the Phong fade-in) instead of 1.5
+    python benchmarks/widget.py --liver    # an organ atlas instead: the 26 structures of the HuBMAP liver
+                                           # (../shared/data), all at Γ = 3.5: depth peeling of 26 layers
 
 JupyterLab on 127.0.0.1 and Debian's Chromium driven by Playwright (the harness of tests/test_browser.py).
 Scene: `sw.examples.protease()` with both chains at Γ = 1.5 (silhouette, contours and suggestive contours) and
@@ -41,7 +43,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
-from _common import metadata, table, write_json, yardstick_ms  # noqa: E402
+from _common import DATA, metadata, table, write_json, yardstick_ms  # noqa: E402
 
 SIZE = 512
 SETUP = """import json, sline_widget as sw
@@ -49,7 +51,14 @@ scene = sw.examples.protease()
 for s in scene:
     if s.kind == "chain":
         s.gamma = {gamma_a} if s.name.endswith("_A") else 1.5
-faces = sum(len(s.mesh.faces) for s in scene)
+faces = sum(len(s.mesh.faces) for s in scene)"""
+LIVER = """import json, sline_widget as sw
+scene = sw.Scene()
+scene.add({path!r})
+for s in scene:
+    s.gamma = 3.5
+faces = sum(len(s.mesh.faces) for s in scene)"""
+WIDGET = """
 w = sw.SlineWidget(scene, width={size}, height={size}, panel=False)
 w"""
 # (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 60k faces on
@@ -84,9 +93,14 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--seconds", type=float, help="length of each drag (default 6, 3 with --quick)")
     ap.add_argument("--hatched", action="store_true", help="chain A at Γ 3.5: hatching on screen as well")
+    ap.add_argument("--liver", action="store_true", help="the HuBMAP liver's 26 structures at Γ 3.5 instead")
     args = ap.parse_args()
     gamma_a = 3.5 if args.hatched else 1.5
-    cells = [SETUP.format(gamma_a=gamma_a, size=SIZE), *CELLS]  # the set-up is cell 0
+    liver = DATA / "organs_hubmap" / "VH_M_Liver.glb"
+    if args.liver and not liver.exists():
+        sys.exit(f"--liver needs {liver} (../shared/data)")
+    setup = LIVER.format(path=str(liver)) if args.liver else SETUP.format(gamma_a=gamma_a)
+    cells = [setup + WIDGET.format(size=SIZE), *CELLS]  # the set-up is cell 0
     settings = SETTINGS[:1] if args.quick else SETTINGS
     seconds = args.seconds or (3.0 if args.quick else 6.0)
 
@@ -128,12 +142,13 @@ def main():
             ("round_trip_ms", "sent→ack ms"),
             ("frame_kb", "frame KiB"), ("waits", "waits"), ("messages", "messages"),
             ("load_1min", "load"), ("yardstick_ms", "yardstick ms")]
-    print(f"\nprotease (chain A at Γ {gamma_a}), {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
+    scene = "HuBMAP liver (26 structures at Γ 3.5)" if args.liver else f"protease (chain A at Γ {gamma_a})"
+    print(f"\n{scene}, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
           f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")
     print(table(rows, cols))
-    path = write_json("widget_hatched" if args.hatched else "widget", {
+    path = write_json("widget_liver" if args.liver else "widget_hatched" if args.hatched else "widget", {
         "benchmark": "widget drag in JupyterLab + Chromium", "machine": metadata(),
-        "scene": f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, ligand at 5",
+        "scene": scene if args.liver else f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, ligand at 5",
         "goal": {"fps_min": 10, "latency_median_ms_max": 120},
         "browser_errors": errors, "rows": rows, "notes": __doc__})
     print(f"\nwrote {path}")

@@ -7,7 +7,8 @@ const ORBIT_DEG_PER_PX = 0.4;
 // message per frame while dragging. They go as soon as the frame arrives, not once it is shown, so the kernel
 // renders the next frame while the browser decodes and paints this one (measured on the hatched protease:
 // 18–19 fps against 14.7, the same latency; with pointerrawupdate, below, 10 ms less). A move unanswered for
-// UNSHOWN_TIMEOUT_MS (the kernel had nothing to draw for it) no longer holds the others back; its latency still
+// UNSHOWN_TIMEOUT_MS, or for three times as long as the last moves took to be answered (a large scene's frames
+// may take longer), no longer holds the others back: the kernel had nothing to draw for it; its latency still
 // counts if a frame shows it within FORGET_MS.
 const MAX_UNSHOWN_MOVES = 1;
 const UNSHOWN_TIMEOUT_MS = 400;
@@ -134,10 +135,21 @@ export function createView({ model, sender }) {
     };
   }
 
+  const answerTimes = []; // how long the last moves took from sending to the arrival of their frame
   function answered(info) {
     const input = info.input;
-    if (input && input.view === sender.view)
-      for (const [id, move] of pending) if (id <= input.id) move.answered = true;
+    if (!input || input.view !== sender.view) return;
+    const now = performance.now();
+    for (const [id, move] of pending) {
+      if (id > input.id || move.answered) continue;
+      move.answered = true;
+      answerTimes.push(now - move.sent);
+      if (answerTimes.length > 8) answerTimes.shift();
+    }
+  }
+  function unshownTimeout() {
+    const sorted = [...answerTimes].sort((a, b) => a - b);
+    return Math.max(UNSHOWN_TIMEOUT_MS, 3 * (sorted[sorted.length >> 1] || 0));
   }
 
   function ackOf(frame, shown) {
@@ -177,16 +189,16 @@ export function createView({ model, sender }) {
   let lastFlush = -Infinity;
   let unshownTimer = 0;
   function unshown() {
-    const now = performance.now();
+    const now = performance.now(), timeout = unshownTimeout();
     let count = 0, oldest = Infinity;
     for (const [id, { sent, answered }] of pending) {
       if (answered) continue;
-      if (now - sent < UNSHOWN_TIMEOUT_MS) {
+      if (now - sent < timeout) {
         count += 1;
         oldest = Math.min(oldest, sent);
       } else if (now - sent > FORGET_MS) pending.delete(id);
     }
-    return { count, retry: oldest + UNSHOWN_TIMEOUT_MS - now };
+    return { count, retry: oldest + timeout - now };
   }
   function queue(event, change) {
     // the browser may merge pointer events into one per animation frame; each counts for the latency
@@ -214,8 +226,10 @@ export function createView({ model, sender }) {
     const moving = batch.events.length > 0;
     const { count, retry } = unshown();
     const moves = moving && count < MAX_UNSHOWN_MOVES;
-    // acknowledgements wait for the moves the kernel is rendering for, unless there are none
-    const parts = moves || !count ? acks.splice(0) : [];
+    // acknowledgements wait for the next moves while the kernel renders for the last ones, but no more of them
+    // than leave it free to render (it keeps at most max_unacked frames unacknowledged)
+    const hold = !moves && count > 0 && acks.length < (model.get("max_unacked") || 2);
+    const parts = hold ? [] : acks.splice(0);
     if (moves) {
       const now = performance.timeOrigin + performance.now();
       if (batch.daz || batch.del)

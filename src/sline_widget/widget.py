@@ -405,6 +405,10 @@ class SlineWidget(anywidget.AnyWidget):
         if self._render(lossless=not interactive) and live:
             self._in_flight[self.frame_seq] = time.monotonic()
             if interactive:
+                # a view sends its next moves when this frame arrives: the interaction has settled only when
+                # none came within settle_delay of it (a frame that takes longer than settle_delay, as a
+                # large scene's may, would otherwise be followed by the lossless one in the middle of a drag)
+                self._interactive_until = max(self._interactive_until, time.monotonic() + self.settle_delay)
                 self._schedule(self._interactive_until - time.monotonic())
 
     def _interactive_max_faces(self) -> int | None:
