@@ -3,6 +3,7 @@
 `max_unacked` frames in flight, a lossless frame after the interaction settles)."""
 
 import asyncio
+import time
 import io
 import json
 import math
@@ -348,6 +349,33 @@ def test_a_lossless_frame_follows_the_interaction():
         await until(lambda: w.frame_format == "png", timeout=2)
         assert frame_image(w).shape[:2] == (120, 160) and w.frame_info["format"] == "png"
         assert np.array_equal(frame_image(w), sw.render(w.scene, 160, 120)[..., :3])
+    in_loop(test)
+
+
+def test_frames_slower_than_the_settle_delay_keep_streaming(monkeypatch):
+    # a view answers each streamed frame with its next moves; when a frame takes longer than settle_delay (a
+    # large scene), the lossless frame must not come between them, in the middle of the drag
+    from sline_widget.rendering import renderer as renderer_module
+
+    frame = renderer_module.Renderer.frame
+
+    def slow_frame(self, *args, **kwargs):
+        time.sleep(0.15)
+        return frame(self, *args, **kwargs)
+
+    monkeypatch.setattr(renderer_module.Renderer, "frame", slow_frame)
+
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60, settle_delay=0.1)
+        formats = []
+        w.observe(lambda c: formats.append(w.frame_format), "frame_seq")
+        for _ in range(4):
+            seq = w.frame_seq
+            msg(w, "orbit", d_azimuth=3, interacting=True)
+            await until(lambda: w.frame_seq > seq, timeout=5)
+            msg(w, "ack", seq=w.frame_seq)  # the frame arrived: acknowledged with the next moves
+        assert formats[-4:] == ["jpeg"] * 4
+        await until(lambda: w.frame_format == "png", timeout=5)
     in_loop(test)
 
 
