@@ -192,16 +192,12 @@ def test_gamma_sweep_is_seamless(gl):
     assert np.array_equal(frames[-1], sw.render(cortex_scene(5.0), 160, 120).astype(np.int16))
 
 
-@pytest.mark.parametrize("gamma, opacity", [(2.5, 1.0), (3.5, 0.6), (4.5, 1.0)])
-def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
-    # single-sampled frames shade a lone hatched structure in its preparation pass; what comes out must be
-    # the forward fill's picture, occlusion by an opaque structure in front included
+def forward_and_deferred(scene):
+    """The single-sampled frame of `scene` drawn with forward fills and with the deferred ones."""
     from sline_widget.rendering.renderer import get_renderer
 
-    scene = sw.Scene()
-    scene.add(trimesh.creation.torus(1.0, 0.45, 64, 32), name="torus", gamma=gamma, opacity=opacity)
     scene.add(trimesh.creation.icosphere(3, radius=0.3).apply_translation((0.9, -0.9, 0.6)), name="ball",
-              color="red")
+              color="red")  # opaque, in front of part of the rest
     scene.camera.set(azimuth=20, elevation=35)
     renderer = get_renderer()
     try:
@@ -211,6 +207,16 @@ def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
         deferred = renderer.frame(scene, 200, 150, samples=1).astype(int)
     finally:
         renderer.deferred = True
+    return forward, deferred
+
+
+@pytest.mark.parametrize("gamma, opacity", [(2.5, 1.0), (3.5, 0.6), (4.5, 1.0)])
+def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
+    # single-sampled frames shade a lone hatched structure in its preparation pass; what comes out must be
+    # the forward fill's picture, occlusion by an opaque structure in front included
+    scene = sw.Scene()
+    scene.add(trimesh.creation.torus(1.0, 0.45, 64, 32), name="torus", gamma=gamma, opacity=opacity)
+    forward, deferred = forward_and_deferred(scene)
     _, layers = sw.render(scene, 200, 150, layers=True)
     assert layers["hatching"].max() > 0, "the inside of the torus is hatched"
     assert np.abs(forward - deferred).max() <= 1
@@ -220,23 +226,11 @@ def test_deferred_fill_equals_the_forward_fill(gl, gamma, opacity):
 def test_deferred_depth_peeling_equals_the_forward_one(gl, gamma):
     # several translucent hatched structures in a single-sampled frame: each layer of depth peeling takes
     # their shaded nearest layers from their preparation passes instead of drawing their meshes again
-    from sline_widget.rendering.renderer import get_renderer
-
     scene = sw.Scene()
     scene.add(trimesh.creation.torus(1.0, 0.45, 64, 32), name="torus", gamma=gamma, opacity=0.8)
     scene.add(trimesh.creation.icosphere(3, radius=0.5).apply_translation((0.9, 0.0, 0.2)), name="inside",
               gamma=gamma, color="green")
-    scene.add(trimesh.creation.icosphere(3, radius=0.3).apply_translation((-0.9, -0.9, 0.6)), name="ball",
-              color="red")
-    scene.camera.set(azimuth=20, elevation=35)
-    renderer = get_renderer()
-    try:
-        renderer.deferred = False
-        forward = renderer.frame(scene, 200, 150, samples=1).astype(int)
-        renderer.deferred = True
-        deferred = renderer.frame(scene, 200, 150, samples=1).astype(int)
-    finally:
-        renderer.deferred = True
+    forward, deferred = forward_and_deferred(scene)
     assert np.abs(forward - deferred).max() <= 1
 
 
