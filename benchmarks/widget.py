@@ -61,7 +61,7 @@ faces = sum(len(s.mesh.faces) for s in scene)"""
 WIDGET = """
 w = sw.SlineWidget(scene, width={size}, height={size}, panel=False)
 w"""
-# (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 60k faces on
+# (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 40k faces on
 # llvmpipe), the second the same without level of detail
 SETTINGS = [(0.5, 80, None), (0.5, 80, 0), (0.75, 80, None), (1.0, 80, None)]
 CELLS = ["w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',

@@ -36,7 +36,9 @@ _STATIC = Path(__file__).parent / "static"
 # front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export, and batch (several of these as
 # `parts`); kernel → front end: export, error.
 MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "batch", "error")
-SOFTWARE_INTERACTIVE_FACES = 60_000  # faces drawn per streamed frame on a CPU renderer (`interactive_faces`)
+# faces drawn per streamed frame on a CPU renderer (`interactive_faces`): in the half-size streamed frames of a
+# 512² view, copies of 40k faces in all look like those of 60k (cortex, protease) and draw a fifth to a third faster
+SOFTWARE_INTERACTIVE_FACES = 40_000
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
 
 
@@ -111,7 +113,7 @@ class SlineWidget(anywidget.AnyWidget):
     interactive_faces = traitlets.Int(None, allow_none=True).tag(sync=True)
     """int or None: while interacting, draw from decimated copies of the meshes when the shown structures have
     more faces than this in all (level of detail, as VTK's LOD actors do; the PNG after the drag uses the full
-    meshes). 0 never decimates; None (default) means 60,000 on a CPU renderer such as llvmpipe, whose cost
+    meshes). 0 never decimates; None (default) means 40,000 on a CPU renderer such as llvmpipe, whose cost
     grows with the faces, and no limit on a GPU."""
     settle_delay = traitlets.Float(0.3).tag(sync=True)
     """float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3)."""
