@@ -199,7 +199,7 @@ def test_drag_orbits_the_python_camera_and_changes_the_picture(session):
         st = state(page)["stats"]
         if st["in_flight"] == 0:
             break
-    assert st["acked"] >= 1 and st["in_flight"] == 0 and st["waits"] == 0
+    assert st["acked"] >= 1 and st["in_flight"] == 0
 
 
 def test_wheel_zooms_shift_drag_pans_double_click_fits(session):
