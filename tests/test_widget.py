@@ -3,12 +3,12 @@
 `max_unacked` frames in flight, a lossless frame after the interaction settles)."""
 
 import asyncio
-import time
 import io
 import json
 import math
 import re
 import threading
+import time
 from pathlib import Path
 
 import numpy as np

@@ -126,6 +126,7 @@ class _MeshBuffers:
             # condition 2, D_wκ > t_d·sin θ at a crossing, interpolated from the corners: some corner exceeds
             # t_d·sin θ_c (θ > θ_c there). Two thirds of the faces the sign tests keep on a cortex fail it.
             dwkr = radial_derivative(f, ndotl, x, y, head_on=1e-12)  # as fields.glsl computes it
+            # the least t_d·sin θ over θ in [θ_c, 90°]
             bound = t_d_F2 * (math.sqrt(max(1.0 - cos_theta_c ** 2, 0.0)) if t_d_F2 > 0 else 1.0)
             code |= (dwkr >= bound - 1e-4 * max(float(np.abs(dwkr).max()), 1e-300)).view(np.uint8) << 5
         a, b, c = self._corners
@@ -192,6 +193,7 @@ class _Ink:
         self.ctx, self.size = ctx, size
         self.texture = ctx.texture(size, 2, dtype="f4")
         self.fbo = ctx.framebuffer([self.texture])
+        self.footprint = None  # this frame's scissor box around the structure on screen (None: all of it)
         self.shading = None
         self._deferred_fbos = {}
 
@@ -441,12 +443,12 @@ class Renderer:
         # mesh (with depth peeling, instead of one pass over the mesh per layer)
         deferred = ({s.name for s, st, _ in translucent if st.hatching}
                     if self.deferred and target.samples <= 1 and layer is None else set())
-        inks, footprints = {}, {}
+        inks = {}
         if layer != "shading":
             for n, (s, st, dist) in enumerate(hatched):
-                footprints[s.name] = _screen_rect(self._mesh_of(s).mesh.bounds, view_projection, w, h)
+                footprint = _screen_rect(self._mesh_of(s).mesh.bounds, view_projection, w, h)
                 inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height,
-                                           footprints[s.name], deferred=s.name in deferred)
+                                           footprint, deferred=s.name in deferred)
 
         owns: dict = {}
 
@@ -490,7 +492,7 @@ class Renderer:
             composite = None if line_layer is None else (
                 lambda fbo, peel: self._composite_lines(line_layer, fbo, target, peel=peel))
             self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer, composite,
-                       {name: footprints[name] for name in deferred})
+                       deferred)
         elif translucent:
             # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
@@ -517,16 +519,15 @@ class Renderer:
         return img[::-1]
 
     def _peel(self, translucent, inks, owns, common, target, scale, mode, layer, composite_lines=None,
-              deferred: dict | None = None):
+              deferred: set = frozenset()):
         """Depth peeling (Everitt 2001): the nearest remaining translucent layer per sample, one pass per
         layer, composited front to back — correct for nested and overlapping structures in any order.
 
         Each structure shows its own nearest layer only (as with one translucent structure), so a sample
         holds at most one layer per structure and as many peels as structures suffice. `composite_lines(fbo,
         peel)` puts into each layer the lines between it and the layer before, over its fill; one more pass
-        takes the lines behind the last layer. `deferred` {name: box on screen} are the structures whose
-        preparation pass shaded their nearest layer: a full-screen pass within the box instead of their mesh."""
-        deferred = deferred or {}
+        takes the lines behind the last layer. `deferred` names the structures whose preparation pass shaded
+        their nearest layer: a full-screen pass within their box on screen instead of their mesh."""
         ctx = self.ctx
         peels = target.peel_buffers()
         ms = target.samples > 1  # the peel layers, like the frame
@@ -545,7 +546,7 @@ class Renderer:
             for s, st, _ in translucent if k < passes else []:  # the last pass: lines only
                 ink = inks.get(s.name)
                 if s.name in deferred:
-                    self._deferred_fill(s, ink, common, peel=peel, footprint=deferred[s.name])
+                    self._deferred_fill(s, ink, common, peel=peel)
                     continue
                 visible = not (layer == "hatching" and ink is None)
                 self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, peel=peel,
@@ -627,9 +628,9 @@ class Renderer:
         return {"color": s.color, "fade": st.fade, "T_P": st.T_P_eq11, "theta_c_p": st.theta_c_p,
                 "feature_size": s.mesh.feature_size}
 
-    def _deferred_fill(self, s, ink: _Ink, common, peel: dict | None = None, footprint: tuple | None = None):
+    def _deferred_fill(self, s, ink: _Ink, common, peel: dict | None = None):
         """The fill of a structure whose preparation pass shaded its nearest layer (`_hatch(deferred=True)`),
-        or with `peel` its part of one layer of depth peeling; only within `footprint` (its box on screen)."""
+        or with `peel` its part of one layer of depth peeling; only within its box on screen."""
         ctx = self.ctx
         prog = self.program("deferred_fill", **({"PEEL": 1} if peel is not None else {}))
         ink.shading.use(location=2)
@@ -639,7 +640,7 @@ class Renderer:
         if peel is not None:
             self._set(prog, peel)
         ctx.disable(ctx.CULL_FACE)
-        ctx.scissor = footprint
+        ctx.scissor = ink.footprint
         self._fullscreen(prog)
         ctx.scissor = None
 
@@ -699,6 +700,7 @@ class Renderer:
         # a full-screen pass per structure, but only its box on screen can get ink: on the 26 structures of
         # the HuBMAP liver at Γ 3.5 the line searches took 73–79 ms a frame at 256² and 245–253 at 512²,
         # scissored 30–32 and 55–57
+        ink.footprint = footprint  # the deferred fill is scissored alike
         ink.fbo.scissor = footprint
         self._line_search(search)
         ink.fbo.scissor = None
