@@ -81,8 +81,8 @@ export function createView({ model, sender }) {
     const arrived = performance.now();
     answered(info);
     if (batch.events.length) flush(false);
-    const blob = new Blob([bytes], { type: `image/${format}` });
-    const frame = await (format === "png" || !bitmaps ? intoImage(blob) : intoCanvas(blob));
+    const type = `image/${format}`;
+    const frame = await (format === "png" || !bitmaps ? intoImage(new Blob([bytes], { type })) : intoCanvas(bytes, type));
     // not decoded (a newer frame took the image first, or the data is bad), or older than what is shown
     if (!frame || seq < shownSeq || seq !== model.get("frame_seq")) {
       frame?.discard();
@@ -117,10 +117,17 @@ export function createView({ model, sender }) {
       discard: () => URL.revokeObjectURL(next),
     };
   }
-  async function intoCanvas(blob) {
+  async function intoCanvas(bytes, type) {
     let bitmap;
     try {
-      bitmap = await createImageBitmap(blob);
+      if (typeof ImageDecoder === "undefined") bitmap = await createImageBitmap(new Blob([bytes], { type }));
+      else {
+        const decoder = new ImageDecoder({ data: bytes, type });
+        const { image } = await decoder.decode();
+        decoder.close();
+        bitmap = await createImageBitmap(image);
+        image.close();
+      }
     } catch {
       return null;
     }
