@@ -675,7 +675,10 @@ class Renderer:
         fade = blend > 0
         fbo = ink.deferred_fbo(hatch, fade) if deferred else hatch.fbo(fade)
         fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        # only the structure's box on screen: nothing outside it is read, since a line search started inside
+        # stops at the first texel off the mesh, which the box's margin holds. Cleared whole, 3–4 float
+        # targets per hatched structure were most of the liver's preparation passes (26 structures)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=footprint)
         ctx.enable_only(ctx.DEPTH_TEST)
         seeds = self.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if fade else {}))
         self._set(seeds, common)
