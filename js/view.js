@@ -24,8 +24,8 @@ function make(tag, className, props = {}) {
 export function createView({ model, sender }) {
   const view = make("div", "sline-view", { tabIndex: 0, title: "drag: orbit · right/shift-drag: pan · wheel: zoom · double-click: fit" });
   const img = make("img", "sline-frame", { alt: "sline-widget view", draggable: false });
-  // streamed frames are drawn over the image: createImageBitmap decodes them off the main thread, without the
-  // Blob-URL load an <img> makes (measured on the hatched protease: 10 ms less from arrival to display)
+  // streamed frames are drawn over the image: decoded into a bitmap off the main thread, without the Blob-URL
+  // load an <img> makes (measured on the hatched protease: 10 ms less from arrival to display)
   const stream = make("canvas", "sline-stream", { hidden: true });
   const bitmaps = stream.getContext("bitmaprenderer");
   const message = make("div", "sline-message", { hidden: true, title: "click to hide" });
@@ -120,14 +120,8 @@ export function createView({ model, sender }) {
   async function intoCanvas(bytes, type) {
     let bitmap;
     try {
-      if (typeof ImageDecoder === "undefined") bitmap = await createImageBitmap(new Blob([bytes], { type }));
-      else {
-        const decoder = new ImageDecoder({ data: bytes, type });
-        const { image } = await decoder.decode();
-        decoder.close();
-        bitmap = await createImageBitmap(image);
-        image.close();
-      }
+      bitmap = await (typeof ImageDecoder === "undefined" ? createImageBitmap(new Blob([bytes], { type }))
+                                                        : decodeBitmap(bytes, type));
     } catch {
       return null;
     }
@@ -140,6 +134,23 @@ export function createView({ model, sender }) {
       },
       discard: () => bitmap.close(),
     };
+  }
+
+  // WebCodecs (Chromium, in a secure context such as 127.0.0.1 or https) decodes the message's bytes as they
+  // are; a Blob, the other way in, is registered with Chromium's browser process first (measured on the
+  // hatched protease: 6 ms less from arrival to display)
+  async function decodeBitmap(bytes, type) {
+    const decoder = new ImageDecoder({ data: bytes, type });
+    try {
+      const { image } = await decoder.decode();
+      try {
+        return await createImageBitmap(image);
+      } finally {
+        image.close();
+      }
+    } finally {
+      decoder.close();
+    }
   }
 
   const answerTimes = []; // how long the last moves took from sending to the arrival of their frame

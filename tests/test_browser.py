@@ -38,6 +38,8 @@ w""",
     """print("STATE", json.dumps({"camera": w.scene.camera.state(), "error": w.error, "stats": w.stats,
                            "styles": {s.name: s.style() for s in w.scene}}))""",
     """w.scene["ball"].gamma = 0.5""",
+    """w.settle_delay = 2.0""",
+    """w.settle_delay = 0.3""",
 ]
 
 
@@ -200,6 +202,43 @@ def test_drag_orbits_the_python_camera_and_changes_the_picture(session):
         if st["in_flight"] == 0:
             break
     assert st["acked"] >= 1 and st["in_flight"] == 0
+
+
+@pytest.mark.parametrize("decoder", ["webcodecs", "blob"])
+def test_streamed_frames_show_on_the_canvas_while_dragging(session, decoder):
+    page, _ = session
+    view = page.locator(".sline-widget .sline-view")
+    if decoder == "blob":  # a browser without WebCodecs' ImageDecoder, or a page outside a secure context
+        page.evaluate("() => { window.slineSavedDecoder = window.ImageDecoder; delete window.ImageDecoder; }")
+    run_cell(page, 3)  # the lossless frame waits 2 s: time to look at the streamed one
+    try:
+        seq = frame_seq(page)
+        drag(page, view, 80, 0)
+        page.wait_for_function("(s) => { const v = document.querySelector('.sline-widget .sline-view');"
+                               " return Number(v.dataset.frameSeq) > s && v.dataset.frameFormat === 'jpeg'; }",
+                               arg=seq, timeout=30_000)
+        # the canvas copied into a 2D one: the share of its pixels unlike the background corner
+        looked = page.evaluate("""() => {
+            const c = document.querySelector('.sline-widget canvas.sline-stream');
+            const copy = document.createElement('canvas');
+            copy.width = c.width; copy.height = c.height;
+            const g = copy.getContext('2d');
+            g.drawImage(c, 0, 0);
+            const px = g.getImageData(0, 0, c.width, c.height).data;
+            let drawn = 0;
+            for (let i = 0; i < px.length; i += 4)
+                if (Math.abs(px[i] - px[0]) + Math.abs(px[i + 1] - px[1]) + Math.abs(px[i + 2] - px[2]) > 60) drawn++;
+            return { hidden: c.hidden, width: c.width, shown: c.parentElement.clientWidth,
+                     drawn: drawn / (px.length / 4), decoder: typeof ImageDecoder };
+        }""")
+    finally:
+        page.evaluate("() => { if (window.slineSavedDecoder) window.ImageDecoder = window.slineSavedDecoder; }")
+        run_cell(page, 4)
+    assert looked["decoder"] == ("function" if decoder == "webcodecs" else "undefined")
+    assert not looked["hidden"] and abs(looked["width"] - looked["shown"] / 2) <= 1, looked  # interactive_scale
+    assert looked["drawn"] > 0.03, f"the streamed frame is on the canvas: {looked}"
+    wait_settled(page, seq)
+    assert page.locator(".sline-widget canvas.sline-stream").is_hidden(), "the lossless frame replaces it"
 
 
 def test_wheel_zooms_shift_drag_pans_double_click_fits(session):
