@@ -191,6 +191,32 @@ def test_translucent_shell_shows_one_layer_everywhere(gl):
     assert inside.sum() > 10000 and err.max() <= 2
 
 
+@pytest.mark.parametrize("samples, gamma", [(1, 3.5), (4, 3.5), (4, 4.5)])
+def test_depth_peeling_stops_for_each_structure_without_changing_the_picture(gl, monkeypatch, samples, gamma):
+    # a structure with no sample left behind the last layer sits out the rest of the peeling, and draws the
+    # layers before that only within the box of the samples it still had: the frame must be the one that
+    # peels every structure in every layer (single-sampled frames peel the deferred fills, MSAA the meshes)
+    from sline_widget.rendering import renderer as R
+
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(3, radius=1.0), name="shell", opacity=0.7)
+    scene.add(trimesh.creation.icosphere(2, radius=0.35), name="core", color="red")
+    scene.add(trimesh.creation.torus(0.9, 0.25, 48, 24), name="ring", color="green")
+    scene.add(trimesh.creation.icosphere(2, radius=0.3).apply_translation((1.6, 0.8, 0)), name="aside")
+    for s in scene:
+        s.gamma = gamma
+    scene.camera.set(azimuth=30, elevation=50)
+    kept = []
+    rule = R._still_to_peel
+    monkeypatch.setattr(R, "_still_to_peel", lambda left, marks: kept.append(rule(left, marks)) or kept[-1])
+    stopping = R.get_renderer().frame(scene, 160, 120, samples=samples)
+    monkeypatch.setattr(R, "_still_to_peel", lambda left, marks: [(i, t, None) for i, t, _ in left])
+    every = R.get_renderer().frame(scene, 160, 120, samples=samples)
+    assert len(kept[-1]) < len(scene) or len(kept) < R.MAX_PEELS, "some structure sat out a layer"
+    assert any(box[2] * box[3] < 160 * 120 / 4 for layer in kept for _, _, box in layer)
+    assert np.array_equal(stopping, every)
+
+
 SHARED_FILES = sorted(str(p.relative_to(DATA)) for p in DATA.glob("*/*")
                       if p.name.endswith((".glb", ".vtk", ".gii.gz", ".pdb", ".pdb.gz", ".cif.gz"))
                       and not p.name.startswith("sulc")) if DATA.exists() else []

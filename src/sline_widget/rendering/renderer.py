@@ -308,6 +308,7 @@ class Renderer:
         self._uniforms: dict = {}  # program → ({name: member}, {name: the value last written}), for `_set`
         self.own_depth = self.program("surface", OWN_DEPTH=1)
         self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)
+        self._marks = None  # depth peeling's marks of the samples left per structure (unpeeled.glsl)
 
         self._buffers: OrderedDict[str, _MeshBuffers] = OrderedDict()
         self._targets: OrderedDict[tuple, _Target] = OrderedDict()
@@ -535,6 +536,10 @@ class Renderer:
         peels["accum_fbo"].clear(0.0, 0.0, 0.0, 0.0)
         target.depth.use(location=4)
         passes = min(len(translucent), MAX_PEELS)
+        marks = self._marks_buffer(len(translucent))
+        blank = np.tile(np.array([0, 0xFFFFFFFF, 0xFFFFFFFF, 0, 0], np.uint32), len(translucent)).tobytes()
+        # the structures with samples still to peel, each with the box on screen those lie in
+        left = [(i, t, None) for i, t in enumerate(translucent)]
         for k in range(passes + (composite_lines is not None)):
             fbo = peels["fbos"][k % 2]
             fbo.use()
@@ -543,26 +548,42 @@ class Renderer:
             ctx.depth_func = "<"
             peels["depths"][(k + 1) % 2].use(location=5)
             peel = {"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0}
-            for s, st, _ in translucent if k < passes else []:  # the last pass: lines only
+            marks.write(blank)
+            for i, (s, st, _), box in left if k < passes else []:  # the last pass: lines only
                 ink = inks.get(s.name)
                 if s.name in deferred:
-                    self._deferred_fill(s, ink, common, peel=peel)
+                    self._deferred_fill(s, ink, common, peel={**peel, "structure_index": i}, within=box)
                     continue
                 visible = not (layer == "hatching" and ink is None)
-                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, peel=peel,
-                           own=owns[s.name])
+                ctx.scissor = box
+                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode,
+                           peel={**peel, "structure_index": i}, own=owns[s.name])
+                ctx.scissor = None
             if composite_lines is not None:
                 composite_lines(fbo, peel)  # without writing depth: the layer's stays its fill's
             peels["accum_fbo"].use()
             ctx.enable_only(ctx.BLEND)
             ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
             self._composite(peels["colour"], ms)
+            if k < passes:
+                left = _still_to_peel(left, np.frombuffer(marks.read(len(blank)), np.uint32).reshape(-1, 5))
+                if not left:  # this layer was empty, and it took the lines behind the one before
+                    break
         target.draw.use()
         ctx.enable_only(ctx.BLEND)
         ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
         self._composite(peels["accum"], ms)
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = "<="
+
+    def _marks_buffer(self, n: int):
+        """The marks of unpeeled.glsl for n structures (5 uints each), bound for the peeling's fills."""
+        if self._marks is None or self._marks.size < 20 * n:
+            if self._marks is not None:
+                self._marks.release()
+            self._marks = self.ctx.buffer(reserve=20 * max(n, 64))
+        self._marks.bind_to_storage_buffer(0)
+        return self._marks
 
     def _composite(self, texture, ms: bool):
         texture.use(location=6)
@@ -628,9 +649,9 @@ class Renderer:
         return {"color": s.color, "fade": st.fade, "T_P": st.T_P_eq11, "theta_c_p": st.theta_c_p,
                 "feature_size": s.mesh.feature_size}
 
-    def _deferred_fill(self, s, ink: _Ink, common, peel: dict | None = None):
+    def _deferred_fill(self, s, ink: _Ink, common, peel: dict | None = None, within: tuple | None = None):
         """The fill of a structure whose preparation pass shaded its nearest layer (`_hatch(deferred=True)`),
-        or with `peel` its part of one layer of depth peeling; only within its box on screen."""
+        or with `peel` its part of one layer of depth peeling; only within its box on screen (and `within`)."""
         ctx = self.ctx
         prog = self.program("deferred_fill", **({"PEEL": 1} if peel is not None else {}))
         ink.shading.use(location=2)
@@ -640,7 +661,7 @@ class Renderer:
         if peel is not None:
             self._set(prog, peel)
         ctx.disable(ctx.CULL_FACE)
-        ctx.scissor = ink.footprint
+        ctx.scissor = _intersection(ink.footprint, within)
         self._fullscreen(prog)
         ctx.scissor = None
 
@@ -839,6 +860,22 @@ def _screen_rect(bounds, view_projection, w: int, h: int, margin: int = 2) -> tu
     x1, y1 = np.ceil((ndc.max(0) * 0.5 + 0.5) * (w, h)) + margin
     x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
     return int(x0), int(y0), max(int(x1 - x0), 0), max(int(y1 - y0), 0)
+
+
+def _still_to_peel(left: list, marks: np.ndarray) -> list:
+    """Of the structures (index, item, box) drawn in a layer of depth peeling, those that marked samples
+    still to peel (unpeeled.glsl: marks[index] = left, x0, y0, x1, y1), each with the box of those samples."""
+    return [(i, item, (int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1)))
+            for i, item, _ in left for marked, x0, y0, x1, y1 in [marks[i]] if marked]
+
+
+def _intersection(a: tuple | None, b: tuple | None) -> tuple | None:
+    """The overlap of two boxes (x, y, width, height); None is all of the target."""
+    if a is None or b is None:
+        return a if b is None else b
+    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
+    x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
+    return x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)
 
 
 def _size(value, what: str) -> int:

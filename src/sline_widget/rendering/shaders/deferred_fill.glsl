@@ -19,6 +19,7 @@ uniform float opacity;
 uniform sampler2D opaque_depth;
 uniform sampler2D previous_depth;
 uniform bool first_layer;
+#include "unpeeled.glsl"
 #endif
 out vec4 frag;
 void main() {
@@ -31,6 +32,7 @@ void main() {
     // computed alike in every layer, so the layer already peeled has bit-identical depth and goes
     if (depth >= texelFetch(opaque_depth, px, 0).r) discard;
     if (!first_layer && depth <= texelFetch(previous_depth, px, 0).r) discard;
+    mark_unpeeled();
 #endif
     gl_FragDepth = depth;
     frag = ink_over(texelFetch(shading_tex, px, 0), ink.r, line_color) * opacity;

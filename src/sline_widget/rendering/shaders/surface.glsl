@@ -68,6 +68,7 @@ uniform sampler2D previous_depth;
 #define DEPTH_AT(t) texelFetch(t, ivec2(gl_FragCoord.xy), 0)
 #endif
 uniform bool first_layer;
+#include "unpeeled.glsl"
 #endif
 uniform int layer_mode;  // 0 the frame, 1 shading only, 2 hatching only
 uniform vec3 line_color;
@@ -80,6 +81,7 @@ void main() {
     if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth).r) discard;
     // only its own nearest layer, per sample
     if (-v_position.z > DEPTH_AT(own_depth).OWN_CHANNEL + own_tolerance) discard;
+    mark_unpeeled();
 #elif defined OWN_TEST
     // only its own nearest layer; with multisampling the farthest of the pixel's samples decides, so a
     // pixel on the edge of a fold keeps both layers and the depth test sorts its samples
