@@ -212,7 +212,7 @@ def test_depth_peeling_stops_for_each_structure_without_changing_the_picture(gl,
     stopping = R.get_renderer().frame(scene, 160, 120, samples=samples)
     monkeypatch.setattr(R, "_still_to_peel", lambda left, marks: [(i, t, None) for i, t, _ in left])
     every = R.get_renderer().frame(scene, 160, 120, samples=samples)
-    assert len(kept[-1]) < len(scene) or len(kept) < R.MAX_PEELS, "some structure sat out a layer"
+    assert min(len(layer) for layer in kept) < len(scene), "some structure sat out a layer"
     assert any(box[2] * box[3] < 160 * 120 / 4 for layer in kept for _, _, box in layer)
     assert np.array_equal(stopping, every)
 
