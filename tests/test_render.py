@@ -217,6 +217,32 @@ def test_depth_peeling_stops_for_each_structure_without_changing_the_picture(gl,
     assert np.array_equal(stopping, every)
 
 
+def test_a_frame_in_steps_is_the_frame_and_knows_when_another_came_between(gl):
+    from sline_widget.rendering.renderer import Superseded, get_renderer
+
+    scene = sw.Scene()
+    scene.add(trimesh.creation.torus(1.0, 0.45, 48, 24), name="torus", gamma=3.5, opacity=0.8)
+    scene.add(trimesh.creation.icosphere(3, radius=0.5).apply_translation((0.9, 0.0, 0.2)), name="inside",
+              gamma=3.5)
+    renderer = get_renderer()
+    steps = renderer.frame_steps(scene, 160, 120)
+    pauses = 0
+    while True:
+        try:
+            next(steps)
+            pauses += 1
+        except StopIteration as done:
+            image = done.value
+            break
+    assert pauses >= 3, "a pause after each hatched structure and each layer of depth peeling"
+    assert np.array_equal(image, renderer.frame(scene, 160, 120))
+    steps = renderer.frame_steps(scene, 160, 120)
+    next(steps)
+    renderer.frame(scene, 80, 60)
+    with pytest.raises(Superseded):
+        next(steps)
+
+
 SHARED_FILES = sorted(str(p.relative_to(DATA)) for p in DATA.glob("*/*")
                       if p.name.endswith((".glb", ".vtk", ".gii.gz", ".pdb", ".pdb.gz", ".cif.gz"))
                       and not p.name.startswith("sulc")) if DATA.exists() else []

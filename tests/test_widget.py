@@ -379,6 +379,73 @@ def test_frames_slower_than_the_settle_delay_keep_streaming(monkeypatch):
     in_loop(test)
 
 
+def slow_steps(monkeypatch, pause=0.1):
+    """Make every step of a frame drawn in steps take `pause` seconds longer (a large scene's)."""
+    from sline_widget.rendering import renderer as renderer_module
+
+    steps_of = renderer_module.Renderer.frame_steps
+
+    def slow(self, *args, **kwargs):
+        inner = steps_of(self, *args, **kwargs)
+        while True:
+            time.sleep(pause)
+            try:
+                next(inner)
+            except StopIteration as done:
+                return done.value
+            yield
+
+    monkeypatch.setattr(renderer_module.Renderer, "frame_steps", slow)
+
+
+def hatched_scene():
+    scene = make_scene()
+    for s in scene:
+        s.gamma = 3.5  # hatched and translucent: a step per structure and per layer of depth peeling
+    return scene
+
+
+def test_a_drag_begun_while_the_lossless_frame_is_drawn_drops_it(monkeypatch):
+    # the lossless frame is drawn in steps from the loop; moves that come meanwhile are answered by a streamed
+    # frame at once, and the lossless frame that follows shows where they led
+    slow_steps(monkeypatch)
+
+    async def test():
+        w = sw.SlineWidget(hatched_scene(), width=80, height=60, settle_delay=0.05)
+        formats = []
+        w.observe(lambda c: formats.append(w.frame_format), "frame_seq")
+        msg(w, "orbit", d_azimuth=10, interacting=True)
+        await until(lambda: w.frame_format == "jpeg")
+        msg(w, "ack", seq=w.frame_seq)
+        await until(lambda: w._still is not None)  # the interaction settled: the lossless frame is under way
+        seq = w.frame_seq
+        msg(w, "orbit", d_azimuth=20, interacting=True)
+        await until(lambda: w.frame_seq > seq, timeout=2)
+        assert w.frame_format == "jpeg", "the moves were answered before the lossless frame was done"
+        msg(w, "ack", seq=w.frame_seq)
+        await until(lambda: w.frame_format == "png", timeout=5)
+        assert formats == ["jpeg", "jpeg", "png"]
+        assert np.array_equal(frame_image(w), sw.render(w.scene, 80, 60)[..., :3])
+    in_loop(test)
+
+
+def test_a_lossless_frame_whose_renderer_drew_another_in_a_pause_is_drawn_again(monkeypatch):
+    slow_steps(monkeypatch)
+
+    async def test():
+        w = sw.SlineWidget(hatched_scene(), width=80, height=60, settle_delay=0.05)
+        msg(w, "orbit", d_azimuth=10, interacting=True)
+        await until(lambda: w.frame_format == "jpeg")
+        msg(w, "ack", seq=w.frame_seq)
+        await until(lambda: w._still is not None)
+        other = hatched_scene()  # a cell's render of the same size, say, between two steps: the same targets
+        other.camera.orbit(90)
+        assert not np.array_equal(sw.render(other, 80, 60), sw.render(w.scene, 80, 60))
+        await until(lambda: w.frame_format == "png", timeout=5)
+        assert np.array_equal(frame_image(w), sw.render(w.scene, 80, 60)[..., :3])
+    in_loop(test)
+
+
 def test_panel_edits_stream_too():
     async def test():
         w = sw.SlineWidget(make_scene(), width=80, height=60, settle_delay=0.5)

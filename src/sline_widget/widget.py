@@ -24,7 +24,7 @@ from .export import encode_jpeg, encode_png
 from .frame_stats import FrameStats
 from .rendering import detail
 from .rendering.context import gl_info
-from .rendering.renderer import get_renderer
+from .rendering.renderer import Superseded, get_renderer
 from .scene import Camera, Scene, Structure
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 
@@ -135,6 +135,7 @@ class SlineWidget(anywidget.AnyWidget):
         self._in_flight: dict[int, float] = {}  # frame seq → monotonic time sent
         self._timer = None
         self._timer_due = math.inf
+        self._still = None  # the lossless frame being drawn in steps from the loop: (steps, start time)
         self._syncing = False
         self._holding = False  # while a front-end message is applied: one frame for all it changes
         self._unsynced: set[str] = set()  # what that message changed, synced to the traits once at its end
@@ -264,6 +265,7 @@ class SlineWidget(anywidget.AnyWidget):
                 self._sync_state(structures="structures" in self._unsynced)
                 self._unsynced.clear()
         if self._dirty:
+            self._drop_still()  # now, not at the next tick: another step of it may come first
             self._schedule()
 
     def _handle(self, content):
@@ -394,8 +396,9 @@ class SlineWidget(anywidget.AnyWidget):
         if not self._dirty:
             if lossy and interactive:  # the lossless frame is due when the interaction has settled
                 self._schedule(self._interactive_until - now)
-            if not lossy or interactive:
+            if not lossy or interactive or self._still is not None:
                 return
+        self._drop_still()
         if live:
             for seq, sent in list(self._in_flight.items()):
                 if now - sent > ACK_TIMEOUT:
@@ -404,6 +407,9 @@ class SlineWidget(anywidget.AnyWidget):
                 self._stats.waits += 1
                 self._schedule(min(self._in_flight.values()) + ACK_TIMEOUT - now)
                 return
+        if live and not interactive:
+            self._start_still()
+            return
         if self._render(lossless=not interactive) and live:
             self._in_flight[self.frame_seq] = time.monotonic()
             if interactive:
@@ -412,6 +418,46 @@ class SlineWidget(anywidget.AnyWidget):
                 # large scene's may, would otherwise be followed by the lossless one in the middle of a drag)
                 self._interactive_until = max(self._interactive_until, time.monotonic() + self.settle_delay)
                 self._schedule(self._interactive_until - time.monotonic())
+
+    def _start_still(self):
+        """Draw the lossless frame in steps, each a turn of the loop, so the moves of a drag begun while a
+        large scene's frame is drawn (the HuBMAP liver's 26 structures take 2 s at 512² on llvmpipe) are
+        taken at the next step and drop it, instead of waiting for it."""
+        w, h = self._render_size(self.pixel_ratio)
+        self._dirty = False
+        self._still = (get_renderer().frame_steps(self._scene, w, h, samples=4), time.perf_counter())
+        self._loop.call_soon(self._step_still, self._still)
+
+    def _drop_still(self):
+        """Stop drawing the lossless frame in steps: a newer state is drawn instead."""
+        if self._still is not None:
+            self._still[0].close()
+            self._still = None
+
+    def _step_still(self, still):
+        if self._still is not still:  # dropped for a newer state
+            return
+        steps, t0 = still
+        try:
+            next(steps)
+        except StopIteration as done:
+            self._still = None
+            self._interactive_max_faces()  # the decimated copies for the next drag, made while the user looks
+            sent = self._publish(done.value, True, t0, time.perf_counter())
+        except Superseded:
+            # another frame was drawn in a pause (another widget's, an export from a cell): drawn now in one
+            # go, so two widgets settling at once cannot keep starting each other's frames over
+            self._still = None
+            sent = self._render(lossless=True)
+        except Exception as e:
+            self._still = None
+            self.error = f"render failed: {type(e).__name__}: {e}"
+            return
+        else:
+            self._loop.call_soon(self._step_still, still)
+            return
+        if sent:
+            self._in_flight[self.frame_seq] = time.monotonic()
 
     def _interactive_max_faces(self) -> int | None:
         """The face budget of a streamed frame; None (the full meshes) until its decimated copies are ready."""
@@ -432,25 +478,32 @@ class SlineWidget(anywidget.AnyWidget):
         self._dirty = False
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
-            renderer = get_renderer()
-            img = renderer.frame(self._scene, w, h, samples=4 if lossless else 1,
-                                 max_faces=None if lossless else self._interactive_max_faces())
-            drawn = renderer.detail
-            faces = sum(len(drawn.get(s.name, s.mesh).faces) for s in self._scene if s.visible)
-            t1 = time.perf_counter()
-            if lossless:
-                # start the decimated copies for the next drag now, while the user looks at the picture, so
-                # its first frames need not draw the full meshes (a no-op once they are made)
-                self._interactive_max_faces()
-            data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
+            img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1,
+                                       max_faces=None if lossless else self._interactive_max_faces())
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
             self.error = f"render failed: {type(e).__name__}: {e}"
             return False
+        if lossless:
+            # start the decimated copies for the next drag now, while the user looks at the picture, so
+            # its first frames need not draw the full meshes (a no-op once they are made)
+            self._interactive_max_faces()
+        return self._publish(img, lossless, t0, time.perf_counter())
+
+    def _publish(self, img, lossless: bool, t0: float, t1: float) -> bool:
+        """Encode a frame rendered from t0 to t1 and put it in the traits (one comm message)."""
+        try:
+            data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
+        except Exception as e:
+            self.error = f"render failed: {type(e).__name__}: {e}"
+            return False
         t2 = time.perf_counter()
+        drawn = {} if lossless else get_renderer().detail
+        faces = sum(len(drawn.get(s.name, s.mesh).faces) for s in self._scene if s.visible)
         fmt = "png" if lossless else "jpeg"
         waited = None if self._waiting_since is None else (time.monotonic() - self._waiting_since) * 1e3
         self._stats.frame((t1 - t0) * 1e3, (t2 - t1) * 1e3, len(data), None if lossless else faces, waited)
         self._waiting_since = None
+        h, w = img.shape[:2]
         with self.hold_sync():
             self.frame_format = fmt
             self.frame = data

@@ -280,6 +280,10 @@ class _Target:
         _release(*fbos)
 
 
+class Superseded(RuntimeError):
+    """A frame drawn in steps (`Renderer.frame_steps`) was resumed after another frame was drawn."""
+
+
 MAX_PEELS = 8
 HIDDEN_MARGIN = 1.0  # F: how far behind its structure's own surface a line quad is dropped before drawing
 TILE_MARGIN = 128  # pixels: the line search's cap on steps (see `_hatch`)
@@ -313,6 +317,7 @@ class Renderer:
         self._buffers: OrderedDict[str, _MeshBuffers] = OrderedDict()
         self._targets: OrderedDict[tuple, _Target] = OrderedDict()
         self._lock = threading.Lock()
+        self._frames_begun = 0  # tells a frame drawn in steps whether another one was drawn in its pauses
         self.deferred = True  # the deferred fill of `_draw` (False: always the forward one, for comparison)
         self._detail: dict = {}  # structure name → the decimated mesh it is drawn from this frame
 
@@ -365,18 +370,47 @@ class Renderer:
             this in all (level of detail for frames streamed while the user drags, `detail.py`); the
             copies are made once per mesh and level.
         """
+        steps = self.frame_steps(scene, width, height, transparent, samples, layers, max_faces)
+        while True:
+            try:
+                next(steps)
+            except StopIteration as done:
+                return done.value
+
+    def frame_steps(self, scene: Scene, width: int, height: int, transparent: bool = False, samples: int = 4,
+                    layers: bool = False, max_faces: int | None = None):
+        """`frame` in steps: a generator that pauses after each hatched structure and each layer of depth
+        peeling and returns the frame, so a kernel can take its messages while a large one is drawn (and drop
+        it for a newer state). Resumed after another frame was drawn, it raises `Superseded`."""
         width, height = _size(width, "width"), _size(height, "height")
         samples = max(1, min(int(samples), self.max_samples))
-        with self._lock:
-            make_current(self.ctx)
-            self._detail = reduced_meshes(scene, max_faces)
-            image = self._tiled(scene, width, height, transparent, samples, None)
-            if transparent:
-                _unpremultiply(image)
-            if not layers:
-                return image
-            return image, {name: self._tiled(scene, width, height, True, samples, name)[..., 3].copy()
-                           for name in LAYERS}
+        steps = self._frame(scene, width, height, transparent, samples, layers, max_faces)
+        mine = None
+        while True:
+            with self._lock:  # not held in the pauses: this thread may draw something else meanwhile
+                if mine is not None and mine != self._frames_begun:
+                    raise Superseded("another frame was drawn between the steps of this one")
+                make_current(self.ctx)
+                if mine is None:
+                    self._frames_begun += 1
+                    mine = self._frames_begun
+                try:
+                    next(steps)
+                except StopIteration as done:
+                    return done.value
+            yield
+
+    def _frame(self, scene, width, height, transparent, samples, layers, max_faces):
+        self._detail = reduced_meshes(scene, max_faces)
+        image = yield from self._tiled(scene, width, height, transparent, samples, None)
+        if transparent:
+            _unpremultiply(image)
+        if not layers:
+            return image
+        coverage = {}
+        for name in LAYERS:
+            coverage[name] = (yield from self._tiled(scene, width, height, True, samples, name))[..., 3].copy()
+        return image, coverage
 
     def _tiled(self, scene, width, height, transparent, samples, layer):
         out = np.empty((height, width, 4), np.uint8)
@@ -390,8 +424,8 @@ class Renderer:
                 x0, y0 = max(x - margin, 0), max(y - margin, 0)
                 x1, y1 = min(x + w + margin, width), min(y + h + margin, height)
                 window = (-1 + 2 * x0 / width, -1 + 2 * x1 / width, 1 - 2 * y1 / height, 1 - 2 * y0 / height)
-                tile = self._draw(scene, width / height, height, x1 - x0, y1 - y0, window, transparent, samples,
-                                  layer)
+                tile = yield from self._draw(scene, width / height, height, x1 - x0, y1 - y0, window,
+                                             transparent, samples, layer)
                 out[y:y + h, x:x + w] = tile[y - y0:y - y0 + h, x - x0:x - x0 + w]
         return out
 
@@ -450,6 +484,7 @@ class Renderer:
                 footprint = _screen_rect(self._mesh_of(s).mesh.bounds, view_projection, w, h)
                 inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height,
                                            footprint, deferred=s.name in deferred)
+                yield
 
         owns: dict = {}
 
@@ -492,8 +527,8 @@ class Renderer:
         if peeled:
             composite = None if line_layer is None else (
                 lambda fbo, peel: self._composite_lines(line_layer, fbo, target, peel=peel))
-            self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer, composite,
-                       deferred)
+            yield from self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer,
+                                  composite, deferred)
         elif translucent:
             # one translucent structure: only its own nearest layer, told by its own depth
             (s, st, _), = translucent
@@ -569,6 +604,7 @@ class Renderer:
                 left = _still_to_peel(left, np.frombuffer(marks.read(len(blank)), np.uint32).reshape(-1, 5))
                 if not left:  # this layer was empty, and it took the lines behind the one before
                     break
+            yield
         target.draw.use()
         ctx.enable_only(ctx.BLEND)
         ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
