@@ -4,7 +4,8 @@ scene.py and rendering/.
 Streaming follows jupyter_rfb (DESIGN.md, Widget): while the user drags, small JPEG frames; a lossless PNG
 `settle_delay` seconds after the last interaction; at most `max_unacked` frames unacknowledged by the front end.
 Front-end input only moves the `Scene`; frames are rendered later, when the kernel is free, from the newest
-state, so a burst of input costs one frame. Frames travel in the `frame` trait (raw bytes in the comm's
+state, so a burst of input costs one frame. The lossless frame is drawn in steps between the kernel's messages,
+so input that comes meanwhile drops it. Frames travel in the `frame` trait (raw bytes in the comm's
 buffers), so a reload or a second view shows the last one at once.
 """
 
