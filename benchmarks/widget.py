@@ -7,7 +7,10 @@
     python benchmarks/widget.py --hatched  # chain A at Γ = 3.5 (hatching and the Phong fade-in) instead of 1.5
     python benchmarks/widget.py --liver    # an organ atlas instead: the 26 structures of the HuBMAP liver
                                            # (../shared/data), all at Γ = 3.5: depth peeling of 26 layers
+    python benchmarks/widget.py --liver --quick --regrab   # and three times: let go, grab again 1 s later
 
+regrab : after a drag the view is let go, and 1 s later (while the lossless frame is drawn, on the liver) a new
+    drag begins; the time from its first move to the first streamed frame shown
 JupyterLab on 127.0.0.1 and Debian's Chromium driven by Playwright (the harness of tests/test_browser.py).
 Scene: `sw.examples.protease()` with both chains at Γ = 1.5 (silhouette, contours and suggestive contours) and
 the inhibitor at Γ = 5 (Phong), ~130k faces; with --hatched, chain A at Γ = 3.5 adds the hatching and the
@@ -85,6 +88,27 @@ def drag_circle(page, view, seconds: float, rate: float = 60.0, radius: float = 
     return n
 
 
+def regrab(page, view, tb) -> float:
+    """Drag, let go, and 1 s later begin a new drag: ms from its first move to the first streamed frame."""
+    drag_circle(page, view, 1.5)
+    time.sleep(1.0)
+    box = view.bounding_box()
+    x0, y0 = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    seq = tb.frame_seq(page)
+    page.mouse.move(x0, y0)
+    page.mouse.down()
+    t0 = time.perf_counter()
+    for i in range(1, 600):
+        page.mouse.move(x0 + 3 * i % 200, y0)
+        if tb.frame_seq(page) > seq and view.get_attribute("data-frame-format") == "jpeg":
+            break
+        time.sleep(1 / 60)
+    answered = (time.perf_counter() - t0) * 1e3
+    page.mouse.up()
+    tb.wait_settled(page, tb.frame_seq(page), timeout=60_000)
+    return round(answered)
+
+
 def main():
     import test_browser as tb
     from playwright.sync_api import sync_playwright
@@ -94,6 +118,7 @@ def main():
     ap.add_argument("--seconds", type=float, help="length of each drag (default 6, 3 with --quick)")
     ap.add_argument("--hatched", action="store_true", help="chain A at Γ 3.5: hatching on screen as well")
     ap.add_argument("--liver", action="store_true", help="the HuBMAP liver's 26 structures at Γ 3.5 instead")
+    ap.add_argument("--regrab", action="store_true", help="also: grab again 1 s after letting go, three times")
     args = ap.parse_args()
     gamma_a = 3.5 if args.hatched else 1.5
     liver = DATA / "organs_hubmap" / "VH_M_Liver.glb"
@@ -131,6 +156,7 @@ def main():
                 rows.append({"faces": data["faces"], "view": f"{SIZE}x{SIZE}", "interactive_scale": scale,
                              "jpeg_quality": quality, "interactive_faces": "auto" if detail is None else detail, "drag_s": seconds, "events": events,
                              "load_1min": round(os.getloadavg()[0], 2), "yardstick_ms": yardstick, **st})
+            regrabs = [regrab(page, view, tb) for _ in range(3)] if args.regrab else []
             browser.close()
     finally:
         tb.stop_lab(proc)
@@ -146,11 +172,13 @@ def main():
     print(f"\n{scene}, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
           f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")
     print(table(rows, cols))
+    if regrabs:
+        print(f"\ngrabbed again 1 s after letting go: first streamed frame after {regrabs} ms")
     path = write_json("widget_liver" if args.liver else "widget_hatched" if args.hatched else "widget", {
         "benchmark": "widget drag in JupyterLab + Chromium", "machine": metadata(),
         "scene": scene if args.liver else f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, ligand at 5",
         "goal": {"fps_min": 10, "latency_median_ms_max": 120},
-        "browser_errors": errors, "rows": rows, "notes": __doc__})
+        "browser_errors": errors, "rows": rows, "regrab_ms": regrabs, "notes": __doc__})
     print(f"\nwrote {path}")
 
 
