@@ -40,6 +40,8 @@ w""",
     """w.scene["ball"].gamma = 0.5""",
     """w.settle_delay = 2.0""",
     """w.settle_delay = 0.3""",
+    """w.width = 1600""",
+    """w.width = 320""",
 ]
 
 
@@ -312,6 +314,26 @@ def test_the_frame_follows_the_size_of_the_cell(session):
                                timeout=10_000)
     finally:
         settle(page, lambda: page.set_viewport_size({"width": 1200, "height": 900}))
+
+
+def test_the_panel_stays_beside_a_view_wider_than_the_cell(session):
+    page, _ = session
+    seq = frame_seq(page)
+    run_cell(page, 5)  # wider than the cell: the view narrows so that the panel keeps its place beside it
+    try:
+        seq = wait_settled(page, seq)
+        at = page.evaluate("""() => { const box = (q) => document.querySelector(q).getBoundingClientRect();
+            const [root, view, panel] = ['.sline-widget', '.sline-widget .sline-view', '.sline-widget .sline-panel']
+                .map(box);
+            return { root: root.width, view: view.width, viewTop: view.top, panelTop: panel.top,
+                     panelLeft: panel.left, viewRight: view.right }; }""")
+        assert at["panelTop"] == at["viewTop"] and at["panelLeft"] > at["viewRight"], at
+        assert 300 < at["view"] < 1600 and at["view"] + 260 <= at["root"], at
+        page.wait_for_function("(w) => document.querySelector('img.sline-frame').naturalWidth === w",
+                               arg=round(at["view"]), timeout=10_000)
+    finally:
+        run_cell(page, 6)
+        wait_settled(page, seq)
 
 
 def test_slider_sets_gamma_in_python_and_the_picture(session):
