@@ -443,7 +443,6 @@ class SlineWidget(anywidget.AnyWidget):
             next(steps)
         except StopIteration as done:
             self._still = None
-            self._interactive_max_faces()  # the decimated copies for the next drag, made while the user looks
             sent = self._publish(done.value, True, t0, time.perf_counter())
         except Superseded:
             # another frame was drawn in a pause (another widget's, an export from a cell): drawn now in one
@@ -484,14 +483,14 @@ class SlineWidget(anywidget.AnyWidget):
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
             self.error = f"render failed: {type(e).__name__}: {e}"
             return False
-        if lossless:
-            # start the decimated copies for the next drag now, while the user looks at the picture, so
-            # its first frames need not draw the full meshes (a no-op once they are made)
-            self._interactive_max_faces()
         return self._publish(img, lossless, t0, time.perf_counter())
 
     def _publish(self, img, lossless: bool, t0: float, t1: float) -> bool:
         """Encode a frame rendered from t0 to t1 and put it in the traits (one comm message)."""
+        if lossless:
+            # start the decimated copies for the next drag now, while the user looks at the picture, so
+            # its first frames need not draw the full meshes (a no-op once they are made)
+            self._interactive_max_faces()
         try:
             data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
         except Exception as e:

@@ -370,20 +370,21 @@ class Renderer:
             this in all (level of detail for frames streamed while the user drags, `detail.py`); the
             copies are made once per mesh and level.
         """
-        steps = self.frame_steps(scene, width, height, transparent, samples, layers, max_faces)
-        while True:
-            try:
-                next(steps)
-            except StopIteration as done:
-                return done.value
+        steps = self._frame(scene, width, height, transparent, samples, layers, max_faces)
+        with self._lock:  # the whole frame: a thread that draws meanwhile waits
+            make_current(self.ctx)
+            self._frames_begun += 1
+            while True:
+                try:
+                    next(steps)
+                except StopIteration as done:
+                    return done.value
 
     def frame_steps(self, scene: Scene, width: int, height: int, transparent: bool = False, samples: int = 4,
                     layers: bool = False, max_faces: int | None = None):
         """`frame` in steps: a generator that pauses after each hatched structure and each layer of depth
         peeling and returns the frame, so a kernel can take its messages while a large one is drawn (and drop
         it for a newer state). Resumed after another frame was drawn, it raises `Superseded`."""
-        width, height = _size(width, "width"), _size(height, "height")
-        samples = max(1, min(int(samples), self.max_samples))
         steps = self._frame(scene, width, height, transparent, samples, layers, max_faces)
         mine = None
         while True:
@@ -401,6 +402,8 @@ class Renderer:
             yield
 
     def _frame(self, scene, width, height, transparent, samples, layers, max_faces):
+        width, height = _size(width, "width"), _size(height, "height")
+        samples = max(1, min(int(samples), self.max_samples))
         self._detail = reduced_meshes(scene, max_faces)
         image = yield from self._tiled(scene, width, height, transparent, samples, None)
         if transparent:
