@@ -81,8 +81,7 @@ export function createView({ model, sender }) {
     const arrived = performance.now();
     answered(info);
     if (batch.events.length) flush(false);
-    const type = `image/${format}`;
-    const frame = await (format === "png" || !bitmaps ? intoImage(new Blob([bytes], { type })) : intoCanvas(bytes, type));
+    const frame = await (format === "png" || !bitmaps ? intoImage : intoCanvas)(bytes, `image/${format}`);
     // not decoded (a newer frame took the image first, or the data is bad), or older than what is shown
     if (!frame || seq < shownSeq || seq !== model.get("frame_seq")) {
       frame?.discard();
@@ -99,8 +98,8 @@ export function createView({ model, sender }) {
   }
 
   // each decodes a frame: null if it cannot, else how to show it or let it go
-  async function intoImage(blob) {
-    const next = URL.createObjectURL(blob);
+  async function intoImage(bytes, type) {
+    const next = URL.createObjectURL(new Blob([bytes], { type }));
     img.src = next;
     try {
       await img.decode();

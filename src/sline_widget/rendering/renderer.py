@@ -586,16 +586,18 @@ class Renderer:
             ctx.depth_func = "<"
             peels["depths"][(k + 1) % 2].use(location=5)
             peel = {"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0}
-            marks.write(blank)
-            for i, (s, st, _), box in left if k < passes else []:  # the last pass: lines only
-                ink = inks.get(s.name)
+            fills = left if k < passes else []  # the last pass: lines only
+            if fills:
+                marks.write(blank)
+            for i, (s, st, _), box in fills:
+                ink, its = inks.get(s.name), {**peel, "structure_index": i}
                 if s.name in deferred:
-                    self._deferred_fill(s, ink, common, peel={**peel, "structure_index": i}, within=box)
+                    self._deferred_fill(s, ink, common, peel=its, within=box)
                     continue
                 visible = not (layer == "hatching" and ink is None)
                 ctx.scissor = box
-                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode,
-                           peel={**peel, "structure_index": i}, own=owns[s.name])
+                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, peel=its,
+                           own=owns[s.name])
                 ctx.scissor = None
             if composite_lines is not None:
                 composite_lines(fbo, peel)  # without writing depth: the layer's stays its fill's
@@ -603,7 +605,7 @@ class Renderer:
             ctx.enable_only(ctx.BLEND)
             ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
             self._composite(peels["colour"], ms)
-            if k < passes:
+            if fills:
                 left = _still_to_peel(left, np.frombuffer(marks.read(len(blank)), np.uint32).reshape(-1, 5))
                 if not left:  # this layer was empty, and it took the lines behind the one before
                     break
