@@ -19,9 +19,11 @@ slice of the frustum, so any size comes out seamless.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
-from collections import OrderedDict
+import time
+from collections import OrderedDict, defaultdict
 
 import numpy as np
 
@@ -30,6 +32,7 @@ from ..scene import Scene, bounding_sphere
 from ..stages import HATCH, LINE_WIDTH, stages
 from .context import ensure_live_context, get_context, gl_info, make_current
 from .detail import reduced_meshes
+from .plan import intersection, plan_frame
 from .programs import program
 
 MAX_SIZE = 32768
@@ -193,7 +196,6 @@ class _Ink:
         self.ctx, self.size = ctx, size
         self.texture = ctx.texture(size, 2, dtype="f4")
         self.fbo = ctx.framebuffer([self.texture])
-        self.footprint = None  # this frame's scissor box around the structure on screen (None: all of it)
         self.shading = None
         self._deferred_fbos = {}
 
@@ -284,7 +286,6 @@ class Superseded(RuntimeError):
     """A frame drawn in steps (`Renderer.frame_steps`) was resumed after another frame was drawn."""
 
 
-MAX_PEELS = 8
 HIDDEN_MARGIN = 1.0  # F: how far behind its structure's own surface a line quad is dropped before drawing
 TILE_MARGIN = 128  # pixels: the line search's cap on steps (see `_hatch`)
 
@@ -320,6 +321,8 @@ class Renderer:
         self._frames_begun = 0  # tells a frame drawn in steps whether another one was drawn in its pauses
         self.deferred = True  # the deferred fill of `_draw` (False: always the forward one, for comparison)
         self._detail: dict = {}  # structure name → the decimated mesh it is drawn from this frame
+        self.last_plan = None  # the plan of the last frame (or tile) drawn
+        self._timing: dict | None = None  # {pass: ms} while `pass_times` is on
 
     def program(self, name: str, **defines):
         """A shader variant, compiled once."""
@@ -327,6 +330,29 @@ class Renderer:
         if key not in self._programs:
             self._programs[key] = program(self.ctx, name, tuple((k, str(v)) for k, v in key[1]))
         return self._programs[key]
+
+    @contextlib.contextmanager
+    def pass_times(self):
+        """Time the passes of the frames drawn in this block: yields {pass name: ms}, summed over the frames.
+        Each pass runs between two glFinish, which costs the overlap of CPU and GPU work: for benchmarks."""
+        self._timing = defaultdict(float)
+        try:
+            yield self._timing
+        finally:
+            self._timing = None
+
+    @contextlib.contextmanager
+    def _timed(self, name: str):
+        if self._timing is None:
+            yield
+            return
+        self.ctx.finish()
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.ctx.finish()
+            self._timing[name] += (time.perf_counter() - t) * 1e3
 
     # -- GPU resources -------------------------------------------------------------------------------
     def _mesh(self, mesh) -> _MeshBuffers:
@@ -344,10 +370,6 @@ class Renderer:
     def detail(self) -> dict:
         """{structure name: decimated mesh} of the last frame (empty when it drew the full meshes)."""
         return dict(self._detail)
-
-    def _mesh_of(self, s) -> _MeshBuffers:
-        """The GPU buffers of the mesh that structure `s` is drawn from in this frame."""
-        return self._mesh(self._detail.get(s.name, s.mesh))
 
     def _target(self, width: int, height: int, samples: int) -> _Target:
         key = (width, height, samples)
@@ -457,158 +479,137 @@ class Renderer:
         }
         light = scene.light
         common["light"] = (light.ambient, light.diffuse, light.specular, light.shininess)
+        plan = plan_frame(scene, self._detail, view_projection, (w, h), full_height, near, max(target.samples, 1),
+                          layer, self.deferred)
+        self.last_plan = plan
 
-        items = []
-        for s in scene:
-            if s.visible and s.opacity > 0:
-                c, _ = bounding_sphere(s)
-                items.append((s, stages(s.gamma), float(np.linalg.norm(eye - c))))
-        opaque = sorted((i for i in items if i[1].plain_phong and i[0].opacity >= 1), key=lambda i: i[2])
-        translucent = [i for i in items if i[1].fills and not (i[1].plain_phong and i[0].opacity >= 1)]
-        lined = [i for i in items if i[1].silhouettes or i[1].contours or i[1].suggestive]
-        hatched = [i for i in items if i[1].hatching]
-        # Lines go over the fill they lie on and under the translucent fills in front of them. Drawn before a
-        # translucent fill, the depth of a line's faint part (its edges, its fade above Γ = 4) would keep the
-        # fill from the pixels under it. So a lone translucent structure's own lines follow its fill; where
-        # lines can lie behind a translucent fill (the lines of others, or several translucent structures)
-        # they are drawn once into a layer of their own and composited: with one translucent structure the
-        # part behind its nearest layer before its fill and the rest after it; with several, into every layer
-        # of the depth peeling.
-        drawn_lines = lined if layer in (None, "silhouette", "contours", "suggestive") else []
-        peeled = len(translucent) > 1
-        # translucent hatched structures in a single-sampled frame (streamed frames): the preparation pass
-        # shades the same nearest layer, and the fill is a full-screen pass instead of a second pass over the
-        # mesh (with depth peeling, instead of one pass over the mesh per layer)
-        deferred = ({s.name for s, st, _ in translucent if st.hatching}
-                    if self.deferred and target.samples <= 1 and layer is None else set())
         inks = {}
-        if layer != "shading":
-            for n, (s, st, dist) in enumerate(hatched):
-                footprint = _screen_rect(self._mesh_of(s).mesh.bounds, view_projection, w, h)
-                inks[s.name] = self._hatch(s, st, common, *target.hatch(n), dist, camera, full_height,
-                                           footprint, deferred=s.name in deferred)
-                yield
+        for n, group in enumerate(plan.hatch_groups):
+            hatch, ink = target.hatch(n)
+            with self._timed("hatching"):
+                ink.fbo.use()
+                ink.fbo.clear(0.0, 0.0, 0.0, 0.0)
+                for e in group:
+                    self._hatch(e, common, hatch, ink, camera, full_height, deferred=e.name in plan.deferred)
+                    inks[e.name] = ink
+            yield
 
-        owns: dict = {}
-
-        def own(s):
-            """(texture, channel) of the structure's own nearest surface: eye distance, 0 off its footprint;
-            made once per frame and shared by its lines, its fill and depth peeling."""
-            if s.name not in owns:
-                ink = inks.get(s.name)
-                if ink is not None and target.samples <= 1:
-                    # the preparation pass of the hatching saw the same nearest layer; its line search kept
-                    # the eye distance, so a full pass over the mesh is saved
-                    owns[s.name] = (ink.texture, "g")
-                else:
-                    texture, fbo = target.own_layer(sum(ch == "r" for _, ch in owns.values()))
-                    owns[s.name] = (self._own_depth(s, common, texture, fbo), "r")
-                    target.draw.use()
-            return owns[s.name]
+        owns = {}  # structure name → (texture, channel) of its own nearest surface
+        for n, group in enumerate(plan.own_groups):
+            texture, fbo = target.own_layer(n)
+            with self._timed("own_depth"):
+                self._own_depth(group, common, fbo)
+            owns.update({e.name: (texture, "r") for e in group})
+        owns.update({name: (target.inks[n].texture, "g") for name, (kind, n) in plan.own.items() if kind == "ink"})
 
         target.draw.use()
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = "<="
         # premultiplied colour; alpha accumulates as coverage so a transparent background composites right
         ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
-        show_fill = layer in (None, "shading", "hatching")
-        mode = {"shading": 1, "hatching": 2}.get(layer, 0)
-        for s, st, _ in opaque:
-            self._fill(s, st, common, 1.0 if layer in (None, "shading") else 0.0, mode=mode)
+        mode = plan.fill_mode
+        with self._timed("opaque_fills"):
+            for e in plan.opaque:
+                self._fill(e, common, plan.opaque_scale, mode=mode)
         code, coverage = _LAYER_CODE.get(layer, 0), layer is not None
-        lines = [(s, st) for s, st, _ in drawn_lines]
 
         def draw_lines():
-            for s, st in lines:
-                self._lines(s, st, common, camera, target.draw, target.samples, own(s), code, coverage)
+            with self._timed("lines"):
+                for e in plan.lines:
+                    self._lines(e, common, camera, target.draw, target.samples, owns[e.name], code, coverage)
 
-        for s, _, _ in translucent:  # made now: depth peeling reads them from `owns`
-            own(s)
         line_layer = None
-        if lines and (peeled or (translucent and any(s is not translucent[0][0] for s, _ in lines))):
-            line_layer = self._line_layer(lines, common, camera, target, own, code, coverage)
-        if peeled:
+        if plan.line_layer:
+            with self._timed("lines"):
+                line_layer = self._line_layer(plan.lines, common, camera, target, owns, code, coverage)
+        if plan.peeled:
             composite = None if line_layer is None else (
                 lambda fbo, peel: self._composite_lines(line_layer, fbo, target, peel=peel))
-            yield from self._peel(translucent, inks, owns, common, target, 1.0 if show_fill else 0.0, mode, layer,
-                                  composite, deferred)
-        elif translucent:
-            # one translucent structure: only its own nearest layer, told by its own depth
-            (s, st, _), = translucent
-            layer_depth = own(s)
-            split = {"split_tolerance": 1e-4 * s.mesh.feature_size, "projection": common["projection"]}
+            yield from self._peel(plan, inks, owns, common, target, composite)
+        elif plan.translucent_groups:
+            # one group: each structure's own nearest layer only, told by its own depth, in one texture
+            group, = plan.translucent_groups
+            split_depth = owns[group[0].name]
+            split = {"split_tolerance": 1e-4 * max(e.mesh.feature_size for e in group),
+                     "projection": common["projection"]}
             if line_layer:
-                self._composite_lines(line_layer, target.draw, target, split=(layer_depth, True, split))
-            ink = inks.get(s.name)
-            if s.name in deferred:
-                self._deferred_fill(s, ink, common)
-            elif show_fill and not (layer == "hatching" and ink is None):
-                self._fill(s, st, common, 1.0, ink=ink, mode=mode, own=layer_depth)
+                with self._timed("lines"):
+                    self._composite_lines(line_layer, target.draw, target, split=(split_depth, True, split))
+            with self._timed("translucent_fills"):
+                for e in group:
+                    ink = inks.get(e.name)
+                    if e.name in plan.deferred:
+                        self._deferred_fill(e, ink, common)
+                    elif plan.fill_scale and not (layer == "hatching" and ink is None):
+                        self._fill(e, common, 1.0, ink=ink, mode=mode, own=owns[e.name])
             if line_layer:
-                self._composite_lines(line_layer, target.draw, target, split=(layer_depth, False, split))
+                with self._timed("lines"):
+                    self._composite_lines(line_layer, target.draw, target, split=(split_depth, False, split))
             else:
-                draw_lines()  # its own lines only: over its fill, like over an opaque one
+                draw_lines()  # only the group's own lines, each in its box: over its fill, like over an opaque one
         else:
             draw_lines()
 
         ctx.disable(ctx.CULL_FACE)
-        if target.resolve is not target.draw:
-            ctx.copy_framebuffer(target.resolve, target.draw)
-        img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
+        with self._timed("resolve"):
+            if target.resolve is not target.draw:
+                ctx.copy_framebuffer(target.resolve, target.draw)
+        with self._timed("readback"):
+            img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
         return img[::-1]
 
-    def _peel(self, translucent, inks, owns, common, target, scale, mode, layer, composite_lines=None,
-              deferred: set = frozenset()):
+    def _peel(self, plan, inks, owns, common, target, composite_lines=None):
         """Depth peeling (Everitt 2001): the nearest remaining translucent layer per sample, one pass per
         layer, composited front to back — correct for nested and overlapping structures in any order.
 
-        Each structure shows its own nearest layer only (as with one translucent structure), so a sample
-        holds at most one layer per structure and as many peels as structures suffice. `composite_lines(fbo,
-        peel)` puts into each layer the lines between it and the layer before, over its fill; one more pass
-        takes the lines behind the last layer. `deferred` names the structures whose preparation pass shaded
-        their nearest layer: a full-screen pass within their box on screen instead of their mesh."""
-        ctx = self.ctx
+        Each structure shows its own nearest layer only (as with one translucent group), so a sample holds at
+        most one layer per group and as many peels as groups suffice. `composite_lines(fbo, peel)` puts into
+        each layer the lines between it and the layer before, over its fill; one more pass takes the lines
+        behind the last layer. The deferred structures (`plan.deferred`) take their shaded nearest layer from
+        their preparation pass: a full-screen pass within their box on screen instead of their mesh."""
+        ctx, layer, mode = self.ctx, plan.layer, plan.fill_mode
+        translucent = plan.translucent
         peels = target.peel_buffers()
         ms = target.samples > 1  # the peel layers, like the frame
         peels["accum_fbo"].use()
         peels["accum_fbo"].clear(0.0, 0.0, 0.0, 0.0)
         target.depth.use(location=4)
-        passes = min(len(translucent), MAX_PEELS)
         marks = self._marks_buffer(len(translucent))
         blank = np.tile(np.array([0, 0xFFFFFFFF, 0xFFFFFFFF, 0, 0], np.uint32), len(translucent)).tobytes()
         # the structures with samples still to peel, each with the box on screen those lie in
-        left = [(i, t, None) for i, t in enumerate(translucent)]
-        for k in range(passes + (composite_lines is not None)):
-            fbo = peels["fbos"][k % 2]
-            fbo.use()
-            fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            ctx.enable_only(ctx.DEPTH_TEST)  # the nearest fragment wins; blending happens when compositing
-            ctx.depth_func = "<"
-            peels["depths"][(k + 1) % 2].use(location=5)
-            peel = {"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0}
-            fills = left if k < passes else []  # the last pass: lines only
-            if fills:
-                marks.write(blank)
-            for i, (s, st, _), box in fills:
-                ink, its = inks.get(s.name), {**peel, "structure_index": i}
-                if s.name in deferred:
-                    self._deferred_fill(s, ink, common, peel=its, within=box)
-                    continue
-                visible = not (layer == "hatching" and ink is None)
-                ctx.scissor = box
-                self._fill(s, st, common, scale if visible else 0.0, ink=ink, mode=mode, peel=its,
-                           own=owns[s.name])
-                ctx.scissor = None
-            if composite_lines is not None:
-                composite_lines(fbo, peel)  # without writing depth: the layer's stays its fill's
-            peels["accum_fbo"].use()
-            ctx.enable_only(ctx.BLEND)
-            ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
-            self._composite(peels["colour"], ms)
-            if fills:
-                left = _still_to_peel(left, np.frombuffer(marks.read(len(blank)), np.uint32).reshape(-1, 5))
-                if not left:  # this layer was empty, and it took the lines behind the one before
-                    break
+        left = [(i, e, None) for i, e in enumerate(translucent)]
+        for k in range(plan.peel_layers + (composite_lines is not None)):
+            with self._timed("peel_layers"):
+                fbo = peels["fbos"][k % 2]
+                fbo.use()
+                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+                ctx.enable_only(ctx.DEPTH_TEST)  # the nearest fragment wins; blending happens when compositing
+                ctx.depth_func = "<"
+                peels["depths"][(k + 1) % 2].use(location=5)
+                peel = {"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0}
+                fills = left if k < plan.peel_layers else []  # the last pass: lines only
+                if fills:
+                    marks.write(blank)
+                for i, e, box in fills:
+                    ink, its = inks.get(e.name), {**peel, "structure_index": i}
+                    if e.name in plan.deferred:
+                        self._deferred_fill(e, ink, common, peel=its, within=box)
+                        continue
+                    visible = not (layer == "hatching" and ink is None)
+                    ctx.scissor = box
+                    self._fill(e, common, plan.fill_scale if visible else 0.0, ink=ink, mode=mode, peel=its,
+                               own=owns[e.name])
+                    ctx.scissor = None
+                if composite_lines is not None:
+                    composite_lines(fbo, peel)  # without writing depth: the layer's stays its fill's
+                peels["accum_fbo"].use()
+                ctx.enable_only(ctx.BLEND)
+                ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
+                self._composite(peels["colour"], ms)
+                if fills:
+                    left = _still_to_peel(left, np.frombuffer(marks.read(len(blank)), np.uint32).reshape(-1, 5))
+            if fills and not left:  # this layer was empty, and it took the lines behind the one before
+                break
             yield
         target.draw.use()
         ctx.enable_only(ctx.BLEND)
@@ -652,13 +653,14 @@ class Renderer:
         else:
             self.ctx.disable(self.ctx.CULL_FACE)
 
-    def _fill(self, s, st, common, scale: float, ink: "_Ink | None" = None, mode: int = 0,
+    def _fill(self, e, common, scale: float, ink: "_Ink | None" = None, mode: int = 0,
               peel: dict | None = None, own: tuple | None = None):
         """Phong with O_pm and hatching ink; `scale` 0 draws depth only. `mode` 1 draws the shading alone,
         2 the hatching alone (for layers). `own`, the structure's own nearest surface (texture, channel),
         keeps only that layer, per sample when the texture is multisampled; `peel` draws one layer of depth
         peeling: behind the previous layer and in front of the opaque depth."""
-        buffers = self._mesh_of(s)
+        s, st = e.structure, e.stages
+        buffers = self._mesh(e.mesh)
         F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         curved = not st.plain_phong
         defines = {"CURVATURE": 1} if curved else {}
@@ -690,10 +692,10 @@ class Renderer:
         return {"color": s.color, "fade": st.fade, "T_P": st.T_P_eq11, "theta_c_p": st.theta_c_p,
                 "feature_size": s.mesh.feature_size}
 
-    def _deferred_fill(self, s, ink: _Ink, common, peel: dict | None = None, within: tuple | None = None):
+    def _deferred_fill(self, e, ink: _Ink, common, peel: dict | None = None, within: tuple | None = None):
         """The fill of a structure whose preparation pass shaded its nearest layer (`_hatch(deferred=True)`),
         or with `peel` its part of one layer of depth peeling; only within its box on screen (and `within`)."""
-        ctx = self.ctx
+        ctx, s = self.ctx, e.structure
         prog = self.program("deferred_fill", **({"PEEL": 1} if peel is not None else {}))
         ink.shading.use(location=2)
         ink.texture.use(location=3)
@@ -702,7 +704,7 @@ class Renderer:
         if peel is not None:
             self._set(prog, peel)
         ctx.disable(ctx.CULL_FACE)
-        ctx.scissor = _intersection(ink.footprint, within)
+        ctx.scissor = intersection(e.box, within)
         self._fullscreen(prog)
         ctx.scissor = None
 
@@ -712,12 +714,11 @@ class Renderer:
             self._fullscreen_vaos[prog.glo] = self.ctx.vertex_array(prog, [])
         self._fullscreen_vaos[prog.glo].render(vertices=3)
 
-    def _hatch(self, s, st, common, hatch: _Hatch, ink: _Ink, dist: float, camera, full_height: int,
-               footprint: tuple | None, deferred: bool = False) -> _Ink:
+    def _hatch(self, e, common, hatch: _Hatch, ink: _Ink, camera, full_height: int, deferred: bool = False):
         """The preparation pass (smart seeds, screen-space k, O_h; with `deferred` the shading as well) and the
-        line search of one structure, within `footprint` (a scissor box around it on screen, None: all)."""
-        ctx = self.ctx
-        buffers = self._mesh_of(s)
+        line search of one structure, within its box on screen, into the ink of its group (cleared before)."""
+        ctx, s, st, dist, footprint = self.ctx, e.structure, e.stages, e.distance, e.box
+        buffers = self._mesh(e.mesh)
         F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         # cell size follows F and the camera distance in power-of-two steps (paper §3.4.5), so seeds keep
         # their size on screen while zooming and swim only when the level changes
@@ -753,7 +754,6 @@ class Renderer:
         ctx.disable(ctx.CULL_FACE)
 
         ink.fbo.use()
-        ink.fbo.clear(0.0, 0.0, 0.0, 0.0)
         ctx.disable(ctx.DEPTH_TEST)
         hatch.prep.use(location=0)
         hatch.flow.use(location=1)
@@ -765,37 +765,33 @@ class Renderer:
         # a full-screen pass per structure, but only its box on screen can get ink: on the 26 structures of
         # the HuBMAP liver at Γ 3.5 the line searches took 73–79 ms a frame at 256² and 245–253 at 512²,
         # scissored 30–32 and 55–57
-        ink.footprint = footprint  # the deferred fill is scissored alike
         ink.fbo.scissor = footprint
-        self._line_search(search)
+        self._fullscreen(search)
         ink.fbo.scissor = None
-        return ink
 
-    def _line_search(self, prog):
-        self._fullscreen(prog)
-
-    def _own_depth(self, s, common, texture, fbo):
-        """The structure's own nearest surface (eye distance per sample, 0 off its footprint)."""
+    def _own_depth(self, group, common, fbo):
+        """The own nearest surface of each structure of a group (eye distance per sample, 0 off its footprint),
+        in one texture: their boxes on screen lie apart."""
         ctx = self.ctx
-        buffers = self._mesh_of(s)
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.enable_only(ctx.DEPTH_TEST)
         self._set(self.own_depth, common)
-        self._cull(buffers)
-        buffers.vao(self.own_depth, False).render()
+        for e in group:
+            buffers = self._mesh(e.mesh)
+            self._cull(buffers)
+            buffers.vao(self.own_depth, False).render()
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
-        return texture
 
-    def _line_layer(self, lines, common, camera, target, own, layer_code: int, coverage: bool):
+    def _line_layer(self, lines, common, camera, target, owns, layer_code: int, coverage: bool):
         """Every line of the frame into the target's line layer, hidden by the opaque fills; the nearest line
         wins a sample. Returns (colour, depth) for `_composite_lines`."""
         colour, depth, fbo = target.line_layer()
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         target.depth.use(location=4)
-        for s, st in lines:
-            self._lines(s, st, common, camera, fbo, target.samples, own(s), layer_code, coverage, opaque_depth=4)
+        for e in lines:
+            self._lines(e, common, camera, fbo, target.samples, owns[e.name], layer_code, coverage, opaque_depth=4)
         target.draw.use()
         return colour, depth
 
@@ -827,13 +823,14 @@ class Renderer:
         fbo.depth_mask = True
         fbo.use()
 
-    def _lines(self, s, st, common, camera, fbo, samples: int, own, layer_code: int, coverage: bool = False,
+    def _lines(self, e, common, camera, fbo, samples: int, own, layer_code: int, coverage: bool = False,
                opaque_depth: int | None = None):
         """Contours, silhouettes and suggestive contours of one structure into `fbo`; its own nearest surface
         `own` (texture, channel) hides its back lines and tells the outline from the inside. `coverage` draws
         them in white at full opacity (for the layer images); `opaque_depth`, the texture unit of the opaque
         fills' depth, hides them where `fbo` has a depth buffer of its own (the line layer)."""
-        buffers = self._mesh_of(s)
+        s, st = e.structure, e.stages
+        buffers = self._mesh(e.mesh)
         F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
         width_F = LINE_WIDTH * F
         fbo.use()
@@ -886,37 +883,11 @@ class Renderer:
         return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
 
 
-_BOX_CORNERS = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], np.float64)
-
-
-def _screen_rect(bounds, view_projection, w: int, h: int, margin: int = 2) -> tuple | None:
-    """The box (x, y, width, height; GL's window coordinates) that a model-space box covers in a w × h target,
-    widened by `margin` pixels; None where part of it lies behind the eye."""
-    lo, hi = bounds
-    clip = (lo + (hi - lo) * _BOX_CORNERS) @ view_projection[:, :3].T + view_projection[:, 3]
-    if (clip[:, 3] <= 1e-9).any():
-        return None
-    ndc = clip[:, :2] / clip[:, 3:4]
-    x0, y0 = np.floor((ndc.min(0) * 0.5 + 0.5) * (w, h)) - margin
-    x1, y1 = np.ceil((ndc.max(0) * 0.5 + 0.5) * (w, h)) + margin
-    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
-    return int(x0), int(y0), max(int(x1 - x0), 0), max(int(y1 - y0), 0)
-
-
 def _still_to_peel(left: list, marks: np.ndarray) -> list:
     """Of the structures (index, item, box) drawn in a layer of depth peeling, those that marked samples
     still to peel (unpeeled.glsl: marks[index] = left, x0, y0, x1, y1), each with the box of those samples."""
     return [(i, item, (int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1)))
             for i, item, _ in left for marked, x0, y0, x1, y1 in [marks[i]] if marked]
-
-
-def _intersection(a: tuple | None, b: tuple | None) -> tuple | None:
-    """The overlap of two boxes (x, y, width, height); None is all of the target."""
-    if a is None or b is None:
-        return a if b is None else b
-    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
-    x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
-    return x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)
 
 
 def _size(value, what: str) -> int:

@@ -1,0 +1,215 @@
+"""The plan of one frame: which passes run, over which structures, in which order, sharing which targets.
+
+Pure data from the scene, the camera and the target size (no GL); `Renderer` carries it out. A structure's
+own nearest surface, its hatching ink and its translucent layer are screen images of that structure alone,
+so each needs a target of its own only where it overlaps another on screen. Structures whose boxes on screen lie
+apart share one: they form a *group*, and each pass that needs such a target runs once per group instead of
+once per structure (an atlas of 26 organs in a handful of groups, 64 tiles of one surface in one). Within a
+box only its own structure is drawn, so sharing changes no pixel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..scene import bounding_sphere
+from ..stages import LINE_WIDTH, Stages, stages
+
+MAX_PEELS = 8  # depth-peeling layers at most (the stop rule ends it earlier, at the first empty layer)
+
+Box = tuple[int, int, int, int]  # x, y, width, height in GL window coordinates (row 0 at the bottom)
+
+_BOX_CORNERS = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], np.float64)
+
+
+def screen_rect(bounds, view_projection, w: int, h: int, margin: int = 2) -> Box | None:
+    """The box that a model-space box covers in a w × h target, widened by `margin` pixels; None where part of it
+    lies behind the eye."""
+    lo, hi = bounds
+    clip = (lo + (hi - lo) * _BOX_CORNERS) @ view_projection[:, :3].T + view_projection[:, 3]
+    if (clip[:, 3] <= 1e-9).any():
+        return None
+    ndc = clip[:, :2] / clip[:, 3:4]
+    x0, y0 = np.floor((ndc.min(0) * 0.5 + 0.5) * (w, h)) - margin
+    x1, y1 = np.ceil((ndc.max(0) * 0.5 + 0.5) * (w, h)) + margin
+    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+    return int(x0), int(y0), max(int(x1 - x0), 0), max(int(y1 - y0), 0)
+
+
+def intersection(a: Box | None, b: Box | None) -> Box | None:
+    """The overlap of two boxes; None is all of the target."""
+    if a is None or b is None:
+        return a if b is None else b
+    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
+    x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
+    return x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)
+
+
+def overlap(a: Box | None, b: Box | None) -> bool:
+    """Whether two boxes share a pixel (None, all of the target, overlaps everything)."""
+    if a is None or b is None:
+        return True
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+
+def groups_apart(entries) -> tuple[tuple, ...]:
+    """The entries in groups whose boxes are pairwise apart: first fit in the entries' order (a structure with
+    no box, reaching behind the eye, is a group of its own)."""
+    groups: list[list] = []
+    for e in entries:
+        for g in groups:
+            if e.box is not None and all(not overlap(e.box, other.box) for other in g):
+                g.append(e)
+                break
+        else:
+            groups.append([e])
+    return tuple(tuple(g) for g in groups)
+
+
+@dataclass(frozen=True, eq=False)
+class Entry:
+    """One structure in a frame: its stages, its eye distance (the opaque fills go front to back) and its box
+    on screen, widened by its line width so its lines stay inside (None: all of the target)."""
+
+    structure: object
+    mesh: object  # the mesh it is drawn from in this frame (a decimated copy while streaming)
+    stages: Stages
+    distance: float
+    box: Box | None
+
+    @property
+    def name(self) -> str:
+        return self.structure.name
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """What a frame draws, in order.
+
+    hatch_groups : the hatched structures; each group's preparation pass and line searches share one set of
+        preparation textures and one ink texture.
+    own : structure name → where its own nearest surface is read: ("ink", hatch group) in a single-sampled frame,
+        whose preparation pass saw that layer, else ("own", own group): one pass over the group's meshes.
+    own_groups : the groups of the own-depth passes.
+    opaque : the opaque fills (Γ = 5, opacity 1), front to back.
+    translucent_groups : the translucent fills in groups; one group is drawn in one pass with each structure's
+        nearest layer, several by depth peeling with `peel_layers` layers.
+    lines : the structures whose lines are drawn; `line_layer` whether they go through a layer of their own
+        (where a line can lie behind another structure's translucent fill) or straight over the fills.
+    deferred : the translucent hatched structures whose preparation pass shades their nearest layer too, so
+        their fill is a full-screen pass within their box instead of a second pass over the mesh.
+    """
+
+    entries: tuple[Entry, ...]
+    hatch_groups: tuple[tuple[Entry, ...], ...]
+    own: dict
+    own_groups: tuple[tuple[Entry, ...], ...]
+    opaque: tuple[Entry, ...]
+    translucent_groups: tuple[tuple[Entry, ...], ...]
+    lines: tuple[Entry, ...]
+    line_layer: bool
+    deferred: frozenset
+    layer: str | None = None
+    fill_scale: float = 1.0  # the translucent fills' colour (0: depth only, for the line layers' images)
+    opaque_scale: float = 1.0  # the opaque fills' colour
+    fill_mode: int = 0  # 1 the shading alone, 2 the hatching alone (for the layer images)
+    peel_layers: int = field(init=False)
+
+    def __post_init__(self):
+        peel = len(self.translucent_groups) > 1
+        # each structure shows its nearest layer (within a tolerance, so a fold's edge may add one), hence as
+        # many layers as structures; the peeling stops at the first empty one
+        object.__setattr__(self, "peel_layers", min(len(self.translucent), MAX_PEELS) if peel else 0)
+
+    @property
+    def translucent(self) -> tuple[Entry, ...]:
+        """The translucent structures in the scene's order (which decides ties between coincident surfaces)."""
+        grouped = {e.name for g in self.translucent_groups for e in g}
+        return tuple(e for e in self.entries if e.name in grouped)
+
+    @property
+    def peeled(self) -> bool:
+        return self.peel_layers > 0
+
+    def group_of(self, name: str) -> int:
+        """The translucent group of a structure."""
+        return next(i for i, g in enumerate(self.translucent_groups) if any(e.name == name for e in g))
+
+
+def line_margin(mesh, distance: float, near: float, camera, full_height: int) -> int:
+    """Pixels by which a structure's lines can reach past its box on screen: a line quad is at most a line width
+    wide, but at least a pixel (lines.glsl `reach`), measured at the structure's nearest possible point."""
+    F = mesh.feature_size  # the structure's own: its lines are as wide drawn from a decimated copy
+    d = camera.distance if camera.orthographic else max(distance - F * 1.01, near)
+    px_per_unit = full_height / (2 * d * math.tan(math.radians(camera.fov) / 2))
+    return int(math.ceil(LINE_WIDTH * F * px_per_unit)) + 3
+
+
+def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full_height: int, near: float,
+               samples: int, layer: str | None = None, deferred: bool = True) -> Plan:
+    """The plan of one frame (or tile) of `scene`.
+
+    meshes : structure name → the mesh it is drawn from (its own, or a decimated copy).
+    view_projection : (4, 4) model → clip of this target; size its (width, height); full_height the frame's
+        height in pixels (line widths and hatching cells follow it); near the near plane's eye distance.
+    samples : the target's samples (1: single-sampled, where hatching gives the own depth and fills may defer).
+    layer : None for the frame, or a stage name for its coverage image.
+    deferred : allow the deferred fill (False: always the forward one, for comparison).
+    """
+    camera, (w, h) = scene.camera, size
+    eye = camera.eye
+    entries = []
+    for s in scene:
+        if s.visible and s.opacity > 0:
+            mesh = meshes.get(s.name, s.mesh)
+            c, _ = bounding_sphere(s)
+            distance = float(np.linalg.norm(eye - c))
+            margin = line_margin(s.mesh, float(np.linalg.norm(eye - bounding_sphere(mesh)[0])), near, camera,
+                                 full_height)
+            entries.append(Entry(s, mesh, stages(s.gamma), distance,
+                                 screen_rect(mesh.bounds, view_projection, w, h, margin)))
+    opaque = tuple(sorted((e for e in entries if e.stages.plain_phong and e.structure.opacity >= 1),
+                          key=lambda e: e.distance))
+    translucent = [e for e in entries if e.stages.fills and not (e.stages.plain_phong and e.structure.opacity >= 1)]
+    lined = [e for e in entries if e.stages.silhouettes or e.stages.contours or e.stages.suggestive]
+    lines = tuple(lined) if layer in (None, "silhouette", "contours", "suggestive") else ()
+    hatched = [e for e in entries if e.stages.hatching] if layer != "shading" else []
+    single = samples <= 1
+    hatch_groups = groups_apart(hatched)
+    translucent_groups = groups_apart(translucent)
+    defer = frozenset(e.name for e in translucent if e.stages.hatching) if deferred and single and layer is None \
+        else frozenset()
+    # Lines go over the fill they lie on and under the translucent fills in front of them. Drawn before a
+    # translucent fill, the depth of a line's faint part (its edges, its fade above Γ = 4) would keep the fill
+    # from the pixels under it; so where a line can lie behind another structure's translucent fill (several
+    # translucent groups, or lines of structures outside the one group) all lines go through a layer of their
+    # own, composited into the fills. Otherwise each structure's lines lie in its own box only, where no other
+    # fill is drawn, and go straight over the fills.
+    fillers = {e.name for e in translucent}
+    line_layer = bool(lines) and (len(translucent_groups) > 1
+                                  or bool(translucent) and any(e.name not in fillers for e in lines))
+    # the own nearest surface of every structure whose lines or translucent fill need it: in a single-sampled
+    # frame the preparation pass of its hatching saw it; the others are drawn in groups, the translucent
+    # structures first, so that one translucent group lies in one texture (the line layer is split by it)
+    ink_ok = single and not (line_layer and len(translucent_groups) == 1
+                             and not all(e.stages.hatching for e in translucent))
+    in_hatch = {e.name: i for i, g in enumerate(hatch_groups) for e in g}
+    own, needs, seen = {}, [], set()
+    for e in (*translucent, *lines):
+        if e.name in seen:
+            continue
+        seen.add(e.name)
+        if ink_ok and e.name in in_hatch:
+            own[e.name] = ("ink", in_hatch[e.name])
+        else:
+            needs.append(e)
+    own_groups = groups_apart(needs)
+    own.update({e.name: ("own", i) for i, g in enumerate(own_groups) for e in g})
+    return Plan(entries=tuple(entries), hatch_groups=hatch_groups, own=own, own_groups=own_groups, opaque=opaque,
+                translucent_groups=translucent_groups, lines=lines, line_layer=line_layer, deferred=defer,
+                layer=layer, fill_scale=1.0 if layer in (None, "shading", "hatching") else 0.0,
+                opaque_scale=1.0 if layer in (None, "shading") else 0.0,
+                fill_mode={"shading": 1, "hatching": 2}.get(layer, 0))
