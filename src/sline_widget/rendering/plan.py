@@ -116,6 +116,7 @@ class Plan:
     fill_scale: float = 1.0  # the translucent fills' colour (0: depth only, for the line layers' images)
     opaque_scale: float = 1.0  # the opaque fills' colour
     fill_mode: int = 0  # 1 the shading alone, 2 the hatching alone (for the layer images)
+    max_sources: int = 16  # own-depth textures one pass can read (the fragment shader's texture units)
     peel_layers: int = field(init=False)
 
     def __post_init__(self):
@@ -134,6 +135,18 @@ class Plan:
     def peeled(self) -> bool:
         return self.peel_layers > 0
 
+    @property
+    def sources(self) -> tuple:
+        """The own-depth textures that hold the translucent structures (("ink" or "own", group)), in order."""
+        return tuple(dict.fromkeys(self.own[e.name] for e in self.translucent))
+
+    @property
+    def counts_layers(self) -> bool:
+        """Whether the renderer counts how deep the translucent layers stack before peeling (one full-screen
+        pass over `sources`): so structures that never lie behind another need no layer of their own, and a
+        frame whose translucent structures only touch needs no peeling."""
+        return self.peeled and len(self.sources) <= self.max_sources
+
     def group_of(self, name: str) -> int:
         """The translucent group of a structure."""
         return next(i for i, g in enumerate(self.translucent_groups) if any(e.name == name for e in g))
@@ -149,7 +162,7 @@ def line_margin(mesh, distance: float, near: float, camera, full_height: int) ->
 
 
 def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full_height: int, near: float,
-               samples: int, layer: str | None = None, deferred: bool = True) -> Plan:
+               samples: int, layer: str | None = None, deferred: bool = True, max_sources: int = 16) -> Plan:
     """The plan of one frame (or tile) of `scene`.
 
     meshes : structure name → the mesh it is drawn from (its own, or a decimated copy).
@@ -158,6 +171,7 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     samples : the target's samples (1: single-sampled, where hatching gives the own depth and fills may defer).
     layer : None for the frame, or a stage name for its coverage image.
     deferred : allow the deferred fill (False: always the forward one, for comparison).
+    max_sources : how many own-depth textures the layer count may read at once.
     """
     camera, (w, h) = scene.camera, size
     eye = camera.eye
@@ -193,23 +207,18 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
                                   or bool(translucent) and any(e.name not in fillers for e in lines))
     # the own nearest surface of every structure whose lines or translucent fill need it: in a single-sampled
     # frame the preparation pass of its hatching saw it; the others are drawn in groups, the translucent
-    # structures first, so that one translucent group lies in one texture (the line layer is split by it)
+    # structures apart from the others (their textures tell how deep the translucent layers stack), so that one
+    # translucent group lies in one texture (the line layer is split by it)
     ink_ok = single and not (line_layer and len(translucent_groups) == 1
                              and not all(e.stages.hatching for e in translucent))
     in_hatch = {e.name: i for i, g in enumerate(hatch_groups) for e in g}
-    own, needs, seen = {}, [], set()
-    for e in (*translucent, *lines):
-        if e.name in seen:
-            continue
-        seen.add(e.name)
-        if ink_ok and e.name in in_hatch:
-            own[e.name] = ("ink", in_hatch[e.name])
-        else:
-            needs.append(e)
-    own_groups = groups_apart(needs)
+    own = {e.name: ("ink", in_hatch[e.name]) for e in translucent if ink_ok and e.name in in_hatch}
+    fills_own = [e for e in translucent if e.name not in own]
+    lines_own = [e for e in lines if e.name not in own and e.name not in fillers]
+    own_groups = groups_apart(fills_own) + groups_apart(lines_own)
     own.update({e.name: ("own", i) for i, g in enumerate(own_groups) for e in g})
     return Plan(entries=tuple(entries), hatch_groups=hatch_groups, own=own, own_groups=own_groups, opaque=opaque,
                 translucent_groups=translucent_groups, lines=lines, line_layer=line_layer, deferred=defer,
                 layer=layer, fill_scale=1.0 if layer in (None, "shading", "hatching") else 0.0,
                 opaque_scale=1.0 if layer in (None, "shading") else 0.0,
-                fill_mode={"shading": 1, "hatching": 2}.get(layer, 0))
+                fill_mode={"shading": 1, "hatching": 2}.get(layer, 0), max_sources=max_sources)

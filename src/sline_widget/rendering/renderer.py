@@ -234,6 +234,7 @@ class _Target:
         self.owns: list = []  # own-depth textures, one per structure of a frame that needs its own
         self.peels = None
         self.lines = None
+        self.front_layer = None
 
     def own_layer(self, i: int):
         """The i-th kept (own-depth texture, framebuffer) pair."""
@@ -242,6 +243,13 @@ class _Target:
             self.owns.append((tex, self.ctx.framebuffer(tex, self.ctx.depth_renderbuffer(self.size,
                                                                                         samples=self.samples))))
         return self.owns[i]
+
+    def front(self):
+        """(texture, framebuffer) of the nearest translucent surface per sample (renderer._count_layers)."""
+        if self.front_layer is None:
+            tex = self.ctx.texture(self.size, 1, dtype="f4", samples=self.samples)
+            self.front_layer = (tex, self.ctx.framebuffer(tex))
+        return self.front_layer
 
     def line_layer(self):
         """(colour, depth, framebuffer) of the line layer: every line of a frame with translucent fills."""
@@ -279,6 +287,8 @@ class _Target:
             fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
         if self.lines:
             fbos.add(self.lines[2])
+        if self.front_layer:
+            fbos.add(self.front_layer[1])
         _release(*fbos)
 
 
@@ -309,11 +319,13 @@ class Renderer:
         info = gl_info()
         self.tile = int(min(tile, info["max_renderbuffer_size"], *info["max_viewport_dims"]))
         self.max_samples = max(1, int(info["max_samples"]))
+        self.max_sources = min(int(self.ctx.info["GL_MAX_TEXTURE_IMAGE_UNITS"]), 32)  # of the layer count
         self._programs: dict = {}
         self._uniforms: dict = {}  # program → ({name: member}, {name: the value last written}), for `_set`
         self.own_depth = self.program("surface", OWN_DEPTH=1)
         self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)
         self._marks = None  # depth peeling's marks of the samples left per structure (unpeeled.glsl)
+        self._deepest = None  # the deepest translucent layer of each source (layer_count.glsl)
 
         self._buffers: OrderedDict[str, _MeshBuffers] = OrderedDict()
         self._targets: OrderedDict[tuple, _Target] = OrderedDict()
@@ -480,7 +492,7 @@ class Renderer:
         light = scene.light
         common["light"] = (light.ambient, light.diffuse, light.specular, light.shininess)
         plan = plan_frame(scene, self._detail, view_projection, (w, h), full_height, near, max(target.samples, 1),
-                          layer, self.deferred)
+                          layer, self.deferred, self.max_sources)
         self.last_plan = plan
 
         inks = {}
@@ -522,21 +534,22 @@ class Renderer:
         if plan.line_layer:
             with self._timed("lines"):
                 line_layer = self._line_layer(plan.lines, common, camera, target, owns, code, coverage)
-        if plan.peeled:
+        deepest = self._count_layers(plan, owns, target) if plan.counts_layers else None
+        if plan.peeled and (deepest is None or max(deepest.values()) > 1):
             composite = None if line_layer is None else (
                 lambda fbo, peel: self._composite_lines(line_layer, fbo, target, peel=peel))
-            yield from self._peel(plan, inks, owns, common, target, composite)
+            yield from self._peel(plan, inks, owns, common, target, composite, deepest)
         elif plan.translucent_groups:
-            # one group: each structure's own nearest layer only, told by its own depth, in one texture
-            group, = plan.translucent_groups
-            split_depth = owns[group[0].name]
-            split = {"split_tolerance": 1e-4 * max(e.mesh.feature_size for e in group),
+            # no two translucent structures cover one sample: each structure's own nearest layer only, told by
+            # its own depth, and the line layer split by the nearest of them (one group: one texture holds them)
+            split_depth = (target.front()[0], "r") if deepest is not None else owns[plan.translucent[0].name]
+            split = {"split_tolerance": 1e-4 * max(e.structure.mesh.feature_size for e in plan.translucent),
                      "projection": common["projection"]}
             if line_layer:
                 with self._timed("lines"):
                     self._composite_lines(line_layer, target.draw, target, split=(split_depth, True, split))
             with self._timed("translucent_fills"):
-                for e in group:
+                for e in plan.translucent:
                     ink = inks.get(e.name)
                     if e.name in plan.deferred:
                         self._deferred_fill(e, ink, common)
@@ -546,7 +559,7 @@ class Renderer:
                 with self._timed("lines"):
                     self._composite_lines(line_layer, target.draw, target, split=(split_depth, False, split))
             else:
-                draw_lines()  # only the group's own lines, each in its box: over its fill, like over an opaque one
+                draw_lines()  # only the fills' own lines, each in its box: over its fill, like over an opaque one
         else:
             draw_lines()
 
@@ -558,7 +571,45 @@ class Renderer:
             img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
         return img[::-1]
 
-    def _peel(self, plan, inks, owns, common, target, composite_lines=None):
+    def _count_layers(self, plan, owns, target) -> dict:
+        """{structure name: the deepest translucent layer it lies in} (1: never behind another), counted from
+        the own-depth textures of `plan.sources` in one full-screen pass (layer_count.glsl), which also leaves
+        the nearest of them per sample in `target.front()`."""
+        ctx = self.ctx
+        with self._timed("count_layers"):
+            sources = plan.sources
+            n = len(sources)
+            texture_of = {}
+            for e in plan.translucent:
+                texture_of.setdefault(plan.own[e.name], owns[e.name])
+            for i, source in enumerate(sources):
+                texture_of[source][0].use(location=i)
+            if self._deepest is None:
+                self._deepest = ctx.buffer(reserve=4 * 32)
+            self._deepest.write(bytes(4 * n))
+            self._deepest.bind_to_storage_buffer(1)
+            prog = self.program("layer_count", SOURCES=n, **({"MULTISAMPLE": 1} if target.samples > 1 else {}))
+            prog["Deepest"].binding = 1  # moderngl links every block at binding 0
+            picks = {"r": (1.0, 0.0, 0.0, 0.0), "g": (0.0, 1.0, 0.0, 0.0)}
+            self._set(prog, {"sources": tuple(range(n)),
+                             "channels": tuple(picks[texture_of[src][1]] for src in sources)})
+            _, fbo = target.front()
+            fbo.use()
+            fbo.clear(0.0, 0.0, 0.0, 0.0)
+            ctx.enable_only(0)
+            box = None
+            for e in plan.translucent:  # only where translucent structures are
+                box = e.box if box is None else _union(box, e.box)
+            ctx.scissor = None if any(e.box is None for e in plan.translucent) else box
+            self._fullscreen(prog)
+            ctx.scissor = None
+            ctx.memory_barrier()  # the shader's writes, before the buffer is read (llvmpipe reads stale ones)
+            deepest = np.frombuffer(self._deepest.read(4 * n), np.uint32)
+            target.draw.use()
+            ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
+        return {e.name: int(deepest[sources.index(plan.own[e.name])]) for e in plan.translucent}
+
+    def _peel(self, plan, inks, owns, common, target, composite_lines=None, deepest: dict | None = None):
         """Depth peeling (Everitt 2001): the nearest remaining translucent layer per sample, one pass per
         layer, composited front to back — correct for nested and overlapping structures in any order.
 
@@ -566,7 +617,8 @@ class Renderer:
         most one layer per group and as many peels as groups suffice. `composite_lines(fbo, peel)` puts into
         each layer the lines between it and the layer before, over its fill; one more pass takes the lines
         behind the last layer. The deferred structures (`plan.deferred`) take their shaded nearest layer from
-        their preparation pass: a full-screen pass within their box on screen instead of their mesh."""
+        their preparation pass: a full-screen pass within their box on screen instead of their mesh. With
+        `deepest` ({name: its deepest layer}, `_count_layers`), a structure sits out the layers below it."""
         ctx, layer, mode = self.ctx, plan.layer, plan.fill_mode
         translucent = plan.translucent
         peels = target.peel_buffers()
@@ -578,7 +630,8 @@ class Renderer:
         blank = np.tile(np.array([0, 0xFFFFFFFF, 0xFFFFFFFF, 0, 0], np.uint32), len(translucent)).tobytes()
         # the structures with samples still to peel, each with the box on screen those lie in
         left = [(i, e, None) for i, e in enumerate(translucent)]
-        for k in range(plan.peel_layers + (composite_lines is not None)):
+        layers = plan.peel_layers if deepest is None else min(max(deepest.values()), plan.peel_layers)
+        for k in range(layers + (composite_lines is not None)):
             with self._timed("peel_layers"):
                 fbo = peels["fbos"][k % 2]
                 fbo.use()
@@ -587,7 +640,9 @@ class Renderer:
                 ctx.depth_func = "<"
                 peels["depths"][(k + 1) % 2].use(location=5)
                 peel = {"opaque_depth": 4, "previous_depth": 5, "first_layer": k == 0}
-                fills = left if k < plan.peel_layers else []  # the last pass: lines only
+                fills = left if k < layers else []  # the last pass: lines only
+                if deepest is not None:
+                    fills = [f for f in fills if deepest[f[1].name] > k]
                 if fills:
                     marks.write(blank)
                 for i, e, box in fills:
@@ -888,6 +943,11 @@ def _still_to_peel(left: list, marks: np.ndarray) -> list:
     still to peel (unpeeled.glsl: marks[index] = left, x0, y0, x1, y1), each with the box of those samples."""
     return [(i, item, (int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1)))
             for i, item, _ in left for marked, x0, y0, x1, y1 in [marks[i]] if marked]
+
+
+def _union(a: tuple, b: tuple) -> tuple:
+    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+    return x0, y0, max(a[0] + a[2], b[0] + b[2]) - x0, max(a[1] + a[3], b[1] + b[3]) - y0
 
 
 def _size(value, what: str) -> int:
