@@ -1,0 +1,135 @@
+"""The frame plan (rendering/plan.py) without GL: which structures share targets, which path the fills take."""
+
+import numpy as np
+import pytest
+import trimesh
+
+import sline_widget as sw
+from sline_widget.rendering.plan import Entry, groups_apart, overlap, plan_frame, screen_rect
+
+SIZE = 256
+
+
+def ball(centre, radius=0.4, subdivisions=2):
+    m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius).apply_translation(centre)
+    return sw.Mesh.from_arrays(m.vertices, m.faces)
+
+
+def scene_of(balls: dict, **camera) -> sw.Scene:
+    """`balls`: name → (centre, radius, gamma[, opacity])."""
+    scene = sw.Scene()
+    for name, (centre, radius, gamma, *opacity) in balls.items():
+        scene.add(ball(centre, radius), name=name, gamma=gamma, opacity=(opacity or [1.0])[0])
+    scene.camera.set(**{"target": (0, 0, 0), "azimuth": 90, "elevation": 0, "distance": 12, "fov": 30, **camera})
+    return scene
+
+
+def plan_of(scene, samples=1, layer=None, size=SIZE):
+    cam = scene.camera
+    near, far = 1.0, 40.0
+    vp = cam.projection_matrix(1.0, near, far) @ cam.view_matrix()
+    return plan_frame(scene, {}, vp, (size, size), size, near, samples, layer)
+
+
+def names(groups):
+    return [[e.name for e in g] for g in groups]
+
+
+ROW = {"a": ((0, -2, 0), 0.4), "b": ((0, 0, 0), 0.4), "c": ((0, 2, 0), 0.4)}  # apart on screen (camera on +x)
+
+
+def test_structures_apart_on_screen_share_every_target():
+    plan = plan_of(scene_of({k: (*v, 3.5) for k, v in ROW.items()}))
+    assert names(plan.hatch_groups) == [["a", "b", "c"]]
+    assert names(plan.translucent_groups) == [["a", "b", "c"]]
+    assert not plan.peeled and not plan.line_layer  # each one's lines lie in its own box, over its own fill
+    assert plan.own == {k: ("ink", 0) for k in ROW}  # single-sampled: the preparation pass saw the layer
+    assert plan.deferred == {"a", "b", "c"}
+    assert [e.box for e in plan.entries].count(None) == 0
+    assert not any(overlap(x.box, y.box) for x in plan.entries for y in plan.entries if x is not y)
+
+
+def test_multisampled_frames_draw_the_own_depth_in_groups_and_never_defer():
+    plan = plan_of(scene_of({k: (*v, 3.5) for k, v in ROW.items()}), samples=4)
+    assert names(plan.own_groups) == [["a", "b", "c"]]
+    assert plan.own == {k: ("own", 0) for k in ROW}
+    assert plan.deferred == frozenset()
+
+
+def test_nested_structures_are_peeled_and_their_layers_counted():
+    scene = scene_of({"outer": ((0, 0, 0), 1.5, 3.5), "inner": ((0, 0, 0), 0.5, 3.5), "side": ((0, 4, 0), 0.3, 3.5)})
+    plan = plan_of(scene)
+    assert names(plan.translucent_groups) == [["outer", "side"], ["inner"]]
+    assert plan.peeled and plan.peel_layers == 3 and plan.counts_layers
+    assert plan.line_layer  # a line of the inner one lies behind the outer one's fill
+    assert plan.sources == (("ink", 0), ("ink", 1))
+    assert [e.name for e in plan.translucent] == ["outer", "inner", "side"]  # the scene's order decides ties
+
+
+def test_opaque_fills_go_front_to_back_and_draw_no_lines():
+    scene = scene_of({"far": ((-3, 0, 0), 0.5, 5.0), "near": ((3, 0, 0), 0.5, 5.0), "mid": ((0, 0, 0), 0.5, 5.0)})
+    plan = plan_of(scene)
+    assert [e.name for e in plan.opaque] == ["near", "mid", "far"]
+    assert plan.lines == () and plan.hatch_groups == () and plan.translucent_groups == () and plan.own == {}
+
+
+def test_lines_of_a_structure_outside_the_one_translucent_group_go_through_the_line_layer():
+    # a hatched structure and a translucent Phong one apart, and a lined one in front of both: one translucent
+    # group, whose own depth must then lie in one texture to split the line layer by
+    scene = scene_of({"hatched": ((0, -1, 0), 0.4, 3.5), "phong": ((0, 1, 0), 0.4, 5.0, 0.5),
+                      "lined": ((3, 0, 0), 1.2, 1.5)})
+    plan = plan_of(scene)
+    assert names(plan.translucent_groups) == [["hatched", "phong"]] and plan.line_layer and not plan.peeled
+    assert plan.own["hatched"] == plan.own["phong"] == ("own", 0)
+    assert plan.own["lined"] == ("own", 1)  # lined-only structures never share a texture with fills
+    assert [e.name for e in plan.lines] == ["hatched", "lined"]
+
+
+def test_layer_images_plan_only_their_stage():
+    scene = scene_of({k: (*v, 3.5) for k, v in ROW.items()})
+    shading = plan_of(scene, layer="shading")
+    assert shading.hatch_groups == () and shading.lines == () and shading.fill_scale == 1.0
+    lines = plan_of(scene, layer="contours")
+    assert lines.fill_scale == 0.0 and len(lines.lines) == 3 and lines.deferred == frozenset()
+    hatching = plan_of(scene, layer="hatching")
+    assert hatching.opaque_scale == 0.0 and hatching.fill_mode == 2
+
+
+def test_hidden_structures_are_left_out():
+    scene = scene_of({k: (*v, 3.5) for k, v in ROW.items()})
+    scene["b"].visible = False
+    scene["c"].opacity = 0.0
+    assert [e.name for e in plan_of(scene).entries] == ["a"]
+
+
+def test_boxes_hold_the_lines_that_reach_past_the_mesh():
+    scene = scene_of({"a": ((0, 0, 0), 0.4, 1.0)})
+    plan = plan_of(scene)
+    cam, mesh = scene.camera, scene["a"].mesh
+    bare = screen_rect(mesh.bounds, cam.projection_matrix(1.0, 1.0, 40.0) @ cam.view_matrix(), SIZE, SIZE, 0)
+    (x, y, w, h), (bx, by, bw, bh) = plan.entries[0].box, bare
+    assert x < bx and y < by and x + w > bx + bw and y + h > by + bh
+
+
+def test_a_box_behind_the_eye_is_all_of_the_target_and_a_group_of_its_own():
+    vp = np.eye(4)
+    vp[3] = (0, 0, -1, 0)  # w = -z: the eye looks down -z
+    assert screen_rect(np.array([[-1, -1, -2], [1, 1, 2]]), vp, 64, 64) is None
+    e = [Entry(None, None, None, 0.0, b) for b in (None, (0, 0, 4, 4), (10, 10, 4, 4), (2, 2, 4, 4))]
+    assert [[e.index(x) for x in g] for g in groups_apart(e)] == [[0], [1, 2], [3]]
+
+
+def test_an_atlas_of_150_small_structures_plans_in_a_few_groups():
+    balls = {f"s{i}": ((0, (i % 15) - 7.0, (i // 15) - 4.5), 0.3, 3.5) for i in range(150)}
+    plan = plan_of(scene_of(balls, distance=30), size=1024)
+    assert len(plan.entries) == 150
+    assert len(plan.hatch_groups) <= 4 and len(plan.translucent_groups) <= 4
+
+
+@pytest.mark.parametrize("gamma", [0.0, 1.5, 2.5, 3.5, 4.5, 5.0])
+def test_every_structure_that_draws_lines_or_fills_has_its_own_depth(gamma):
+    scene = scene_of({"outer": ((0, 0, 0), 1.5, gamma, 0.7), "inner": ((0, 0, 0), 0.5, 3.0)})
+    for samples in (1, 4):
+        plan = plan_of(scene, samples=samples)
+        needed = {e.name for e in (*plan.lines, *plan.translucent)}
+        assert set(plan.own) == needed
