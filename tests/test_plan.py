@@ -49,11 +49,13 @@ def test_structures_apart_on_screen_share_every_target():
     assert not any(overlap(x.box, y.box) for x in plan.entries for y in plan.entries if x is not y)
 
 
-def test_multisampled_frames_draw_the_own_depth_in_groups_and_never_defer():
+def test_multisampled_frames_draw_the_own_depth_in_groups():
     plan = plan_of(scene_of({k: (*v, 3.5) for k, v in ROW.items()}), samples=4)
     assert names(plan.own_groups) == [["a", "b", "c"]]
     assert plan.own == {k: ("own", 0) for k in ROW}
-    assert plan.deferred == frozenset()
+    assert plan.deferred == frozenset()  # no peeling: the forward fill shades every sample's own surface
+    nested = plan_of(scene_of({"outer": ((0, 0, 0), 1.5, 3.5), "inner": ((0, 0, 0), 0.5, 3.5)}), samples=4)
+    assert nested.peeled and nested.deferred == {"outer", "inner"}  # saves a pass over each mesh per layer
 
 
 def test_nested_structures_are_peeled_and_their_layers_counted():

@@ -100,7 +100,8 @@ class Plan:
     lines : the structures whose lines are drawn; `line_layer` whether they go through a layer of their own
         (where a line can lie behind another structure's translucent fill) or straight over the fills.
     deferred : the translucent hatched structures whose preparation pass shades their nearest layer too, so
-        their fill is a full-screen pass within their box instead of a second pass over the mesh.
+        their fill is a full-screen pass within their box instead of a second pass over the mesh (multisampled,
+        only in depth peeling).
     """
 
     entries: tuple[Entry, ...]
@@ -194,8 +195,11 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     single = samples <= 1
     hatch_groups = groups_apart(hatched)
     translucent_groups = groups_apart(translucent)
-    defer = frozenset(e.name for e in translucent if e.stages.hatching) if deferred and single and layer is None \
-        else frozenset()
+    # multisampled, only in depth peeling, where it saves a pass over the mesh per layer: its samples come from
+    # the own depth and its colour from the pixel centres, which at the edge of a fold may be the other side's
+    peel = len(translucent_groups) > 1
+    defer = frozenset(e.name for e in translucent if e.stages.hatching) \
+        if deferred and layer is None and (single or peel) else frozenset()
     # Lines go over the fill they lie on and under the translucent fills in front of them. Drawn before a
     # translucent fill, the depth of a line's faint part (its edges, its fade above Γ = 4) would keep the fill
     # from the pixels under it; so where a line can lie behind another structure's translucent fill (several

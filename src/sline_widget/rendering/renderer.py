@@ -551,8 +551,8 @@ class Renderer:
             with self._timed("translucent_fills"):
                 for e in plan.translucent:
                     ink = inks.get(e.name)
-                    if e.name in plan.deferred:
-                        self._deferred_fill(e, ink, common)
+                    if e.name in plan.deferred and target.samples <= 1:
+                        self._deferred_fill(e, ink, common, owns[e.name])
                     elif plan.fill_scale and not (layer == "hatching" and ink is None):
                         self._fill(e, common, 1.0, ink=ink, mode=mode, own=owns[e.name])
             if line_layer:
@@ -586,7 +586,7 @@ class Renderer:
                 texture_of[source][0].use(location=i)
             if self._deepest is None:
                 self._deepest = ctx.buffer(reserve=4 * 32)
-            self._deepest.write(bytes(4 * n))
+            self._deepest.write(np.ones(n, np.uint32).tobytes())
             self._deepest.bind_to_storage_buffer(1)
             prog = self.program("layer_count", SOURCES=n, **({"MULTISAMPLE": 1} if target.samples > 1 else {}))
             prog["Deepest"].binding = 1  # moderngl links every block at binding 0
@@ -648,7 +648,7 @@ class Renderer:
                 for i, e, box in fills:
                     ink, its = inks.get(e.name), {**peel, "structure_index": i}
                     if e.name in plan.deferred:
-                        self._deferred_fill(e, ink, common, peel=its, within=box)
+                        self._deferred_fill(e, ink, common, owns[e.name], peel=its, within=box)
                         continue
                     visible = not (layer == "hatching" and ink is None)
                     ctx.scissor = box
@@ -747,17 +747,25 @@ class Renderer:
         return {"color": s.color, "fade": st.fade, "T_P": st.T_P_eq11, "theta_c_p": st.theta_c_p,
                 "feature_size": s.mesh.feature_size}
 
-    def _deferred_fill(self, e, ink: _Ink, common, peel: dict | None = None, within: tuple | None = None):
+    def _deferred_fill(self, e, ink: _Ink, common, own: tuple, peel: dict | None = None,
+                       within: tuple | None = None):
         """The fill of a structure whose preparation pass shaded its nearest layer (`_hatch(deferred=True)`),
-        or with `peel` its part of one layer of depth peeling; only within its box on screen (and `within`)."""
+        or with `peel` its part of one layer of depth peeling; only within its box on screen (and `within`).
+        `own` (texture, channel): its own nearest surface, which gives a multisampled frame the samples."""
         ctx, s = self.ctx, e.structure
-        prog = self.program("deferred_fill", **({"PEEL": 1} if peel is not None else {}))
+        texture, channel = own
+        ms = texture.samples > 1
+        defines = {**({"PEEL": 1} if peel is not None else {}), **({"MULTISAMPLE": 1, "OWN_CHANNEL": channel} if ms else {})}
+        prog = self.program("deferred_fill", **defines)
         ink.shading.use(location=2)
         ink.texture.use(location=3)
         self._set(prog, {"projection": common["projection"], "shading_tex": 2, "ink_tex": 3,
                          "line_color": s.line_color, "opacity": s.opacity})
+        if ms:
+            texture.use(location=7)
+            self._set(prog, {"own_depth": 7, "same_layer": 0.02 * s.mesh.feature_size})
         if peel is not None:
-            self._set(prog, peel)
+            self._set(prog, {**peel, "tie_offset": peel["structure_index"] * 2.0 ** -20})
         ctx.disable(ctx.CULL_FACE)
         ctx.scissor = intersection(e.box, within)
         self._fullscreen(prog)

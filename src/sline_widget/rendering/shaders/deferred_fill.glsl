@@ -3,6 +3,11 @@
 // (surface.glsl), at the layer's own depth so opaque structures and lines in front still hide it. With PEEL,
 // its part of one layer of depth peeling (surface.glsl's PEEL): only where that layer lies behind the previous
 // layer and in front of the opaque surfaces.
+//
+// With MULTISAMPLE, per sample: which samples the layer covers and at which depth comes from the structure's
+// multisampled own depth, its colour from the single-sampled preparation pass at the pixel centre, or, at an
+// edge where the centre lies off the layer, from a neighbouring texel on it. So a multisampled frame shades
+// each hatched structure once per pixel and rasterises its mesh for no peel layer.
 
 #if defined VERTEX_SHADER
 #include "fullscreen.glsl"
@@ -10,31 +15,64 @@
 
 #if defined FRAGMENT_SHADER
 #include "shading.glsl"
+#include "samples.glsl"
 uniform sampler2D shading_tex;  // RGB Phong colour, A O_pm
 uniform sampler2D ink_tex;      // R ink, G eye distance of the layer (0 off the structure)
 uniform mat4 projection;
 uniform vec3 line_color;
 uniform float opacity;
+#if defined MULTISAMPLE
+uniform sampler2DMS own_depth;  // the structure's nearest surface per sample (eye distance in OWN_CHANNEL)
+uniform float same_layer;       // eye units: a texel of the preparation pass shows the sample's layer
+const ivec2 AROUND[8] = ivec2[8](ivec2(-1, -1), ivec2(0, -1), ivec2(1, -1), ivec2(-1, 0), ivec2(1, 0),
+                                 ivec2(-1, 1), ivec2(0, 1), ivec2(1, 1));
+#endif
 #if defined PEEL
-uniform sampler2D opaque_depth;
-uniform sampler2D previous_depth;
+// Coincident surfaces (organ parts that share faces) have the same depth only up to rounding here, so the
+// nearer of two would change from sample to sample (speckle): each structure is set behind the ones before it
+// in the scene by this many steps of depth, far more than the rounding and far less than any real gap.
+uniform float tie_offset;
+uniform SAMPLER opaque_depth;
+uniform SAMPLER previous_depth;
 uniform bool first_layer;
 #include "unpeeled.glsl"
 #endif
 out vec4 frag;
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
+#if defined MULTISAMPLE
+    float eye = texelFetch(own_depth, px, gl_SampleID).OWN_CHANNEL;
+    if (eye <= 0.0) discard;
+    ivec2 at = px;
+    vec2 ink = texelFetch(ink_tex, px, 0).rg;
+    if (abs(ink.g - eye) > same_layer) {
+        // the texel of the 3 × 3 around that lies nearest the sample's layer (an edge sample takes its colour
+        // from the surface next to it, as a pixel-rate shader would from the surface it covers)
+        float best = ink.g > 0.0 ? abs(ink.g - eye) : 1e30;
+        ivec2 last = textureSize(ink_tex, 0) - 1;
+        for (int i = 0; i < 8; ++i) {
+            ivec2 q = clamp(px + AROUND[i], ivec2(0), last);
+            vec2 there = texelFetch(ink_tex, q, 0).rg;
+            if (there.g > 0.0 && abs(there.g - eye) < best) { best = abs(there.g - eye); at = q; ink = there; }
+        }
+        if (best == 1e30) discard;
+    }
+#else
+    ivec2 at = px;
     vec2 ink = texelFetch(ink_tex, px, 0).rg;
     if (ink.g <= 0.0) discard;
-    vec4 clip = projection * vec4(0.0, 0.0, -ink.g, 1.0);  // the depth row does not depend on x, y
+    float eye = ink.g;
+#endif
+    vec4 clip = projection * vec4(0.0, 0.0, -eye, 1.0);  // the depth row does not depend on x, y
     float depth = 0.5 * clip.z / clip.w + 0.5;
 #if defined PEEL
+    depth += tie_offset;
     // computed alike in every layer, so the layer already peeled has bit-identical depth and goes
-    if (depth >= texelFetch(opaque_depth, px, 0).r) discard;
-    if (!first_layer && depth <= texelFetch(previous_depth, px, 0).r) discard;
+    if (depth >= AT(opaque_depth, px).r) discard;
+    if (!first_layer && depth <= AT(previous_depth, px).r) discard;
     mark_unpeeled();
 #endif
     gl_FragDepth = depth;
-    frag = ink_over(texelFetch(shading_tex, px, 0), ink.r, line_color) * opacity;
+    frag = ink_over(texelFetch(shading_tex, at, 0), ink.r, line_color) * opacity;
 }
 #endif

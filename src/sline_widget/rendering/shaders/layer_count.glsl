@@ -1,8 +1,8 @@
 // How deep the translucent structures stack, from their own nearest surfaces (renderer._count_layers): each
 // source is a texture of structures that lie apart on screen, so a sample holds one layer per source that
-// covers it. Per source, the deepest layer any of its samples lies in (1 the nearest; ties go to the lower
-// source, as the depth test's '<' keeps the first drawn), and per sample the nearest surface of all (what the
-// line layer is split by when no two structures overlap).
+// covers it. Per source, the deepest layer any of its samples lies in (1 the nearest; surfaces within rounding
+// of each other count as in front of each other, since the peeling orders them by the scene), and per sample
+// the nearest surface of all (what the line layer is split by when no two structures overlap).
 
 #if defined VERTEX_SHADER
 #include "fullscreen.glsl"
@@ -18,18 +18,21 @@ void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
     float d[SOURCES];
     float front = 0.0;
+    int covering = 0;
     for (int i = 0; i < SOURCES; ++i) {
         d[i] = dot(AT(sources[i], px), channels[i]);
         if (d[i] > 0.0 && (front == 0.0 || d[i] < front)) front = d[i];
+        if (d[i] > 0.0) ++covering;
     }
+    nearest = front;
+    if (covering < 2) return;  // every source starts at layer 1
     for (int i = 0; i < SOURCES; ++i) {
         if (d[i] <= 0.0) continue;
         uint k = 1u;
         for (int j = 0; j < SOURCES; ++j)
-            if (j != i && d[j] > 0.0 && (d[j] < d[i] || d[j] == d[i] && j < i)) ++k;
+            if (j != i && d[j] > 0.0 && d[j] <= d[i] * (1.0 + 1e-5)) ++k;
         // read without a lock first: the value only grows
         if (k > deepest[i]) atomicMax(deepest[i], k);
     }
-    nearest = front;
 }
 #endif
