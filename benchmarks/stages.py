@@ -14,16 +14,13 @@ renders, at the same camera (start ± ≤2° azimuth, the same offsets for every
 
 * a plain frame — `sw.render(scene, w, h)` (4× MSAA) or `get_renderer().frame(scene, w, h, samples=1)`;
   its wall time (render + resolve + read-back + flip) is the "total" of the tables;
-* a timed frame — the same call with the Renderer's passes wrapped, each between two `ctx.finish()`:
-  `_hatch` (split into seeds = the preparation pass, and line search = its full-screen pass),
-  `_own_depth` (a structure's own nearest surface; single-sampled, a hatched structure takes it from its
-  preparation pass instead), lines = `_lines` (the contour/silhouette/SC geometry-shader pass) with, when
-  translucent fills are drawn, `_line_layer` and `_composite_lines`, fill = `_fill` (the
-  forward fill) or `_deferred_fill` (single-sampled: the full-screen fill from the preparation pass), `_peel`,
-  the MSAA resolve (`ctx.copy_framebuffer`) and the read-back (`Framebuffer.read`). Times are exclusive
-  (a pass's own time, without the passes it calls); "rest" = timed total − the passes (clear, CPU set-up,
-  the flip and copy into the output). The finishes cost some overlap, so the split sums to a bit more
-  than the plain total; both are reported.
+* a timed frame — the same call inside `Renderer.pass_times()`, the renderer's own hook, which runs each
+  pass between two `ctx.finish()`: seeds (the hatching's preparation passes), line search, own depth, the
+  opaque fills, lines (the geometry-shader pass, the line layer and its composites), the layer count, the
+  translucent fills drawn in one pass, the peel layers (fills, lines and compositing of each), the MSAA
+  resolve and the read-back; "rest" = timed total − the passes (clears, CPU set-up, the flip and copy into
+  the output). The finishes cost some overlap, so the split sums to a bit more than the plain total; both
+  are reported.
 
 PyVista: its off-screen Phong frame (vtkEGLRenderWindow, MSAA 4 / none) of the same mesh, normals, material,
 size and cameras, in a child process (a VTK EGL window in this process breaks our EGL context), through
@@ -56,8 +53,8 @@ from phong import (
 
 GAMMAS = (0.0, 1.0, 1.5, 2.5, 3.5, 4.5, 5.0)
 MESHES = {"100k": 2, "800k": 6}  # label → n (faces = 20480·n²)
-PASSES = ("seeds", "line_search", "own_depth", "lines", "fill", "peel", "resolve", "readback",
-          "rest")
+PASSES = ("seeds", "line_search", "own_depth", "opaque_fills", "lines", "count_layers", "translucent_fills",
+          "peel_layers", "resolve", "readback", "rest")
 OFFSETS = (0.0, 1.0, -1.0, 2.0, -2.0)  # azimuth offsets from the start view, per round
 
 
@@ -70,75 +67,19 @@ def load_avg() -> list[float]:
 
 # -- the pass timer -------------------------------------------------------------------------------------
 class PassTimer:
-    """Wraps Renderer passes (instance attributes over the class methods) with ctx.finish() on both sides and
-    accumulates each pass's exclusive time into `acc` (ms). Installed only around the timed frames."""
+    """The renderer's own timing hook (`Renderer.pass_times`: each pass between two glFinish) around one frame;
+    "rest" is the frame's wall time less its passes (CPU set-up, clears, the flip into the output)."""
 
     def __init__(self, renderer):
-        import moderngl
-
-        self.r, self.ctx, self.mgl = renderer, renderer.ctx, moderngl
-        self.acc: dict[str, float] = defaultdict(float)
-        self._stack: list[float] = []
-        self._orig_read = moderngl.Framebuffer.read
-        self._orig_copy = None
-
-    def _timed(self, name, fn):
-        def run(*a, **kw):
-            key = name(a, kw) if callable(name) else name
-            self.ctx.finish()
-            self._stack.append(0.0)
-            t = time.perf_counter()
-            try:
-                return fn(*a, **kw)
-            finally:
-                self.ctx.finish()
-                dt = (time.perf_counter() - t) * 1e3
-                child = self._stack.pop()
-                self.acc[key] += dt - child
-                if self._stack:
-                    self._stack[-1] += dt
-        return run
-
-    def install(self):
-        r, cls = self.r, type(self.r)
-        r._hatch = self._timed("seeds", cls._hatch.__get__(r))
-        r._lines = self._timed("lines", cls._lines.__get__(r))
-        r._line_layer = self._timed("lines", cls._line_layer.__get__(r))
-        r._composite_lines = self._timed("lines", cls._composite_lines.__get__(r))
-        r._own_depth = self._timed("own_depth", cls._own_depth.__get__(r))
-        r._fill = self._timed("fill", cls._fill.__get__(r))
-        r._deferred_fill = self._timed("fill", cls._deferred_fill.__get__(r))
-        r._peel = self._timed("peel", cls._peel.__get__(r))
-        r._line_search = self._timed("line_search", cls._line_search.__get__(r))
-        self._orig_copy = self.ctx.copy_framebuffer
-        self.ctx.copy_framebuffer = self._timed("resolve", self._orig_copy)
-        orig_read = self._orig_read
-
-        def read(fbo, *a, **kw):
-            return self._timed("readback", orig_read)(fbo, *a, **kw)
-
-        self.mgl.Framebuffer.read = read
-
-    def uninstall(self):
-        for k in ("_hatch", "_lines", "_line_layer", "_composite_lines", "_own_depth", "_fill", "_deferred_fill", "_peel", "_line_search"):
-            self.r.__dict__.pop(k, None)
-        try:
-            del self.ctx.copy_framebuffer  # back to the class's method
-        except AttributeError:
-            self.ctx.copy_framebuffer = self._orig_copy
-        self.mgl.Framebuffer.read = self._orig_read
+        self.r = renderer
 
     def timed_frame(self, fn) -> tuple[float, dict]:
-        self.acc.clear()
-        self.install()
-        try:
-            self.ctx.finish()
+        self.r.ctx.finish()
+        with self.r.pass_times() as acc:
             t = time.perf_counter()
             fn()
             total = (time.perf_counter() - t) * 1e3
-        finally:
-            self.uninstall()
-        split = {k: self.acc.get(k, 0.0) for k in PASSES if k != "rest"}
+        split = {k: acc.get(k, 0.0) for k in PASSES if k != "rest"}
         split["rest"] = total - sum(split.values())
         return total, split
 

@@ -195,8 +195,9 @@ def test_translucent_shell_shows_one_layer_everywhere(gl):
 def test_depth_peeling_stops_for_each_structure_without_changing_the_picture(gl, monkeypatch, samples, gamma):
     # a structure with no sample left behind the last layer sits out the rest of the peeling, and draws the
     # layers before that only within the box of the samples it still had: the frame must be the one that
-    # peels every structure in every layer (single-sampled frames peel the deferred fills, MSAA the meshes)
-    from sline_widget.rendering import renderer as R
+    # peels every structure in every layer
+    from sline_widget.rendering import get_renderer
+    from sline_widget.rendering.passes import peeling as R
 
     scene = sw.Scene()
     scene.add(trimesh.creation.icosphere(3, radius=1.0), name="shell", opacity=0.7)
@@ -207,14 +208,38 @@ def test_depth_peeling_stops_for_each_structure_without_changing_the_picture(gl,
         s.gamma = gamma
     scene.camera.set(azimuth=30, elevation=50)
     kept = []
-    rule = R._still_to_peel
-    monkeypatch.setattr(R, "_still_to_peel", lambda left, marks: kept.append(rule(left, marks)) or kept[-1])
-    stopping = R.get_renderer().frame(scene, 160, 120, samples=samples)
-    monkeypatch.setattr(R, "_still_to_peel", lambda left, marks: [(i, t, None) for i, t, _ in left])
-    every = R.get_renderer().frame(scene, 160, 120, samples=samples)
+    rule = R.still_to_peel
+    monkeypatch.setattr(R, "still_to_peel", lambda left, marks: kept.append(rule(left, marks)) or kept[-1])
+    stopping = get_renderer().frame(scene, 160, 120, samples=samples)
+    monkeypatch.setattr(R, "still_to_peel", lambda left, marks: [(i, t, None) for i, t, _ in left])
+    every = get_renderer().frame(scene, 160, 120, samples=samples)
     assert min(len(layer) for layer in kept) < len(scene), "some structure sat out a layer"
     assert any(box[2] * box[3] < 160 * 120 / 4 for layer in kept for _, _, box in layer)
     assert np.array_equal(stopping, every)
+
+
+@pytest.mark.parametrize("samples", [1, 4])
+def test_counting_the_layers_first_changes_no_pixel(gl, monkeypatch, samples):
+    # the layer count (layer_count.glsl) lets a structure sit out the layers below its deepest one, and a
+    # scene whose translucent structures only touch skip the peeling: the frame must be the one that peels
+    # without counting
+    from sline_widget.rendering import get_renderer
+    from sline_widget.rendering.plan import Plan
+
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(3, radius=1.0), name="shell", opacity=0.7)
+    scene.add(trimesh.creation.icosphere(2, radius=0.35), name="core", color="red")
+    scene.add(trimesh.creation.icosphere(2, radius=0.3).apply_translation((1.6, 0.8, 0)), name="aside")
+    scene.add(trimesh.creation.box((0.5, 0.5, 0.5)).apply_translation((-1.7, -0.6, 0.3)), name="box", opacity=0.5)
+    for s in scene:
+        s.gamma = 3.5
+    scene.camera.set(azimuth=30, elevation=40)
+    renderer = get_renderer()
+    with renderer.pass_times() as counted_passes:
+        counted = renderer.frame(scene, 160, 120, samples=samples)
+    assert renderer.last_plan.counts_layers and counted_passes["count_layers"] > 0
+    monkeypatch.setattr(Plan, "counts_layers", property(lambda self: False))
+    assert np.array_equal(counted, renderer.frame(scene, 160, 120, samples=samples))
 
 
 def test_a_frame_in_steps_is_the_frame_and_knows_when_another_came_between(gl):

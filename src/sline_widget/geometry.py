@@ -30,6 +30,7 @@ matrix. Results are cached in memory by content and, optionally, on disk as ``<d
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import tempfile
 import threading
@@ -46,8 +47,8 @@ import scipy.sparse as sp
 from .mesh import Mesh
 from .progress import progress
 
-__all__ = ["SurfaceFields", "ViewFields", "bounding_sphere", "clear_cache", "corner_areas", "feature_size", "vertex_normals",
-           "view_fields"]
+__all__ = ["SurfaceFields", "ViewFields", "bounding_sphere", "clear_cache", "corner_areas", "feature_size", "line_faces",
+           "vertex_normals", "view_fields"]
 
 #: bump when the numbers `compute` returns change, so stale disk caches are never read
 CACHE_VERSION = 1
@@ -884,6 +885,45 @@ def radial_derivative(fields: SurfaceFields, cos, x, y, head_on: float = 0.0) ->
     dwkr = (xx * (a * x + 3 * b * y) + yy * (3 * c * x + d * y)) * inv - 2 * cos * tau * tau
     return np.where(s2 > head_on, dwkr, 0.0)
 
+
+
+def line_faces(fields: SurfaceFields, vertices, faces, eye, toward_eye, orthographic: bool,
+               suggestive: tuple[float, float] | None = None, corners: list | None = None) -> np.ndarray:
+    """The faces a line pass must look at (a boolean mask over `faces`): those where <n,l> changes sign (the
+    contours), and with `suggestive` = (cos θ_c, t_d / F²) also those where κ_r·sin²θ does and conditions 2–3 of
+    Eq. 9 can hold. A generous pre-selection (each test with a margin for float32): the geometry shader
+    decides exactly, but on llvmpipe it costs ~1 µs a face even when it emits nothing, and a frame's lines touch
+    a few per cent of the faces. `corners`: the faces' three columns, contiguous (kept between frames)."""
+    p = np.asarray(vertices)
+    if orthographic:
+        l = np.broadcast_to(np.asarray(toward_eye, np.float64), p.shape)
+    else:
+        l = np.asarray(eye, np.float64) - p
+        l /= np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
+    # per vertex, one bit per test: at or above / at or below each threshold (with the margin); a face crosses
+    # a threshold when its corners, OR-ed together, have both bits of that test
+    ndotl = np.einsum("ij,ij->i", fields.normals, l)
+    code = (ndotl >= -1e-5).view(np.uint8) | (ndotl <= 1e-5).view(np.uint8) << 1
+    if suggestive is not None:
+        cos_theta_c, t_d_F2 = suggestive
+        x, y = np.einsum("ij,ij->i", fields.e1, l), np.einsum("ij,ij->i", fields.e2, l)
+        kr_s = fields.k1 * x * x + fields.k2 * y * y
+        eps = 1e-5 * max(float(np.abs(kr_s).max()), 1e-300)
+        code |= (kr_s >= -eps).view(np.uint8) << 2 | (kr_s <= eps).view(np.uint8) << 3
+        # condition 3 of Eq. 9 needs 0 < <n,l> < cos θ_c somewhere on the face
+        code |= (ndotl <= cos_theta_c + 1e-5).view(np.uint8) << 4
+        # condition 2, D_wκ > t_d·sin θ at a crossing, interpolated from the corners: some corner exceeds
+        # t_d·sin θ_c (θ > θ_c there). Two thirds of the faces the sign tests keep on a cortex fail it.
+        dwkr = radial_derivative(fields, ndotl, x, y, head_on=1e-12)  # as fields.glsl computes it
+        # the least t_d·sin θ over θ in [θ_c, 90°]
+        bound = t_d_F2 * (math.sqrt(max(1.0 - cos_theta_c ** 2, 0.0)) if t_d_F2 > 0 else 1.0)
+        code |= (dwkr >= bound - 1e-4 * max(float(np.abs(dwkr).max()), 1e-300)).view(np.uint8) << 5
+    a, b, c = corners if corners is not None else [np.ascontiguousarray(faces[:, k]) for k in range(3)]
+    faces_code = code[a] | code[b] | code[c]
+    keep = (faces_code & 0b11) == 0b11
+    if suggestive is not None:
+        keep |= (faces_code & 0b111101) == 0b111101
+    return keep
 
 # -- small vector helpers on (3, m) arrays ---------------------------------------------------------------------
 def _dot(a, b):

@@ -1,0 +1,43 @@
+"""The passes of a frame, each a function of the `Tile` it draws into (DESIGN.md, Rendering).
+
+hatching.py: the preparation pass (smart seeds) and line search of each hatching group; lines.py: the own depth
+of each group and the contour, silhouette and suggestive-contour quads; fills.py: the Phong fills with their ink,
+forward or from the preparation pass; peeling.py: the translucent layers, counted and then peeled. The renderer
+calls them in the order of the frame's plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ..plan import Plan
+from ..resources import Gpu, Target
+
+
+@dataclass
+class Tile:
+    """What every pass of one frame (or tile of it) draws with: the GPU helpers, the target, the plan, the view's
+    uniforms, the camera and the frame's full height in pixels (widths and hatching cells follow it); and,
+    filled as the frame goes, each structure's ink (`resources.Ink` of its group) and own nearest surface
+    ((texture, channel))."""
+
+    gpu: Gpu
+    target: Target
+    plan: Plan
+    common: dict
+    camera: object
+    full_height: int
+    inks: dict = field(default_factory=dict)
+    owns: dict = field(default_factory=dict)
+
+    @property
+    def ctx(self):
+        return self.gpu.ctx
+
+    @property
+    def multisampled(self) -> bool:
+        return self.target.samples > 1
+
+    def draw_buffers(self, e):
+        """The GPU buffers of the mesh a structure is drawn from in this frame."""
+        return self.gpu.mesh(e.mesh)

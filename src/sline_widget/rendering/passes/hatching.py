@@ -1,0 +1,91 @@
+"""Line-search hatching (paper §3.4): the preparation pass of smart seeds and the line search, per structure,
+into the ink of its hatching group (structures apart on screen, so one texture holds them all)."""
+
+from __future__ import annotations
+
+import math
+
+from ...stages import HATCH
+from . import Tile
+from .fills import shading_uniforms
+
+TILE_MARGIN = 128  # pixels: the line search's cap on steps, and so how far tiles of a large frame overlap
+
+
+def level_blend(x: float) -> float:
+    """How far the seeds have faded to the next grid level at x = log2(distance / fit) (a smoothstep over
+    the last `HATCH["level_fade"]` of the level)."""
+    fade = HATCH["level_fade"]
+    if fade <= 0:
+        return 0.0
+    t = min(max((x - math.ceil(x) + fade) / fade, 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def hatch_group(tile: Tile, n: int, group) -> None:
+    """The hatching of the n-th group: its ink cleared once, then each structure's preparation pass and line
+    search within its box."""
+    preparation, ink = tile.target.hatch(n)
+    with tile.gpu.timed("seeds"):
+        ink.fbo.use()
+        ink.fbo.clear(0.0, 0.0, 0.0, 0.0)
+    for e in group:
+        hatch(tile, e, preparation, ink, deferred=e.name in tile.plan.deferred)
+        tile.inks[e.name] = ink
+
+
+def hatch(tile: Tile, e, preparation, ink, deferred: bool = False) -> None:
+    """The preparation pass (smart seeds, screen-space k, O_h; with `deferred` the shading as well) and the
+    line search of one structure, within its box on screen, into `ink`."""
+    gpu, ctx, camera = tile.gpu, tile.ctx, tile.camera
+    s, st, dist, box = e.structure, e.stages, e.distance, e.box
+    buffers = tile.draw_buffers(e)
+    F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
+    # cell size follows F and the camera distance in power-of-two steps (paper §3.4.5), so seeds keep their
+    # size on screen while zooming and swim only when the level changes
+    fit = F / math.sin(math.radians(camera.fov) / 2)
+    x = math.log2(max(dist / fit, 1e-6))
+    level = 2.0 ** math.ceil(x)
+    # over the last part of a level the seeds fade to those of the next, twice as large, so a zoom never
+    # switches the pattern at once
+    blend = level_blend(x)
+    cell = HATCH["cell"] * F * level
+    px_per_unit = tile.full_height / (2 * (camera.distance if camera.orthographic else dist)
+                                      * math.tan(math.radians(camera.fov) / 2))
+    reach = HATCH["reach"] * cell * px_per_unit
+    steps = 1 if s.hatching == "stipple" else int(min(max(round(reach), 2), TILE_MARGIN))
+    coarse_steps = 2 if s.hatching == "stipple" else int(min(max(round(2 * reach), 2), TILE_MARGIN))
+    fade = blend > 0
+
+    with gpu.timed("seeds"):
+        fbo = ink.deferred_fbo(preparation, fade) if deferred else preparation.fbo(fade)
+        fbo.use()
+        # only the structure's box on screen: nothing outside it is read, since a line search started inside
+        # stops at the first texel off the mesh, which the box's margin holds. Cleared whole, 3–4 float
+        # targets per hatched structure were most of the liver's preparation passes (26 structures)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=box)
+        ctx.enable_only(ctx.DEPTH_TEST)
+        seeds = gpu.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if fade else {}))
+        gpu.set(seeds, tile.common)
+        gpu.set(seeds, {"bounds_lo": tuple(s.mesh.bounds[0]), "cell": cell, "halo": s.halo, "beta": HATCH["beta"],
+                        "theta_c_h": st.theta_c_h, **shading_uniforms(s, st)})
+        gpu.cull(buffers)
+        buffers.vao(seeds, True).render()
+        ctx.disable(ctx.CULL_FACE)
+
+    with gpu.timed("line_search"):
+        ink.fbo.use()
+        ctx.disable(ctx.DEPTH_TEST)
+        preparation.prep.use(location=0)
+        preparation.flow.use(location=1)
+        preparation.coarse.use(location=2)
+        search = gpu.program("line_search", **({"COARSE": 1} if fade else {}))
+        gpu.set(search, {"prep": 0, "flow": 1, "coarse": 2, "coarse_blend": blend,
+                         "max_steps": steps, "coarse_steps": coarse_steps, "step_length": 1.0,
+                         "tau_w": HATCH["tau_w"], "depth_jump": 0.1 * F})
+        # a full-screen pass per structure, but only its box on screen can get ink: on the 26 structures of the
+        # HuBMAP liver at Γ 3.5 the line searches took 73–79 ms a frame at 256² and 245–253 at 512², scissored
+        # 30–32 and 55–57
+        ink.fbo.scissor = box
+        gpu.fullscreen(search)
+        ink.fbo.scissor = None

@@ -1,0 +1,118 @@
+"""The line stages (paper §3.1–3.3, Eqs. 6–9): each group's own nearest surface, then the contour, silhouette
+and suggestive-contour quads of each structure, straight over the fills or through a line layer composited in
+among the translucent fills."""
+
+from __future__ import annotations
+
+import math
+
+from ...stages import LINE_WIDTH
+from . import Tile
+
+HIDDEN_MARGIN = 1.0  # F: how far behind its structure's own surface a line quad is dropped before drawing
+LAYER_CODE = {"silhouette": 1, "contours": 2, "suggestive": 3}  # lines.glsl's `layer`: one stage alone
+
+
+def own_depth(tile: Tile, n: int, group) -> None:
+    """The own nearest surface of each structure of the n-th own-depth group (eye distance per sample, 0 off
+    its footprint), in one texture: their boxes on screen lie apart."""
+    gpu, ctx = tile.gpu, tile.ctx
+    texture, fbo = tile.target.own_layer(n)
+    with gpu.timed("own_depth"):
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        ctx.enable_only(ctx.DEPTH_TEST)
+        prog = gpu.program("surface", OWN_DEPTH=1)
+        gpu.set(prog, tile.common)
+        for e in group:
+            buffers = tile.draw_buffers(e)
+            gpu.cull(buffers)
+            buffers.vao(prog, False).render()
+        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
+    tile.owns.update({e.name: (texture, "r") for e in group})
+
+
+def draw_lines(tile: Tile, fbo, opaque_depth: int | None = None) -> None:
+    """Every line of the plan into `fbo`."""
+    with tile.gpu.timed("lines"):
+        for e in tile.plan.lines:
+            lines(tile, e, fbo, opaque_depth)
+
+
+def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
+    """Contours, silhouettes and suggestive contours of one structure into `fbo`; its own nearest surface hides
+    its back lines and tells the outline from the inside. In a layer image they are drawn in white at full
+    opacity; `opaque_depth`, the texture unit of the opaque fills' depth, hides them where `fbo` has a depth
+    buffer of its own (the line layer)."""
+    gpu, ctx, plan = tile.gpu, tile.ctx, tile.plan
+    s, st = e.structure, e.stages
+    coverage = plan.layer is not None
+    buffers = tile.draw_buffers(e)
+    F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
+    width_F = LINE_WIDTH * F
+    fbo.use()
+    ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)  # quads face either way: no culling
+    texture, channel = tile.owns[e.name]
+    texture.use(location=0)
+    defines = {"OWN_CHANNEL": channel, **({"MULTISAMPLE": 1} if tile.multisampled else {}),
+               **({"OPAQUE_TEST": 1} if opaque_depth is not None else {})}
+    prog = gpu.program("lines", **defines)
+    gpu.set(prog, tile.common)
+    if opaque_depth is not None:
+        gpu.set(prog, {"opaque_depth": opaque_depth})
+    gpu.set(prog, {
+        "own_depth": 0, "width_F": width_F, "T_contour": max(st.T_S, st.T_C), "T_S": st.T_S, "T_C": st.T_C,
+        "T_SC": st.T_SC if st.suggestive else 0.0, "t_d_F2": st.t_d / F ** 2,
+        "cos_theta_c": math.cos(st.theta_c_sc), "depth_bias": 0.5 * width_F,
+        "depth_tolerance": 1e-4 * F, "hidden_margin": HIDDEN_MARGIN * F, "layer": LAYER_CODE.get(plan.layer, 0),
+        "line_color": (1.0, 1.0, 1.0) if coverage else s.line_color,
+        "opacity": 1.0 if coverage else s.opacity,
+    })
+    buffers.curvature()
+    vao, count = buffers.line_faces(prog, tile.camera,
+                                    (math.cos(st.theta_c_sc), st.t_d / F ** 2) if st.suggestive else None)
+    if count:
+        vao.render(vertices=count)
+
+
+def line_layer(tile: Tile) -> tuple:
+    """Every line of the frame into the target's line layer, hidden by the opaque fills; the nearest line wins a
+    sample. Returns (colour, depth) for `composite_lines`."""
+    target = tile.target
+    colour, depth, fbo = target.line_layer()
+    with tile.gpu.timed("lines"):
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        target.depth.use(location=4)
+    draw_lines(tile, fbo, opaque_depth=4)
+    target.draw.use()
+    return colour, depth
+
+
+def composite_lines(tile: Tile, layer: tuple, fbo, peel: dict | None = None, split: tuple | None = None) -> None:
+    """The line layer into `fbo` at its own depth, without writing depth: `split` ((texture, channel), behind,
+    uniforms) keeps only the part behind the nearest translucent layer, or only the rest; `peel` one layer of
+    depth peeling (the part behind the layer before)."""
+    gpu, ctx = tile.gpu, tile.ctx
+    colour, depth = layer
+    fbo.depth_mask = False  # a Framebuffer's, applied by use(): the depth stays the fills'
+    fbo.use()
+    ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
+    ctx.depth_func = "<="
+    ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
+    colour.use(location=6)
+    depth.use(location=7)
+    defines = {**({"MULTISAMPLE": 1} if tile.multisampled else {}), **({"PEEL": 1} if peel is not None else {})}
+    if split is not None:
+        (split_texture, defines["SPLIT_CHANNEL"]), behind, values = split
+        defines["SPLIT"] = 1
+        split_texture.use(location=1)
+    prog = gpu.program("line_layer", **defines)
+    gpu.set(prog, {"line_colour": 6, "line_depth": 7})
+    if peel is not None:
+        gpu.set(prog, peel)
+    if split is not None:
+        gpu.set(prog, {"split_depth": 1, "split_behind": behind, **values})
+    gpu.fullscreen(prog)
+    fbo.depth_mask = True
+    fbo.use()

@@ -1,0 +1,341 @@
+"""The GPU side of a frame: meshes in buffers, the targets of each size, and `Gpu`, the helpers every pass uses.
+
+Nothing here decides what a frame draws (plan.py) or how a pass draws it (passes/); this module only owns GL
+objects, made on first use and released when their cache lets go of them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections import OrderedDict, defaultdict
+
+import numpy as np
+
+from ..geometry import line_faces
+from .programs import program
+
+GPU_CACHE_BYTES = 1 << 30
+TARGET_SIZES_KEPT = 4  # targets of the sizes last drawn (a resizing widget leaves many behind)
+
+
+def release(*fbos) -> None:
+    """Release framebuffers and their attachments (each once, however many framebuffers share it)."""
+    done = set()
+    for fbo in fbos:
+        for a in (*fbo.color_attachments, fbo.depth_attachment):
+            if a is not None and a.glo not in done:
+                done.add(a.glo)
+                a.release()
+        fbo.release()
+
+
+class MeshBuffers:
+    """A mesh on the GPU: positions and normals always, the curvature fields when first needed."""
+
+    def __init__(self, ctx, mesh):
+        self.ctx, self.mesh = ctx, mesh
+        self.basic = ctx.buffer(np.hstack([mesh.vertices, mesh.vertex_normals]).astype("f4").tobytes())
+        self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
+        self.fields = None
+        self.candidates = None  # the faces the line pass looks at this frame, and their VAOs
+        self._candidates_for = None  # the view they were selected for (tiles and layers of a frame share it)
+        self._corners = None
+        self.closed = mesh.is_closed
+        self._vaos: dict = {}
+
+    @property
+    def nbytes(self) -> int:
+        extra = (self.fields.size if self.fields else 0) + (self.candidates[0].size if self.candidates else 0)
+        return self.basic.size + self.index.size + extra
+
+    def _attributes(self, curvature: bool) -> list:
+        content = [(self.basic, "3f 3f", "in_position", "in_normal")]
+        if curvature:
+            content.append((self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1", "in_dcurv"))
+        return content
+
+    def vao(self, prog, curvature: bool):
+        key = (prog.glo, curvature)
+        if key not in self._vaos:
+            # skip_errors: a variant may not use every attribute (the own-depth pass needs no normal)
+            self._vaos[key] = self.ctx.vertex_array(prog, self._attributes(curvature), self.index, skip_errors=True)
+        return self._vaos[key]
+
+    def curvature(self):
+        """The buffer of the fields' normal, k1, k2, e1 and the derivative tensor, made on first use.
+
+        Shading keeps the mesh's own normals; the line and hatching fields use the SurfaceFields normals
+        (smoothed against marching-cubes noise), which the curvature belongs to.
+        """
+        if self.fields is None:
+            f = self.mesh.render_fields()
+            data = np.hstack([f.normals, f.k1[:, None], f.k2[:, None], f.e1, f.dcurv]).astype("f4")
+            self.fields = self.ctx.buffer(data.tobytes())
+        return self.fields
+
+    def line_faces(self, prog, camera, suggestive: tuple[float, float] | None):
+        """A VAO over only the faces `geometry.line_faces` keeps for this view, and its vertex count."""
+        view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
+        if view == self._candidates_for and prog.glo in self.candidates[1]:
+            return self.candidates[1][prog.glo], self._candidate_count
+        if self._corners is None:
+            self._corners = [np.ascontiguousarray(self.mesh.faces[:, k]) for k in range(3)]
+        keep = line_faces(self.mesh.render_fields(), self.mesh.vertices, self.mesh.faces, camera.eye,
+                          camera.direction, camera.orthographic, suggestive, self._corners)
+        faces = self.mesh.faces[keep]
+        if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
+            if self.candidates is not None:
+                for obj in (*self.candidates[1].values(), self.candidates[0]):
+                    obj.release()
+            self.candidates = (self.ctx.buffer(reserve=max(faces.nbytes, 12), dynamic=True), {})
+        buffer, vaos = self.candidates
+        if len(faces):
+            buffer.write(faces.astype("i4", copy=False).tobytes())
+        if prog.glo not in vaos:
+            vaos[prog.glo] = self.ctx.vertex_array(prog, self._attributes(True), buffer, skip_errors=True)
+        self._candidates_for, self._candidate_count = view, 3 * len(faces)
+        return vaos[prog.glo], self._candidate_count
+
+    def release(self):
+        for vao in self._vaos.values():
+            vao.release()
+        if self.candidates is not None:
+            for obj in (*self.candidates[1].values(), self.candidates[0]):
+                obj.release()
+        for b in (self.basic, self.index, self.fields):
+            if b is not None:
+                b.release()
+
+
+class Preparation:
+    """The preparation textures of the line search, shared by every hatching group in turn."""
+
+    def __init__(self, ctx, size):
+        self.ctx = ctx
+        self.prep = ctx.texture(size, 4, dtype="f4")
+        self.flow = ctx.texture(size, 4, dtype="f4")
+        self.coarse = ctx.texture(size, 4, dtype="f4")  # the seeds of the next grid level, while fading to it
+        self.depth = ctx.depth_renderbuffer(size)
+        self._fbos = {}
+
+    def targets(self, fade: bool) -> list:
+        """What the preparation pass writes: prep and flow, and the coarse seeds while fading (an output
+        less to store per fragment the rest of the time)."""
+        return [self.prep, self.flow, self.coarse] if fade else [self.prep, self.flow]
+
+    def fbo(self, fade: bool):
+        if fade not in self._fbos:
+            self._fbos[fade] = self.ctx.framebuffer(self.targets(fade), self.depth)
+        return self._fbos[fade]
+
+    def release(self):
+        for obj in (*self._fbos.values(), self.prep, self.flow, self.coarse, self.depth):
+            obj.release()
+
+
+class Ink:
+    """One hatching group's result, kept until its fills: R ink, G eye distance of the layer it belongs to;
+    for the deferred fill also the shading of that layer, written by the preparation pass."""
+
+    def __init__(self, ctx, size):
+        self.ctx, self.size = ctx, size
+        self.texture = ctx.texture(size, 2, dtype="f4")
+        self.fbo = ctx.framebuffer([self.texture])
+        self.shading = None
+        self._deferred_fbos = {}
+
+    def deferred_fbo(self, preparation: Preparation, fade: bool):
+        """The preparation targets with this group's shading texture after them."""
+        if self.shading is None:
+            self.shading = self.ctx.texture(self.size, 4, dtype="f2")
+        if fade not in self._deferred_fbos:
+            self._deferred_fbos[fade] = self.ctx.framebuffer(preparation.targets(fade) + [self.shading],
+                                                             preparation.depth)
+        return self._deferred_fbos[fade]
+
+    def release(self):
+        release(self.fbo)
+        for fbo in self._deferred_fbos.values():  # their other attachments belong to the shared Preparation
+            fbo.release()
+        if self.shading is not None:
+            self.shading.release()
+
+
+class Target:
+    """The multisampled frame of one size, its resolve target, and the textures of the passes: the groups'
+    own depth and ink, the line layer, the layers of depth peeling."""
+
+    def __init__(self, ctx, width: int, height: int, samples: int):
+        size = (width, height)
+        self.ctx, self.size = ctx, size
+        # one sample means a plain buffer: a 1-sample multisampled one cannot be read back
+        samples = samples if samples > 1 else 0
+        self.samples = samples
+        self.preparation: Preparation | None = None
+        self.inks: list[Ink] = []
+        # a depth texture, so the translucent layers can discard what lies behind the opaque ones
+        self.depth = ctx.depth_texture(size, samples=samples)
+        self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples), self.depth)
+        self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
+        self.owns: list = []  # own-depth textures, one per group of a frame that needs its own
+        self.peels = None
+        self.lines = None
+        self.front_layer = None
+
+    def own_layer(self, i: int):
+        """The i-th kept (own-depth texture, framebuffer) pair."""
+        while len(self.owns) <= i:
+            tex = self.ctx.texture(self.size, 1, dtype="f4", samples=self.samples)
+            self.owns.append((tex, self.ctx.framebuffer(tex, self.ctx.depth_renderbuffer(self.size,
+                                                                                        samples=self.samples))))
+        return self.owns[i]
+
+    def front(self):
+        """(texture, framebuffer) of the nearest translucent surface per sample (peeling.count_layers)."""
+        if self.front_layer is None:
+            tex = self.ctx.texture(self.size, 1, dtype="f4", samples=self.samples)
+            self.front_layer = (tex, self.ctx.framebuffer(tex))
+        return self.front_layer
+
+    def line_layer(self):
+        """(colour, depth, framebuffer) of the line layer: every line of a frame with translucent fills."""
+        if self.lines is None:
+            colour = self.ctx.texture(self.size, 4, samples=self.samples)
+            depth = self.ctx.depth_texture(self.size, samples=self.samples)
+            self.lines = (colour, depth, self.ctx.framebuffer(colour, depth))
+        return self.lines
+
+    def peel_buffers(self):
+        """Two depth layers to ping-pong, one colour layer, and the accumulation of the layers so far."""
+        if self.peels is None:
+            ctx, size, n = self.ctx, self.size, self.samples
+            colour = ctx.texture(size, 4, dtype="f2", samples=n)
+            depths = [ctx.depth_texture(size, samples=n) for _ in range(2)]
+            accum = ctx.texture(size, 4, dtype="f2", samples=n)
+            self.peels = {"colour": colour, "depths": depths, "accum": accum,
+                          "fbos": [ctx.framebuffer(colour, d) for d in depths],
+                          "accum_fbo": ctx.framebuffer(accum)}
+        return self.peels
+
+    def hatch(self, i: int) -> tuple[Preparation, Ink]:
+        """The shared preparation textures and the i-th hatching group's ink."""
+        if self.preparation is None:
+            self.preparation = Preparation(self.ctx, self.size)
+        while len(self.inks) <= i:
+            self.inks.append(Ink(self.ctx, self.size))
+        return self.preparation, self.inks[i]
+
+    def release(self):
+        for h in ([self.preparation] if self.preparation else []) + self.inks:
+            h.release()
+        fbos = {self.draw, self.resolve, *(fbo for _, fbo in self.owns)}
+        if self.peels:
+            fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
+        if self.lines:
+            fbos.add(self.lines[2])
+        if self.front_layer:
+            fbos.add(self.front_layer[1])
+        release(*fbos)
+
+
+class Gpu:
+    """One context's GL objects and the helpers every pass uses: shader variants, uniforms written only when
+    they change, mesh buffers and targets (cached), storage buffers, the full-screen triangle, pass timing."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self._programs: dict = {}
+        self._uniforms: dict = {}  # program → ({name: member}, {name: the value last written}), for `set`
+        self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)
+        self._storage: dict = {}  # name → a storage buffer (depth peeling's marks, the layer count)
+        self._buffers: OrderedDict[str, MeshBuffers] = OrderedDict()
+        self._targets: OrderedDict[tuple, Target] = OrderedDict()
+        self.timing: dict | None = None  # {pass: ms} while `pass_times` is on
+
+    def program(self, name: str, **defines):
+        """A shader variant, compiled once."""
+        key = (name, tuple(sorted(defines.items())))
+        if key not in self._programs:
+            self._programs[key] = program(self.ctx, name, tuple((k, str(v)) for k, v in key[1]))
+        return self._programs[key]
+
+    def set(self, prog, values: dict):
+        """Set the uniforms of `prog` that it has, writing only those whose value changed since the last
+        write (a moderngl Program has no __contains__, so `name in prog` would walk all its members)."""
+        if prog not in self._uniforms:
+            self._uniforms[prog] = ({name: prog[name] for name in prog}, {})
+        members, last = self._uniforms[prog]
+        for k, v in values.items():
+            if k in members and last.get(k, last) != v:
+                if isinstance(v, bytes):
+                    members[k].write(v)
+                else:
+                    members[k].value = v
+                last[k] = v
+
+    def cull(self, buffers: MeshBuffers):
+        """Back faces are culled on closed meshes only (an open sheet shows both sides)."""
+        if buffers.closed:
+            self.ctx.enable(self.ctx.CULL_FACE)
+        else:
+            self.ctx.disable(self.ctx.CULL_FACE)
+
+    def fullscreen(self, prog):
+        """One triangle over the whole target (fullscreen.glsl)."""
+        if prog.glo not in self._fullscreen_vaos:
+            self._fullscreen_vaos[prog.glo] = self.ctx.vertex_array(prog, [])
+        self._fullscreen_vaos[prog.glo].render(vertices=3)
+
+    def storage(self, name: str, nbytes: int, binding: int):
+        """A storage buffer of at least `nbytes`, bound at `binding`."""
+        buf = self._storage.get(name)
+        if buf is None or buf.size < nbytes:
+            if buf is not None:
+                buf.release()
+            buf = self._storage[name] = self.ctx.buffer(reserve=max(nbytes, 256))
+        buf.bind_to_storage_buffer(binding)
+        return buf
+
+    def mesh(self, mesh) -> MeshBuffers:
+        key = mesh.digest
+        if key in self._buffers:
+            self._buffers.move_to_end(key)
+            return self._buffers[key]
+        entry = MeshBuffers(self.ctx, mesh)
+        self._buffers[key] = entry
+        while sum(b.nbytes for b in self._buffers.values()) > GPU_CACHE_BYTES and len(self._buffers) > 1:
+            self._buffers.popitem(last=False)[1].release()
+        return entry
+
+    def target(self, width: int, height: int, samples: int) -> Target:
+        key = (width, height, samples)
+        if key in self._targets:
+            self._targets.move_to_end(key)
+            return self._targets[key]
+        self._targets[key] = Target(self.ctx, width, height, samples)
+        while len(self._targets) > TARGET_SIZES_KEPT:
+            self._targets.popitem(last=False)[1].release()
+        return self._targets[key]
+
+    @contextlib.contextmanager
+    def pass_times(self):
+        self.timing = defaultdict(float)
+        try:
+            yield self.timing
+        finally:
+            self.timing = None
+
+    @contextlib.contextmanager
+    def timed(self, name: str):
+        """Adds the time of the block to `timing[name]` while `pass_times` is on (between two glFinish)."""
+        if self.timing is None:
+            yield
+            return
+        self.ctx.finish()
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.ctx.finish()
+            self.timing[name] += (time.perf_counter() - t) * 1e3
