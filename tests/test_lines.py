@@ -213,3 +213,35 @@ def test_glsl_view_fields_match_the_numpy_reference(gl, orthographic):
     for name, scale in (("ndotl", 1.0), ("kr_s", 2.5), ("dwkr", 8.0)):
         assert np.abs(gpu[name] - getattr(ref, name)).max() < 1e-5 * scale, name
     assert np.abs(gpu["k"] - ref.k).max() < 1e-5 * 2.5
+
+
+def test_line_face_preselection_keeps_every_crossing_and_little_else():
+    from sline_widget.geometry import line_faces
+
+    mesh = sw.Mesh.from_arrays(*(lambda t: (t.vertices, t.faces))(trimesh.creation.torus(1.0, 0.4, 96, 48)))
+    fields = mesh.render_fields(show_progress=False)
+    eye = np.array([3.0, -2.0, 1.5])
+    l = eye - mesh.vertices
+    l /= np.linalg.norm(l, axis=1)[:, None]
+    ndotl = np.einsum("ij,ij->i", fields.normals, l)[mesh.faces]
+    crossing = (ndotl.min(1) < 0) & (ndotl.max(1) > 0)
+    keep = line_faces(fields, mesh.vertices, mesh.faces, eye, eye / np.linalg.norm(eye), False)
+    assert crossing.sum() > 100 and (keep >= crossing).all()
+    assert keep.sum() <= crossing.sum() + 0.01 * len(keep)  # the margin adds a few faces, not many
+    suggestive = line_faces(fields, mesh.vertices, mesh.faces, eye, eye / np.linalg.norm(eye), False,
+                            (math.cos(math.radians(60)), 1.0))
+    assert (suggestive >= keep).all() and suggestive.sum() > keep.sum()  # a torus has suggestive contours
+
+
+@pytest.mark.parametrize("gamma", [0.0, 1.0, 1.5, 2.0])
+def test_the_line_pass_draws_the_same_lines_from_every_face(gl, monkeypatch, gamma):
+    # the CPU pre-selection only saves the geometry shader work: with every face handed over, no pixel changes
+    from sline_widget.rendering import resources
+
+    scene = scene_of(torus(), gamma, **OBLIQUE)
+    selected = sw.render(scene, 200, 150)
+    monkeypatch.setattr(resources, "line_faces", lambda fields, v, faces, *a, **k: np.ones(len(faces), bool))
+    scene.camera.orbit(10)
+    sw.render(scene, 200, 150)  # the faces are selected anew for each view: not the ones kept for the first
+    scene.camera.orbit(-10)
+    assert np.array_equal(selected, sw.render(scene, 200, 150))

@@ -341,3 +341,26 @@ def test_level_of_detail_draws_fewer_faces_and_the_same_picture(gl):
     assert np.abs(full.astype(int) - reduced).mean() < 3
     renderer.frame(scene, 160, 120, samples=1)
     assert renderer.detail == {}
+
+
+def test_removing_a_structure_frees_its_buffers(gl):
+    import gc
+
+    from sline_widget.rendering import get_renderer
+
+    renderer = get_renderer()
+    scene = sw.Scene()
+    for i in range(3):
+        scene.add(trimesh.creation.icosphere(2, radius=0.3).apply_translation((i, 0, 0)), name=f"ball{i}", gamma=1.5)
+    renderer.frame(scene, 64, 64)
+    digests = [s.mesh.digest for s in scene]
+    assert all(d in renderer.gpu._buffers for d in digests)
+    scene.remove("ball1")
+    gc.collect()
+    renderer.frame(scene, 64, 64)
+    assert [d in renderer.gpu._buffers for d in digests] == [True, False, True]
+    kept = scene["ball0"].mesh  # a mesh still held by the user keeps its buffers after its scene is gone
+    del scene
+    gc.collect()
+    sw.render(ball_scene(), 32, 32)
+    assert any(k == kept.digest for k in renderer.gpu._buffers)

@@ -119,12 +119,11 @@ class Renderer:
         image = yield from self._tiled(scene, width, height, transparent, samples, None)
         if transparent:
             _unpremultiply(image)
-        if not layers:
-            return image
         coverage = {}
-        for name in LAYERS:
+        for name in LAYERS if layers else ():
             coverage[name] = (yield from self._tiled(scene, width, height, True, samples, name))[..., 3].copy()
-        return image, coverage
+        self.gpu.release_unused()
+        return (image, coverage) if layers else image
 
     def _tiled(self, scene, width, height, transparent, samples, layer):
         out = np.empty((height, width, 4), np.uint8)

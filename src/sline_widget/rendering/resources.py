@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+import weakref
 from collections import OrderedDict, defaultdict
 
 import numpy as np
@@ -31,10 +32,11 @@ def release(*fbos) -> None:
 
 
 class MeshBuffers:
-    """A mesh on the GPU: positions and normals always, the curvature fields when first needed."""
+    """A mesh on the GPU: positions and normals always, the curvature fields when first needed. It holds the
+    meshes of its content only weakly (`users`), so a mesh that nothing else holds frees its buffers."""
 
-    def __init__(self, ctx, mesh):
-        self.ctx, self.mesh = ctx, mesh
+    def __init__(self, ctx, mesh, users: weakref.WeakSet):
+        self.ctx, self._users = ctx, users
         self.basic = ctx.buffer(np.hstack([mesh.vertices, mesh.vertex_normals]).astype("f4").tobytes())
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
         self.fields = None
@@ -43,6 +45,10 @@ class MeshBuffers:
         self._corners = None
         self.closed = mesh.is_closed
         self._vaos: dict = {}
+
+    @property
+    def mesh(self):
+        return next(iter(self._users))
 
     @property
     def nbytes(self) -> int:
@@ -79,11 +85,12 @@ class MeshBuffers:
         view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
         if view == self._candidates_for and prog.glo in self.candidates[1]:
             return self.candidates[1][prog.glo], self._candidate_count
+        mesh = self.mesh
         if self._corners is None:
-            self._corners = [np.ascontiguousarray(self.mesh.faces[:, k]) for k in range(3)]
-        keep = line_faces(self.mesh.render_fields(), self.mesh.vertices, self.mesh.faces, camera.eye,
-                          camera.direction, camera.orthographic, suggestive, self._corners)
-        faces = self.mesh.faces[keep]
+            self._corners = [np.ascontiguousarray(mesh.faces[:, k]) for k in range(3)]
+        keep = line_faces(mesh.render_fields(), mesh.vertices, mesh.faces, camera.eye, camera.direction,
+                          camera.orthographic, suggestive, self._corners)
+        faces = mesh.faces[keep]
         if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
             if self.candidates is not None:
                 for obj in (*self.candidates[1].values(), self.candidates[0]):
@@ -250,6 +257,7 @@ class Gpu:
         self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)
         self._storage: dict = {}  # name → a storage buffer (depth peeling's marks, the layer count)
         self._buffers: OrderedDict[str, MeshBuffers] = OrderedDict()
+        self._users: dict[str, weakref.WeakSet] = {}  # mesh digest → the Mesh objects drawn from its buffers
         self._targets: OrderedDict[tuple, Target] = OrderedDict()
         self.timing: dict | None = None  # {pass: ms} while `pass_times` is on
 
@@ -298,15 +306,32 @@ class Gpu:
         return buf
 
     def mesh(self, mesh) -> MeshBuffers:
+        """The buffers of `mesh` (of any mesh of the same content), uploaded on first use."""
         key = mesh.digest
+        users = self._users.setdefault(key, weakref.WeakSet())
+        users.add(mesh)
         if key in self._buffers:
             self._buffers.move_to_end(key)
             return self._buffers[key]
-        entry = MeshBuffers(self.ctx, mesh)
+        entry = MeshBuffers(self.ctx, mesh, users)
         self._buffers[key] = entry
         while sum(b.nbytes for b in self._buffers.values()) > GPU_CACHE_BYTES and len(self._buffers) > 1:
-            self._buffers.popitem(last=False)[1].release()
+            old, buffers = self._buffers.popitem(last=False)
+            buffers.release()
+            self._users.pop(old, None)
         return entry
+
+    @property
+    def meshes(self) -> int:
+        """How many meshes have buffers on the GPU."""
+        return len(self._buffers)
+
+    def release_unused(self) -> None:
+        """Release the buffers of meshes that no longer exist (a structure removed from every scene): the
+        renderer calls it after each frame, on the thread whose context is current."""
+        for key in [k for k in self._buffers if not self._users.get(k)]:
+            self._buffers.pop(key).release()
+            self._users.pop(key, None)
 
     def target(self, width: int, height: int, samples: int) -> Target:
         key = (width, height, samples)
