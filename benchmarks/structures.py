@@ -3,6 +3,7 @@
     python benchmarks/structures.py            # tiles and atlases, 512², samples 1 and 4 (~8 min)
     python benchmarks/structures.py --quick    # tiles only, 3 rounds (~2 min)
     python benchmarks/structures.py --passes   # also the per-pass split (Renderer.pass_times) of the last round
+    python benchmarks/structures.py --pyvista  # the liver's still frame against PyVista's translucent one (~2 min)
 
 Scenes
 * tiles: a wavy height field of 131,072 faces (a 257² grid), seen from straight above, whole and cut into 16 and
@@ -18,9 +19,13 @@ the uncut or merged scene. Writes benchmarks/results/structures.json.
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np
@@ -155,6 +160,84 @@ def bench(label: str, scenes: dict, baseline: str, samples: int, rounds: int, pa
     return rows
 
 
+def pyvista_worker(spec_path: str) -> None:
+    """In a child process (a VTK EGL window in ours breaks our EGL context): the meshes drawn translucent
+    (opacity 0.5, smooth shading, 4× MSAA; no depth peeling, which renders blank through EGL on llvmpipe),
+    `frames` renders each with its read-back, orbiting 1° between them."""
+    import pyvista as pv
+
+    spec = json.loads(Path(spec_path).read_text())
+    data = np.load(spec["meshes"])
+    pl = pv.Plotter(off_screen=True, window_size=spec["size"])
+    pl.set_background("white")
+    for k in range(len(data.files) // 2):
+        v, f = data[f"v{k}"], data[f"f{k}"]
+        mesh = pv.PolyData(v, np.hstack([np.full((len(f), 1), 3), f]).ravel())
+        pl.add_mesh(mesh, color="#bab0ac", opacity=0.5, smooth_shading=True)
+    pl.enable_anti_aliasing("msaa", multi_samples=4)
+    cam = spec["camera"]
+    pl.camera.position, pl.camera.focal_point, pl.camera.up = cam["position"], cam["focal_point"], cam["view_up"]
+    pl.camera.view_angle = cam["view_angle"]
+    pl.renderer.ResetCameraClippingRange()
+    pl.screenshot(return_img=True)
+    times = []
+    for _ in range(spec["frames"]):
+        pl.camera.azimuth += 1.0
+        t = time.perf_counter()
+        pl.render()
+        pl.screenshot(return_img=True)
+        times.append((time.perf_counter() - t) * 1e3)
+    Path(spec["out"]).write_text(json.dumps({"times_ms": times, "vtk": pv.vtk_version_info[:]}))
+
+
+def versus_pyvista(rounds: int, log) -> list[dict]:
+    """The liver at Γ 3.5 (512², 4× MSAA) against PyVista's translucent frame of the same meshes, alternating
+    blocks of 5 frames; and the 2400 × 1800 PNG."""
+    import sline_widget as sw
+    from sline_widget.rendering import get_renderer
+
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from phong import camera_of
+
+    scene = atlas_scene("liver")
+    set_gamma(scene, 3.5)
+    for s in scene:
+        s.opacity = 1.0
+    r = get_renderer()
+    r.frame(scene, SIZE, SIZE)
+    rows, ours, theirs = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        np.savez(Path(tmp) / "m.npz", **{f"{c}{k}": a for k, s in enumerate(scene)
+                                         for c, a in (("v", s.mesh.vertices), ("f", s.mesh.faces))})
+        spec = {"meshes": str(Path(tmp) / "m.npz"), "size": [SIZE, SIZE], "camera": camera_of(scene),
+                "frames": 5, "out": str(Path(tmp) / "out.json")}
+        (Path(tmp) / "spec.json").write_text(json.dumps(spec))
+        env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow")
+        for k in range(rounds):
+            for _ in range(5):
+                scene.camera.orbit(1.0)
+                t = time.perf_counter()
+                r.frame(scene, SIZE, SIZE)
+                ours.append((time.perf_counter() - t) * 1e3)
+            scene.camera.orbit(-5.0)
+            proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--pyvista-worker",
+                                   str(Path(tmp) / "spec.json")], env=env, capture_output=True, text=True)
+            if proc.returncode:
+                log(f"PyVista worker failed: {(proc.stderr or proc.stdout)[-800:]}")
+                return []
+            theirs += json.loads(Path(spec["out"]).read_text())["times_ms"]
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        sw.save_png(scene, Path(tmp) / "liver.png", width=2400, height=1800)
+    png_s = time.perf_counter() - t
+    rows.append({"scene": "liver", "ours_ms": round(median(ours), 1), "pyvista_ms": round(median(theirs), 1),
+                 "ratio": round(median(ours) / median(theirs), 2), "png_2400x1800_s": round(png_s, 2),
+                 "ours_all_ms": [round(x) for x in ours], "pyvista_all_ms": [round(x) for x in theirs]})
+    log(f"liver Γ 3.5 512² MSAA: ours {median(ours):.0f} ms, PyVista translucent {median(theirs):.0f} ms "
+        f"(×{median(ours) / median(theirs):.2f}); 2400×1800 PNG {png_s:.1f} s")
+    return rows
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="tiles only, 3 rounds")
@@ -162,11 +245,21 @@ def main(argv=None) -> int:
     p.add_argument("--samples", type=int, nargs="+", default=[1, 4])
     p.add_argument("--atlases", nargs="*", default=["liver", "pelvis", "spl"])
     p.add_argument("--passes", action="store_true", help="also record the per-pass split")
+    p.add_argument("--pyvista", action="store_true", help="only the liver against PyVista, and its 2400×1800 PNG")
+    p.add_argument("--pyvista-worker", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
+    if a.pyvista_worker:
+        pyvista_worker(a.pyvista_worker)
+        return 0
     rounds = 3 if a.quick else a.rounds
     log = lambda m: print(m, flush=True)  # noqa: E731
     meta = {**metadata(), "yardstick_ms_start": yardstick_ms()}
     log(f"yardstick {meta['yardstick_ms_start']} ms")
+    if a.pyvista:
+        rows = versus_pyvista(a.rounds, log)
+        meta["yardstick_ms_end"] = yardstick_ms()
+        print(f"wrote {write_json('structures_pyvista', {'meta': meta, 'rows': rows})}")
+        return 0
     groups = [("tiles", *tile_scenes())]
     if not a.quick and DATA.exists():
         for name in a.atlases:

@@ -325,7 +325,9 @@ def test_at_most_two_frames_are_unacknowledged():
 
 
 def test_unacknowledged_frames_are_given_up_on(monkeypatch):
-    monkeypatch.setattr(widget_module, "ACK_TIMEOUT", 0.05)
+    from sline_widget import streaming
+
+    monkeypatch.setattr(streaming, "ACK_TIMEOUT", 0.05)
 
     async def test():
         w = sw.SlineWidget(make_scene(), width=80, height=60)
@@ -417,7 +419,7 @@ def test_a_drag_begun_while_the_lossless_frame_is_drawn_drops_it(monkeypatch):
         msg(w, "orbit", d_azimuth=10, interacting=True)
         await until(lambda: w.frame_format == "jpeg")
         msg(w, "ack", seq=w.frame_seq)
-        await until(lambda: w._still is not None)  # the interaction settled: the lossless frame is under way
+        await until(lambda: w._stream.still is not None)  # the interaction settled: the lossless frame is under way
         seq = w.frame_seq
         msg(w, "orbit", d_azimuth=20, interacting=True)
         await until(lambda: w.frame_seq > seq, timeout=2)
@@ -437,7 +439,7 @@ def test_a_lossless_frame_whose_renderer_drew_another_in_a_pause_is_drawn_again(
         msg(w, "orbit", d_azimuth=10, interacting=True)
         await until(lambda: w.frame_format == "jpeg")
         msg(w, "ack", seq=w.frame_seq)
-        await until(lambda: w._still is not None)
+        await until(lambda: w._stream.still is not None)
         other = hatched_scene()  # a cell's render of the same size, say, between two steps: the same targets
         other.camera.orbit(90)
         assert not np.array_equal(sw.render(other, 80, 60), sw.render(w.scene, 80, 60))

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from .validation import MAX_FRAME_SIZE
+
 EPILOG = """\
 examples:
   sline-widget demo -o demo.png
@@ -24,8 +26,8 @@ def _size(text: str) -> tuple[int, int]:
         w, h = (int(x) for x in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"size {text!r} is not WIDTHxHEIGHT, e.g. 1600x1200") from None
-    if not (1 <= w <= 32768 and 1 <= h <= 32768):
-        raise argparse.ArgumentTypeError(f"size {text!r}: width and height must be in 1–32768")
+    if not (1 <= w <= MAX_FRAME_SIZE and 1 <= h <= MAX_FRAME_SIZE):
+        raise argparse.ArgumentTypeError(f"size {text!r}: width and height must be in 1–{MAX_FRAME_SIZE}")
     return w, h
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from .errors import LoadError
 from .mesh import Mesh
 from .stages import HATCH_STYLES, check_gamma
+from .validation import number, unit
 
 # A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
 PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb",
@@ -50,15 +51,6 @@ def to_hex(rgb) -> str:
 def check_hatching(value, what: str = "hatching") -> str:
     if value not in HATCH_STYLES:
         raise ValueError(f"{what} must be one of {HATCH_STYLES}, got {value!r}")
-    return value
-
-
-def check_unit(value, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{what} must be a number in [0, 1], got {value!r}")
-    value = float(value)
-    if not 0.0 <= value <= 1.0:
-        raise ValueError(f"{what} must be in [0, 1], got {value!r}")
     return value
 
 
@@ -125,7 +117,7 @@ class Structure(_Observed):
         return to_rgb(v, f"line_color of {self.name!r}")
 
     def _check_opacity(self, v):
-        return check_unit(v, f"opacity of {self.name!r}")
+        return unit(v, f"opacity of {self.name!r}")
 
     def _check_visible(self, v):
         if not isinstance(v, (bool, np.bool_)):
@@ -136,7 +128,7 @@ class Structure(_Observed):
         return check_hatching(v, f"hatching of {self.name!r}")
 
     def _check_halo(self, v):
-        return check_unit(v, f"halo of {self.name!r}")
+        return unit(v, f"halo of {self.name!r}")
 
     def _check_group(self, v):
         if v is None:
@@ -209,9 +201,7 @@ class Camera(_Observed):
 
     @staticmethod
     def _number(v, what):
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
-            raise ValueError(f"camera {what} must be a finite number, got {v!r}")
-        return float(v)
+        return number(v, f"camera {what}")
 
     def _check_target(self, v):
         try:
@@ -395,13 +385,13 @@ class Light(_Observed):
         object.__setattr__(self, "_owner", None)
 
     def _check_ambient(self, v):
-        return check_unit(v, "light ambient")
+        return unit(v, "light ambient")
 
     def _check_diffuse(self, v):
-        return check_unit(v, "light diffuse")
+        return unit(v, "light diffuse")
 
     def _check_specular(self, v):
-        return check_unit(v, "light specular")
+        return unit(v, "light specular")
 
     def _check_shininess(self, v):
         v = Camera._number(v, "light shininess")
@@ -498,12 +488,12 @@ class Scene:
         from . import io
 
         check_gamma(gamma)
-        check_unit(opacity, "opacity")
+        unit(opacity, "opacity")
         if color is not None:
             to_rgb(color)
         to_rgb(line_color, "line_color")
         check_hatching(hatching)
-        check_unit(halo, "halo")
+        unit(halo, "halo")
         parts = io.load(source, name=name, **options)
         structures, taken = [], set(self._structures)
         for i, part in enumerate(parts):

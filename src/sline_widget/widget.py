@@ -1,20 +1,16 @@
 """SlineWidget: a `Scene` live in a notebook (anywidget). Traits and message handlers only; the math is in
 scene.py and rendering/.
 
-Streaming follows jupyter_rfb (DESIGN.md, Widget): while the user drags, small JPEG frames; a lossless PNG
-`settle_delay` seconds after the last interaction; at most `max_unacked` frames unacknowledged by the front end.
-Front-end input only moves the `Scene`; frames are rendered later, when the kernel is free, from the newest
-state, so a burst of input costs one frame. The lossless frame is drawn in steps between the kernel's messages,
-so input that comes meanwhile drops it. Frames travel in the `frame` trait (raw bytes in the comm's
-buffers), so a reload or a second view shows the last one at once.
+When which frame is drawn is streaming.py's (jupyter_rfb's scheme: small JPEG frames while the user drags, a
+lossless PNG `settle_delay` seconds after, at most `max_unacked` frames unacknowledged). Front-end input only
+moves the `Scene`. Frames travel in the `frame` trait (raw bytes in the comm's buffers), so a reload or a second
+view shows the last one at once.
 """
 
 from __future__ import annotations
 
 import asyncio
 import base64
-import math
-import threading
 import time
 from pathlib import Path
 
@@ -28,6 +24,8 @@ from .rendering.context import gl_info
 from .rendering.renderer import Superseded, get_renderer
 from .scene import Camera, Scene, Structure
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
+from .streaming import Stream
+from .validation import MAX_VIEW_SIZE, number
 
 STYLE_FIELDS = tuple(f for f in Structure._fields if f != "group")  # what the panel may set
 
@@ -40,19 +38,6 @@ MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "
 # faces drawn per streamed frame on a CPU renderer (`interactive_faces`): in the half-size streamed frames of a
 # 512² view, copies of 40k faces in all look like those of 60k (cortex, protease) and draw a fifth to a third faster
 SOFTWARE_INTERACTIVE_FACES = 40_000
-ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
-
-
-def _number(value, what: str, lo: float = -math.inf, hi: float = math.inf) -> float:
-    """A finite number in [lo, hi] from the front end, or a ValueError that says what was wrong."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{what} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{what} must be a finite number, got {value!r}")
-    if not lo <= value <= hi:
-        raise ValueError(f"{what} must be in [{lo:g}, {hi:g}], got {value:g}")
-    return value
 
 
 def _message(e: Exception) -> str:
@@ -129,21 +114,20 @@ class SlineWidget(anywidget.AnyWidget):
         super().__init__(**kwargs)
         self._scene = scene if scene is not None else Scene()
         self._shown: tuple[int, int] | None = None  # CSS size the view shows, when the front end has said
-        self._dirty = True  # the scene changed since the last frame
-        self._interactive_until = 0.0
         self._waiting_since: float | None = None  # arrival of the oldest input no frame shows yet
         self._input: dict | None = None  # newest applied front-end input: {view, id}
-        self._in_flight: dict[int, float] = {}  # frame seq → monotonic time sent
-        self._timer = None
-        self._timer_due = math.inf
-        self._still = None  # the lossless frame being drawn in steps from the loop: (steps, start time)
         self._syncing = False
         self._holding = False  # while a front-end message is applied: one frame for all it changes
         self._unsynced: set[str] = set()  # what that message changed, synced to the traits once at its end
-        # the kernel's main thread and loop: JupyterLab may deliver comm messages on a subshell's thread, but
-        # the scene, the GL context and the comm sends belong here
-        self._home = threading.get_ident()
-        self._loop = _running_loop()
+        # made on the kernel's main thread and loop: the scene, the GL context and the comm sends belong there
+        self._stream = Stream(
+            draw=lambda lossless: self._render(lossless=lossless),
+            draw_steps=lambda: get_renderer().frame_steps(self._scene, *self._render_size(self.pixel_ratio),
+                                                          samples=4),
+            publish=lambda image, t0: self._publish(image, True, t0, time.perf_counter()),
+            last_seq=lambda: self.frame_seq, lossy=lambda: self.frame_format != "png",
+            settings=lambda: (self.settle_delay, self.max_unacked), waited=self._waited, failed=self._failed,
+            loop=_running_loop(), superseded=Superseded)
         self.reset_stats()
         self._scene.observe(self._on_scene_change)
         self.on_msg(self._on_msg)
@@ -164,9 +148,15 @@ class SlineWidget(anywidget.AnyWidget):
                 self._unsynced.add(part)
             else:
                 self._sync_state(structures=part == "structures")
-        self._dirty = True
+        self._stream.dirty = True
         if not self._holding:
-            self._schedule()
+            self._stream.schedule()
+
+    def _waited(self):
+        self._stats.waits += 1
+
+    def _failed(self, message: str):
+        self.error = message
 
     def _sync_state(self, structures: bool = True):
         self._syncing = True
@@ -181,14 +171,14 @@ class SlineWidget(anywidget.AnyWidget):
     @traitlets.validate("width", "height")
     def _valid_size(self, proposal):
         value = proposal["value"]
-        if not 1 <= value <= 8192:
-            raise traitlets.TraitError(f"{proposal['trait'].name} {value} is out of range 1–8192 pixels")
+        if not 1 <= value <= MAX_VIEW_SIZE:
+            raise traitlets.TraitError(f"{proposal['trait'].name} {value} is out of range 1–{MAX_VIEW_SIZE} pixels")
         return value
 
     def _on_size(self, change):
         self._shown = None  # until the view reports the size it shows now
-        self._dirty = True
-        self._schedule()
+        self._stream.dirty = True
+        self._stream.schedule()
 
     @traitlets.validate("camera")
     def _valid_camera(self, proposal):
@@ -250,13 +240,8 @@ class SlineWidget(anywidget.AnyWidget):
             self._sync_state()
 
     # -- messages from the front end -------------------------------------------------------------------------
-    def _live(self) -> bool:
-        """Whether frames are streamed from the kernel's event loop (else rendered at once: a script, a test)."""
-        return self._loop is not None and self._loop.is_running()
-
     def _on_msg(self, _widget, content, buffers):
-        if self._live() and threading.get_ident() != self._home:
-            self._loop.call_soon_threadsafe(self._on_msg, _widget, content, buffers)
+        if self._stream.call_home(self._on_msg, _widget, content, buffers):
             return
         self._stats.messages += 1
         try:
@@ -265,9 +250,8 @@ class SlineWidget(anywidget.AnyWidget):
             if self._unsynced:
                 self._sync_state(structures="structures" in self._unsynced)
                 self._unsynced.clear()
-        if self._dirty:
-            self._drop_still()  # now, not at the next tick: another step of it may come first
-            self._schedule()
+        if self._stream.dirty:
+            self._stream.changed()  # drops the lossless frame now, not at the next tick: a step may come first
 
     def _handle(self, content):
         kind = content.get("type") if isinstance(content, dict) else None
@@ -285,12 +269,11 @@ class SlineWidget(anywidget.AnyWidget):
             self._holding = holding
         if kind in ("orbit", "zoom", "pan", "fit", "camera", "style"):
             self._input = {"view": content.get("view"), "id": content.get("id")}
-            now = time.monotonic()
             if self._waiting_since is None:
-                self._waiting_since = now
+                self._waiting_since = time.monotonic()
             self._stats.input(content.get("sent_at"))
             if content.get("interacting"):
-                self._interactive_until = now + self.settle_delay
+                self._stream.interacting()
 
     def _reply(self, request, content, buffers=None):
         if isinstance(request, dict):
@@ -310,15 +293,15 @@ class SlineWidget(anywidget.AnyWidget):
             self._handle({**part, "id": c.get("id"), "view": c.get("view")})
 
     def _msg_orbit(self, c):
-        self._scene.camera.orbit(_number(c.get("d_azimuth", 0), "orbit d_azimuth", -3600, 3600),
-                                 _number(c.get("d_elevation", 0), "orbit d_elevation", -3600, 3600))
+        self._scene.camera.orbit(number(c.get("d_azimuth", 0), "orbit d_azimuth", -3600, 3600),
+                                 number(c.get("d_elevation", 0), "orbit d_elevation", -3600, 3600))
 
     def _msg_zoom(self, c):
-        self._scene.camera.zoom(_number(c.get("factor"), "zoom factor", 1e-3, 1e3))
+        self._scene.camera.zoom(number(c.get("factor"), "zoom factor", 1e-3, 1e3))
 
     def _msg_pan(self, c):
         # dx, dy: fractions of the view's height, x right and y down, as the pointer moved
-        dx, dy = (_number(c.get(k, 0), f"pan {k}", -100, 100) for k in ("dx", "dy"))
+        dx, dy = (number(c.get(k, 0), f"pan {k}", -100, 100) for k in ("dx", "dy"))
         self._scene.camera.pan(dx, dy)
 
     def _msg_fit(self, c):
@@ -337,128 +320,35 @@ class SlineWidget(anywidget.AnyWidget):
         if field not in STYLE_FIELDS:
             raise ValueError(f"style field must be one of {', '.join(STYLE_FIELDS)}, got {field!r}")
         if field == "gamma":  # the scene clamps Γ; input from the front end outside [0, 5] is an error
-            value = _number(value, f"Γ of {name!r}", GAMMA_MIN, GAMMA_MAX)
+            value = number(value, f"Γ of {name!r}", GAMMA_MIN, GAMMA_MAX)
         if field in ("opacity", "halo"):
-            value = _number(value, f"{field} of {name!r}", 0, 1)
+            value = number(value, f"{field} of {name!r}", 0, 1)
         target = self._scene[name]
         self._batch(lambda: setattr(target, field, value))
 
     def _msg_resize(self, c):
-        w = round(_number(c.get("width"), "view width", 1, 8192))
-        h = round(_number(c.get("height"), "view height", 1, 8192))
-        ratio = _number(c.get("pixel_ratio", 1.0), "pixel_ratio", 0.25, 8)
+        w = round(number(c.get("width"), "view width", 1, MAX_VIEW_SIZE))
+        h = round(number(c.get("height"), "view height", 1, MAX_VIEW_SIZE))
+        ratio = number(c.get("pixel_ratio", 1.0), "pixel_ratio", 0.25, 8)
         before = (self._render_size(self.pixel_ratio), self.pixel_ratio)
         self._shown = (w, h)
         self.pixel_ratio = ratio
         if (self._render_size(ratio), ratio) != before:
-            self._dirty = True
+            self._stream.dirty = True
 
     def _msg_ack(self, c):
-        seq = c.get("seq")
-        if isinstance(seq, int) and not isinstance(seq, bool):
-            sent = self._in_flight.pop(seq, None)
-            for old in [s for s in self._in_flight if s < seq]:  # a view skips frames superseded in decoding
-                self._in_flight.pop(old)
-            if sent is not None:
-                self._stats.ack(c, (time.monotonic() - sent) * 1e3)
-        self._schedule()
+        round_trip = self._stream.acknowledged(c.get("seq"))
+        if round_trip is not None:
+            self._stats.ack(c, round_trip)
 
     def _msg_export(self, c):
-        scale = _number(c.get("scale", self.export_scale), "export scale", 0.1, 16)
+        scale = number(c.get("scale", self.export_scale), "export scale", 0.1, 16)
         w, h = self._render_size(scale * self.pixel_ratio)
         img = get_renderer().frame(self._scene, w, h)
         self._reply(c, {"type": "export", "filename": "sline-widget.png", "width": w, "height": h},
                     [encode_png(img, level=6, scene=self._scene)])
 
     # -- frames ----------------------------------------------------------------------------------------------
-    def _schedule(self, delay: float = 0.0):
-        """Render when the kernel is free (at once outside an event loop: a script, a test)."""
-        if not self._live():
-            self._tick()
-            return
-        if threading.get_ident() != self._home:
-            self._loop.call_soon_threadsafe(self._schedule, delay)
-            return
-        loop = self._loop
-        due = time.monotonic() + max(delay, 0.0)
-        if self._timer is not None:
-            if self._timer_due <= due:
-                return
-            self._timer.cancel()
-        self._timer_due = due
-        self._timer = loop.call_later(max(delay, 0.0), self._tick)
-
-    def _tick(self):
-        self._timer, self._timer_due = None, math.inf
-        now = time.monotonic()
-        live = self._live()  # outside a loop no view can acknowledge anything
-        interactive = live and now < self._interactive_until
-        lossy = self.frame_format != "png"
-        if not self._dirty:
-            if lossy and interactive:  # the lossless frame is due when the interaction has settled
-                self._schedule(self._interactive_until - now)
-            if not lossy or interactive or self._still is not None:
-                return
-        self._drop_still()
-        if live:
-            for seq, sent in list(self._in_flight.items()):
-                if now - sent > ACK_TIMEOUT:
-                    del self._in_flight[seq]
-            if len(self._in_flight) >= self.max_unacked:
-                self._stats.waits += 1
-                self._schedule(min(self._in_flight.values()) + ACK_TIMEOUT - now)
-                return
-        if live and not interactive:
-            self._start_still()
-            return
-        if self._render(lossless=not interactive) and live:
-            self._in_flight[self.frame_seq] = time.monotonic()
-            if interactive:
-                # a view sends its next moves when this frame arrives: the interaction has settled only when
-                # none came within settle_delay of it (a frame that takes longer than settle_delay, as a
-                # large scene's may, would otherwise be followed by the lossless one in the middle of a drag)
-                self._interactive_until = max(self._interactive_until, time.monotonic() + self.settle_delay)
-                self._schedule(self._interactive_until - time.monotonic())
-
-    def _start_still(self):
-        """Draw the lossless frame in steps, each a turn of the loop, so the moves of a drag begun while a
-        large scene's frame is drawn (the HuBMAP liver's 26 structures take 2 s at 512² on llvmpipe) are
-        taken at the next step and drop it, instead of waiting for it."""
-        w, h = self._render_size(self.pixel_ratio)
-        self._dirty = False
-        self._still = (get_renderer().frame_steps(self._scene, w, h, samples=4), time.perf_counter())
-        self._loop.call_soon(self._step_still, self._still)
-
-    def _drop_still(self):
-        """Stop drawing the lossless frame in steps: a newer state is drawn instead."""
-        if self._still is not None:
-            self._still[0].close()
-            self._still = None
-
-    def _step_still(self, still):
-        if self._still is not still:  # dropped for a newer state
-            return
-        steps, t0 = still
-        try:
-            next(steps)
-        except StopIteration as done:
-            self._still = None
-            sent = self._publish(done.value, True, t0, time.perf_counter())
-        except Superseded:
-            # another frame was drawn in a pause (another widget's, an export from a cell): drawn now in one
-            # go, so two widgets settling at once cannot keep starting each other's frames over
-            self._still = None
-            sent = self._render(lossless=True)
-        except Exception as e:
-            self._still = None
-            self.error = f"render failed: {type(e).__name__}: {e}"
-            return
-        else:
-            self._loop.call_soon(self._step_still, still)
-            return
-        if sent:
-            self._in_flight[self.frame_seq] = time.monotonic()
-
     def _interactive_max_faces(self) -> int | None:
         """The face budget of a streamed frame; None (the full meshes) until its decimated copies are ready."""
         if self.interactive_faces is None:
@@ -475,7 +365,7 @@ class SlineWidget(anywidget.AnyWidget):
         t0 = time.perf_counter()
         scale = self.pixel_ratio * (1.0 if lossless else self.interactive_scale)
         w, h = self._render_size(scale)
-        self._dirty = False
+        self._stream.dirty = False
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
             img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1,
@@ -541,7 +431,7 @@ class SlineWidget(anywidget.AnyWidget):
         kernel_ms : median time from the handling of an input to the frame that answers it leaving the kernel
         transit_ms : frame sent by the kernel → arrived in the browser; display_ms : arrived → shown
         """
-        return self._stats.summary(len(self._in_flight))
+        return self._stats.summary(len(self._stream.in_flight))
 
     # -- figures ---------------------------------------------------------------------------------------------
     def save_png(self, path, width: int | None = None, height: int | None = None, scale: float = 1.0,
@@ -550,7 +440,7 @@ class SlineWidget(anywidget.AnyWidget):
         `width` or `height` the other follows the view's aspect ratio. Returns the path written."""
         from .export import save_png
 
-        scale = _number(scale, "scale", 1e-3, 1e3)
+        scale = number(scale, "scale", 1e-3, 1e3)
         vw, vh = self._render_size()
         if width and height:
             w, h = width, height
@@ -568,7 +458,7 @@ class SlineWidget(anywidget.AnyWidget):
         data = bundle[0] if isinstance(bundle, tuple) else bundle
         if data is None:
             data = {}
-        if self._dirty or self.frame_format != "png":
+        if self._stream.dirty or self.frame_format != "png":
             self._render(lossless=True)
         if self.frame:
             data["image/png"] = base64.b64encode(self.frame).decode("ascii")

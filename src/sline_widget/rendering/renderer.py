@@ -23,6 +23,7 @@ import threading
 import numpy as np
 
 from ..scene import Scene, bounding_sphere
+from ..validation import pixels
 from .context import ensure_live_context, get_context, gl_info, make_current
 from .detail import reduced_meshes
 from .passes import Tile
@@ -34,7 +35,6 @@ from .plan import plan_frame
 from .programs import program
 from .resources import Gpu
 
-MAX_SIZE = 32768
 LAYERS = ("silhouette", "contours", "suggestive", "hatching", "shading")
 
 
@@ -113,7 +113,7 @@ class Renderer:
             yield
 
     def _frame(self, scene, width, height, transparent, samples, layers, max_faces):
-        width, height = _size(width, "width"), _size(height, "height")
+        width, height = pixels(width, "width"), pixels(height, "height")
         samples = max(1, min(int(samples), self.max_samples))
         self._detail = reduced_meshes(scene, max_faces)
         image = yield from self._tiled(scene, width, height, transparent, samples, None)
@@ -231,12 +231,6 @@ class Renderer:
             vao.release()
             out.release()
         return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
-
-
-def _size(value, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= MAX_SIZE:
-        raise ValueError(f"{what} must be a whole number of pixels in [1, {MAX_SIZE}], got {value!r}")
-    return int(value)
 
 
 def _unpremultiply(img: np.ndarray) -> None:

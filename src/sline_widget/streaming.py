@@ -1,0 +1,183 @@
+"""When a view is sent which frame: the streaming of jupyter_rfb, apart from the widget's traits (DESIGN.md,
+Widget).
+
+While the user drags, small lossy frames as fast as the view takes them; a lossless one once the interaction
+has settled, drawn in steps between the kernel's messages so a new drag drops it; at most `max_unacked` frames
+unacknowledged, so a slow view is not flooded. Input only marks the state dirty: frames are drawn when the
+event loop is free, from the newest state, so a burst of input costs one frame. `Stream` is driven by
+callables, as jupyter_rfb's RemoteFrameBuffer is by `get_frame`, and by the event loop's clock, so a fake loop
+can test it.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
+
+
+class Stream:
+    """The frame schedule of one widget.
+
+    draw(lossless) -> bool : render, encode and send a frame at once (lossless, or a small lossy one for a
+        drag); whether one was sent
+    draw_steps() -> generator : the lossless frame in steps, returning the image (`Renderer.frame_steps`);
+        it raises `rendering.renderer.Superseded` when another frame was drawn in its pauses
+    publish(image, t0) -> bool : encode and send the lossless frame drawn in steps from perf_counter t0
+    last_seq() -> int : the sequence number of the frame sent last
+    lossy() -> bool : whether the frame sent last is a lossy one
+    settings() -> (settle_delay, max_unacked) : the widget's current settings (seconds, frames)
+    waited(), failed(message) : a frame held back for acknowledgements; a frame that could not be drawn
+    loop : the kernel's event loop; outside a running one (a script, a test) frames are drawn at once
+    superseded : the exception type of a frame in steps that another frame came between
+    """
+
+    def __init__(self, *, draw, draw_steps, publish, last_seq, lossy, settings, waited, failed, loop,
+                 superseded: type[Exception]):
+        self._draw, self._draw_steps, self._publish = draw, draw_steps, publish
+        self._last_seq, self._lossy, self._settings = last_seq, lossy, settings
+        self._waited, self._failed = waited, failed
+        self._loop = loop
+        self._superseded = superseded
+        self._home = threading.get_ident()  # the thread of the loop, the scene, the GL context and the comm
+        self.dirty = True  # the state changed since the last frame
+        self.interactive_until = 0.0  # on the loop's clock: until then frames are streamed lossy
+        self.in_flight: dict[int, float] = {}  # frame seq → when it was sent
+        self.still = None  # the lossless frame being drawn in steps: (steps, perf_counter at its start)
+        self._timer = None
+        self._timer_due = math.inf
+
+    # -- what the widget tells it ---------------------------------------------------------------------------
+    def live(self) -> bool:
+        """Whether frames are streamed from the event loop (else drawn at once)."""
+        return self._loop is not None and self._loop.is_running()
+
+    def on_home_thread(self) -> bool:
+        return threading.get_ident() == self._home
+
+    def call_home(self, fn, *args) -> bool:
+        """Run `fn(*args)` on the loop's thread if called from another (JupyterLab may deliver comm messages on
+        a subshell's thread); whether it was handed over."""
+        if self.live() and not self.on_home_thread():
+            self._loop.call_soon_threadsafe(fn, *args)
+            return True
+        return False
+
+    def now(self) -> float:
+        return self._loop.time() if self._loop is not None else time.monotonic()
+
+    def interacting(self) -> None:
+        """The user is dragging: stream lossy frames for at least `settle_delay` more."""
+        self.interactive_until = self.now() + self._settings()[0]
+
+    def changed(self) -> None:
+        """The state changed: a frame of it is due, and the lossless frame being drawn is stale."""
+        self.dirty = True
+        self.drop_still()
+        self.schedule()
+
+    def acknowledged(self, seq) -> float | None:
+        """A view showed frame `seq` (and skipped those before it); the round trip in ms, if it was in flight."""
+        sent = None
+        if isinstance(seq, int) and not isinstance(seq, bool):
+            sent = self.in_flight.pop(seq, None)
+            for old in [s for s in self.in_flight if s < seq]:  # a view skips frames superseded in decoding
+                self.in_flight.pop(old)
+        self.schedule()
+        return None if sent is None else (self.now() - sent) * 1e3
+
+    def sent(self) -> None:
+        """The frame just sent (`last_seq`) is in flight until a view acknowledges it."""
+        if self.live():
+            self.in_flight[self._last_seq()] = self.now()
+
+    # -- the schedule --------------------------------------------------------------------------------------
+    def schedule(self, delay: float = 0.0) -> None:
+        """Draw when the loop is free (at once outside a running loop)."""
+        if not self.live():
+            self.tick()
+            return
+        if self.call_home(self.schedule, delay):
+            return
+        due = self.now() + max(delay, 0.0)
+        if self._timer is not None:
+            if self._timer_due <= due:
+                return
+            self._timer.cancel()
+        self._timer_due = due
+        self._timer = self._loop.call_later(max(delay, 0.0), self.tick)
+
+    def tick(self) -> None:
+        self._timer, self._timer_due = None, math.inf
+        now = self.now()
+        live = self.live()  # outside a loop no view can acknowledge anything
+        interactive = live and now < self.interactive_until
+        lossy = self._lossy()
+        if not self.dirty:
+            if lossy and interactive:  # the lossless frame is due when the interaction has settled
+                self.schedule(self.interactive_until - now)
+            if not lossy or interactive or self.still is not None:
+                return
+        self.drop_still()
+        settle_delay, max_unacked = self._settings()
+        if live:
+            for seq, sent in list(self.in_flight.items()):
+                if now - sent >= ACK_TIMEOUT:  # at the timeout itself: else its timer would wake it at once, again
+                    del self.in_flight[seq]
+            if len(self.in_flight) >= max_unacked:
+                self._waited()
+                self.schedule(min(self.in_flight.values()) + ACK_TIMEOUT - now)
+                return
+        if live and not interactive:
+            self._start_still()
+            return
+        self.dirty = False
+        if self._draw(not interactive) and live:
+            self.sent()
+            if interactive:
+                # a view sends its next moves when this frame arrives: the interaction has settled only when
+                # none came within settle_delay of it (a frame that takes longer than settle_delay, as a large
+                # scene's may, would otherwise be followed by the lossless one in the middle of a drag)
+                self.interactive_until = max(self.interactive_until, self.now() + settle_delay)
+                self.schedule(self.interactive_until - self.now())
+
+    # -- the lossless frame in steps -----------------------------------------------------------------------
+    def _start_still(self) -> None:
+        """Draw the lossless frame in steps, each a turn of the loop, so the moves of a drag begun while a
+        large scene's frame is drawn (the HuBMAP liver's 26 structures take seconds at 512² on llvmpipe) are
+        taken at the next step and drop it, instead of waiting for it."""
+        self.dirty = False
+        self.still = (self._draw_steps(), time.perf_counter())
+        self._loop.call_soon(self._step_still, self.still)
+
+    def drop_still(self) -> None:
+        """Stop drawing the lossless frame in steps: a newer state is drawn instead."""
+        if self.still is not None:
+            self.still[0].close()
+            self.still = None
+
+    def _step_still(self, still) -> None:
+        if self.still is not still:  # dropped for a newer state
+            return
+        steps, t0 = still
+        try:
+            next(steps)
+        except StopIteration as done:
+            self.still = None
+            sent = self._publish(done.value, t0)
+        except self._superseded:
+            # another frame was drawn in a pause (another widget's, an export from a cell): drawn now in one
+            # go, so two widgets settling at once cannot keep starting each other's frames over
+            self.still = None
+            sent = self._draw(True)
+        except Exception as e:
+            self.still = None
+            self._failed(f"render failed: {type(e).__name__}: {e}")
+            return
+        else:
+            self._loop.call_soon(self._step_still, still)
+            return
+        if sent:
+            self.sent()

@@ -1,0 +1,34 @@
+"""Checks of the numbers and sizes that come from users and front ends, each with a message that names the value
+and says what is wrong (a ValueError; nothing is applied when one fails)."""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+MAX_FRAME_SIZE = 32768  # pixels a side of a rendered frame or export (drawn in tiles past the GL limit)
+MAX_VIEW_SIZE = 8192  # CSS pixels a side of the widget's view; its frames are that times the pixel ratio
+
+
+def number(value, what: str, lo: float = -math.inf, hi: float = math.inf) -> float:
+    """A finite number in [lo, hi] (a bool, a string or None is not a number)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{what} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{what} must be a finite number, got {value!r}")
+    if not lo <= value <= hi:
+        raise ValueError(f"{what} must be in [{lo:g}, {hi:g}], got {value:g}")
+    return value
+
+
+def unit(value, what: str) -> float:
+    """A number in [0, 1] (an opacity, a halo's stroke value)."""
+    return number(value, what, 0.0, 1.0)
+
+
+def pixels(value, what: str, limit: int = MAX_FRAME_SIZE) -> int:
+    """A whole number of pixels in [1, limit]."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 1 <= value <= limit:
+        raise ValueError(f"{what} must be a whole number of pixels in [1, {limit}], got {value!r}")
+    return int(value)

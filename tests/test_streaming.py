@@ -1,0 +1,209 @@
+"""The frame schedule (streaming.py) on a fake event loop: no GL, no widget, time moved by hand."""
+
+import heapq
+import itertools
+
+import pytest
+
+from sline_widget import streaming
+from sline_widget.streaming import Stream
+
+
+class FakeLoop:
+    """call_soon / call_later on a clock that only `advance` moves."""
+
+    def __init__(self):
+        self.now, self._queue, self._order = 0.0, [], itertools.count()
+
+    def time(self):
+        return self.now
+
+    def is_running(self):
+        return True
+
+    def call_later(self, delay, fn, *args):
+        handle = _Handle()
+        heapq.heappush(self._queue, (self.now + delay, next(self._order), handle, fn, args))
+        return handle
+
+    def call_soon(self, fn, *args):
+        return self.call_later(0.0, fn, *args)
+
+    call_soon_threadsafe = call_soon
+
+    def turn(self):
+        """One turn: the callbacks due now that were queued before it (not those they queue)."""
+        due = [item for item in self._queue if item[0] <= self.now]
+        self._queue = [item for item in self._queue if item[0] > self.now]
+        heapq.heapify(self._queue)
+        for _, _, handle, fn, args in sorted(due):
+            if not handle.cancelled:
+                fn(*args)
+
+    def advance(self, seconds=0.0):
+        """Run everything due up to now + seconds, in order (callbacks may add more)."""
+        end = self.now + seconds
+        for _ in range(100_000):  # a callback that keeps rescheduling itself for now would spin forever
+            if not (self._queue and self._queue[0][0] <= end):
+                break
+            due, _, handle, fn, args = heapq.heappop(self._queue)
+            self.now = max(self.now, due)
+            if not handle.cancelled:
+                fn(*args)
+        else:
+            raise AssertionError(f"the loop spins at t = {self.now}: a callback keeps scheduling itself for now")
+        self.now = end
+
+
+class _Handle:
+    cancelled = False
+
+    def cancel(self):
+        self.cancelled = True
+
+
+class Superseded(Exception):
+    pass
+
+
+class View:
+    """The widget's side: records what the stream asks for."""
+
+    def __init__(self, loop, steps=3, settle=0.3, max_unacked=2):
+        self.drawn, self.published, self.closed, self.waits, self.errors = [], 0, 0, 0, []
+        self.seq, self.format, self.steps, self.settle, self.max_unacked = 0, "png", steps, settle, max_unacked
+        self.supersede = False
+        self.stream = Stream(draw=self.draw, draw_steps=self.draw_steps, publish=self.publish,
+                             last_seq=lambda: self.seq, lossy=lambda: self.format != "png",
+                             settings=lambda: (self.settle, self.max_unacked), waited=self.waited,
+                             failed=self.errors.append, loop=loop, superseded=Superseded)
+
+    def draw(self, lossless):
+        self.drawn.append("png" if lossless else "jpeg")
+        self.format = self.drawn[-1]
+        self.seq += 1
+        return True
+
+    def draw_steps(self):
+        view = self
+
+        def steps():
+            try:
+                for _ in range(view.steps):
+                    yield
+                    if view.supersede:
+                        raise Superseded()
+                return "image"
+            finally:
+                view.closed += 1
+        return steps()
+
+    def publish(self, image, t0):
+        assert image == "image"
+        self.published += 1
+        self.format = "png"
+        self.seq += 1
+        return True
+
+    def waited(self):
+        self.waits += 1
+
+    def drag(self, loop, moves=1):
+        for _ in range(moves):
+            self.stream.interacting()
+            self.stream.changed()
+        loop.advance()
+
+
+@pytest.fixture
+def loop():
+    return FakeLoop()
+
+
+def test_a_burst_of_moves_is_answered_by_one_streamed_frame(loop):
+    view = View(loop)
+    view.drag(loop, moves=10)
+    assert view.drawn == ["jpeg"]
+    assert list(view.stream.in_flight) == [1]
+
+
+def test_the_lossless_frame_follows_settle_delay_after_the_last_streamed_one_in_steps(loop):
+    view = View(loop, steps=3)
+    view.drag(loop)
+    view.stream.acknowledged(1)
+    loop.advance(0.29)
+    assert view.published == 0 and view.stream.still is None
+    loop.advance(0.02)  # settled: the lossless frame starts, one step per turn of the loop
+    assert view.published == 1 and view.stream.still is None
+    assert view.drawn == ["jpeg"] and view.format == "png"
+
+
+def test_moves_during_the_lossless_frame_drop_it_and_are_answered_first(loop):
+    view = View(loop, steps=50)
+    view.drag(loop)
+    view.stream.acknowledged(1)
+    loop.now += 0.31
+    loop.turn()  # the settle timer fires: the stepped frame begins
+    loop.turn()  # its first step
+    assert view.stream.still is not None
+    view.drag(loop)  # a new drag while it is drawn
+    assert view.closed == 1 and view.published == 0
+    assert view.drawn == ["jpeg", "jpeg"]
+
+
+def test_no_more_than_max_unacked_frames_are_in_flight(loop):
+    view = View(loop, max_unacked=2)
+    for _ in range(3):
+        view.drag(loop)
+    assert view.drawn == ["jpeg", "jpeg"] and view.waits == 1
+    view.stream.acknowledged(2)  # a view shows frame 2 and skips 1
+    assert view.stream.in_flight == {}
+    loop.advance()
+    assert view.drawn == ["jpeg", "jpeg", "jpeg"]
+
+
+def test_a_frame_nobody_acknowledges_is_given_up_after_the_timeout(loop, monkeypatch):
+    monkeypatch.setattr(streaming, "ACK_TIMEOUT", 0.5)
+    view = View(loop, max_unacked=1)
+    view.drag(loop)
+    view.drag(loop)
+    assert view.drawn == ["jpeg"] and view.waits == 1
+    loop.advance(0.51)  # the wait ends with the timeout; the interaction has settled by then
+    assert view.published == 1 and view.stream.in_flight == {2: pytest.approx(0.5)}
+
+
+def test_a_frame_drawn_between_the_steps_has_the_lossless_one_drawn_in_one_go(loop):
+    view = View(loop, steps=5)
+    view.drag(loop)
+    view.stream.acknowledged(1)
+    view.supersede = True
+    loop.advance(0.31)
+    assert view.published == 0 and view.drawn == ["jpeg", "png"] and view.stream.still is None
+
+
+def test_outside_a_running_loop_every_change_is_drawn_at_once_and_lossless():
+    class Stopped(FakeLoop):
+        def is_running(self):
+            return False
+
+    view = View(Stopped())
+    view.stream.interacting()
+    view.stream.changed()
+    view.stream.changed()
+    assert view.drawn == ["png", "png"] and view.stream.in_flight == {}
+
+
+def test_a_failed_stepped_frame_says_so_and_the_next_change_draws_again(loop):
+    view = View(loop, steps=2)
+
+    def broken():
+        yield
+        raise RuntimeError("out of memory")
+    view.draw_steps = broken
+    view.stream._draw_steps = broken
+    view.drag(loop)
+    view.stream.acknowledged(1)
+    loop.advance(0.31)
+    assert view.errors == ["render failed: RuntimeError: out of memory"] and view.stream.still is None
+    view.drag(loop)
+    assert view.drawn == ["jpeg", "jpeg"]
