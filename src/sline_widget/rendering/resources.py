@@ -186,16 +186,20 @@ class Target:
         self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples), self.depth)
         self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
         self.owns: list = []  # own-depth textures, one per group of a frame that needs its own
+        self.own_depth_buffer = None
         self.peels = None
         self.lines = None
         self.front_layer = None
 
     def own_layer(self, i: int):
-        """The i-th kept (own-depth texture, framebuffer) pair."""
+        """The i-th kept (own-depth texture, framebuffer) pair. They share one depth buffer: each group's pass
+        clears it before drawing (an atlas needs a dozen groups; at 2176 × 1800 × 4 samples each buffer is
+        63 MB)."""
+        if self.own_depth_buffer is None:
+            self.own_depth_buffer = self.ctx.depth_renderbuffer(self.size, samples=self.samples)
         while len(self.owns) <= i:
             tex = self.ctx.texture(self.size, 1, dtype="f4", samples=self.samples)
-            self.owns.append((tex, self.ctx.framebuffer(tex, self.ctx.depth_renderbuffer(self.size,
-                                                                                        samples=self.samples))))
+            self.owns.append((tex, self.ctx.framebuffer(tex, self.own_depth_buffer)))
         return self.owns[i]
 
     def front(self):
