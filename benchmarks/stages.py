@@ -345,8 +345,7 @@ def main(argv=None) -> int:
         "goals": goals,
         "notes": [("total_ms: plain frames (no finishes); split_ms: timed frames, exclusive ms per pass between "
                    "ctx.finish() calls; rest = timed total − passes (clear, CPU set-up, flip/copy)."),
-                  ("seeds = Renderer._hatch minus its full-screen line-search pass; fill = Renderer._fill or "
-                   "Renderer._deferred_fill."),
+                  "passes as Renderer.pass_times names them (rendering/passes/).",
                   "PyVista samples=1 means SetMultiSamples(0).",
                   *([SINGLE_SAMPLE["bug"], SINGLE_SAMPLE["workaround"]] if SINGLE_SAMPLE["bug"] else [])],
         "wall_s": wall})

@@ -1,4 +1,4 @@
-// How deep the translucent structures stack, from their own nearest surfaces (renderer._count_layers): each
+// How deep the translucent structures stack, from their own nearest surfaces (passes/peeling.py count_layers): each
 // source is a texture of structures that lie apart on screen, so a sample holds one layer per source that
 // covers it. Per source, the deepest layer any of its samples lies in (1 the nearest; surfaces within rounding
 // of each other count as in front of each other, since the peeling orders them by the scene), and per sample

@@ -1,4 +1,4 @@
-// Composites the line layer (renderer._line_layer: every line of the frame, the nearest per sample, with its
+// Composites the line layer (passes/lines.py line_layer: every line of the frame, the nearest per sample, with its
 // depth) into the place it belongs among translucent fills: with SPLIT only the part behind, or only the part
 // not behind, the one translucent structure's nearest layer (its eye distance in SPLIT_CHANNEL); with PEEL
 // the part behind the previous peel layer, the depth test keeping what lies in front of this one.

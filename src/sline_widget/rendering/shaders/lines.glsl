@@ -149,7 +149,7 @@ void main() {
 uniform SAMPLER own_depth;
 #define OWN_DEPTH(p) AT(own_depth, p).OWN_CHANNEL
 #if defined OPAQUE_TEST
-// drawn into a line layer (renderer._line_layer) with a depth buffer of its own: hidden by the opaque fills
+// drawn into a line layer (passes/lines.py line_layer) with a depth buffer of its own: hidden by the opaque fills
 uniform SAMPLER opaque_depth;
 #endif
 uniform vec3 line_color;
