@@ -158,7 +158,9 @@ def session(lab):
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         page = open_notebook(browser, lab, errors)
-        run_cell(page, 0)
+        # a kernel's first start on a fresh install compiles and imports the whole stack: once, on a new machine,
+        # this cell took over 60 s
+        run_cell(page, 0, timeout=180_000)
         page.locator(".sline-widget img.sline-frame").wait_for(timeout=60_000)
         yield page, errors
         browser.close()
