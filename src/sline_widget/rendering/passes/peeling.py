@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..plan import Box
+from ..plan import Box, intersection
 from . import Tile
 from .fills import deferred_fill, fill
 from .lines import composite_lines
@@ -69,6 +69,10 @@ def peel(tile: Tile, line_layer: tuple | None, deepest: dict | None):
     blank = np.tile(_BLANK_MARK, len(translucent)).tobytes()
     left = [(i, e, None) for i, e in enumerate(translucent)]  # structures with samples left, and their box
     layers = plan.peel_layers if deepest is None else min(max(deepest.values()), plan.peel_layers)
+    # where a layer can have anything, its lines and fills composited only there: all of the target for the
+    # first (lines anywhere go into it), then what the layer before drew, since all of this layer lies behind
+    # that one. (Its clear stays whole: cleared only there, one pixel of the liver's frame came out otherwise.)
+    region = None
     for k in range(layers + (line_layer is not None)):
         with gpu.timed("peel_layers"):
             fbo = peels["fbos"][k % 2]
@@ -83,8 +87,10 @@ def peel(tile: Tile, line_layer: tuple | None, deepest: dict | None):
                 fills = [f for f in fills if deepest[f[1].name] > k]
             if fills:
                 marks.write(blank)
+            drawn = []
             for i, e, box in fills:
                 ink, its = tile.inks.get(e.name), {**layer, "structure_index": i}
+                drawn.append(intersection(e.box, box))
                 if e.name in plan.deferred:
                     deferred_fill(tile, e, ink, tile.owns[e.name], peel=its, within=box)
                     continue
@@ -93,12 +99,15 @@ def peel(tile: Tile, line_layer: tuple | None, deepest: dict | None):
                 fill(tile, e, plan.fill_scale if visible else 0.0, ink=ink, mode=plan.fill_mode, peel=its,
                      own=tile.owns[e.name])
                 ctx.scissor = None
+            fbo.scissor = peels["accum_fbo"].scissor = region  # applied by use()
             if line_layer is not None:
                 composite_lines(tile, line_layer, fbo, peel=layer)  # without writing depth: the fill's stays
             peels["accum_fbo"].use()
             ctx.enable_only(ctx.BLEND)
             ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
             composite(tile, peels["colour"])
+            fbo.scissor = peels["accum_fbo"].scissor = None
+            region = None if None in drawn else _union(drawn) if drawn else region
             if fills:
                 ctx.memory_barrier()
                 left = still_to_peel(left, np.frombuffer(marks.read(len(blank)), np.uint32).reshape(-1, 5))
