@@ -23,23 +23,38 @@ def level_blend(x: float) -> float:
 
 
 def hatch_group(tile: Tile, n: int, group) -> None:
-    """The hatching of the n-th group: its ink cleared once, then each structure's preparation pass and line
-    search within its box."""
+    """The hatching of the n-th group into one ink: the preparation passes of all its structures, then all
+    their line searches, each within the structure's box (their boxes lie apart, so they share the textures).
+    Two passes a group, not two a structure: llvmpipe finishes its work whenever the target changes."""
     preparation, ink = tile.target.hatch(n)
     with tile.gpu.timed("seeds"):
         ink.fbo.use()
         ink.fbo.clear(0.0, 0.0, 0.0, 0.0)
+    kinds: dict[tuple, list] = {}  # the structures by the variant of the passes they need
     for e in group:
-        hatch(tile, e, preparation, ink, deferred=e.name in tile.plan.deferred)
+        level = grid_level(tile, e)
+        kinds.setdefault((e.name in tile.plan.deferred, level[1] > 0), []).append((e, level))
         tile.inks[e.name] = ink
+    for (deferred, fade), members in kinds.items():
+        with tile.gpu.timed("seeds"):
+            fbo = ink.deferred_fbo(preparation, fade) if deferred else preparation.fbo(fade)
+            fbo.use()
+            for e, _ in members:
+                # only the structure's box on screen: nothing outside it is read, since a line search started
+                # inside stops at the first texel off the mesh, which the box's margin holds
+                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=e.box)
+            for e, level in members:
+                seeds(tile, e, level, deferred)
+        with tile.gpu.timed("line_search"):
+            ink.fbo.use()
+            for e, level in members:
+                line_search(tile, e, preparation, ink, level)
 
 
-def hatch(tile: Tile, e, preparation, ink, deferred: bool = False) -> None:
-    """The preparation pass (smart seeds, screen-space k, O_h; with `deferred` the shading as well) and the
-    line search of one structure, within its box on screen, into `ink`."""
-    gpu, ctx, camera = tile.gpu, tile.ctx, tile.camera
-    s, st, dist, box = e.structure, e.stages, e.distance, e.box
-    buffers = tile.draw_buffers(e)
+def grid_level(tile: Tile, e) -> tuple[float, float, int, int]:
+    """(cell size, blend to the next grid level, steps, steps on the next level's grid) of a structure's
+    hatching in this view."""
+    s, camera, dist = e.structure, tile.camera, e.distance
     F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
     # cell size follows F and the camera distance in power-of-two steps (paper §3.4.5), so seeds keep their
     # size on screen while zooming and swim only when the level changes
@@ -55,37 +70,41 @@ def hatch(tile: Tile, e, preparation, ink, deferred: bool = False) -> None:
     reach = HATCH["reach"] * cell * px_per_unit
     steps = 1 if s.hatching == "stipple" else int(min(max(round(reach), 2), TILE_MARGIN))
     coarse_steps = 2 if s.hatching == "stipple" else int(min(max(round(2 * reach), 2), TILE_MARGIN))
-    fade = blend > 0
+    return cell, blend, steps, coarse_steps
 
-    with gpu.timed("seeds"):
-        fbo = ink.deferred_fbo(preparation, fade) if deferred else preparation.fbo(fade)
-        fbo.use()
-        # only the structure's box on screen: nothing outside it is read, since a line search started inside
-        # stops at the first texel off the mesh, which the box's margin holds. Cleared whole, 3–4 float
-        # targets per hatched structure were most of the liver's preparation passes (26 structures)
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=box)
-        ctx.enable_only(ctx.DEPTH_TEST)
-        seeds = gpu.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if fade else {}))
-        gpu.set(seeds, tile.common)
-        gpu.set(seeds, {"bounds_lo": tuple(s.mesh.bounds[0]), "cell": cell, "halo": s.halo, "beta": HATCH["beta"],
-                        "theta_c_h": st.theta_c_h, **shading_uniforms(s, st)})
-        gpu.cull(buffers)
-        buffers.vao(seeds, True).render()
-        ctx.disable(ctx.CULL_FACE)
 
-    with gpu.timed("line_search"):
-        ink.fbo.use()
-        ctx.disable(ctx.DEPTH_TEST)
-        preparation.prep.use(location=0)
-        preparation.flow.use(location=1)
-        preparation.coarse.use(location=2)
-        search = gpu.program("line_search", **({"COARSE": 1} if fade else {}))
-        gpu.set(search, {"prep": 0, "flow": 1, "coarse": 2, "coarse_blend": blend,
-                         "max_steps": steps, "coarse_steps": coarse_steps, "step_length": 1.0,
-                         "tau_w": HATCH["tau_w"], "depth_jump": 0.1 * F})
-        # a full-screen pass per structure, but only its box on screen can get ink: on the 26 structures of the
-        # HuBMAP liver at Γ 3.5 the line searches took 73–79 ms a frame at 256² and 245–253 at 512², scissored
-        # 30–32 and 55–57
-        ink.fbo.scissor = box
-        gpu.fullscreen(search)
-        ink.fbo.scissor = None
+def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
+    """The preparation pass of one structure into the bound targets: smart seeds, screen-space k, O_h, and
+    with `deferred` the shading of its nearest layer as well."""
+    gpu, ctx = tile.gpu, tile.ctx
+    s, st = e.structure, e.stages
+    buffers = tile.draw_buffers(e)
+    cell, blend = level[:2]
+    ctx.enable_only(ctx.DEPTH_TEST)
+    prog = gpu.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if blend > 0 else {}))
+    gpu.set(prog, tile.common)
+    gpu.set(prog, {"bounds_lo": tuple(s.mesh.bounds[0]), "cell": cell, "halo": s.halo, "beta": HATCH["beta"],
+                   "theta_c_h": st.theta_c_h, **shading_uniforms(s, st)})
+    gpu.cull(buffers)
+    buffers.vao(prog, True).render()
+    ctx.disable(ctx.CULL_FACE)
+
+
+def line_search(tile: Tile, e, preparation, ink, level: tuple) -> None:
+    """The line search of one structure (Algorithm 1) into the bound ink, within its box."""
+    gpu, ctx = tile.gpu, tile.ctx
+    _, blend, steps, coarse_steps = level
+    ctx.disable(ctx.DEPTH_TEST)
+    preparation.prep.use(location=0)
+    preparation.flow.use(location=1)
+    preparation.coarse.use(location=2)
+    prog = gpu.program("line_search", **({"COARSE": 1} if blend > 0 else {}))
+    gpu.set(prog, {"prep": 0, "flow": 1, "coarse": 2, "coarse_blend": blend, "max_steps": steps,
+                   "coarse_steps": coarse_steps, "step_length": 1.0, "tau_w": HATCH["tau_w"],
+                   "depth_jump": 0.1 * e.structure.mesh.feature_size})
+    # a full-screen pass per structure, but only its box on screen can get ink: on the 26 structures of the
+    # HuBMAP liver at Γ 3.5 the line searches took 73–79 ms a frame at 256² and 245–253 at 512², scissored
+    # 30–32 and 55–57
+    ctx.scissor = e.box
+    gpu.fullscreen(prog)
+    ctx.scissor = None
