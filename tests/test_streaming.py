@@ -73,6 +73,7 @@ class View:
         self.drawn, self.published, self.closed, self.waits, self.errors = [], 0, 0, 0, []
         self.seq, self.format, self.steps, self.settle, self.max_unacked = 0, "png", steps, settle, max_unacked
         self.supersede = False
+        self.fail = False
         self.stream = Stream(draw=self.draw, draw_steps=self.draw_steps, publish=self.publish,
                              last_seq=lambda: self.seq, lossy=lambda: self.format != "png",
                              settings=lambda: (self.settle, self.max_unacked), waited=self.waited,
@@ -93,6 +94,8 @@ class View:
                     yield
                     if view.supersede:
                         raise Superseded()
+                    if view.fail:
+                        raise RuntimeError("out of memory")
                 return "image"
             finally:
                 view.closed += 1
@@ -195,15 +198,11 @@ def test_outside_a_running_loop_every_change_is_drawn_at_once_and_lossless():
 
 def test_a_failed_stepped_frame_says_so_and_the_next_change_draws_again(loop):
     view = View(loop, steps=2)
-
-    def broken():
-        yield
-        raise RuntimeError("out of memory")
-    view.draw_steps = broken
-    view.stream._draw_steps = broken
+    view.fail = True
     view.drag(loop)
     view.stream.acknowledged(1)
     loop.advance(0.31)
     assert view.errors == ["render failed: RuntimeError: out of memory"] and view.stream.still is None
+    view.fail = False
     view.drag(loop)
     assert view.drawn == ["jpeg", "jpeg"]

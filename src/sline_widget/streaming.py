@@ -93,6 +93,11 @@ class Stream:
         if self.live():
             self.in_flight[self._last_seq()] = self.now()
 
+    def draw(self, lossless: bool) -> bool:
+        """Draw and send the current state at once; whether a frame was sent."""
+        self.dirty = False
+        return self._draw(lossless)
+
     # -- the schedule --------------------------------------------------------------------------------------
     def schedule(self, delay: float = 0.0) -> None:
         """Draw when the loop is free (at once outside a running loop)."""
@@ -133,8 +138,7 @@ class Stream:
         if live and not interactive:
             self._start_still()
             return
-        self.dirty = False
-        if self._draw(not interactive) and live:
+        if self.draw(not interactive) and live:
             self.sent()
             if interactive:
                 # a view sends its next moves when this frame arrives: the interaction has settled only when
@@ -171,7 +175,7 @@ class Stream:
             # another frame was drawn in a pause (another widget's, an export from a cell): drawn now in one
             # go, so two widgets settling at once cannot keep starting each other's frames over
             self.still = None
-            sent = self._draw(True)
+            sent = self.draw(True)
         except Exception as e:
             self.still = None
             self._failed(f"render failed: {type(e).__name__}: {e}")

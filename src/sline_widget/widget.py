@@ -133,7 +133,7 @@ class SlineWidget(anywidget.AnyWidget):
         self.on_msg(self._on_msg)
         self.observe(self._on_size, names=["width", "height"])
         self._sync_state()
-        self._render()
+        self._stream.draw(True)
 
     @property
     def scene(self) -> Scene:
@@ -365,7 +365,6 @@ class SlineWidget(anywidget.AnyWidget):
         t0 = time.perf_counter()
         scale = self.pixel_ratio * (1.0 if lossless else self.interactive_scale)
         w, h = self._render_size(scale)
-        self._stream.dirty = False
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
             img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1,
@@ -459,7 +458,7 @@ class SlineWidget(anywidget.AnyWidget):
         if data is None:
             data = {}
         if self._stream.dirty or self.frame_format != "png":
-            self._render(lossless=True)
+            self._stream.draw(True)
         if self.frame:
             data["image/png"] = base64.b64encode(self.frame).decode("ascii")
         return bundle if bundle is not None else data

@@ -11,7 +11,7 @@ box only its own structure is drawn, so sharing changes no pixel.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,6 +46,12 @@ def intersection(a: Box | None, b: Box | None) -> Box | None:
     x0, y0 = max(a[0], b[0]), max(a[1], b[1])
     x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
     return x0, y0, max(x1 - x0, 0), max(y1 - y0, 0)
+
+
+def union(boxes) -> Box:
+    """The box around boxes."""
+    x0, y0 = min(b[0] for b in boxes), min(b[1] for b in boxes)
+    return x0, y0, max(b[0] + b[2] for b in boxes) - x0, max(b[1] + b[3] for b in boxes) - y0
 
 
 def overlap(a: Box | None, b: Box | None) -> bool:
@@ -96,7 +102,8 @@ class Plan:
     own_groups : the groups of the own-depth passes.
     opaque : the opaque fills (Γ = 5, opacity 1), front to back.
     translucent_groups : the translucent fills in groups; one group is drawn in one pass with each structure's
-        nearest layer, several by depth peeling with `peel_layers` layers.
+        nearest layer, several by depth peeling with `peel_layers` layers at most.
+    translucent : the same structures in the scene's order (which decides ties between coincident surfaces).
     lines : the structures whose lines are drawn; `line_layer` whether they go through a layer of their own
         (where a line can lie behind another structure's translucent fill) or straight over the fills.
     deferred : the translucent hatched structures whose preparation pass shades their nearest layer too, so
@@ -110,6 +117,8 @@ class Plan:
     own_groups: tuple[tuple[Entry, ...], ...]
     opaque: tuple[Entry, ...]
     translucent_groups: tuple[tuple[Entry, ...], ...]
+    translucent: tuple[Entry, ...]
+    peel_layers: int
     lines: tuple[Entry, ...]
     line_layer: bool
     deferred: frozenset
@@ -118,19 +127,6 @@ class Plan:
     opaque_scale: float = 1.0  # the opaque fills' colour
     fill_mode: int = 0  # 1 the shading alone, 2 the hatching alone (for the layer images)
     max_sources: int = 16  # own-depth textures one pass can read (the fragment shader's texture units)
-    peel_layers: int = field(init=False)
-
-    def __post_init__(self):
-        peel = len(self.translucent_groups) > 1
-        # each structure shows its nearest layer (within a tolerance, so a fold's edge may add one), hence as
-        # many layers as structures; the peeling stops at the first empty one
-        object.__setattr__(self, "peel_layers", min(len(self.translucent), MAX_PEELS) if peel else 0)
-
-    @property
-    def translucent(self) -> tuple[Entry, ...]:
-        """The translucent structures in the scene's order (which decides ties between coincident surfaces)."""
-        grouped = {e.name for g in self.translucent_groups for e in g}
-        return tuple(e for e in self.entries if e.name in grouped)
 
     @property
     def peeled(self) -> bool:
@@ -147,10 +143,6 @@ class Plan:
         pass over `sources`): so structures that never lie behind another need no layer of their own, and a
         frame whose translucent structures only touch needs no peeling."""
         return self.peeled and len(self.sources) <= self.max_sources
-
-    def group_of(self, name: str) -> int:
-        """The translucent group of a structure."""
-        return next(i for i, g in enumerate(self.translucent_groups) if any(e.name == name for e in g))
 
 
 def line_margin(mesh, distance: float, near: float, camera, full_height: int) -> int:
@@ -180,15 +172,14 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     for s in scene:
         if s.visible and s.opacity > 0:
             mesh = meshes.get(s.name, s.mesh)
-            c, _ = bounding_sphere(s)
-            distance = float(np.linalg.norm(eye - c))
-            margin = line_margin(s.mesh, float(np.linalg.norm(eye - bounding_sphere(mesh)[0])), near, camera,
-                                 full_height)
+            distance = float(np.linalg.norm(eye - bounding_sphere(s)[0]))
+            margin = line_margin(s.mesh, distance, near, camera, full_height)
             entries.append(Entry(s, mesh, stages(s.gamma), distance,
                                  screen_rect(mesh.bounds, view_projection, w, h, margin)))
     opaque = tuple(sorted((e for e in entries if e.stages.plain_phong and e.structure.opacity >= 1),
                           key=lambda e: e.distance))
-    translucent = [e for e in entries if e.stages.fills and not (e.stages.plain_phong and e.structure.opacity >= 1)]
+    translucent = tuple(e for e in entries
+                        if e.stages.fills and not (e.stages.plain_phong and e.structure.opacity >= 1))
     lined = [e for e in entries if e.stages.silhouettes or e.stages.contours or e.stages.suggestive]
     lines = tuple(lined) if layer in (None, "silhouette", "contours", "suggestive") else ()
     hatched = [e for e in entries if e.stages.hatching] if layer != "shading" else []
@@ -198,6 +189,9 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     # multisampled, only in depth peeling, where it saves a pass over the mesh per layer: its samples come from
     # the own depth and its colour from the pixel centres, which at the edge of a fold may be the other side's
     peel = len(translucent_groups) > 1
+    # each structure shows its nearest layer (within a tolerance, so a fold's edge may add one), hence as many
+    # layers as structures at most; the peeling stops at the first empty one
+    peel_layers = min(len(translucent), MAX_PEELS) if peel else 0
     defer = frozenset(e.name for e in translucent if e.stages.hatching) \
         if deferred and layer is None and (single or peel) else frozenset()
     # Lines go over the fill they lie on and under the translucent fills in front of them. Drawn before a
@@ -222,7 +216,7 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     own_groups = groups_apart(fills_own) + groups_apart(lines_own)
     own.update({e.name: ("own", i) for i, g in enumerate(own_groups) for e in g})
     return Plan(entries=tuple(entries), hatch_groups=hatch_groups, own=own, own_groups=own_groups, opaque=opaque,
-                translucent_groups=translucent_groups, lines=lines, line_layer=line_layer, deferred=defer,
+                translucent_groups=translucent_groups, translucent=translucent, peel_layers=peel_layers, lines=lines, line_layer=line_layer, deferred=defer,
                 layer=layer, fill_scale=1.0 if layer in (None, "shading", "hatching") else 0.0,
                 opaque_scale=1.0 if layer in (None, "shading") else 0.0,
                 fill_mode={"shading": 1, "hatching": 2}.get(layer, 0), max_sources=max_sources)

@@ -178,8 +178,6 @@ class Renderer:
             yield
         for n, group in enumerate(plan.own_groups):
             own_depth(tile, n, group)
-        tile.owns.update({name: (target.inks[n].texture, "g") for name, (kind, n) in plan.own.items()
-                          if kind == "ink"})
 
         target.draw.use()
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)

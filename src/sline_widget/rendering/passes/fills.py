@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ..plan import intersection
 from . import Tile
+from .lines import composite_lines, draw_lines
 
 
 def shading_uniforms(s, st) -> dict:
@@ -78,8 +79,6 @@ def translucent_apart(tile: Tile, line_layer: tuple | None, split_depth: tuple) 
     told by its own depth; the line layer, if any, split by the nearest translucent surface (`split_depth`,
     (texture, channel)): what lies behind it goes in before the fills, the rest after them. Without a line
     layer each structure's lines lie in its own box only and go over its fill, like over an opaque one."""
-    from .lines import composite_lines, draw_lines
-
     gpu, plan, target = tile.gpu, tile.plan, tile.target
     split = {"split_tolerance": 1e-4 * max(e.structure.mesh.feature_size for e in plan.translucent),
              "projection": tile.common["projection"]}

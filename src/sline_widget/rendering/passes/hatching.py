@@ -35,6 +35,8 @@ def hatch_group(tile: Tile, n: int, group) -> None:
         level = grid_level(tile, e)
         kinds.setdefault((e.name in tile.plan.deferred, level[1] > 0), []).append((e, level))
         tile.inks[e.name] = ink
+        if tile.plan.own.get(e.name, (None,))[0] == "ink":  # its preparation pass sees its nearest layer
+            tile.owns[e.name] = (ink.texture, "g")
     for (deferred, fade), members in kinds.items():
         with tile.gpu.timed("seeds"):
             fbo = ink.deferred_fbo(preparation, fade) if deferred else preparation.fbo(fade)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..plan import Box, intersection
+from ..plan import intersection, union
 from . import Tile
 from .fills import deferred_fill, fill
 from .lines import composite_lines
@@ -38,7 +38,7 @@ def count_layers(tile: Tile) -> dict:
         fbo.clear(0.0, 0.0, 0.0, 0.0)
         ctx.enable_only(0)
         boxes = [e.box for e in plan.translucent]
-        ctx.scissor = None if None in boxes else _union(boxes)  # only where translucent structures are
+        ctx.scissor = None if None in boxes else union(boxes)  # only where translucent structures are
         gpu.fullscreen(prog)
         ctx.scissor = None
         ctx.memory_barrier()  # the shader's writes before the buffer is read (llvmpipe reads stale ones without)
@@ -107,7 +107,7 @@ def peel(tile: Tile, line_layer: tuple | None, deepest: dict | None):
             ctx.blend_func = ctx.ONE_MINUS_DST_ALPHA, ctx.ONE  # the new layer goes under what is in front
             composite(tile, peels["colour"])
             fbo.scissor = peels["accum_fbo"].scissor = None
-            region = None if None in drawn else _union(drawn) if drawn else region
+            region = None if None in drawn else union(drawn) if drawn else region
             if fills:
                 ctx.memory_barrier()
                 left = still_to_peel(left, np.frombuffer(marks.read(len(blank)), np.uint32).reshape(-1, 5))
@@ -135,8 +135,3 @@ def still_to_peel(left: list, marks: np.ndarray) -> list:
     still to peel (unpeeled.glsl: marks[index] = left, x0, y0, x1, y1), each with the box of those samples."""
     return [(i, item, (int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1)))
             for i, item, _ in left for marked, x0, y0, x1, y1 in [marks[i]] if marked]
-
-
-def _union(boxes: list[Box]) -> Box:
-    x0, y0 = min(b[0] for b in boxes), min(b[1] for b in boxes)
-    return x0, y0, max(b[0] + b[2] for b in boxes) - x0, max(b[1] + b[3] for b in boxes) - y0
