@@ -10,6 +10,9 @@ import trimesh
 
 from sline_widget import geometry as geo
 from sline_widget.geometry import SurfaceFields, view_fields
+from sline_widget.geometry import fields as fields_module
+from sline_widget.geometry.curvature import Topology, normals_and_areas
+from sline_widget.geometry.smoothing import Diffusion
 from sline_widget.mesh import Mesh
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -172,17 +175,17 @@ def test_voronoi_corner_areas():
     np.testing.assert_allclose(ca.sum(1), area, rtol=1e-10)
 
 
-def test_bounding_sphere_holds_every_point():
+def test_enclosing_sphere_holds_every_point():
     rng = np.random.default_rng(5)
     for shape in ([1, 2, 0.5], [3, 3, 3], [1, 0.01, 0.01]):
         p = rng.normal(size=(20000, 3)) * shape + rng.normal(size=3) * 10
-        centre, radius = geo.bounding_sphere(p)
+        centre, radius = geo.enclosing_sphere(p)
         assert np.linalg.norm(p - centre, axis=1).max() <= radius * (1 + 1e-9)
         sample = p[rng.choice(len(p), 500)]
         diameter = np.linalg.norm(sample[:, None] - sample[None], axis=2).max()
         assert radius >= 0.5 * diameter
         assert radius <= 1.05 * 0.5 * np.linalg.norm(np.ptp(p, axis=0))  # about the box sphere at worst
-        c2, r2 = geo.bounding_sphere(p[rng.permutation(len(p))])
+        c2, r2 = geo.enclosing_sphere(p[rng.permutation(len(p))])
         assert r2 == pytest.approx(radius, rel=1e-12)
     v, f, _, _ = torus_mesh(120, 48)
     assert geo.feature_size(v, f) == pytest.approx(R + A, rel=1e-12)
@@ -429,9 +432,9 @@ def test_one_diffusion_step_is_a_local_linear_fit():
     p = v[tri]
     flip = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] < 0
     tri[flip] = tri[flip][:, ::-1]
-    topo = geo._Topology(v, tri.astype(np.int32))
-    st = geo._normals_and_areas(topo)
-    diffusion = geo._Diffusion(topo, st["normals"], st["point_areas"], st["mean_edge"], 1.0)
+    topo = Topology(v, tri.astype(np.int32))
+    st = normals_and_areas(topo)
+    diffusion = Diffusion(topo, st["normals"], st["point_areas"], st["mean_edge"], 1.0)
     step = diffusion.W.toarray() + np.diag(diffusion.diag)
     np.testing.assert_allclose(step.sum(1), 1.0, atol=1e-12)
     f = v @ [0.3, -1.2, 0.0] + 0.5
@@ -461,7 +464,7 @@ def test_memory_and_disk_cache(tmp_path, monkeypatch):
     def fail(*args):
         raise AssertionError("recomputed despite the disk cache")
 
-    monkeypatch.setattr(geo, "_compute", fail)
+    monkeypatch.setattr(fields_module, "_compute", fail)
     b = SurfaceFields.compute(v, f, cache_dir=tmp_path)
     for name in ("normals", "k1", "k2", "e1", "e2", "dcurv", "point_areas"):
         np.testing.assert_array_equal(getattr(b, name), getattr(a, name))

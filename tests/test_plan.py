@@ -135,3 +135,48 @@ def test_every_structure_that_draws_lines_or_fills_has_its_own_depth(gamma):
         plan = plan_of(scene, samples=samples)
         needed = {e.name for e in (*plan.lines, *plan.translucent)}
         assert set(plan.own) == needed
+
+
+def test_packing_keeps_boxes_that_lie_apart_where_they_are_and_moves_the_rest_into_free_space():
+    from sline_widget.rendering.plan import pack
+
+    apart = [(0, 0, 40, 30), (50, 0, 40, 30), (0, 40, 90, 20)]
+    assert [p.shift for p in pack(apart, 100, 80)] == [(0, 0)] * 3
+    assert {p.page for p in pack(apart, 100, 80)} == {0}
+    # the same box twice: the second goes beside the first on the same page, not onto a page of its own
+    twice = pack([(10, 10, 40, 30), (10, 10, 40, 30)], 100, 80)
+    assert [p.page for p in twice] == [0, 0] and twice[0].shift == (0, 0) and twice[1].shift != (0, 0)
+    # a full-page box fills a page; the next goes on another, unmoved
+    full = pack([(0, 0, 100, 80), (20, 20, 30, 30)], 100, 80)
+    assert [p.page for p in full] == [0, 1] and full[1].shift == (0, 0)
+
+
+def test_packed_boxes_never_overlap_and_stay_within_their_page():
+    from sline_widget.rendering.plan import pack
+
+    rng = np.random.default_rng(3)
+    W, H = 320, 240
+    for _ in range(20):
+        rects = []
+        for _ in range(int(rng.integers(1, 40))):
+            w, h = int(rng.integers(0, W + 1)), int(rng.integers(0, H + 1))
+            rects.append((int(rng.integers(0, W - w + 1)), int(rng.integers(0, H - h + 1)), w, h))
+        places = pack(rects, W, H)
+        assert [p.rect for p in places] == rects
+        moved = [(p.page, (x + p.shift[0], y + p.shift[1], w, h)) for p, (x, y, w, h) in zip(places, rects)]
+        for page, (x, y, w, h) in moved:
+            assert 0 <= x and 0 <= y and x + w <= W and y + h <= H
+        for i, (pa, a) in enumerate(moved):
+            for pb, b in moved[i + 1:]:
+                assert pa != pb or not overlap(a, b)
+        # fewer pages than one per box, whenever boxes are small enough to share
+        assert max(p.page for p in places) + 1 <= len(rects)
+
+
+def test_own_depth_groups_of_an_atlas_share_pages():
+    # nested structures overlap on screen, so their own-depth groups differ; the pages hold them side by side
+    balls = {f"s{i}": ((0, 0, 0), 0.3 + 0.1 * i, 3.5, 0.6) for i in range(6)}
+    plan = plan_of(scene_of(balls), samples=4)
+    assert len(plan.own_groups) == 6
+    assert plan.own_pages < 6
+    assert len(plan.own_places) == len(plan.own_groups)

@@ -364,3 +364,27 @@ def test_removing_a_structure_frees_its_buffers(gl):
     gc.collect()
     sw.render(ball_scene(), 32, 32)
     assert any(k == kept.digest for k in renderer.gpu._buffers)
+
+
+def test_own_depth_groups_moved_in_their_pages_draw_as_unmoved(gl, monkeypatch):
+    # nested translucent structures need own-depth groups of their own, placed side by side in shared pages
+    # (plan.pack): the frame must be the one with every group unmoved on a page of its own, but for samples
+    # where float rounding of the moved viewport flips which of two near-coincident layers is nearer
+    from sline_widget.rendering import get_renderer
+    from sline_widget.rendering import plan as P
+
+    scene = sw.Scene()
+    for i, r in enumerate((1.0, 0.75, 0.5, 0.3)):
+        scene.add(trimesh.creation.icosphere(3, radius=r).apply_translation((0.1 * i, 0, 0)), name=f"s{i}",
+                  gamma=3.5, opacity=0.6)
+    scene.camera.set(azimuth=30, elevation=20)
+    scene.camera.set(distance=3 * scene.camera.distance)  # small on screen, so the groups fit beside each other
+    renderer = get_renderer()
+    packed = renderer.frame(scene, 200, 160, samples=4)
+    places = renderer.last_plan.own_places
+    assert renderer.last_plan.own_pages < len(places) and any(p.shift != (0, 0) for p in places)
+    monkeypatch.setattr(P, "pack", lambda rects, w, h: tuple(P.Placement(i, r, (0, 0)) for i, r in enumerate(rects)))
+    unmoved = renderer.frame(scene, 200, 160, samples=4)
+    assert renderer.last_plan.own_pages == len(places)
+    differ = np.abs(packed.astype(int) - unmoved.astype(int)).max(axis=2) > 0
+    assert differ.mean() < 0.005, f"{differ.sum()} pixels differ"

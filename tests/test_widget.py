@@ -594,7 +594,7 @@ def test_the_level_of_detail_job_makes_the_fields_the_frames_draw_with(monkeypat
     def recompute(*args):
         raise AssertionError("the frame computed the decimated mesh's fields itself")
 
-    monkeypatch.setattr(geo, "_compute", recompute)
+    monkeypatch.setattr(geo.fields, "_compute", recompute)
     geo.clear_cache()  # the copy keeps its own, whatever the shared cache holds
     get_renderer().frame(scene, 40, 30, samples=1, max_faces=5000)
     assert get_renderer().detail["ball"] is reduced

@@ -15,6 +15,7 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 
 from .errors import LoadError
+from .geometry import RENDER_SMOOTHING, SurfaceFields, feature_size, vertex_normals
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,8 +67,6 @@ class Mesh:
         """F, the bounding-sphere radius (`geometry.feature_size`), cached: the length Sline's widths and
         thresholds are measured in."""
         if "feature_size" not in self._cache:
-            from .geometry import feature_size
-
             self._cache["feature_size"] = feature_size(self.vertices)
         return self._cache["feature_size"]
 
@@ -93,8 +92,6 @@ class Mesh:
         of the small shared cache meanwhile."""
         key = ("surface_fields", float(smoothing))
         if key not in self._cache:
-            from .geometry import SurfaceFields
-
             self._cache[key] = SurfaceFields.compute(self, smoothing=smoothing, show_progress=show_progress)
         return self._cache[key]
 
@@ -109,8 +106,6 @@ class Mesh:
     def vertex_normals(self) -> np.ndarray:
         """(n, 3) float64 unit vertex normals with Max's weights (`geometry.vertex_normals`), cached."""
         if "vertex_normals" not in self._cache:
-            from .geometry import vertex_normals
-
             self._cache["vertex_normals"] = vertex_normals(self.vertices, self.faces)
         return self._cache["vertex_normals"]
 
@@ -150,8 +145,6 @@ class Mesh:
         return self._cache[key]
 
     def _render_smoothing(self) -> float:
-        from .geometry import RENDER_SMOOTHING
-
         return self._cache.get("render_smoothing", RENDER_SMOOTHING)
 
     def __repr__(self) -> str:

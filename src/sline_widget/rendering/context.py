@@ -76,6 +76,20 @@ _libegl = None
 _handles: dict = {}
 
 
+_users: list = []
+
+
+def on_release(forget) -> None:
+    """Have `forget()` called whenever the context goes, so whoever holds GL objects made in it (the
+    renderer) drops them; the users import this module, never the other way round."""
+    _users.append(forget)
+
+
+def _forget_users() -> None:
+    for forget in _users:
+        forget()
+
+
 def ensure_live_context():
     """The process's context, made anew (with a new renderer) if another EGL user invalidated it."""
     global _context
@@ -83,9 +97,7 @@ def ensure_live_context():
     if make_current(ctx):
         return ctx
     with _lock:
-        from .renderer import _forget_renderer
-
-        _forget_renderer()  # its GL objects died with the old context
+        _forget_users()  # their GL objects died with the old context
         _context = None
     return get_context()
 
@@ -95,9 +107,7 @@ def release_context() -> None:
     global _context
     with _lock:
         if _context is not None:
-            from .renderer import _forget_renderer
-
-            _forget_renderer()
+            _forget_users()
             _context.release()
             _context = None
 

@@ -75,6 +75,56 @@ def groups_apart(entries) -> tuple[tuple, ...]:
     return tuple(tuple(g) for g in groups)
 
 
+@dataclass(frozen=True)
+class Placement:
+    """Where an own-depth group lies in the target's own-depth pages: groups overlap on screen, so each is moved
+    to a free part of a page. rect is its box on screen (x, y, width, height); a page texel is a target pixel
+    plus shift."""
+
+    page: int
+    rect: Box
+    shift: tuple[int, int]
+
+    @property
+    def bounds(self) -> tuple[int, int, int, int]:
+        """x0, y0, x1, y1 (exclusive) of rect, as the shaders test it."""
+        x, y, w, h = self.rect
+        return x, y, x + w, y + h
+
+
+def pack(rects, width: int, height: int) -> tuple[Placement, ...]:
+    """Screen boxes placed in pages of width × height, tallest first: where it lies on screen if that part of a
+    page is still free (unmoved, its samples are the frame's bit for bit), else at the first free spot beside
+    or above a box placed before, else unmoved on a new page."""
+    pages: list[list[Box]] = []
+    places: dict[int, Placement] = {}
+    for i in sorted(range(len(rects)), key=lambda i: (-rects[i][3], i)):
+        rect = rects[i]
+        spot = next(((p, rect[0], rect[1]) for p, used in enumerate(pages)
+                     if not any(overlap(rect, u) for u in used)), None)
+        if spot is None:
+            spot = next(((p, *xy) for p, used in enumerate(pages)
+                         for xy in [_free_spot(used, rect[2], rect[3], width, height)] if xy is not None), None)
+        if spot is None:
+            pages.append([])
+            spot = (len(pages) - 1, rect[0], rect[1])
+        page, x, y = spot
+        pages[page].append((x, y, rect[2], rect[3]))
+        places[i] = Placement(page, rect, (x - rect[0], y - rect[1]))
+    return tuple(places[i] for i in range(len(rects)))
+
+
+def _free_spot(used: list, w: int, h: int, width: int, height: int) -> tuple[int, int] | None:
+    """The lowest, then leftmost, corner beside or above a used box where a w × h box fits the page and
+    overlaps none."""
+    corners = sorted({(0, 0), *((x + bw, y) for x, y, bw, _ in used), *((x, y + bh) for x, y, _, bh in used)},
+                     key=lambda c: (c[1], c[0]))
+    for x, y in corners:
+        if x + w <= width and y + h <= height and not any(overlap((x, y, w, h), u) for u in used):
+            return x, y
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class Entry:
     """One structure in a frame: its stages, its eye distance (the opaque fills go front to back) and its box
@@ -100,6 +150,8 @@ class Plan:
     own : structure name → where its own nearest surface is read: ("ink", hatch group) in a single-sampled frame,
         whose preparation pass saw that layer, else ("own", own group): one pass over the group's meshes.
     own_groups : the groups of the own-depth passes.
+    own_places : where each own-depth group lies in the own-depth pages (`Placement`): the pages hold the
+        groups side by side, so an atlas of 20 overlapping groups needs the pixels of their boxes, not 20 targets.
     opaque : the opaque fills (Γ = 5, opacity 1), front to back.
     translucent_groups : the translucent fills in groups; one group is drawn in one pass with each structure's
         nearest layer, several by depth peeling with `peel_layers` layers at most.
@@ -115,6 +167,7 @@ class Plan:
     hatch_groups: tuple[tuple[Entry, ...], ...]
     own: dict
     own_groups: tuple[tuple[Entry, ...], ...]
+    own_places: tuple[Placement, ...]
     opaque: tuple[Entry, ...]
     translucent_groups: tuple[tuple[Entry, ...], ...]
     translucent: tuple[Entry, ...]
@@ -127,6 +180,11 @@ class Plan:
     opaque_scale: float = 1.0  # the opaque fills' colour
     fill_mode: int = 0  # 1 the shading alone, 2 the hatching alone (for the layer images)
     max_sources: int = 16  # own-depth textures one pass can read (the fragment shader's texture units)
+
+    @property
+    def own_pages(self) -> int:
+        """How many own-depth pages the frame needs."""
+        return max((p.page for p in self.own_places), default=-1) + 1
 
     @property
     def peeled(self) -> bool:
@@ -215,7 +273,11 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     lines_own = [e for e in lines if e.name not in own and e.name not in fillers]
     own_groups = groups_apart(fills_own) + groups_apart(lines_own)
     own.update({e.name: ("own", i) for i, g in enumerate(own_groups) for e in g})
-    return Plan(entries=tuple(entries), hatch_groups=hatch_groups, own=own, own_groups=own_groups, opaque=opaque,
+    full = (0, 0, w, h)
+    own_places = pack([full if any(e.box is None for e in g) else union([e.box for e in g]) for g in own_groups],
+                      w, h)
+    return Plan(entries=tuple(entries), hatch_groups=hatch_groups, own=own, own_groups=own_groups,
+                own_places=own_places, opaque=opaque,
                 translucent_groups=translucent_groups, translucent=translucent, peel_layers=peel_layers, lines=lines, line_layer=line_layer, deferred=defer,
                 layer=layer, fill_scale=1.0 if layer in (None, "shading", "hatching") else 0.0,
                 opaque_scale=1.0 if layer in (None, "shading") else 0.0,

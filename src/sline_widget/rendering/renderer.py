@@ -24,9 +24,9 @@ import numpy as np
 
 from ..scene import Scene, bounding_sphere
 from ..validation import pixels
-from .context import ensure_live_context, get_context, gl_info, make_current
+from .context import ensure_live_context, get_context, gl_info, make_current, on_release
 from .detail import reduced_meshes
-from .passes import Tile
+from .passes import Own, Tile
 from .passes.fills import fill, translucent_apart
 from .passes.hatching import TILE_MARGIN, hatch_group
 from .passes.lines import draw_lines, line_layer, own_depth
@@ -193,7 +193,8 @@ class Renderer:
             yield from peel(tile, lines, deepest)
         elif plan.translucent_groups:
             # one group, or several whose structures only touch: the nearest of them splits the line layer
-            split = (target.front()[0], "r") if deepest is not None else tile.owns[plan.translucent[0].name]
+            split = Own(target.front()[0], "r", (0, 0), (0, 0, w, h)) if deepest is not None \
+                else tile.owns[plan.translucent[0].name]
             translucent_apart(tile, lines, split)
         else:
             draw_lines(tile, target.draw)
@@ -255,6 +256,9 @@ def get_renderer() -> Renderer:
 def _forget_renderer() -> None:
     global _renderer
     _renderer = None
+
+
+on_release(_forget_renderer)
 
 
 def render(scene: Scene, width: int = 800, height: int = 600, transparent: bool = False, layers: bool = False):

@@ -185,22 +185,21 @@ class Target:
         self.depth = ctx.depth_texture(size, samples=samples)
         self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples), self.depth)
         self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
-        self.owns: list = []  # own-depth textures, one per group of a frame that needs its own
+        self.own_pages: list = []  # own-depth textures; the own-depth groups lie side by side in them
         self.own_depth_buffer = None
         self.peels = None
         self.lines = None
         self.front_layer = None
 
-    def own_layer(self, i: int):
-        """The i-th kept (own-depth texture, framebuffer) pair. They share one depth buffer: each group's pass
-        clears it before drawing (an atlas needs a dozen groups; at 2176 × 1800 × 4 samples each buffer is
-        63 MB)."""
+    def own_page(self, i: int):
+        """The i-th own-depth page: (texture, framebuffer). The pages share one depth buffer (each group's pass
+        clears its part of it before drawing; at 2176 × 1800 × 4 samples each buffer is 63 MB)."""
         if self.own_depth_buffer is None:
             self.own_depth_buffer = self.ctx.depth_renderbuffer(self.size, samples=self.samples)
-        while len(self.owns) <= i:
+        while len(self.own_pages) <= i:
             tex = self.ctx.texture(self.size, 1, dtype="f4", samples=self.samples)
-            self.owns.append((tex, self.ctx.framebuffer(tex, self.own_depth_buffer)))
-        return self.owns[i]
+            self.own_pages.append((tex, self.ctx.framebuffer(tex, self.own_depth_buffer)))
+        return self.own_pages[i]
 
     def front(self):
         """(texture, framebuffer) of the nearest translucent surface per sample (peeling.count_layers)."""
@@ -240,7 +239,7 @@ class Target:
     def release(self):
         for h in ([self.preparation] if self.preparation else []) + self.inks:
             h.release()
-        fbos = {self.draw, self.resolve, *(fbo for _, fbo in self.owns)}
+        fbos = {self.draw, self.resolve, *(fbo for _, fbo in self.own_pages)}
         if self.peels:
             fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
         if self.lines:

@@ -14,6 +14,21 @@ from ..plan import Plan
 from ..resources import Gpu, Target
 
 
+@dataclass(frozen=True)
+class Own:
+    """Where a structure's own nearest surface is read: a texture, the channel that holds the eye distance (0
+    off its footprint), and where its group lies there (`plan.Placement`): a texel is a target pixel plus
+    `shift`, and only pixels within `bounds` (x0, y0, x1, y1) belong to the group."""
+
+    texture: object
+    channel: str
+    shift: tuple[int, int]
+    bounds: tuple[int, int, int, int]
+
+    def uniforms(self, prefix: str = "own") -> dict:
+        return {f"{prefix}_shift": self.shift, f"{prefix}_rect": self.bounds}
+
+
 @dataclass
 class Tile:
     """What every pass of one frame (or tile of it) draws with: the GPU helpers, the target, the plan, the view's

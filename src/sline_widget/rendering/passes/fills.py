@@ -4,7 +4,7 @@ or, for a translucent hatched structure, from what its preparation pass shaded (
 from __future__ import annotations
 
 from ..plan import intersection
-from . import Tile
+from . import Own, Tile
 from .lines import composite_lines, draw_lines
 
 
@@ -13,9 +13,9 @@ def shading_uniforms(s, st) -> dict:
             "feature_size": s.mesh.feature_size}
 
 
-def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None = None, own: tuple | None = None):
+def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None = None, own: Own | None = None):
     """Phong with O_pm and hatching ink; `scale` 0 draws depth only. `mode` 1 draws the shading alone, 2 the
-    hatching alone (for layers). `own`, the structure's own nearest surface (texture, channel), keeps only that
+    hatching alone (for layers). `own`, the structure's own nearest surface (`Own`), keeps only that
     layer, per sample when the texture is multisampled; `peel` draws one layer of depth peeling: behind the
     previous layer and in front of the opaque depth."""
     gpu = tile.gpu
@@ -27,9 +27,9 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
     if ink is not None:
         defines["HATCH"] = 1
     if own is not None:
-        texture, defines["OWN_CHANNEL"] = own
+        defines["OWN_CHANNEL"] = own.channel
         defines["OWN_TEST"] = 1
-        if texture.samples > 1:  # depth peeling's other layers are multisampled alike
+        if own.texture.samples > 1:  # depth peeling's other layers are multisampled alike
             defines["MULTISAMPLE"] = 1
     if peel is not None:
         defines["PEEL"] = 1
@@ -38,8 +38,8 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
     if peel is not None:
         gpu.set(prog, peel)
     if own is not None:
-        texture.use(location=7)
-        gpu.set(prog, {"own_depth": 7, "own_tolerance": 1e-4 * F})
+        own.texture.use(location=7)
+        gpu.set(prog, {"own_depth": 7, "own_tolerance": 1e-4 * F, **own.uniforms()})
     gpu.set(prog, {"line_color": s.line_color, "opacity": s.opacity * scale, "layer_mode": mode,
                    **shading_uniforms(s, st)})
     if ink is not None:
@@ -49,23 +49,22 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
     buffers.vao(prog, curved).render()
 
 
-def deferred_fill(tile: Tile, e, ink, own: tuple, peel: dict | None = None, within: tuple | None = None):
+def deferred_fill(tile: Tile, e, ink, own: Own, peel: dict | None = None, within: tuple | None = None):
     """The fill of a structure whose preparation pass shaded its nearest layer (`hatching.hatch(deferred=True)`),
     or with `peel` its part of one layer of depth peeling; only within its box on screen (and `within`).
-    `own` (texture, channel): its own nearest surface, which gives a multisampled frame the samples."""
+    `own`: its own nearest surface, which gives a multisampled frame the samples."""
     gpu, ctx, s = tile.gpu, tile.ctx, e.structure
-    texture, channel = own
-    ms = texture.samples > 1
+    ms = own.texture.samples > 1
     defines = {**({"PEEL": 1} if peel is not None else {}),
-               **({"MULTISAMPLE": 1, "OWN_CHANNEL": channel} if ms else {})}
+               **({"MULTISAMPLE": 1, "OWN_CHANNEL": own.channel} if ms else {})}
     prog = gpu.program("deferred_fill", **defines)
     ink.shading.use(location=2)
     ink.texture.use(location=3)
     gpu.set(prog, {"projection": tile.common["projection"], "shading_tex": 2, "ink_tex": 3,
                    "line_color": s.line_color, "opacity": s.opacity})
     if ms:
-        texture.use(location=7)
-        gpu.set(prog, {"own_depth": 7, "same_layer": 0.02 * s.mesh.feature_size})
+        own.texture.use(location=7)
+        gpu.set(prog, {"own_depth": 7, "same_layer": 0.02 * s.mesh.feature_size, **own.uniforms()})
     if peel is not None:
         gpu.set(prog, {**peel, "tie_offset": peel["structure_index"] * 2.0 ** -20})
     ctx.disable(ctx.CULL_FACE)
@@ -74,10 +73,10 @@ def deferred_fill(tile: Tile, e, ink, own: tuple, peel: dict | None = None, with
     ctx.scissor = None
 
 
-def translucent_apart(tile: Tile, line_layer: tuple | None, split_depth: tuple) -> None:
+def translucent_apart(tile: Tile, line_layer: tuple | None, split_depth: Own) -> None:
     """The translucent fills where no two of them cover one sample: each structure's own nearest layer only,
-    told by its own depth; the line layer, if any, split by the nearest translucent surface (`split_depth`,
-    (texture, channel)): what lies behind it goes in before the fills, the rest after them. Without a line
+    told by its own depth; the line layer, if any, split by the nearest translucent surface (`split_depth`):
+    what lies behind it goes in before the fills, the rest after them. Without a line
     layer each structure's lines lie in its own box only and go over its fill, like over an opaque one."""
     gpu, plan, target = tile.gpu, tile.plan, tile.target
     split = {"split_tolerance": 1e-4 * max(e.structure.mesh.feature_size for e in plan.translucent),

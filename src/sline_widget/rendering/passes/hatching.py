@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from ...stages import HATCH
-from . import Tile
+from . import Own, Tile
 from .fills import shading_uniforms
 
 TILE_MARGIN = 128  # pixels: the line search's cap on steps, and so how far tiles of a large frame overlap
@@ -36,7 +36,7 @@ def hatch_group(tile: Tile, n: int, group) -> None:
         kinds.setdefault((e.name in tile.plan.deferred, level[1] > 0), []).append((e, level))
         tile.inks[e.name] = ink
         if tile.plan.own.get(e.name, (None,))[0] == "ink":  # its preparation pass sees its nearest layer
-            tile.owns[e.name] = (ink.texture, "g")
+            tile.owns[e.name] = Own(ink.texture, "g", (0, 0), (0, 0, *tile.target.size))
     for (deferred, fade), members in kinds.items():
         with tile.gpu.timed("seeds"):
             fbo = ink.deferred_fbo(preparation, fade) if deferred else preparation.fbo(fade)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 from ...stages import LINE_WIDTH
-from . import Tile
+from . import Own, Tile
 
 HIDDEN_MARGIN = 1.0  # F: how far behind its structure's own surface a line quad is dropped before drawing
 LAYER_CODE = {"silhouette": 1, "contours": 2, "suggestive": 3}  # lines.glsl's `layer`: one stage alone
@@ -15,12 +15,17 @@ LAYER_CODE = {"silhouette": 1, "contours": 2, "suggestive": 3}  # lines.glsl's `
 
 def own_depth(tile: Tile, n: int, group) -> None:
     """The own nearest surface of each structure of the n-th own-depth group (eye distance per sample, 0 off
-    its footprint), in one texture: their boxes on screen lie apart."""
+    its footprint), in one pass: their boxes on screen lie apart. The group is drawn where the plan placed it
+    in the own-depth pages (its box moved by a whole number of pixels, which samples alike)."""
     gpu, ctx = tile.gpu, tile.ctx
-    texture, fbo = tile.target.own_layer(n)
+    place = tile.plan.own_places[n]
+    texture, fbo = tile.target.own_page(place.page)
+    (sx, sy), (x, y, w, h) = place.shift, place.rect
     with gpu.timed("own_depth"):
+        fbo.viewport = (sx, sy, *tile.target.size)
+        fbo.scissor = (x + sx, y + sy, w, h)
         fbo.use()
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=fbo.scissor)
         ctx.enable_only(ctx.DEPTH_TEST)
         prog = gpu.program("surface", OWN_DEPTH=1)
         gpu.set(prog, tile.common)
@@ -28,8 +33,9 @@ def own_depth(tile: Tile, n: int, group) -> None:
             buffers = tile.draw_buffers(e)
             gpu.cull(buffers)
             buffers.vao(prog, False).render()
+        fbo.viewport, fbo.scissor = (0, 0, *tile.target.size), None
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
-    tile.owns.update({e.name: (texture, "r") for e in group})
+    tile.owns.update({e.name: Own(texture, "r", place.shift, place.bounds) for e in group})
 
 
 def draw_lines(tile: Tile, fbo, opaque_depth: int | None = None) -> None:
@@ -52,16 +58,16 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
     width_F = LINE_WIDTH * F
     fbo.use()
     ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)  # quads face either way: no culling
-    texture, channel = tile.owns[e.name]
-    texture.use(location=0)
-    defines = {"OWN_CHANNEL": channel, **({"MULTISAMPLE": 1} if tile.multisampled else {}),
+    own = tile.owns[e.name]
+    own.texture.use(location=0)
+    defines = {"OWN_CHANNEL": own.channel, **({"MULTISAMPLE": 1} if tile.multisampled else {}),
                **({"OPAQUE_TEST": 1} if opaque_depth is not None else {})}
     prog = gpu.program("lines", **defines)
     gpu.set(prog, tile.common)
     if opaque_depth is not None:
         gpu.set(prog, {"opaque_depth": opaque_depth})
     gpu.set(prog, {
-        "own_depth": 0, "width_F": width_F, "T_contour": max(st.T_S, st.T_C), "T_S": st.T_S, "T_C": st.T_C,
+        "own_depth": 0, **own.uniforms(), "width_F": width_F, "T_contour": max(st.T_S, st.T_C), "T_S": st.T_S, "T_C": st.T_C,
         "T_SC": st.T_SC if st.suggestive else 0.0, "t_d_F2": st.t_d / F ** 2,
         "cos_theta_c": math.cos(st.theta_c_sc), "depth_bias": 0.5 * width_F,
         "depth_tolerance": 1e-4 * F, "hidden_margin": HIDDEN_MARGIN * F, "layer": LAYER_CODE.get(plan.layer, 0),
@@ -90,8 +96,8 @@ def line_layer(tile: Tile) -> tuple:
 
 
 def composite_lines(tile: Tile, layer: tuple, fbo, peel: dict | None = None, split: tuple | None = None) -> None:
-    """The line layer into `fbo` at its own depth, without writing depth: `split` ((texture, channel), behind,
-    uniforms) keeps only the part behind the nearest translucent layer, or only the rest; `peel` one layer of
+    """The line layer into `fbo` at its own depth, without writing depth: `split` (`Own`, behind, uniforms) keeps
+    only the part behind the nearest translucent layer, or only the rest; `peel` one layer of
     depth peeling (the part behind the layer before)."""
     gpu, ctx = tile.gpu, tile.ctx
     colour, depth = layer
@@ -104,15 +110,15 @@ def composite_lines(tile: Tile, layer: tuple, fbo, peel: dict | None = None, spl
     depth.use(location=7)
     defines = {**({"MULTISAMPLE": 1} if tile.multisampled else {}), **({"PEEL": 1} if peel is not None else {})}
     if split is not None:
-        (split_texture, defines["SPLIT_CHANNEL"]), behind, values = split
-        defines["SPLIT"] = 1
-        split_texture.use(location=1)
+        split_depth, behind, values = split
+        defines["SPLIT_CHANNEL"], defines["SPLIT"] = split_depth.channel, 1
+        split_depth.texture.use(location=1)
     prog = gpu.program("line_layer", **defines)
     gpu.set(prog, {"line_colour": 6, "line_depth": 7})
     if peel is not None:
         gpu.set(prog, peel)
     if split is not None:
-        gpu.set(prog, {"split_depth": 1, "split_behind": behind, **values})
+        gpu.set(prog, {"split_depth": 1, "split_behind": behind, **values, **split_depth.uniforms("split")})
     gpu.fullscreen(prog)
     fbo.depth_mask = True
     fbo.use()

@@ -27,12 +27,14 @@ def count_layers(tile: Tile) -> dict:
         for e in plan.translucent:
             texture_of.setdefault(plan.own[e.name], tile.owns[e.name])
         for i, source in enumerate(sources):
-            texture_of[source][0].use(location=i)
+            texture_of[source].texture.use(location=i)
         deepest = gpu.storage("deepest", 4 * n, binding=1)
         deepest.write(np.ones(n, np.uint32).tobytes())
         prog = gpu.program("layer_count", SOURCES=n, **({"MULTISAMPLE": 1} if tile.multisampled else {}))
         prog["Deepest"].binding = 1  # moderngl links every block at binding 0
-        gpu.set(prog, {"sources": tuple(range(n)), "channels": tuple(_CHANNEL[texture_of[s][1]] for s in sources)})
+        gpu.set(prog, {"sources": tuple(range(n)), "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources),
+                       "shifts": tuple(texture_of[s].shift for s in sources),
+                       "rects": tuple(texture_of[s].bounds for s in sources)})
         _, fbo = target.front()
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0)

@@ -23,6 +23,9 @@ uniform vec3 line_color;
 uniform float opacity;
 #if defined MULTISAMPLE
 uniform sampler2DMS own_depth;  // the structure's nearest surface per sample (eye distance in OWN_CHANNEL)
+uniform ivec2 own_shift;        // where its group lies in own_depth
+uniform ivec4 own_rect;
+#include "placement.glsl"
 uniform float same_layer;       // eye units: a texel of the preparation pass shows the sample's layer
 const ivec2 AROUND[8] = ivec2[8](ivec2(-1, -1), ivec2(0, -1), ivec2(1, -1), ivec2(-1, 0), ivec2(1, 0),
                                  ivec2(-1, 1), ivec2(0, 1), ivec2(1, 1));
@@ -41,7 +44,7 @@ out vec4 frag;
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
 #if defined MULTISAMPLE
-    float eye = texelFetch(own_depth, px, gl_SampleID).OWN_CHANNEL;
+    float eye = in_rect(px, own_rect) ? texelFetch(own_depth, px + own_shift, gl_SampleID).OWN_CHANNEL : 0.0;
     if (eye <= 0.0) discard;
     ivec2 at = px;
     vec2 ink = texelFetch(ink_tex, px, 0).rg;

@@ -12,6 +12,9 @@
 #include "samples.glsl"
 uniform SAMPLER sources[SOURCES];
 uniform vec4 channels[SOURCES];  // the channel of each source that holds the eye distance (0 off its footprint)
+uniform ivec2 shifts[SOURCES];   // where each source's group lies in its texture
+uniform ivec4 rects[SOURCES];
+#include "placement.glsl"
 layout(std430, binding = 1) buffer Deepest { uint deepest[]; };
 out float nearest;
 void main() {
@@ -20,7 +23,7 @@ void main() {
     float front = 0.0;
     int covering = 0;
     for (int i = 0; i < SOURCES; ++i) {
-        d[i] = dot(AT(sources[i], px), channels[i]);
+        d[i] = in_rect(px, rects[i]) ? dot(AT(sources[i], px + shifts[i]), channels[i]) : 0.0;
         if (d[i] > 0.0 && (front == 0.0 || d[i] < front)) front = d[i];
         if (d[i] > 0.0) ++covering;
     }

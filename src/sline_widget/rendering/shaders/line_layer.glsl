@@ -13,6 +13,9 @@ uniform SAMPLER line_colour;  // premultiplied
 uniform SAMPLER line_depth;
 #if defined SPLIT
 uniform SAMPLER split_depth;
+uniform ivec2 split_shift;  // where the structure's group lies in split_depth
+uniform ivec4 split_rect;
+#include "placement.glsl"
 uniform bool split_behind;
 uniform float split_tolerance;  // eye units
 uniform mat4 projection;
@@ -28,7 +31,7 @@ void main() {
     if (colour.a <= 0.0) discard;
     float depth = AT(line_depth, px).r;
 #if defined SPLIT
-    float eye = AT(split_depth, px).SPLIT_CHANNEL;
+    float eye = in_rect(px, split_rect) ? AT(split_depth, px + split_shift).SPLIT_CHANNEL : 0.0;
     bool behind = false;
     if (eye > 0.0) {
         vec4 clip = projection * vec4(0.0, 0.0, -(eye + split_tolerance), 1.0);  // the depth row ignores x, y

@@ -58,6 +58,9 @@ int lone(vec3 f) {
 // the structure's own nearest surface (eye distance, 0 off its footprint), read by the fragment shader per
 // sample; here at sample 0, to drop quads that lie behind it whole
 uniform OWN_SAMPLER own_depth;
+uniform ivec2 own_shift;
+uniform ivec4 own_rect;
+#include "placement.glsl"
 uniform float hidden_margin;  // model units behind the own surface that no end of a quad can reach out of
 
 struct Corner { vec4 clip; float eye_depth; };
@@ -72,8 +75,8 @@ Corner corner(vec3 p, vec3 n, float across) {
 bool hidden(Corner c) {
     if (c.clip.w <= 0.0) return false;
     ivec2 p = ivec2(floor((c.clip.xy / c.clip.w * 0.5 + 0.5) * viewport));
-    if (any(lessThan(p, ivec2(0))) || any(greaterThanEqual(p, ivec2(viewport)))) return false;
-    float own = texelFetch(own_depth, p, 0).OWN_CHANNEL;
+    if (!in_rect(p, own_rect)) return false;
+    float own = texelFetch(own_depth, p + own_shift, 0).OWN_CHANNEL;
     return own > 0.0 && c.eye_depth > own + hidden_margin;
 }
 
@@ -147,7 +150,10 @@ void main() {
 // eye distance of the structure's own nearest surface (in channel OWN_CHANNEL), per sample; 0 off its footprint
 #include "samples.glsl"
 uniform SAMPLER own_depth;
-#define OWN_DEPTH(p) AT(own_depth, p).OWN_CHANNEL
+uniform ivec2 own_shift;
+uniform ivec4 own_rect;
+#include "placement.glsl"
+#define OWN_DEPTH(p) (in_rect(p, own_rect) ? AT(own_depth, p + own_shift).OWN_CHANNEL : 0.0)
 #if defined OPAQUE_TEST
 // drawn into a line layer (passes/lines.py line_layer) with a depth buffer of its own: hidden by the opaque fills
 uniform SAMPLER opaque_depth;

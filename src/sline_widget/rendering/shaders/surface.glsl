@@ -51,11 +51,18 @@ uniform float ink_depth_tolerance;
 #if defined OWN_TEST
 // the structure's own nearest surface: eye distance in channel OWN_CHANNEL, 0 off its footprint
 uniform float own_tolerance;
+uniform ivec2 own_shift;
+uniform ivec4 own_rect;
+#include "placement.glsl"
 #if defined MULTISAMPLE
 uniform sampler2DMS own_depth;
 #else
 uniform sampler2D own_depth;
 #endif
+float own_at(int s) {
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    return in_rect(p, own_rect) ? texelFetch(own_depth, p + own_shift, s).OWN_CHANNEL : 0.0;
+}
 #endif
 #if defined PEEL
 #if defined MULTISAMPLE
@@ -80,17 +87,20 @@ void main() {
     if (gl_FragCoord.z >= DEPTH_AT(opaque_depth).r) discard;
     if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth).r) discard;
     // only its own nearest layer, per sample
-    if (-v_position.z > DEPTH_AT(own_depth).OWN_CHANNEL + own_tolerance) discard;
+#if defined MULTISAMPLE
+    if (-v_position.z > own_at(gl_SampleID) + own_tolerance) discard;
+#else
+    if (-v_position.z > own_at(0) + own_tolerance) discard;
+#endif
     mark_unpeeled();
 #elif defined OWN_TEST
     // only its own nearest layer; with multisampling the farthest of the pixel's samples decides, so a
     // pixel on the edge of a fold keeps both layers and the depth test sorts its samples
     float own = 0.0;
 #if defined MULTISAMPLE
-    for (int i = 0; i < textureSamples(own_depth); ++i)
-        own = max(own, texelFetch(own_depth, ivec2(gl_FragCoord.xy), i).OWN_CHANNEL);
+    for (int i = 0; i < textureSamples(own_depth); ++i) own = max(own, own_at(i));
 #else
-    own = texelFetch(own_depth, ivec2(gl_FragCoord.xy), 0).OWN_CHANNEL;
+    own = own_at(0);
 #endif
     if (-v_position.z > own + own_tolerance) discard;
 #endif

@@ -1,0 +1,122 @@
+"""View-dependent fields (ALGORITHMS §2–3): <n, l>, κ_r·sin²θ, D_wκ and the light gradient for one camera,
+after DeCarlo, Finkelstein, Rusinkiewicz & Santella, "Suggestive contours for conveying shape", SIGGRAPH 2003,
+and DeCarlo, Finkelstein & Rusinkiewicz, "Interactive rendering of suggestive contours with temporal
+coherence", NPAR 2004; the light gradient k = S·w of Lawonn et al. (LKEP14); and the CPU pre-selection of the
+faces a line pass must look at, which tests the same quantities."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .fields import SurfaceFields
+
+
+class ViewFields(NamedTuple):
+    """Per-vertex view-dependent quantities, DeCarlo's convention (l and w point toward the camera).
+
+    ndotl : cos θ = <n, l>, > 0 on front faces
+    kr_s : κ_r·sin²θ = k1 x² + k2 y² with x = <l, e1>, y = <l, e2>
+    dwkr : Dwκ, the derivative of κ_r along w = l − cos θ·n (|w| = sin θ)
+    dwkr_unit : D_ŵκ = Dwκ / sin θ (sin θ floored at `eps`), the quantity Sline's condition 2 thresholds
+    k : (n, 3) light gradient S·w = k1 x e1 + k2 y e2 in model space (tangent; <k, w> = kr_s)
+    """
+
+    ndotl: np.ndarray
+    kr_s: np.ndarray
+    dwkr: np.ndarray
+    dwkr_unit: np.ndarray
+    k: np.ndarray
+
+
+def view_fields(fields: SurfaceFields, vertices, camera_position=None, view_direction=None,
+                eps: float = 1e-6) -> ViewFields:
+    """The view-dependent fields for a perspective camera at `camera_position` or an orthographic view.
+
+    vertices : (n, 3) the positions the fields belong to (a `Mesh` works too)
+    camera_position : (3,) model-space camera centre c, so l_i = (c − p_i)/|c − p_i| (perspective)
+    view_direction : (3,) the constant l of an orthographic view, pointing from the surface **toward** the
+        camera (ALGORITHMS §0; Sline's v is its negative); normalised here
+    eps : floor of sin θ in dwkr_unit, where the head-on direction of w is undefined
+
+    Dwκ = [x²(a x + 3b y) + y²(3c x + d y)]/(x² + y²) − 2 cos θ·τ², τ = (k2 − k1) x y/(x² + y²), exact for
+    both projections (ALGORITHMS §2); at sin θ = 0 exactly it is set to 0.
+    """
+    vertices = getattr(vertices, "vertices", vertices)
+    p = np.asarray(vertices, np.float64)
+    if p.shape != fields.normals.shape:
+        raise ValueError(f"vertices have shape {p.shape} but the fields belong to {fields.normals.shape[0]} "
+                         "vertices")
+    if (camera_position is None) == (view_direction is None):
+        raise ValueError("give exactly one of camera_position (perspective) or view_direction (orthographic)")
+    if camera_position is not None:
+        l = np.asarray(camera_position, np.float64).reshape(1, 3) - p
+    else:
+        l = np.broadcast_to(np.asarray(view_direction, np.float64).reshape(1, 3), p.shape)
+    norm = np.linalg.norm(l, axis=1, keepdims=True)
+    if np.any(norm == 0):
+        raise ValueError("the camera sits on a vertex, or view_direction is zero: l is undefined there")
+    l = l / norm
+    cos = np.einsum("ij,ij->i", fields.normals, l)
+    x = np.einsum("ij,ij->i", fields.e1, l)
+    y = np.einsum("ij,ij->i", fields.e2, l)
+    k1, k2 = fields.k1, fields.k2
+    kr_s = k1 * x * x + k2 * y * y
+    dwkr = radial_derivative(fields, cos, x, y)
+    dwkr_unit = dwkr / np.maximum(np.sqrt(x * x + y * y), eps)
+    k = (k1 * x)[:, None] * fields.e1 + (k2 * y)[:, None] * fields.e2
+    return ViewFields(cos, kr_s, dwkr, dwkr_unit, k)
+
+
+def radial_derivative(fields: SurfaceFields, cos, x, y, head_on: float = 0.0) -> np.ndarray:
+    """D_wκ per vertex from cos θ and l's coordinates (x, y) in the (e1, e2) frame (`view_fields`); 0 where
+    sin²θ = x² + y² ≤ `head_on` (fields.glsl uses 1e-12), where the radial direction is undefined."""
+    a, b, c, d = fields.dcurv.T
+    xx, yy = x * x, y * y
+    s2 = xx + yy
+    inv = np.where(s2 > head_on, 1.0 / np.where(s2 > head_on, s2, 1.0), 0.0)
+    tau = (fields.k2 - fields.k1) * x * y * inv
+    dwkr = (xx * (a * x + 3 * b * y) + yy * (3 * c * x + d * y)) * inv - 2 * cos * tau * tau
+    return np.where(s2 > head_on, dwkr, 0.0)
+
+
+def line_faces(fields: SurfaceFields, vertices, faces, eye, toward_eye, orthographic: bool,
+               suggestive: tuple[float, float] | None = None, corners: list | None = None) -> np.ndarray:
+    """The faces a line pass must look at (a boolean mask over `faces`): those where <n,l> changes sign (the
+    contours), and with `suggestive` = (cos θ_c, t_d / F²) also those where κ_r·sin²θ does and conditions 2–3 of
+    Eq. 9 can hold. A generous pre-selection (each test with a margin for float32): the geometry shader
+    decides exactly, but on llvmpipe it costs ~1 µs a face even when it emits nothing, and a frame's lines touch
+    a few per cent of the faces. `corners`: the faces' three columns, contiguous (kept between frames)."""
+    p = np.asarray(vertices)
+    if orthographic:
+        l = np.broadcast_to(np.asarray(toward_eye, np.float64), p.shape)
+    else:
+        l = np.asarray(eye, np.float64) - p
+        l /= np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
+    # per vertex, one bit per test: at or above / at or below each threshold (with the margin); a face crosses
+    # a threshold when its corners, OR-ed together, have both bits of that test
+    ndotl = np.einsum("ij,ij->i", fields.normals, l)
+    code = (ndotl >= -1e-5).view(np.uint8) | (ndotl <= 1e-5).view(np.uint8) << 1
+    if suggestive is not None:
+        cos_theta_c, t_d_F2 = suggestive
+        x, y = np.einsum("ij,ij->i", fields.e1, l), np.einsum("ij,ij->i", fields.e2, l)
+        kr_s = fields.k1 * x * x + fields.k2 * y * y
+        eps = 1e-5 * max(float(np.abs(kr_s).max()), 1e-300)
+        code |= (kr_s >= -eps).view(np.uint8) << 2 | (kr_s <= eps).view(np.uint8) << 3
+        # condition 3 of Eq. 9 needs 0 < <n,l> < cos θ_c somewhere on the face
+        code |= (ndotl <= cos_theta_c + 1e-5).view(np.uint8) << 4
+        # condition 2, D_wκ > t_d·sin θ at a crossing, interpolated from the corners: some corner exceeds
+        # t_d·sin θ_c (θ > θ_c there). Two thirds of the faces the sign tests keep on a cortex fail it.
+        dwkr = radial_derivative(fields, ndotl, x, y, head_on=1e-12)  # as fields.glsl computes it
+        # the least t_d·sin θ over θ in [θ_c, 90°]
+        bound = t_d_F2 * (math.sqrt(max(1.0 - cos_theta_c ** 2, 0.0)) if t_d_F2 > 0 else 1.0)
+        code |= (dwkr >= bound - 1e-4 * max(float(np.abs(dwkr).max()), 1e-300)).view(np.uint8) << 5
+    a, b, c = corners if corners is not None else [np.ascontiguousarray(faces[:, k]) for k in range(3)]
+    faces_code = code[a] | code[b] | code[c]
+    keep = (faces_code & 0b11) == 0b11
+    if suggestive is not None:
+        keep |= (faces_code & 0b111101) == 0b111101
+    return keep
