@@ -388,3 +388,26 @@ def test_own_depth_groups_moved_in_their_pages_draw_as_unmoved(gl, monkeypatch):
     assert renderer.last_plan.own_pages == len(places)
     differ = np.abs(packed.astype(int) - unmoved.astype(int)).max(axis=2) > 0
     assert differ.mean() < 0.005, f"{differ.sum()} pixels differ"
+
+
+def test_a_large_one_off_frame_leaves_no_targets_past_the_budget(gl, monkeypatch):
+    # an export's targets (gigabytes for an atlas at print size) are released after it; a size drawn in
+    # consecutive frames (a view) keeps its own, whatever its size
+    from sline_widget.rendering import get_renderer
+    from sline_widget.rendering import resources
+
+    renderer = get_renderer()
+    scene = sw.Scene()
+    for i in range(3):
+        scene.add(trimesh.creation.icosphere(2, radius=0.5 + 0.2 * i), name=f"shell{i}", gamma=3.5, opacity=0.5)
+    renderer.frame(scene, 96, 64)
+    small = renderer.gpu._targets[(96, 64, 4)].nbytes
+    monkeypatch.setattr(resources, "TARGET_BYTES", 2 * small)
+    renderer.frame(scene, 400, 300)
+    assert (400, 300, 4) not in renderer.gpu._targets and (96, 64, 4) in renderer.gpu._targets
+    assert renderer.gpu.target_bytes <= 2 * small
+    renderer.frame(scene, 400, 300)
+    renderer.frame(scene, 400, 300)
+    assert (400, 300, 4) in renderer.gpu._targets, "a size drawn frame after frame keeps its target"
+    renderer.frame(scene, 96, 64)
+    assert (400, 300, 4) not in renderer.gpu._targets

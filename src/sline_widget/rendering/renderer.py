@@ -123,6 +123,7 @@ class Renderer:
         for name in LAYERS if layers else ():
             coverage[name] = (yield from self._tiled(scene, width, height, True, samples, name))[..., 3].copy()
         self.gpu.release_unused()
+        self.gpu.trim_targets()
         return (image, coverage) if layers else image
 
     def _tiled(self, scene, width, height, transparent, samples, layer):

@@ -17,13 +17,17 @@ from ..geometry import line_faces
 from .programs import program
 
 GPU_CACHE_BYTES = 1 << 30
-TARGET_SIZES_KEPT = 4  # targets of the sizes last drawn (a resizing widget leaves many behind)
+# the targets kept between frames, newest first (a resizing widget leaves many sizes behind; on llvmpipe they are
+# CPU memory): a target past this is released after its frame, unless the frame before drew at its size too, so
+# an export of 2400 × 1800 (3.3 GB of targets for the HuBMAP liver with 4× MSAA) does not stay in memory, while
+# a view dragged at a size that large keeps its own
+TARGET_BYTES = 1 << 30
 
 
 def release(*fbos) -> None:
     """Release framebuffers and their attachments (each once, however many framebuffers share it)."""
     done = set()
-    for fbo in fbos:
+    for fbo in dict.fromkeys(fbos):  # a single-sampled target draws into its resolve framebuffer
         for a in (*fbo.color_attachments, fbo.depth_attachment):
             if a is not None and a.glo not in done:
                 done.add(a.glo)
@@ -236,9 +240,8 @@ class Target:
             self.inks.append(Ink(self.ctx, self.size))
         return self.preparation, self.inks[i]
 
-    def release(self):
-        for h in ([self.preparation] if self.preparation else []) + self.inks:
-            h.release()
+    def _framebuffers(self) -> set:
+        """Every framebuffer made for the target; between them they hold all its textures and buffers."""
         fbos = {self.draw, self.resolve, *(fbo for _, fbo in self.own_pages)}
         if self.peels:
             fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
@@ -246,7 +249,29 @@ class Target:
             fbos.add(self.lines[2])
         if self.front_layer:
             fbos.add(self.front_layer[1])
-        release(*fbos)
+        if self.preparation:
+            fbos |= set(self.preparation._fbos.values())
+        for ink in self.inks:
+            fbos |= {ink.fbo, *ink._deferred_fbos.values()}
+        return fbos
+
+    @property
+    def nbytes(self) -> int:
+        """The memory of its textures and buffers."""
+        sizes = {}
+        for fbo in self._framebuffers():
+            for a in (*fbo.color_attachments, fbo.depth_attachment):
+                if a is not None:
+                    item = 4 if a.depth else a.components * int(a.dtype[1])
+                    sizes[a.glo] = a.width * a.height * item * max(a.samples, 1)
+        return sum(sizes.values())
+
+    def release(self):
+        for h in ([self.preparation] if self.preparation else []) + self.inks:
+            h.release()
+        release(self.draw, self.resolve, *(fbo for _, fbo in self.own_pages),
+                *((*self.peels["fbos"], self.peels["accum_fbo"]) if self.peels else ()),
+                *((self.lines[2],) if self.lines else ()), *((self.front_layer[1],) if self.front_layer else ()))
 
 
 class Gpu:
@@ -262,6 +287,9 @@ class Gpu:
         self._buffers: OrderedDict[str, MeshBuffers] = OrderedDict()
         self._users: dict[str, weakref.WeakSet] = {}  # mesh digest → the Mesh objects drawn from its buffers
         self._targets: OrderedDict[tuple, Target] = OrderedDict()
+        self._drawn: set = set()  # the target sizes of the frame being drawn, and of the frame before
+        self._drawn_before: set = set()
+        self._parking = None  # a framebuffer to leave bound when targets go
         self.timing: dict | None = None  # {pass: ms} while `pass_times` is on
 
     def program(self, name: str, **defines):
@@ -338,13 +366,34 @@ class Gpu:
 
     def target(self, width: int, height: int, samples: int) -> Target:
         key = (width, height, samples)
+        self._drawn.add(key)
         if key in self._targets:
             self._targets.move_to_end(key)
             return self._targets[key]
         self._targets[key] = Target(self.ctx, width, height, samples)
-        while len(self._targets) > TARGET_SIZES_KEPT:
-            self._targets.popitem(last=False)[1].release()
         return self._targets[key]
+
+    def trim_targets(self) -> None:
+        """After a frame: keep the targets, newest first, within `TARGET_BYTES`; one past it alone only while
+        consecutive frames draw at its size."""
+        if self._parking is None:  # made while the framebuffer bound last is still alive (see below)
+            self._parking = self.ctx.framebuffer(self.ctx.renderbuffer((1, 1)))
+        total, released = 0, False
+        for key in reversed(list(self._targets)):
+            total += self._targets[key].nbytes
+            if total > TARGET_BYTES and not (key in self._drawn and key in self._drawn_before):
+                total -= self._targets[key].nbytes
+                self._targets.pop(key).release()
+                released = True
+        self._drawn_before, self._drawn = self._drawn, set()
+        if released:
+            # moderngl rebinds the framebuffer bound last whenever it makes one: that must not be a released one
+            self._parking.use()
+
+    @property
+    def target_bytes(self) -> int:
+        """The memory of the targets kept."""
+        return sum(t.nbytes for t in self._targets.values())
 
     @contextlib.contextmanager
     def pass_times(self):
