@@ -1,5 +1,6 @@
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -69,3 +70,61 @@ def test_bad_flags_are_usage_errors():
 def test_list_shows_structure_names():
     result = run("render", str(DATA / "organs_hubmap" / "VH_M_Urinary_Bladder.glb"), "--list")
     assert result.returncode == 0 and "VH_M" in result.stdout and len(result.stdout.splitlines()) > 1
+
+
+BUNDLED_1HVR = Path(__file__).resolve().parents[1] / "src" / "sline_widget" / "examples" / "data" / "1hvr.pdb"
+
+
+@pytest.mark.parametrize("flag, value", [("--gamma", "7"), ("--gamma", "-1"), ("--opacity", "1.5")])
+def test_out_of_range_values_are_refused_alike(tmp_path, flag, value):
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(2).export(mesh)
+    result = run("render", str(mesh), "-o", str(tmp_path / "ball.png"), flag, f"ball={value}")
+    assert result.returncode == 1 and f"{flag} ball must be in" in result.stderr and value in result.stderr
+    assert not (tmp_path / "ball.png").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["-o", "x.jpg"], "PNG"),
+    (["-o", "{tmp}/no/such/folder/x.png"], "does not exist"),
+    (["-o", "x.png", "--color", "ball=blurple"], "'blurple' is not a CSS colour"),
+    (["-o", "x.png", "--background", "#12"], "--background '#12'"),
+    (["-o", "x.png", "--gamma", "ball=9"], "--gamma ball must be in [0, 5]"),
+])
+def test_argument_errors_come_before_any_loading(tmp_path, monkeypatch, capsys, args, message):
+    import sline_widget.io
+
+    def load(*a, **k):
+        raise AssertionError("a file was loaded before the arguments were checked")
+
+    monkeypatch.setattr(sline_widget.io, "load", load)
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(1).export(mesh)
+    assert main(["render", str(mesh), *[a.replace("{tmp}", str(tmp_path)) for a in args]]) == 1
+    assert message in capsys.readouterr().err
+
+
+def test_list_names_a_protein_without_surfacing_it(monkeypatch, capsys):
+    from sline_widget.io import molecules
+
+    def ses(*a, **k):
+        raise AssertionError("--list surfaced a chain")
+
+    monkeypatch.setattr(molecules, "ses", ses)
+    assert main(["render", str(BUNDLED_1HVR), str(BUNDLED_1HVR), "--list"]) == 0
+    rows = [line.split("\t") for line in capsys.readouterr().out.splitlines()]
+    # the names a scene gives them, the second file's renamed as Scene.add renames them
+    assert [r[0] for r in rows] == ["1hvr_A", "1hvr_B", "1hvr_XK2", "1hvr_A_2", "1hvr_B_2", "1hvr_XK2_2"]
+    assert rows[0][1] == "1hvr" and rows[0][2] == "chain, 757 atoms" and rows[2][2].startswith("ligand")
+
+
+def test_list_into_a_closed_pipe_ends_without_a_traceback(tmp_path):
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(1).export(mesh)
+    # a reader that is gone before the first line, as `head` is after its lines
+    p = subprocess.Popen([sys.executable, "-m", "sline_widget", "render", str(mesh), "--list"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=300) == 1
+    assert "BrokenPipeError" not in err and "Traceback" not in err and "Exception ignored" not in err

@@ -539,3 +539,13 @@ def test_damaged_vtk_files_raise_and_never_crash(tmp_path):
     results = dict(line.split(" ", 1) for line in r.stdout.strip().splitlines())
     assert set(results) == set(names) | {"polys", "strips"}
     assert all(v == "LoadError" for v in results.values()), results
+
+
+def test_bzip2_gifti(scene, tmp_path):
+    import bz2
+
+    plain = write_gifti(tmp_path / "ball.gii", ico().vertices, ico().faces)
+    path = tmp_path / "ball.gii.bz2"
+    path.write_bytes(bz2.compress(plain.read_bytes()))
+    (s,) = scene.add(path)
+    assert s.name == "ball" and len(s.mesh.faces) == 1280

@@ -252,3 +252,32 @@ def test_bad_options(options, problem):
     with pytest.raises(LoadError) as e:
         load(BUNDLED_1HVR, **options)
     assert "1hvr.pdb" in str(e.value) and problem in str(e.value)
+
+
+@pytest.mark.parametrize("suffix", [".pdb.bz2", ".ent.bz2"])
+def test_bzip2_of_bundled_file(tmp_path, suffix):
+    import bz2
+
+    path = tmp_path / f"1hvr{suffix}"
+    path.write_bytes(bz2.compress(BUNDLED_1HVR.read_bytes()))
+    parts = load(path, spacing=1.0)
+    assert [p.name for p in parts] == ["1hvr_A", "1hvr_B", "1hvr_XK2"]
+
+
+@needs_data
+def test_bzip2_mmcif_loads_as_its_gzip_does(tmp_path):
+    import bz2
+
+    path = tmp_path / "5PTI.cif.bz2"
+    path.write_bytes(bz2.compress(gzip.decompress((DATA / "5PTI.cif.gz").read_bytes())))
+    assert [p.name for p in load(path, spacing=1.0)] == [p.name for p in load(DATA / "5PTI.cif.gz", spacing=1.0)]
+
+
+def test_truncated_bzip2(tmp_path):
+    import bz2
+
+    data = bz2.compress(BUNDLED_1HVR.read_bytes())
+    path = tmp_path / "half.cif.bz2"
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(LoadError, match="half.cif.bz2: cannot be read"):
+        load(path)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-from .validation import MAX_FRAME_SIZE
+from .validation import MAX_FRAME_SIZE, number, unit
 
 EPILOG = """\
 examples:
@@ -66,8 +67,8 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render mesh or molecule files", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("inputs", nargs="+", metavar="INPUT",
-                   help="mesh files (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii .gii.gz) or molecules "
-                        "(.pdb .cif, also .gz)")
+                   help="mesh files (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii, also .gii.gz .gii.bz2) or "
+                        "molecules (.pdb .ent .cif .mmcif, also .gz .bz2)")
     common(r)
     r.add_argument("--gamma", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
                    help="Γ of a structure or group, 0 (silhouette) … 5 (Phong); repeatable")
@@ -80,18 +81,48 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _apply(scene, key: str, assignments, convert):
+def _apply(scene, key: str, assignments) -> None:
     for name, value in assignments:
         targets = list(scene) if name in ("*", "all") else [scene[name]]
         for t in targets:
-            setattr(t, key, convert(value))
+            setattr(t, key, value)
 
 
-def _number(value: str) -> float:
+def _number(flag: str, name: str, value: str) -> float:
     try:
         return float(value)
     except ValueError:
-        raise ValueError(f"{value!r} is not a number") from None
+        raise ValueError(f"{flag} {name}: {value!r} is not a number") from None
+
+
+def _checked(args) -> dict:
+    """Every value on the command line, checked before any file is read: a typo costs no loading."""
+    from .export import png_path
+    from .scene import to_rgb
+    from .stages import GAMMA_MAX, GAMMA_MIN
+
+    checked = {"output": png_path(args.output) if args.output is not None else None,
+               "background": to_rgb(args.background, "--background") if args.background else None}
+    if args.command == "render":
+        checked["gamma"] = [(n, number(_number("--gamma", n, v), f"--gamma {n}", GAMMA_MIN, GAMMA_MAX))
+                            for n, v in args.gamma]
+        checked["opacity"] = [(n, unit(_number("--opacity", n, v), f"--opacity {n}")) for n, v in args.opacity]
+        checked["color"] = [(n, to_rgb(v, f"--color {n}")) for n, v in args.color]
+    return checked
+
+
+def _list(inputs) -> None:
+    """The structures and groups the inputs give, named as `Scene.add` names them; molecules are not surfaced."""
+    from . import io
+
+    taken: set[str] = set()
+    for path in inputs:
+        for name, group, what in io.outline(path):
+            unique, k = name, 2
+            while unique in taken:
+                unique, k = f"{name}_{k}", k + 1
+            taken.add(unique)
+            print(f"{unique}\t{group or ''}\t{what}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -100,40 +131,51 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    import sline_widget as sw
+    if args.command == "render" and args.output is None and not args.list:
+        parser.error("render needs -o OUTPUT.png (or --list)")
+    from .rendering import GLUnavailableError
 
     try:
-        if args.command == "info":
-            for k, v in sw.gl_info().items():
-                print(f"{k:>22}: {v}")
-            return 0
-        if args.command == "demo":
-            scene = sw.examples.protease()
-            output = args.output or Path("demo.png")
-        else:
-            scene = sw.Scene()
-            for path in args.inputs:
-                scene.add(path)
-            if args.list:
-                for s in scene:
-                    print(f"{s.name}\t{s.group or ''}\t{len(s.mesh.faces)} faces")
-                return 0
-            if args.output is None:
-                parser.error("render needs -o OUTPUT.png")
-            output = args.output
-            _apply(scene, "gamma", args.gamma, _number)
-            _apply(scene, "color", args.color, str)
-            _apply(scene, "opacity", args.opacity, _number)
-        if args.background:
-            scene.background = args.background
-        if args.view:
-            scene.camera.set(azimuth=args.view[0], elevation=args.view[1])
-        w, h = args.size
-        path = sw.save_png(scene, output, w, h, transparent=args.transparent)
-        print(f"wrote {path} ({w}x{h}, {len(scene)} structures)")
-        return 0
+        code = _run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:
+        # the reader stopped early (`--list | head`): end quietly, as other command-line tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except KeyError as e:
         print(f"sline-widget: {e.args[0]}", file=sys.stderr)
-    except (ValueError, sw.GLUnavailableError) as e:  # LoadError is a ValueError
+    except (ValueError, GLUnavailableError) as e:  # LoadError is a ValueError
         print(f"sline-widget: {e}", file=sys.stderr)
     return 1
+
+
+def _run(args) -> int:
+    import sline_widget as sw
+
+    if args.command == "info":
+        for k, v in sw.gl_info().items():
+            print(f"{k:>22}: {v}")
+        return 0
+    if args.command == "render" and args.list:
+        _list(args.inputs)
+        return 0
+    checked = _checked(args)
+    if args.command == "demo":
+        scene = sw.examples.protease()
+        output = checked["output"] or Path("demo.png")
+    else:
+        scene = sw.Scene()
+        for path in args.inputs:
+            scene.add(path)
+        output = checked["output"]
+        for key in ("gamma", "color", "opacity"):
+            _apply(scene, key, checked[key])
+    if checked["background"]:
+        scene.background = checked["background"]
+    if args.view:
+        scene.camera.set(azimuth=args.view[0], elevation=args.view[1])
+    w, h = args.size
+    path = sw.save_png(scene, output, w, h, transparent=args.transparent)
+    print(f"wrote {path} ({w}x{h}, {len(scene)} structures)")
+    return 0

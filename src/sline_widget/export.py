@@ -34,17 +34,23 @@ def encode_jpeg(rgba, quality: int = 80) -> bytes:
     return buf.getvalue()
 
 
+def png_path(path) -> Path:
+    """`path` as a PNG file that can be written: ending in .png, in a folder that exists."""
+    path = Path(path).expanduser()
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"{path}: sline-widget writes PNG files; give a path ending in .png")
+    if not path.parent.is_dir():
+        raise ValueError(f"{path}: the folder {path.parent} does not exist")
+    return path
+
+
 def save_png(scene: Scene, path, width: int = 1600, height: int = 1200, transparent: bool = False) -> Path:
     """Render `scene` at width × height (tiled past the GL limit, so up to 32768²) and write a PNG.
 
     transparent : an alpha channel with the background left clear, for figures laid over other material.
     Returns the path written.
     """
-    path = Path(path).expanduser()
-    if path.suffix.lower() != ".png":
-        raise ValueError(f"{path}: save_png writes PNG files; give a path ending in .png")
-    if not path.parent.exists():
-        raise ValueError(f"{path}: the folder {path.parent} does not exist")
+    path = png_path(path)
     img = render(scene, width, height, transparent=transparent)
     path.write_bytes(encode_png(img, transparent, level=6, scene=scene))
     return path

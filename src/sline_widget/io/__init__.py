@@ -6,6 +6,9 @@ raises into a `LoadError` that names the file, so bad input never escapes as a f
 
 from __future__ import annotations
 
+import bz2
+import gzip
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,12 +26,13 @@ class Part:
     kind: str = "surface"  # "surface", "chain" or "ligand"
 
 
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf", ".vtk", ".vtp", ".gii", ".gii.gz")
-MOLECULE_SUFFIXES = (".pdb", ".pdb.gz", ".ent", ".ent.gz", ".cif", ".cif.gz", ".mmcif", ".mmcif.gz")
+COMPRESSIONS = (".gz", ".bz2")
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf", ".vtk", ".vtp", ".gii", ".gii.gz", ".gii.bz2")
+MOLECULE_SUFFIXES = tuple(f"{s}{c}" for s in (".pdb", ".ent", ".cif", ".mmcif") for c in ("", *COMPRESSIONS))
 
 
 def suffix_of(path: Path) -> str:
-    """The format suffix, including a trailing .gz: ``brain.gii.gz`` → ``.gii.gz``."""
+    """The format suffix, including a trailing .gz or .bz2: ``brain.gii.gz`` → ``.gii.gz``."""
     name = path.name.lower()
     for s in sorted(MESH_SUFFIXES + MOLECULE_SUFFIXES, key=len, reverse=True):
         if name.endswith(s):
@@ -40,6 +44,24 @@ def stem_of(path: Path) -> str:
     """The file name without its format suffix: ``1hvr.pdb.gz`` → ``1hvr``."""
     s = suffix_of(path)
     return path.name[: -len(s)] if s and path.name.lower().endswith(s) else path.stem
+
+
+def read_bytes(path: Path) -> bytes:
+    """The file's bytes, decompressed when its name ends in .gz or .bz2.
+
+    Python's own gzip and bz2, not a reader's: they refuse a truncated stream instead of handing on the part
+    they got.
+    """
+    name = path.name.lower()
+    try:
+        raw = path.read_bytes()
+        if name.endswith(".gz"):
+            return gzip.decompress(raw)
+        if name.endswith(".bz2"):
+            return bz2.decompress(raw)
+        return raw
+    except (OSError, EOFError, ValueError, zlib.error) as e:  # bz2 says ValueError for a cut stream
+        raise LoadError(f"{path}: cannot be read ({e})") from None
 
 
 def load(source, name: str | None = None, **options) -> list[Part]:
@@ -67,3 +89,13 @@ def load(source, name: str | None = None, **options) -> list[Part]:
     if name is not None and len(parts) == 1:
         parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind)]
     return parts
+
+
+def outline(path, **options) -> list[tuple[str, str | None, str]]:
+    """(name, group, what) of each part `load(path)` gives; molecules are parsed but not surfaced."""
+    from . import molecules
+
+    path = Path(path).expanduser()
+    if path.is_file() and suffix_of(path) in MOLECULE_SUFFIXES:
+        return molecules.outline(path, **options)
+    return [(p.name, p.group, f"{len(p.mesh.faces)} faces") for p in load(path, **options)]

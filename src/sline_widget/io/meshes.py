@@ -6,7 +6,6 @@ through pyvista read legacy VTK (including the triangle strips of the SPL atlas)
 
 from __future__ import annotations
 
-import gzip
 import re
 from pathlib import Path
 
@@ -14,12 +13,13 @@ import numpy as np
 
 from ..errors import LoadError
 from ..mesh import Mesh
-from . import Part, stem_of, suffix_of
+from . import Part, read_bytes, stem_of, suffix_of
 
 
 def read(path: Path) -> list[Part]:
     suffix = suffix_of(path)
-    reader = {".gii": _read_gifti, ".gii.gz": _read_gifti, ".vtk": _read_vtk, ".vtp": _read_vtk}.get(suffix, _read_trimesh)
+    reader = {".gii": _read_gifti, ".gii.gz": _read_gifti, ".gii.bz2": _read_gifti, ".vtk": _read_vtk,
+              ".vtp": _read_vtk}.get(suffix, _read_trimesh)
     try:
         parts = reader(path)
     except LoadError:
@@ -186,10 +186,7 @@ def _polydata_mesh(data, where: str) -> Mesh:
 def _read_gifti(path: Path) -> list[Part]:
     import nibabel as nib
 
-    raw = path.read_bytes()
-    if path.name.lower().endswith(".gz"):
-        raw = gzip.decompress(raw)
-    image = nib.GiftiImage.from_bytes(raw)
+    image = nib.GiftiImage.from_bytes(read_bytes(path))
     code = nib.nifti1.intent_codes.code
     points = [d for d in image.darrays if d.intent == code["NIFTI_INTENT_POINTSET"]]
     triangles = [d for d in image.darrays if d.intent == code["NIFTI_INTENT_TRIANGLE"]]

@@ -1,4 +1,4 @@
-"""Molecular structures (PDB, mmCIF, plain or gzip) → one solvent-excluded surface per chain and ligand.
+"""Molecular structures (PDB, mmCIF, plain, gzip or bzip2) → one solvent-excluded surface per chain and ligand.
 
 Parsing uses gemmi: it is well kept, fast, reads PDB and mmCIF alike, sets up entities (polymer, ligand,
 water) even for files without SEQRES, and knows element van der Waals radii, so no table lives here.
@@ -21,9 +21,7 @@ Chains and ligands are surfaced separately, each from its own atoms only.
 
 from __future__ import annotations
 
-import gzip
 import math
-import zlib
 from collections import Counter
 from pathlib import Path
 
@@ -32,7 +30,7 @@ import numpy as np
 from ..errors import LoadError
 from ..mesh import Mesh
 from ..progress import progress
-from . import Part, stem_of, suffix_of
+from . import Part, read_bytes, stem_of, suffix_of
 
 DEFAULT_RADIUS = 1.7  # carbon's, for elements gemmi has no van der Waals radius for
 MAX_VOXELS = 200_000_000  # ~0.8 GB per float32 field; larger grids would exhaust memory before finishing
@@ -81,6 +79,14 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
     return parts
 
 
+def outline(path: Path, waters: bool = False, hydrogens: bool = False, **surfacing) -> list[tuple[str, str, str]]:
+    """(name, group, what) of each part `read` would surface, from the parsing alone: a listing in a second
+    where surfacing every chain takes many."""
+    st = _structure(Path(path), waters, hydrogens)
+    return [(name, stem_of(path), f"{kind}, {len(xyz)} atoms")
+            for name, kind, xyz, _ in _atom_groups(st[0], stem_of(path), waters)]
+
+
 def _number(path: Path, what: str, value) -> float:
     try:
         x = float(value)
@@ -95,15 +101,10 @@ def _structure(path: Path, waters: bool, hydrogens: bool):
     """The parsed file, cut down to its first model, without waters and hydrogens unless asked."""
     import gemmi
 
-    fmt = gemmi.CoorFormat.Pdb if suffix_of(path) in (".pdb", ".pdb.gz", ".ent", ".ent.gz") \
-        else gemmi.CoorFormat.Mmcif
+    fmt = gemmi.CoorFormat.Pdb if suffix_of(path).startswith((".pdb", ".ent")) else gemmi.CoorFormat.Mmcif
+    data = read_bytes(path)
     try:
-        # Python's gzip, not gemmi's: it refuses a truncated stream instead of parsing the part it got
-        with (gzip.open(path, "rb") if path.name.lower().endswith(".gz") else open(path, "rb")) as fh:
-            data = fh.read()
         st = gemmi.read_structure_string(data, format=fmt)
-    except (OSError, EOFError, zlib.error) as e:
-        raise LoadError(f"{path}: cannot be read ({e})") from None
     except Exception as e:  # gemmi raises RuntimeError / ValueError with the offending line
         raise LoadError(f"{path}: not a valid {'PDB' if fmt == gemmi.CoorFormat.Pdb else 'mmCIF'} "
                         f"file ({e})") from None
