@@ -3,7 +3,7 @@
     python benchmarks/geometry.py            # 20k, 100k, 300k, 800k faces
     python benchmarks/geometry.py --quick    # 20k and 100k faces
 
-Meshes are regular grids on the torus R = 1, a = 0.4 (ALGORITHMS §8; nu ≈ 2.5·nφ, two triangles per cell), so
+Meshes are regular grids on the torus R = 1, a = 0.4 (docs/algorithms.md §8; nu ≈ 2.5·nφ, two triangles per cell), so
 every method is also scored against the analytic k1 = 1/a and k2 = cos φ/(R + a cos φ). Each measurement runs
 in a fresh process: the peak is the rise of the resident set (VmHWM, reset just before the call) over the
 process after building the mesh, so numpy and libigl's C++ allocations count alike. Times are the median

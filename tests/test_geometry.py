@@ -1,4 +1,4 @@
-"""sline_widget.geometry against analytic truth (ALGORITHMS §1–3, §8), on broken meshes and on the shared data."""
+"""sline_widget.geometry against analytic truth (docs/algorithms.md §1–3, §8), on broken meshes and on the shared data."""
 
 from __future__ import annotations
 

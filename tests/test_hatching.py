@@ -36,7 +36,7 @@ def test_cortex_is_hatched_in_its_radially_concave_regions(gl):
     _, layers = sw.render(scene, size, size, layers=True)
     ink = layers["hatching"] > 64
     assert ink.mean() > 0.01, "the sulci of a cortex are radially concave: they must be hatched at Γ = 3"
-    # hatching appears only where O_h > 0, that is where <k, l> = κ_r sin²θ < 0 (ALGORITHMS §3)
+    # hatching appears only where O_h > 0, that is where <k, l> = κ_r sin²θ < 0 (docs/algorithms.md §3)
     mesh = scene["pial_left"].mesh
     fields = SurfaceFields.compute(mesh.vertices, mesh.faces, smoothing=RENDER_SMOOTHING)
     ref = view_fields(fields, mesh.vertices, camera_position=scene.camera.eye)

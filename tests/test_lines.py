@@ -27,7 +27,7 @@ def torus_point(u, phi, R=1.0, a=0.4):
     return np.array([(R + a * math.cos(phi)) * math.cos(u), (R + a * math.cos(phi)) * math.sin(u), a * math.sin(phi)])
 
 
-# l = (2, 0, 1)/√5: azimuth 90° puts the eye on +x, elevation asin(1/√5) lifts it (ALGORITHMS §8)
+# l = (2, 0, 1)/√5: azimuth 90° puts the eye on +x, elevation asin(1/√5) lifts it (docs/algorithms.md §8)
 OBLIQUE = dict(azimuth=90.0, elevation=math.degrees(math.asin(1 / math.sqrt(5))), distance=6.0, orthographic=True)
 
 

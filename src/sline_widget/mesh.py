@@ -2,7 +2,7 @@
 
 Every source (a file, a trimesh, a pyvista mesh, arrays) becomes a `Mesh` through `Mesh.from_arrays`, which
 validates, welds duplicate vertices, drops degenerate and duplicate faces and orients each connected component
-outward (ALGORITHMS §9, pitfalls 2–4). Units are kept as they come.
+outward (docs/algorithms.md §9, items 1–3). Units are kept as they come.
 """
 
 from __future__ import annotations

@@ -57,10 +57,11 @@ def check_hatching(value, what: str = "hatching") -> str:
 class _Observed:
     """Calls `_notify(what)` after each accepted change of a public style attribute."""
 
-    _fields: tuple[str, ...] = ()
+    # not `_fields`: pydoc takes a class with that attribute for a namedtuple and lists its private methods
+    _checked_fields: tuple[str, ...] = ()
 
     def __setattr__(self, key, value):
-        if key in self._fields:
+        if key in self._checked_fields:
             value = getattr(type(self), "_check_" + key)(self, value)
             if getattr(self, key, None) == value:
                 return
@@ -90,7 +91,7 @@ class Structure(_Observed):
     halo : stroke value of a seed's halo in [0, 1] (0.6 in the paper): lower gives darker, fuller strokes
     """
 
-    _fields = ("gamma", "color", "line_color", "opacity", "visible", "group", "hatching", "halo")
+    _checked_fields = ("gamma", "color", "line_color", "opacity", "visible", "group", "hatching", "halo")
 
     def __init__(self, name: str, mesh: Mesh, gamma=5.0, color="#bab0ac", line_color="#1a1a1a", opacity=1.0,
                  visible=True, group=None, kind="surface", source=None, hatching="lines", halo=0.6):
@@ -99,7 +100,7 @@ class Structure(_Observed):
         object.__setattr__(self, "mesh", mesh)
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "source", source)  # {"path", "part", "options"} or {"memory"}: for to_json
-        for key, value in zip(self._fields, (gamma, color, line_color, opacity, visible, group, hatching, halo)):
+        for key, value in zip(self._checked_fields, (gamma, color, line_color, opacity, visible, group, hatching, halo)):
             object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
 
     name: str
@@ -158,13 +159,13 @@ class Group:
         object.__setattr__(self, "members", members)
 
     def __getattr__(self, key):
-        if key not in Structure._fields:
+        if key not in Structure._checked_fields:
             raise AttributeError(f"a group has no attribute {key!r}")
         values = [getattr(s, key) for s in self.members]
         return values[0] if all(v == values[0] for v in values) else None
 
     def __setattr__(self, key, value):
-        if key not in Structure._fields:
+        if key not in Structure._checked_fields:
             raise AttributeError(f"a group has no attribute {key!r}")
         for s in self.members:  # validate on all first, so a bad value changes none of them
             getattr(Structure, "_check_" + key)(s, value)
@@ -191,12 +192,12 @@ class Camera(_Observed):
         perspective view's at the target, so switching keeps the size.
     """
 
-    _fields = ("target", "azimuth", "elevation", "distance", "fov", "orthographic", "up")
+    _checked_fields = ("target", "azimuth", "elevation", "distance", "fov", "orthographic", "up")
 
     def __init__(self, target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=15.0, distance=1.0, fov=30.0,
                  orthographic=False, up="z"):
         object.__setattr__(self, "_owner", None)
-        for key, value in zip(self._fields, (target, azimuth, elevation, distance, fov, orthographic, up)):
+        for key, value in zip(self._checked_fields, (target, azimuth, elevation, distance, fov, orthographic, up)):
             object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
 
     @staticmethod
@@ -323,13 +324,13 @@ class Camera(_Observed):
         return self
 
     def state(self) -> dict:
-        return {k: (list(getattr(self, k)) if k == "target" else getattr(self, k)) for k in self._fields}
+        return {k: (list(getattr(self, k)) if k == "target" else getattr(self, k)) for k in self._checked_fields}
 
     def set(self, **state) -> "Camera":
         """Set several fields at once, all-or-nothing."""
-        unknown = set(state) - set(self._fields)
+        unknown = set(state) - set(self._checked_fields)
         if unknown:
-            raise ValueError(f"camera has no fields {sorted(unknown)}; it has {list(self._fields)}")
+            raise ValueError(f"camera has no fields {sorted(unknown)}; it has {list(self._checked_fields)}")
         checked = {k: getattr(self, "_check_" + k)(v) for k, v in state.items()}
         changed = [k for k, v in checked.items() if getattr(self, k) != v]
         for k in changed:
@@ -379,7 +380,7 @@ class Light(_Observed):
     specular: float = 0.25
     shininess: float = 32.0
 
-    _fields = ("ambient", "diffuse", "specular", "shininess")
+    _checked_fields = ("ambient", "diffuse", "specular", "shininess")
 
     def __post_init__(self):
         object.__setattr__(self, "_owner", None)
@@ -400,7 +401,7 @@ class Light(_Observed):
         return v
 
     def state(self) -> dict:
-        return {k: getattr(self, k) for k in self._fields}
+        return {k: getattr(self, k) for k in self._checked_fields}
 
 
 class Scene:

@@ -1,4 +1,4 @@
-"""Γ → the transition values and thresholds of every Sline stage (paper Eqs. 7–10, 12; ALGORITHMS §5–7).
+"""Γ → the transition values and thresholds of every Sline stage (paper Eqs. 7–10, 12; docs/algorithms.md §5–7).
 
 One small pure module shared by the renderer (as shader uniforms) and the tests. Angles are in radians;
 ``t_d`` is dimensionless and is divided by F² where it is used, so thresholds do not depend on the units.
@@ -12,14 +12,14 @@ from dataclasses import dataclass
 GAMMA_MIN, GAMMA_MAX = 0.0, 5.0
 STAGE_NAMES = ("silhouette", "contours", "suggestive", "hatching", "shaded")  # at Γ = 0, 1, 2, 3 and 4–5
 
-# [choice] ALGORITHMS §5: not given in the paper, chosen on the shared data
+# [choice] docs/algorithms.md §5: not given in the paper, chosen on the shared data
 THETA_C_MIN = math.radians(15.0)
 T_D_MIN = 1.0
 LINE_WIDTH = 0.006  # Eq. 8
 # line-search hatching (§3.4): cell size cs in units of F, the contact factor β, the damping τ_w of
 # Algorithm 1, how far the search reaches in cell sizes, and the share of each power-of-two level of the cell
 # size over which the seeds fade to the next level's (the paper's proposal against popping; 0 switches at
-# once). [choice] ALGORITHMS §6: cs, τ_w, the reach and the fade are not given in the paper; these read well
+# once). [choice] docs/algorithms.md §6: cs, τ_w, the reach and the fade are not given in the paper; these read well
 # on the shared organ, brain and protein surfaces.
 HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5, "level_fade": 0.5}
 HATCH_STYLES = ("lines", "stipple")
@@ -98,7 +98,7 @@ def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN,
     """The stage values of Γ (clamped to [0, 5]).
 
     t_d_max : Eq. 9 as printed reads t_d = (1 − T_SC)·t_d,min + t_d,min, a lerp from 2·t_d,min down to
-        t_d,min; it is exposed in case a "max" was lost in the paper's typesetting (ALGORITHMS §7).
+        t_d,min; it is exposed in case a "max" was lost in the paper's typesetting (docs/algorithms.md §7).
     """
     g = check_gamma(gamma)
     if g <= 4.0:

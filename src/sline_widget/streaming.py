@@ -1,5 +1,5 @@
-"""When a view is sent which frame: the streaming of jupyter_rfb, apart from the widget's traits (DESIGN.md,
-Widget).
+"""When a view is sent which frame: the streaming of jupyter_rfb, apart from the widget's traits (the protocol
+is in docs/streaming.md).
 
 While the user drags, small lossy frames as fast as the view takes them; a lossless one once the interaction
 has settled, drawn in steps between the kernel's messages so a new drag drops it; at most `max_unacked` frames

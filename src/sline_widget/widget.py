@@ -27,7 +27,7 @@ from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 from .streaming import Stream
 from .validation import MAX_VIEW_SIZE, number
 
-STYLE_FIELDS = tuple(f for f in Structure._fields if f != "group")  # what the panel may set
+STYLE_FIELDS = tuple(f for f in Structure._checked_fields if f != "group")  # what the panel may set
 
 _STATIC = Path(__file__).parent / "static"
 
@@ -61,52 +61,66 @@ class SlineWidget(anywidget.AnyWidget):
     _esm = _STATIC / "widget.js"
     _css = _STATIC / "widget.css"
 
-    width = traitlets.Int(640).tag(sync=True)
-    """int: width of the view in CSS pixels (default 640); the corner handle sets it. A narrower cell shows
-    the view narrower, and frames are rendered at the size shown times `pixel_ratio`."""
-    height = traitlets.Int(480).tag(sync=True)
-    """int: height of the view in CSS pixels (default 480)."""
-    pixel_ratio = traitlets.Float(1.0).tag(sync=True)
-    """float: the browser's devicePixelRatio, reported by the front end (default 1.0)."""
-    structures = traitlets.List().tag(sync=True)
-    """list of dict: {name, gamma, color, line_color, opacity, visible, group, kind} per structure, in scene
-    order; assigning a list with changed values sets them in the scene."""
-    camera = traitlets.Dict().tag(sync=True)
-    """dict: the orbit camera, as `Camera.state()` (target, azimuth, elevation, distance, fov, orthographic,
-    up); assigning sets the scene's camera, all-or-nothing."""
-    stage_names = traitlets.Tuple(STAGE_NAMES).tag(sync=True)
-    """tuple of str: the labels of the Γ slider at 0, 1, 2, 3 and 4 (constant)."""
-    panel = traitlets.Bool(True).tag(sync=True)
-    """bool: show the side panel of structures (default True)."""
-    frame = traitlets.Bytes(b"").tag(sync=True)
-    """bytes: the last frame (PNG or JPEG), kept so a reload or a second view shows it at once."""
-    frame_format = traitlets.Unicode("png").tag(sync=True)
-    """str: the encoding of `frame`, 'png' (lossless) or 'jpeg' (while interacting)."""
-    frame_seq = traitlets.Int(0).tag(sync=True)
-    """int: bumped with every frame (identical bytes are not re-sent by traitlets)."""
-    frame_info = traitlets.Dict().tag(sync=True)
-    """dict: about `frame`: seq, width, height, format, render_ms, encode_ms, faces (drawn, after any level of
-    detail), sent_at (epoch ms), and
-    `input` — the newest front-end input {view, id} the frame shows (the front end measures latency from it)."""
-    error = traitlets.Unicode("").tag(sync=True)
-    """str: the last problem (rejected input from the front end, a failed render), shown over the view;
-    cleared by the next frame. Empty when all is well."""
-    jpeg_quality = traitlets.Int(80).tag(sync=True)
-    """int: JPEG quality of the frames streamed while interacting (default 80)."""
-    interactive_scale = traitlets.Float(0.5).tag(sync=True)
-    """float: size of the frames streamed while interacting, relative to the full frame (default 0.5: on a
-    CPU renderer the smaller frames come faster and travel lighter; the PNG after the drag is full size)."""
-    interactive_faces = traitlets.Int(None, allow_none=True).tag(sync=True)
-    """int or None: while interacting, draw from decimated copies of the meshes when the shown structures have
-    more faces than this in all (level of detail, as VTK's LOD actors do; the PNG after the drag uses the full
-    meshes). 0 never decimates; None (default) means 40,000 on a CPU renderer such as llvmpipe, whose cost
-    grows with the faces, and no limit on a GPU."""
-    settle_delay = traitlets.Float(0.3).tag(sync=True)
-    """float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3)."""
-    max_unacked = traitlets.Int(2).tag(sync=True)
-    """int: frames sent and not yet acknowledged by a view before the kernel waits (default 2)."""
-    export_scale = traitlets.Float(2.0).tag(sync=True)
-    """float: the panel's "Export PNG" renders the view's device-pixel size times this (default 2.0)."""
+    width = traitlets.Int(640, help=(
+        "int: width of the view in CSS pixels (default 640); the corner handle sets it. A narrower cell shows the "
+        "view narrower, and frames are rendered at the size shown times `pixel_ratio`."
+    )).tag(sync=True)
+    height = traitlets.Int(480, help="int: height of the view in CSS pixels (default 480).").tag(sync=True)
+    pixel_ratio = traitlets.Float(1.0, help=(
+        "float: the browser's devicePixelRatio, reported by the front end (default 1.0)."
+    )).tag(sync=True)
+    structures = traitlets.List(help=(
+        "list of dict: {name, gamma, color, line_color, opacity, visible, group, kind} per structure, in scene "
+        "order; assigning a list with changed values sets them in the scene."
+    )).tag(sync=True)
+    camera = traitlets.Dict(help=(
+        "dict: the orbit camera, as `Camera.state()` (target, azimuth, elevation, distance, fov, orthographic, "
+        "up); assigning sets the scene's camera, all-or-nothing."
+    )).tag(sync=True)
+    stage_names = traitlets.Tuple(STAGE_NAMES, help=(
+        "tuple of str: the labels of the Γ slider at 0, 1, 2, 3 and 4 (constant)."
+    )).tag(sync=True)
+    panel = traitlets.Bool(True, help="bool: show the side panel of structures (default True).").tag(sync=True)
+    frame = traitlets.Bytes(b"", help=(
+        "bytes: the last frame (PNG or JPEG), kept so a reload or a second view shows it at once."
+    )).tag(sync=True)
+    frame_format = traitlets.Unicode("png", help=(
+        "str: the encoding of `frame`, 'png' (lossless) or 'jpeg' (while interacting)."
+    )).tag(sync=True)
+    frame_seq = traitlets.Int(0, help=(
+        "int: bumped with every frame (identical bytes are not re-sent by traitlets)."
+    )).tag(sync=True)
+    frame_info = traitlets.Dict(help=(
+        "dict: about `frame`: seq, width, height, format, render_ms, encode_ms, faces (drawn, after any level of "
+        "detail), sent_at (epoch ms), and `input` — the newest front-end input {view, id} the frame shows (the "
+        "front end measures latency from it)."
+    )).tag(sync=True)
+    error = traitlets.Unicode("", help=(
+        "str: the last problem (rejected input from the front end, a failed render), shown over the view; cleared "
+        "by the next frame. Empty when all is well."
+    )).tag(sync=True)
+    jpeg_quality = traitlets.Int(80, help=(
+        "int: JPEG quality of the frames streamed while interacting (default 80)."
+    )).tag(sync=True)
+    interactive_scale = traitlets.Float(0.5, help=(
+        "float: size of the frames streamed while interacting, relative to the full frame (default 0.5: on a CPU "
+        "renderer the smaller frames come faster and travel lighter; the PNG after the drag is full size)."
+    )).tag(sync=True)
+    interactive_faces = traitlets.Int(None, allow_none=True, help=(
+        "int or None: while interacting, draw from decimated copies of the meshes when the shown structures have "
+        "more faces than this in all (level of detail, as VTK's LOD actors do; the PNG after the drag uses the "
+        "full meshes). 0 never decimates; None (default) means 40,000 on a CPU renderer such as llvmpipe, whose "
+        "cost grows with the faces, and no limit on a GPU."
+    )).tag(sync=True)
+    settle_delay = traitlets.Float(0.3, help=(
+        "float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3)."
+    )).tag(sync=True)
+    max_unacked = traitlets.Int(2, help=(
+        "int: frames sent and not yet acknowledged by a view before the kernel waits (default 2)."
+    )).tag(sync=True)
+    export_scale = traitlets.Float(2.0, help=(
+        "float: the panel's Export PNG button renders the view's device-pixel size times this (default 2.0)."
+    )).tag(sync=True)
 
     def __init__(self, scene: Scene | None = None, **kwargs):
         if scene is not None and not isinstance(scene, Scene):
