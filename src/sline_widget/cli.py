@@ -125,6 +125,34 @@ def _list(inputs) -> None:
             print(f"{unique}\t{group or ''}\t{what}")
 
 
+def _info() -> int:
+    """The OpenGL renderer in use, then what EGL offers here and, for software GL, why."""
+    from . import egl
+    from .rendering import GLUnavailableError, gl_info
+
+    try:
+        info = gl_info()  # first: the context is made as rendering makes it, before anything else touches EGL
+    except GLUnavailableError as e:
+        info, failure = None, e
+    for k, v in (info or {}).items():
+        print(f"{k:>22}: {v}")
+    found = egl.devices()
+    listed = ", ".join(f"{d['index']}: {d['vendor']} ({d['kind']}{', ' + d['drm'] if d['drm'] else ''})"
+                       for d in found)
+    print(f"{'egl devices':>22}: {listed or 'none (no libEGL, or no device enumeration)'}")
+    if found:  # moderngl's EGL backend makes its context on device 0 unless told otherwise
+        print(f"{'egl device used':>22}: 0 ({found[0]['vendor']}, {found[0]['kind']})")
+    vendors = ", ".join(f"{f} → {library}" for f, library in egl.vendor_files())
+    print(f"{'egl vendor files':>22}: {vendors or 'none'}")
+    print(f"{'nvidia driver':>22}: {egl.nvidia_driver() or 'none'}")
+    if info is None:
+        print(f"sline-widget: {failure}", file=sys.stderr)
+        return 1
+    if info["software"]:
+        print(f"{'why software':>22}: {egl.software_reason(found)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
@@ -154,9 +182,7 @@ def _run(args) -> int:
     import sline_widget as sw
 
     if args.command == "info":
-        for k, v in sw.gl_info().items():
-            print(f"{k:>22}: {v}")
-        return 0
+        return _info()
     if args.command == "render" and args.list:
         _list(args.inputs)
         return 0
