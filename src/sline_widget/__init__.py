@@ -1,6 +1,7 @@
 """sline-widget: Sline illustrative rendering of biomedical surfaces in Jupyter (Lichtenberg et al., VCBM 2016)."""
 
 from . import examples, geometry
+from .batch import render_many
 from .errors import LoadError
 from .export import save_png
 from .mesh import Mesh
@@ -20,4 +21,4 @@ def __getattr__(name):
 
 
 __all__ = ["Camera", "GLUnavailableError", "Group", "Light", "LoadError", "Mesh", "Scene", "SlineWidget",
-           "Structure", "examples", "geometry", "gl_info", "render", "save_png"]
+           "Structure", "examples", "geometry", "gl_info", "render", "render_many", "save_png"]

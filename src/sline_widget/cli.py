@@ -15,6 +15,7 @@ examples:
   sline-widget render liver.glb -o liver.png --size 2400x1800 --transparent
   sline-widget render 1hvr.pdb -o 1hvr.png --gamma 1hvr_A=2 --gamma 1hvr_B=2 --view 30,15
   sline-widget render brain/*.vtk -o brain.png --opacity Model_35_pons=0.4
+  sline-widget render cohort/*.vtk -o figures/ --jobs 4 --gamma '*=2'   # one PNG per input, 4 at a time
   sline-widget info
 
 NAME is a structure (as listed by `sline-widget render ... --list`), a group (the file's stem for files
@@ -38,6 +39,16 @@ def _view(text: str) -> tuple[float, float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"view {text!r} is not AZIMUTH,ELEVATION in degrees, e.g. 30,15") from None
     return az, el
+
+
+def _jobs(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--jobs {text!r} is not a whole number >= 1")
+    return n
 
 
 def _assignment(text: str) -> tuple[str, str]:
@@ -77,6 +88,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--opacity", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
                    help="opacity 0–1 of a structure or group; repeatable")
     r.add_argument("--list", action="store_true", help="list the structures and groups, render nothing")
+    r.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                   help="render each INPUT as a scene of its own into the folder -o (as INPUT's stem.png), "
+                        "N at a time in worker processes")
     sub.add_parser("info", help="show the OpenGL renderer in use")
     return p
 
@@ -101,8 +115,14 @@ def _checked(args) -> dict:
     from .scene import to_rgb
     from .stages import GAMMA_MAX, GAMMA_MIN
 
-    checked = {"output": png_path(args.output) if args.output is not None else None,
-               "background": to_rgb(args.background, "--background") if args.background else None}
+    if getattr(args, "jobs", None):
+        output = args.output.expanduser()
+        if not output.is_dir():
+            raise ValueError(f"{output}: with --jobs, -o is the folder the PNGs go into, and it does not exist")
+    else:
+        output = png_path(args.output) if args.output is not None else None
+    checked = {"output": output, "background": to_rgb(args.background, "--background") if args.background else None,
+               "view": args.view, "size": args.size, "transparent": args.transparent}
     if args.command == "render":
         checked["gamma"] = [(n, number(_number("--gamma", n, v), f"--gamma {n}", GAMMA_MIN, GAMMA_MAX))
                             for n, v in args.gamma]
@@ -188,20 +208,56 @@ def _run(args) -> int:
         return 0
     checked = _checked(args)
     if args.command == "demo":
-        scene = sw.examples.protease()
-        output = checked["output"] or Path("demo.png")
+        print(_save(sw.examples.protease(), checked["output"] or Path("demo.png"), checked))
+    elif args.jobs:
+        _render_each(args.inputs, checked, args.jobs)
     else:
         scene = sw.Scene()
         for path in args.inputs:
             scene.add(path)
-        output = checked["output"]
-        for key in ("gamma", "color", "opacity"):
-            _apply(scene, key, checked[key])
+        print(_save(scene, checked["output"], checked))
+    return 0
+
+
+def _save(scene, output: Path, checked: dict) -> str:
+    """Style `scene` as the command line says, write it to `output`; the line that says so."""
+    from .export import save_png
+
+    for key in ("gamma", "color", "opacity"):
+        _apply(scene, key, checked.get(key, []))
     if checked["background"]:
         scene.background = checked["background"]
-    if args.view:
-        scene.camera.set(azimuth=args.view[0], elevation=args.view[1])
-    w, h = args.size
-    path = sw.save_png(scene, output, w, h, transparent=args.transparent)
-    print(f"wrote {path} ({w}x{h}, {len(scene)} structures)")
-    return 0
+    if checked["view"]:
+        scene.camera.set(azimuth=checked["view"][0], elevation=checked["view"][1])
+    w, h = checked["size"]
+    path = save_png(scene, output, w, h, transparent=checked["transparent"])
+    return f"wrote {path} ({w}x{h}, {len(scene)} structures)"
+
+
+def _render_each(inputs: list[str], checked: dict, jobs: int) -> None:
+    """`render --jobs N`: every input a scene of its own, loaded and rendered in N worker processes."""
+    from .batch import map_ordered
+    from .io import stem_of
+    from .progress import progress
+
+    outputs: dict[Path, str] = {}
+    for name in inputs:
+        output = checked["output"] / f"{stem_of(Path(name))}.png"
+        if output in outputs:
+            raise ValueError(f"{outputs[output]} and {name} would both be written to {output}")
+        outputs[output] = name
+    tasks = [{**checked, "input": name, "output": output} for output, name in outputs.items()]
+    for line in progress(map_ordered(_render_one, tasks, workers=jobs), desc="rendering", total=len(tasks)):
+        print(line)
+
+
+def _render_one(task: dict) -> str:
+    """One input of `render --jobs`, in a worker process."""
+    from .scene import Scene
+
+    scene = Scene()
+    try:
+        scene.add(task["input"])
+        return _save(scene, task["output"], task)
+    except KeyError as e:  # a --gamma/--color/--opacity NAME this input does not have
+        raise ValueError(f"{task['input']}: {e.args[0]}") from None

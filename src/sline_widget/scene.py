@@ -432,6 +432,10 @@ class Scene:
         if callback in self._observers:
             self._observers.remove(callback)
 
+    def __getstate__(self) -> dict:
+        # the observers (a widget's callbacks) belong to this process: a copy sent to a worker has none
+        return {**self.__dict__, "_observers": []}
+
     def _changed(self, obj, what: str) -> None:
         if obj is getattr(self, "_camera", None) and not self._fitting:
             self._auto_camera = False
