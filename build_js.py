@@ -20,11 +20,14 @@ def build(target_name: str, version: str, npm: str = "npm", **kwargs) -> None:
     if shutil.which(npm) is None:
         if BUNDLE.exists():
             # an editable install keeps the bundle built before; a change in js/ needs npm to show
-            print(f"sline-widget: {npm} not found; using the JS bundle already built in {BUNDLE.parent}",
-                  file=sys.stderr)
+            print(
+                f"sline-widget: {npm} not found; using the JS bundle already built in {BUNDLE.parent}", file=sys.stderr
+            )
             return
         # SystemExit, not an exception: pip shows its message alone, with no traceback around it
-        raise SystemExit(f"sline-widget: building the JS front end needs Node.js and npm ('{npm}' is not on PATH): "
-                         "install them (https://nodejs.org, or `apt-get install nodejs npm`), or install "
-                         "sline-widget from a wheel or an sdist, which carry the built bundle")
+        raise SystemExit(
+            f"sline-widget: building the JS front end needs Node.js and npm ('{npm}' is not on PATH): "
+            "install them (https://nodejs.org, or `apt-get install nodejs npm`), or install "
+            "sline-widget from a wheel or an sdist, which carry the built bundle"
+        )
     npm_builder(target_name, version, npm=npm, **kwargs)

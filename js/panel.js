@@ -52,7 +52,7 @@ export function createPanel({ model, sender, showMessage }) {
   tools.append(filter, exportButton);
   const scale = make("div", "sline-scale");
   const marks = make("div", "sline-scale-marks");
-  names.forEach((n, i) => marks.append(make("span", "", { textContent: n, style: `left:${(100 * i) / 5}%` })));
+  for (const [i, n] of names.entries()) marks.append(make("span", "", { textContent: n, style: `left:${(100 * i) / 5}%` }));
   scale.append(marks, make("span", "sline-scale-end", { textContent: "Γ" }));
   const ticks = make("datalist", "", { id: `sline-ticks-${sender.view}` });
   for (let i = 0; i <= 5; i++) ticks.append(make("option", "", { value: String(i) }));

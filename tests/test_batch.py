@@ -33,8 +33,10 @@ def jobs():
 
 @pytest.fixture(scope="module")
 def serial(jobs):
-    return [sw.render(**{**job, "scene": job["scene"] if isinstance(job["scene"], sw.Scene) else job["scene"]()})
-            for job in jobs]
+    return [
+        sw.render(**{**job, "scene": job["scene"] if isinstance(job["scene"], sw.Scene) else job["scene"]()})
+        for job in jobs
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -61,9 +63,11 @@ def test_the_default_pool_reads_a_generator_of_jobs(jobs, serial):
 @pytest.mark.filterwarnings("ignore:Sending large graph:UserWarning")  # a scene travels with its meshes
 def test_a_dask_cluster_gives_the_serial_images(jobs, serial):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        with distributed.Client(cluster) as client:
-            images = list(sw.render_many(jobs, executor=client.get_executor()))
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        images = list(sw.render_many(jobs, executor=client.get_executor()))
     assert_same(images, serial)
 
 
@@ -74,12 +78,15 @@ def test_a_scene_watched_by_a_widget_still_travels(pool):
     np.testing.assert_array_equal(image, sw.render(scene, 32, 32))
 
 
-@pytest.mark.parametrize("job, message", [
-    ("not a job", "job 0: a job is a dict"),
-    ({"scene": None}, "job 0: scene must be a sline_widget.Scene or a function"),
-    ({"scene": "ball.obj", "width": 8}, "job 0: scene must be"),
-    ({"scene": sw.Scene(), "colour": "red"}, "job 0: unknown argument(s) ['colour']"),
-])
+@pytest.mark.parametrize(
+    "job, message",
+    [
+        ("not a job", "job 0: a job is a dict"),
+        ({"scene": None}, "job 0: scene must be a sline_widget.Scene or a function"),
+        ({"scene": "ball.obj", "width": 8}, "job 0: scene must be"),
+        ({"scene": sw.Scene(), "colour": "red"}, "job 0: unknown argument(s) ['colour']"),
+    ],
+)
 def test_bad_jobs_are_named(job, message, pool):
     with pytest.raises(ValueError) as e:
         list(sw.render_many([job], executor=pool))
@@ -87,11 +94,13 @@ def test_bad_jobs_are_named(job, message, pool):
 
 
 def test_a_failing_job_says_which(pool):
-    jobs = [{"scene": ball_scene(1.0, 2.0), "width": 16, "height": 16},
-            {"scene": ball_scene(1.0, 2.0), "width": 0, "height": 16}]
+    jobs = [
+        {"scene": ball_scene(1.0, 2.0), "width": 16, "height": 16},
+        {"scene": ball_scene(1.0, 2.0), "width": 0, "height": 16},
+    ]
     images = sw.render_many(jobs, executor=pool)
     assert next(images).shape == (16, 16, 4)
-    with pytest.raises(ValueError, match="job 1: .*width"):
+    with pytest.raises(ValueError, match=r"job 1: .*width"):
         next(images)
 
 
@@ -118,10 +127,13 @@ def test_cli_jobs_renders_each_input_into_the_folder(tmp_path, capsys):
             np.testing.assert_array_equal(np.asarray(parallel), np.asarray(serial))
 
 
-@pytest.mark.parametrize("args, message", [
-    (["-o", "{tmp}/missing", "--jobs", "2"], "with --jobs, -o is the folder"),
-    (["-o", "{tmp}", "--jobs", "2", "--gamma", "nobody=1"], "ball.obj: no structure or group named 'nobody'"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["-o", "{tmp}/missing", "--jobs", "2"], "with --jobs, -o is the folder"),
+        (["-o", "{tmp}", "--jobs", "2", "--gamma", "nobody=1"], "ball.obj: no structure or group named 'nobody'"),
+    ],
+)
 def test_cli_jobs_errors(tmp_path, capsys, args, message):
     trimesh.creation.icosphere(1).export(tmp_path / "ball.obj")
     assert main(["render", str(tmp_path / "ball.obj"), *[a.replace("{tmp}", str(tmp_path)) for a in args]]) == 1

@@ -13,8 +13,7 @@ MESA = {"index": 1, "vendor": "Mesa Project", "kind": "software", "drm": None}
 
 
 def test_info_names_the_egl_device_in_use_and_why_it_is_software():
-    result = subprocess.run([sys.executable, "-m", "sline_widget", "info"], capture_output=True, text=True,
-                            timeout=300)
+    result = subprocess.run([sys.executable, "-m", "sline_widget", "info"], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     rows = dict(line.split(": ", 1) for line in result.stdout.splitlines())
     rows = {k.strip(): v for k, v in rows.items()}
@@ -60,6 +59,10 @@ def test_the_reason_for_software_gl_says_what_is_missing(monkeypatch):
 
 def test_the_preferred_device_is_the_nvidia_one():
     assert egl.preferred_device([{**MESA, "index": 0}, {**NVIDIA, "index": 1}]) == 1
-    assert egl.preferred_device([{**MESA, "index": 0}, {"index": 1, "vendor": "Mesa Project", "kind": "gpu",
-                                                        "drm": "/dev/dri/card1"}]) == 1
+    assert (
+        egl.preferred_device(
+            [{**MESA, "index": 0}, {"index": 1, "vendor": "Mesa Project", "kind": "gpu", "drm": "/dev/dri/card1"}]
+        )
+        == 1
+    )
     assert egl.preferred_device([MESA]) == 0 and egl.preferred_device([]) == 0

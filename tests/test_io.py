@@ -207,7 +207,7 @@ def test_spl_pons_by_name_and_the_atlas_in_one_scene():
 def test_fsaverage5_gifti_surface(path):
     import nibabel as nib
 
-    scene, added, _ = loaded(path)
+    _, added, _ = loaded(path)
     assert len(added) == 1
     s = added[0]
     assert s.name == path.name[: -len(".gii.gz")]

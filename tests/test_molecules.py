@@ -153,7 +153,7 @@ def test_waters_and_hydrogens_left_out_unless_asked(tmp_path):
 
 def test_only_waters_is_an_error(tmp_path):
     path = write_pdb(tmp_path / "wet.pdb", [atom(1, "HOH", "A", 1, (0, 0, 0), element="O", name=" O  ")])
-    with pytest.raises(LoadError, match="wet.pdb.*waters=True"):
+    with pytest.raises(LoadError, match=r"wet\.pdb.*waters=True"):
         load(path)
     assert [p.name for p in load(path, waters=True)] == ["wet_waters"]
 
@@ -202,7 +202,7 @@ def test_5pti_cif_loads():
     assert parts[0].name == "5PTI_A" and parts[0].kind == "chain"
     assert {p.group for p in parts} == {"5PTI"}
     assert not any(p.name.endswith(("DOD", "HOH", "waters")) for p in parts)
-    volume, area = volume_and_area(parts[0].mesh)
+    volume, _ = volume_and_area(parts[0].mesh)
     assert volume > 0 and closed_and_consistent(parts[0].mesh)
 
 
@@ -211,7 +211,7 @@ def test_truncated_gzip_of_real_file(tmp_path):
     data = (DATA / "1a28.pdb.gz").read_bytes()
     path = tmp_path / "cut.pdb.gz"
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(LoadError, match="cut.pdb.gz"):
+    with pytest.raises(LoadError, match=r"cut\.pdb\.gz"):
         load(path)
 
 
@@ -219,7 +219,7 @@ def test_truncated_gzip(tmp_path):
     data = gzip.compress(BUNDLED_1HVR.read_bytes())
     path = tmp_path / "half.pdb.gz"
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(LoadError, match="half.pdb.gz"):
+    with pytest.raises(LoadError, match=r"half\.pdb\.gz"):
         load(path)
 
 
@@ -279,5 +279,5 @@ def test_truncated_bzip2(tmp_path):
     data = bz2.compress(BUNDLED_1HVR.read_bytes())
     path = tmp_path / "half.cif.bz2"
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(LoadError, match="half.cif.bz2: cannot be read"):
+    with pytest.raises(LoadError, match=r"half\.cif\.bz2: cannot be read"):
         load(path)

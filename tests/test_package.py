@@ -125,7 +125,7 @@ def test_license_is_the_mit_text_the_metadata_names():
     assert (ROOT / "LICENSE").read_text().startswith("MIT License")
 
 
-@pytest.mark.filterwarnings("ignore:Widget.widgets is deprecated:DeprecationWarning")  # pydoc reads every attribute
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # pydoc reads ipywidgets' deprecated class attributes
 def test_every_widget_trait_has_help():
     import anywidget
 

@@ -14,7 +14,7 @@ import multiprocessing
 import os
 import threading
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sized
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any
 
@@ -28,8 +28,9 @@ JOB_KEYS = tuple(inspect.signature(render).parameters)
 _render_lock = threading.Lock()  # one GL context per process: a worker with several threads renders in turn
 
 
-def render_many(jobs: Iterable[dict], executor: Executor | None = None, *, workers: int | None = None,
-                progress: bool = True) -> Iterator[np.ndarray]:
+def render_many(
+    jobs: Iterable[dict], executor: Executor | None = None, *, workers: int | None = None, progress: bool = True
+) -> Iterator[np.ndarray]:
     """Render every job in worker processes; yields the images in the jobs' order.
 
     jobs : dicts of `render`'s keyword arguments (``scene=``, ``width=``, ``height=``, ``transparent=``, …). The
@@ -50,13 +51,14 @@ def render_many(jobs: Iterable[dict], executor: Executor | None = None, *, worke
     >>> for path, img in zip(paths, sw.render_many({"scene": s, "width": 800, "height": 600} for s in scenes)):
     ...     Image.fromarray(img).save(path.with_suffix(".png"))
     """
-    total = len(jobs) if hasattr(jobs, "__len__") else None
+    total = len(jobs) if isinstance(jobs, Sized) else None
     images = map_ordered(_render_job, (_checked(i, job) for i, job in enumerate(jobs)), executor, workers=workers)
     return progress_bar(images, desc="rendering", total=total, show=progress)
 
 
-def map_ordered(fn: Callable, items: Iterable, executor: Executor | None = None, *,
-                workers: int | None = None) -> Iterator[Any]:
+def map_ordered(
+    fn: Callable, items: Iterable, executor: Executor | None = None, *, workers: int | None = None
+) -> Iterator[Any]:
     """`fn(item)` for every item on `executor` (None: a spawned process pool of `workers`), in the items' order,
     with at most two items per worker submitted ahead."""
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
@@ -66,11 +68,12 @@ def map_ordered(fn: Callable, items: Iterable, executor: Executor | None = None,
     return _ordered(fn, items, executor, workers)
 
 
-def _ordered(fn: Callable, items: Iterable, executor: Executor | None, workers: int | None) -> Iterator[Any]:
-    own = executor is None
-    if own:
+def _ordered(fn: Callable, items: Iterable, given: Executor | None, workers: int | None) -> Iterator[Any]:
+    if given is None:
         workers = workers or os.cpu_count() or 1
-        executor = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        executor: Executor = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    else:
+        executor = given
     ahead = 2 * (workers or getattr(executor, "_max_workers", None) or os.cpu_count() or 1)
     pending: deque[tuple[int, Future]] = deque()
     try:
@@ -83,7 +86,7 @@ def _ordered(fn: Callable, items: Iterable, executor: Executor | None, workers: 
     finally:
         for _, future in pending:  # stopped early, or a job failed: the rest is not wanted
             future.cancel()
-        if own:
+        if given is None:
             executor.shutdown(wait=True, cancel_futures=True)
 
 
@@ -102,8 +105,10 @@ def _checked(index: int, job) -> dict:
         raise ValueError(f"job {index}: unknown argument(s) {unknown}; render takes {', '.join(JOB_KEYS)}")
     scene = job.get("scene")
     if not isinstance(scene, Scene) and not callable(scene):
-        raise ValueError(f"job {index}: scene must be a sline_widget.Scene or a function that returns one, "
-                         f"got {type(scene).__name__}")
+        raise ValueError(
+            f"job {index}: scene must be a sline_widget.Scene or a function that returns one, "
+            f"got {type(scene).__name__}"
+        )
     return job
 
 

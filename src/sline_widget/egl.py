@@ -64,11 +64,11 @@ def devices() -> list[dict]:
         address = egl.eglGetProcAddress(name.encode())
         return ctypes.CFUNCTYPE(restype, *argtypes)(address) if address else None
 
-    query_devices = proc("eglQueryDevicesEXT", ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_void_p),
-                         ctypes.POINTER(ctypes.c_int))
+    query_devices = proc(
+        "eglQueryDevicesEXT", ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_int)
+    )
     query_string = proc("eglQueryDeviceStringEXT", ctypes.c_char_p, ctypes.c_void_p, ctypes.c_int)
-    platform_display = proc("eglGetPlatformDisplayEXT", ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p,
-                            ctypes.c_void_p)
+    platform_display = proc("eglGetPlatformDisplayEXT", ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
     if query_devices is None or query_string is None:
         return []
     handles = (ctypes.c_void_p * _MAX_DEVICES)()
@@ -95,8 +95,14 @@ def devices() -> list[dict]:
             kind = "software"
         else:
             kind = "gpu"
-        found.append({"index": index, "vendor": vendor or "?", "kind": kind,
-                      "drm": drm.decode(errors="replace") if drm else None})
+        found.append(
+            {
+                "index": index,
+                "vendor": vendor or "?",
+                "kind": kind,
+                "drm": drm.decode(errors="replace") if drm else None,
+            }
+        )
     return found
 
 
@@ -108,11 +114,15 @@ def software_reason(found: list[dict] | None = None) -> str:
     if any(d["kind"] == "nvidia" for d in found):
         return "an NVIDIA EGL device is there, but the context was made on another one"
     if driver and not nvidia_files:
-        return (f"the NVIDIA driver is loaded ({driver}) but glvnd has no EGL vendor file for it: write "
-                "/usr/share/glvnd/egl_vendor.d/10_nvidia.json naming libEGL_nvidia.so.0 (see the README, Colab)")
+        return (
+            f"the NVIDIA driver is loaded ({driver}) but glvnd has no EGL vendor file for it: write "
+            "/usr/share/glvnd/egl_vendor.d/10_nvidia.json naming libEGL_nvidia.so.0 (see the README, Colab)"
+        )
     if driver:
-        return (f"the NVIDIA driver is loaded ({driver}) and {nvidia_files[0]} names its EGL library, but EGL "
-                "lists no NVIDIA device: libEGL_nvidia.so.0 is missing or does not match the driver's version")
+        return (
+            f"the NVIDIA driver is loaded ({driver}) and {nvidia_files[0]} names its EGL library, but EGL "
+            "lists no NVIDIA device: libEGL_nvidia.so.0 is missing or does not match the driver's version"
+        )
     if any(d["kind"] == "gpu" for d in found):
         return "EGL lists a GPU through Mesa, but the context was made on its software device"
     return "no GPU driver is loaded (no /proc/driver/nvidia): Mesa's llvmpipe renders on the CPU"

@@ -175,9 +175,8 @@ def _validated(vertices, faces, where: str) -> tuple[np.ndarray, np.ndarray]:
         raise LoadError(f"{where}: faces must have shape (m, 3) triangles, got {f.shape}")
     if len(v) == 0 or len(f) == 0:
         raise LoadError(f"{where}: the mesh is empty ({len(v)} vertices, {len(f)} faces)")
-    if not np.issubdtype(f.dtype, np.integer):
-        if not np.all(np.isfinite(f)) or np.any(f != np.round(f)):
-            raise LoadError(f"{where}: face indices must be whole numbers")
+    if not np.issubdtype(f.dtype, np.integer) and (not np.all(np.isfinite(f)) or np.any(f != np.round(f))):
+        raise LoadError(f"{where}: face indices must be whole numbers")
     f = f.astype(np.int64)
     bad = ~np.isfinite(v).all(axis=1)
     if bad.any():

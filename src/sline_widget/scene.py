@@ -100,13 +100,23 @@ class Structure(_Observed):
         object.__setattr__(self, "mesh", mesh)
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "source", source)  # {"path", "part", "options"} or {"memory"}: for to_json
-        for key, value in zip(self._checked_fields, (gamma, color, line_color, opacity, visible, group, hatching, halo)):
+        values = (gamma, color, line_color, opacity, visible, group, hatching, halo)
+        for key, value in zip(self._checked_fields, values):
             object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
 
     name: str
     mesh: Mesh
     kind: str
     source: dict | None
+    # set through _check_* in __init__ and __setattr__; declared for type checkers
+    gamma: float
+    color: tuple[float, float, float]
+    line_color: tuple[float, float, float]
+    opacity: float
+    visible: bool
+    group: str | None
+    hatching: str
+    halo: float
 
     def _check_gamma(self, v):
         return check_gamma(v, f"gamma of {self.name!r}")
@@ -193,6 +203,13 @@ class Camera(_Observed):
     """
 
     _checked_fields = ("target", "azimuth", "elevation", "distance", "fov", "orthographic", "up")
+    target: tuple[float, float, float]
+    azimuth: float
+    elevation: float
+    distance: float
+    fov: float
+    orthographic: bool
+    up: str
 
     def __init__(self, target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=15.0, distance=1.0, fov=30.0,
                  orthographic=False, up="z"):

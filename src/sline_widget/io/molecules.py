@@ -79,7 +79,8 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
     return parts
 
 
-def outline(path: Path, waters: bool = False, hydrogens: bool = False, **surfacing) -> list[tuple[str, str, str]]:
+def outline(path: Path, waters: bool = False, hydrogens: bool = False,
+            **surfacing) -> list[tuple[str, str | None, str]]:
     """(name, group, what) of each part `read` would surface, from the parsing alone: a listing in a second
     where surfacing every chain takes many."""
     st = _structure(Path(path), waters, hydrogens)
@@ -249,7 +250,7 @@ def _depth(near: np.ndarray, sas: np.ndarray, cavity: np.ndarray, origin: np.nda
 def _sas_field(xyz: np.ndarray, reach: np.ndarray, origin: np.ndarray, shape, h: float) -> np.ndarray:
     """min over atoms of |x - a| - reach_a at every voxel within reach_a + 2 voxels of an atom, else beyond."""
     rs = reach.max() + 2 * h
-    k = int(math.ceil(rs / h)) + 1
+    k = math.ceil(rs / h) + 1
     o = np.stack(np.meshgrid(*[np.arange(-k, k + 1)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
     # the radius cut allows for the atom sitting up to half a voxel diagonal off its base voxel
     o = o[np.linalg.norm(o, axis=1) * h <= rs + h * 0.87]
