@@ -549,3 +549,37 @@ def test_bzip2_gifti(scene, tmp_path):
     path.write_bytes(bz2.compress(plain.read_bytes()))
     (s,) = scene.add(path)
     assert s.name == "ball" and len(s.mesh.faces) == 1280
+
+
+@pytest.mark.parametrize("suffix", [".obj", ".stl", ".ply", ".off", ".gltf", ".vtk", ".vtp", ".gii"])
+@pytest.mark.parametrize("compression", [".gz", ".bz2"])
+def test_each_text_format_loads_compressed(scene, tmp_path, suffix, compression):
+    import bz2
+
+    plain = write_valid(tmp_path, suffix)
+    path = tmp_path / f"packed{suffix}{compression}"
+    path.write_bytes((gzip if compression == ".gz" else bz2).compress(plain.read_bytes()))
+    from sline_widget.io import load
+
+    (expected,) = load(plain)
+    (part,) = load(path)
+    assert part.name == (expected.name if suffix == ".gltf" else "packed")  # a glTF names its nodes itself
+    np.testing.assert_array_equal(part.mesh.faces, expected.mesh.faces)
+    np.testing.assert_array_equal(part.mesh.vertices, expected.mesh.vertices)
+
+
+@pytest.mark.parametrize("name", ["cut.vtk.gz", "cut.obj.bz2"])
+def test_truncated_compressed_mesh(scene, tmp_path, name):
+    import bz2
+
+    plain = write_valid(tmp_path, "." + name.split(".")[1])
+    data = (gzip if name.endswith(".gz") else bz2).compress(plain.read_bytes())
+    path = tmp_path / name
+    path.write_bytes(data[: len(data) // 2])
+    assert_rejected(scene, path, f"{name}: cannot be read")
+
+
+def test_glb_is_not_read_compressed(scene, tmp_path):
+    path = tmp_path / "ball.glb.gz"
+    path.write_bytes(gzip.compress(write_valid(tmp_path, ".glb").read_bytes()))
+    assert_rejected(scene, path, "unknown file type")

@@ -78,8 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render mesh or molecule files", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("inputs", nargs="+", metavar="INPUT",
-                   help="mesh files (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii, also .gii.gz .gii.bz2) or "
-                        "molecules (.pdb .ent .cif .mmcif, also .gz .bz2)")
+                   help="mesh files (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii) or molecules "
+                        "(.pdb .ent .cif .mmcif); all but .glb also as .gz or .bz2")
     common(r)
     r.add_argument("--gamma", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
                    help="Γ of a structure or group, 0 (silhouette) … 5 (Phong); repeatable")

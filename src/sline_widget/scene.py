@@ -497,8 +497,8 @@ class Scene:
             visible: bool = True, line_color="#1a1a1a", hatching="lines", halo=0.6, **options) -> list[Structure]:
         """Add every part of `source`; returns the structures added.
 
-        source : a file path (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii, .pdb .ent .cif .mmcif; GIFTI
-            and molecules also as .gz or .bz2),
+        source : a file path (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii, .pdb .ent .cif .mmcif; all but
+            .glb also as .gz or .bz2),
             a trimesh.Trimesh or Scene, a pyvista mesh, or a (vertices, faces) pair.
         name : the structure's name when the source has one part (default: the file stem or "structure").
         color : a CSS name, "#rrggbb" or (r, g, b) in 0–1; None picks the next palette colour per structure.

@@ -27,7 +27,9 @@ class Part:
 
 
 COMPRESSIONS = (".gz", ".bz2")
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf", ".vtk", ".vtp", ".gii", ".gii.gz", ".gii.bz2")
+# every format but GLB (a binary container) is also read gzip- or bzip2-compressed: `brain.vtk.gz`, `1hvr.pdb.bz2`
+MESH_SUFFIXES = (".glb", *(f"{s}{c}" for s in (".obj", ".stl", ".ply", ".off", ".gltf", ".vtk", ".vtp", ".gii")
+                           for c in ("", *COMPRESSIONS)))
 MOLECULE_SUFFIXES = tuple(f"{s}{c}" for s in (".pdb", ".ent", ".cif", ".mmcif") for c in ("", *COMPRESSIONS))
 
 
@@ -38,6 +40,19 @@ def suffix_of(path: Path) -> str:
         if name.endswith(s):
             return s
     return path.suffix.lower()
+
+
+def format_of(path: Path) -> str:
+    """The format suffix without its compression: ``brain.vtk.gz`` → ``.vtk``."""
+    s = suffix_of(path)
+    for c in COMPRESSIONS:
+        if s.endswith(c) and s != c:
+            return s[: -len(c)]
+    return s
+
+
+def compressed(path: Path) -> bool:
+    return path.name.lower().endswith(COMPRESSIONS)
 
 
 def stem_of(path: Path) -> str:
@@ -82,8 +97,9 @@ def load(source, name: str | None = None, **options) -> list[Part]:
                 raise LoadError(f"{path}: options {sorted(options)} apply to molecules only")
             parts = meshes.read(path)
         else:
-            known = " ".join(MESH_SUFFIXES + MOLECULE_SUFFIXES)
-            raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known}")
+            known = " ".join(s for s in MESH_SUFFIXES + MOLECULE_SUFFIXES if not s.endswith(COMPRESSIONS))
+            raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known} "
+                            "(all but .glb also as .gz or .bz2)")
     else:
         parts = meshes.from_object(source, name or "structure")
     if name is not None and len(parts) == 1:

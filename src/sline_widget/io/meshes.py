@@ -2,24 +2,26 @@
 
 trimesh reads OBJ/STL/PLY/OFF/glTF (its glTF reader keeps node names and the node tree); VTK's own readers
 through pyvista read legacy VTK (including the triangle strips of the SPL atlas) and VTP; nibabel reads GIFTI.
+Each also reads its format gzip- or bzip2-compressed, decompressed here first.
 """
 
 from __future__ import annotations
 
+import io
 import re
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import LoadError
 from ..mesh import Mesh
-from . import Part, read_bytes, stem_of, suffix_of
+from . import Part, compressed, format_of, read_bytes, stem_of, suffix_of
 
 
 def read(path: Path) -> list[Part]:
     suffix = suffix_of(path)
-    reader = {".gii": _read_gifti, ".gii.gz": _read_gifti, ".gii.bz2": _read_gifti, ".vtk": _read_vtk,
-              ".vtp": _read_vtk}.get(suffix, _read_trimesh)
+    reader = {".gii": _read_gifti, ".vtk": _read_vtk, ".vtp": _read_vtk}.get(format_of(path), _read_trimesh)
     try:
         parts = reader(path)
     except LoadError:
@@ -53,7 +55,12 @@ def from_object(obj, name: str) -> list[Part]:
 def _read_trimesh(path: Path) -> list[Part]:
     import trimesh
 
-    loaded = trimesh.load(str(path), process=False, force=None)
+    if compressed(path):
+        # a glTF's buffers and textures are still found beside the file
+        loaded = trimesh.load(io.BytesIO(read_bytes(path)), file_type=format_of(path)[1:], process=False, force=None,
+                              resolver=trimesh.resolvers.FilePathResolver(str(path)))
+    else:
+        loaded = trimesh.load(str(path), process=False, force=None)
     if isinstance(loaded, trimesh.Scene):
         return _scene_parts(loaded, stem_of(path), str(path))
     if isinstance(loaded, trimesh.Trimesh):
@@ -92,10 +99,16 @@ def _scene_parts(scene, stem: str, where: str) -> list[Part]:
 def _read_vtk(path: Path) -> list[Part]:
     import pyvista as pv
 
-    if suffix_of(path) == ".vtk":
-        _check_legacy_cells(path, path.read_bytes())
-    with pv.VtkErrorCatcher(raise_errors=True) as caught:
-        data = pv.read(str(path))
+    raw = read_bytes(path) if compressed(path) or format_of(path) == ".vtk" else b""
+    if format_of(path) == ".vtk":
+        _check_legacy_cells(path, raw)
+    with tempfile.TemporaryDirectory() as folder:
+        plain = path
+        if compressed(path):  # VTK's readers take a file name
+            plain = Path(folder) / f"{stem_of(path)}{format_of(path)}"
+            plain.write_bytes(raw)
+        with pv.VtkErrorCatcher(raise_errors=True) as caught:
+            data = pv.read(str(plain))
     if caught.warning_events:  # a truncated binary file is only a VTK warning, and leaves uninitialised cells
         raise LoadError(f"{path}: damaged or truncated VTK file ({caught.warning_events[0].alert.strip()})")
     if isinstance(data, pv.MultiBlock):
