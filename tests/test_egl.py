@@ -66,3 +66,17 @@ def test_the_preferred_device_is_the_nvidia_one():
         == 1
     )
     assert egl.preferred_device([MESA]) == 0 and egl.preferred_device([]) == 0
+
+
+def test_info_without_a_context_still_says_what_egl_offers(monkeypatch, capsys):
+    from sline_widget import rendering
+    from sline_widget.cli import main
+
+    def unavailable():
+        raise rendering.GLUnavailableError("headless OpenGL through EGL is not available")
+
+    monkeypatch.setattr(rendering, "gl_info", unavailable)
+    assert main(["info"]) == 1
+    out, err = capsys.readouterr()
+    assert "egl devices" in out and "egl vendor files" in out and "nvidia driver" in out
+    assert "EGL is not available" in err and "Traceback" not in err

@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     if args.command == "render" and args.output is None and not args.list:
-        parser.error("render needs -o OUTPUT.png (or --list)")
+        parser.error("render needs -o OUTPUT.png (with --jobs, -o FOLDER), or --list")
     from .rendering import GLUnavailableError
 
     try:
