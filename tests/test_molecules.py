@@ -153,7 +153,7 @@ def test_waters_and_hydrogens_left_out_unless_asked(tmp_path):
 
 def test_only_waters_is_an_error(tmp_path):
     path = write_pdb(tmp_path / "wet.pdb", [atom(1, "HOH", "A", 1, (0, 0, 0), element="O", name=" O  ")])
-    with pytest.raises(LoadError, match="wet.pdb.*waters=True"):
+    with pytest.raises(LoadError, match=r"wet\.pdb.*waters=True"):
         load(path)
     assert [p.name for p in load(path, waters=True)] == ["wet_waters"]
 
@@ -202,7 +202,7 @@ def test_5pti_cif_loads():
     assert parts[0].name == "5PTI_A" and parts[0].kind == "chain"
     assert {p.group for p in parts} == {"5PTI"}
     assert not any(p.name.endswith(("DOD", "HOH", "waters")) for p in parts)
-    volume, area = volume_and_area(parts[0].mesh)
+    volume, _ = volume_and_area(parts[0].mesh)
     assert volume > 0 and closed_and_consistent(parts[0].mesh)
 
 
@@ -211,7 +211,7 @@ def test_truncated_gzip_of_real_file(tmp_path):
     data = (DATA / "1a28.pdb.gz").read_bytes()
     path = tmp_path / "cut.pdb.gz"
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(LoadError, match="cut.pdb.gz"):
+    with pytest.raises(LoadError, match=r"cut\.pdb\.gz"):
         load(path)
 
 
@@ -219,7 +219,7 @@ def test_truncated_gzip(tmp_path):
     data = gzip.compress(BUNDLED_1HVR.read_bytes())
     path = tmp_path / "half.pdb.gz"
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(LoadError, match="half.pdb.gz"):
+    with pytest.raises(LoadError, match=r"half\.pdb\.gz"):
         load(path)
 
 
@@ -252,3 +252,32 @@ def test_bad_options(options, problem):
     with pytest.raises(LoadError) as e:
         load(BUNDLED_1HVR, **options)
     assert "1hvr.pdb" in str(e.value) and problem in str(e.value)
+
+
+@pytest.mark.parametrize("suffix", [".pdb.bz2", ".ent.bz2"])
+def test_bzip2_of_bundled_file(tmp_path, suffix):
+    import bz2
+
+    path = tmp_path / f"1hvr{suffix}"
+    path.write_bytes(bz2.compress(BUNDLED_1HVR.read_bytes()))
+    parts = load(path, spacing=1.0)
+    assert [p.name for p in parts] == ["1hvr_A", "1hvr_B", "1hvr_XK2"]
+
+
+@needs_data
+def test_bzip2_mmcif_loads_as_its_gzip_does(tmp_path):
+    import bz2
+
+    path = tmp_path / "5PTI.cif.bz2"
+    path.write_bytes(bz2.compress(gzip.decompress((DATA / "5PTI.cif.gz").read_bytes())))
+    assert [p.name for p in load(path, spacing=1.0)] == [p.name for p in load(DATA / "5PTI.cif.gz", spacing=1.0)]
+
+
+def test_truncated_bzip2(tmp_path):
+    import bz2
+
+    data = bz2.compress(BUNDLED_1HVR.read_bytes())
+    path = tmp_path / "half.cif.bz2"
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(LoadError, match=r"half\.cif\.bz2: cannot be read"):
+        load(path)

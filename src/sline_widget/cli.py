@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-from .validation import MAX_FRAME_SIZE
+from .validation import MAX_FRAME_SIZE, number, unit
 
 EPILOG = """\
 examples:
@@ -14,6 +15,7 @@ examples:
   sline-widget render liver.glb -o liver.png --size 2400x1800 --transparent
   sline-widget render 1hvr.pdb -o 1hvr.png --gamma 1hvr_A=2 --gamma 1hvr_B=2 --view 30,15
   sline-widget render brain/*.vtk -o brain.png --opacity Model_35_pons=0.4
+  sline-widget render cohort/*.vtk -o figures/ --jobs 4 --gamma '*=2'   # one PNG per input, 4 at a time
   sline-widget info
 
 NAME is a structure (as listed by `sline-widget render ... --list`), a group (the file's stem for files
@@ -37,6 +39,16 @@ def _view(text: str) -> tuple[float, float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"view {text!r} is not AZIMUTH,ELEVATION in degrees, e.g. 30,15") from None
     return az, el
+
+
+def _jobs(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"--jobs {text!r} is not a whole number >= 1")
+    return n
 
 
 def _assignment(text: str) -> tuple[str, str]:
@@ -66,8 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render mesh or molecule files", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("inputs", nargs="+", metavar="INPUT",
-                   help="mesh files (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii .gii.gz) or molecules "
-                        "(.pdb .cif, also .gz)")
+                   help="mesh files (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii) or molecules "
+                        "(.pdb .ent .cif .mmcif); all but .glb also as .gz or .bz2")
     common(r)
     r.add_argument("--gamma", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
                    help="Γ of a structure or group, 0 (silhouette) … 5 (Phong); repeatable")
@@ -76,22 +88,89 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--opacity", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
                    help="opacity 0–1 of a structure or group; repeatable")
     r.add_argument("--list", action="store_true", help="list the structures and groups, render nothing")
+    r.add_argument("--jobs", type=_jobs, default=None, metavar="N",
+                   help="render each INPUT as a scene of its own into the folder -o (as INPUT's stem.png), "
+                        "N at a time in worker processes")
     sub.add_parser("info", help="show the OpenGL renderer in use")
     return p
 
 
-def _apply(scene, key: str, assignments, convert):
+def _apply(scene, key: str, assignments) -> None:
     for name, value in assignments:
         targets = list(scene) if name in ("*", "all") else [scene[name]]
         for t in targets:
-            setattr(t, key, convert(value))
+            setattr(t, key, value)
 
 
-def _number(value: str) -> float:
+def _number(flag: str, name: str, value: str) -> float:
     try:
         return float(value)
     except ValueError:
-        raise ValueError(f"{value!r} is not a number") from None
+        raise ValueError(f"{flag} {name}: {value!r} is not a number") from None
+
+
+def _checked(args) -> dict:
+    """Every value on the command line, checked before any file is read: a typo costs no loading."""
+    from .export import png_path
+    from .scene import to_rgb
+    from .stages import GAMMA_MAX, GAMMA_MIN
+
+    if getattr(args, "jobs", None):
+        output = args.output.expanduser()
+        if not output.is_dir():
+            raise ValueError(f"{output}: with --jobs, -o is the folder the PNGs go into, and it does not exist")
+    else:
+        output = png_path(args.output) if args.output is not None else None
+    checked = {"output": output, "background": to_rgb(args.background, "--background") if args.background else None,
+               "view": args.view, "size": args.size, "transparent": args.transparent}
+    if args.command == "render":
+        checked["gamma"] = [(n, number(_number("--gamma", n, v), f"--gamma {n}", GAMMA_MIN, GAMMA_MAX))
+                            for n, v in args.gamma]
+        checked["opacity"] = [(n, unit(_number("--opacity", n, v), f"--opacity {n}")) for n, v in args.opacity]
+        checked["color"] = [(n, to_rgb(v, f"--color {n}")) for n, v in args.color]
+    return checked
+
+
+def _list(inputs) -> None:
+    """The structures and groups the inputs give, named as `Scene.add` names them; molecules are not surfaced."""
+    from . import io
+
+    taken: set[str] = set()
+    for path in inputs:
+        for name, group, what in io.outline(path):
+            unique, k = name, 2
+            while unique in taken:
+                unique, k = f"{name}_{k}", k + 1
+            taken.add(unique)
+            print(f"{unique}\t{group or ''}\t{what}")
+
+
+def _info() -> int:
+    """The OpenGL renderer in use, then what EGL offers here and, for software GL, why."""
+    from . import egl
+    from .rendering import GLUnavailableError, gl_info
+
+    try:
+        info = gl_info()  # first: the context is made as rendering makes it, before anything else touches EGL
+    except GLUnavailableError as e:
+        info, failure = None, e
+    for k, v in (info or {}).items():
+        print(f"{k:>22}: {v}")
+    found = egl.devices()
+    listed = ", ".join(f"{d['index']}: {d['vendor']} ({d['kind']}{', ' + d['drm'] if d['drm'] else ''})"
+                       for d in found)
+    print(f"{'egl devices':>22}: {listed or 'none (no libEGL, or no device enumeration)'}")
+    if found:  # moderngl's EGL backend makes its context on device 0 unless told otherwise
+        print(f"{'egl device used':>22}: 0 ({found[0]['vendor']}, {found[0]['kind']})")
+    vendors = ", ".join(f"{f} → {library}" for f, library in egl.vendor_files())
+    print(f"{'egl vendor files':>22}: {vendors or 'none'}")
+    print(f"{'nvidia driver':>22}: {egl.nvidia_driver() or 'none'}")
+    if info is None:
+        print(f"sline-widget: {failure}", file=sys.stderr)
+        return 1
+    if info["software"]:
+        print(f"{'why software':>22}: {egl.software_reason(found)}")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -100,40 +179,85 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    import sline_widget as sw
+    if args.command == "render" and args.output is None and not args.list:
+        parser.error("render needs -o OUTPUT.png (with --jobs, -o FOLDER), or --list")
+    from .rendering import GLUnavailableError
 
     try:
-        if args.command == "info":
-            for k, v in sw.gl_info().items():
-                print(f"{k:>22}: {v}")
-            return 0
-        if args.command == "demo":
-            scene = sw.examples.protease()
-            output = args.output or Path("demo.png")
-        else:
-            scene = sw.Scene()
-            for path in args.inputs:
-                scene.add(path)
-            if args.list:
-                for s in scene:
-                    print(f"{s.name}\t{s.group or ''}\t{len(s.mesh.faces)} faces")
-                return 0
-            if args.output is None:
-                parser.error("render needs -o OUTPUT.png")
-            output = args.output
-            _apply(scene, "gamma", args.gamma, _number)
-            _apply(scene, "color", args.color, str)
-            _apply(scene, "opacity", args.opacity, _number)
-        if args.background:
-            scene.background = args.background
-        if args.view:
-            scene.camera.set(azimuth=args.view[0], elevation=args.view[1])
-        w, h = args.size
-        path = sw.save_png(scene, output, w, h, transparent=args.transparent)
-        print(f"wrote {path} ({w}x{h}, {len(scene)} structures)")
-        return 0
+        code = _run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:
+        # the reader stopped early (`--list | head`): end quietly, as other command-line tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except KeyError as e:
         print(f"sline-widget: {e.args[0]}", file=sys.stderr)
-    except (ValueError, sw.GLUnavailableError) as e:  # LoadError is a ValueError
+    except (ValueError, GLUnavailableError) as e:  # LoadError is a ValueError
         print(f"sline-widget: {e}", file=sys.stderr)
     return 1
+
+
+def _run(args) -> int:
+    import sline_widget as sw
+
+    if args.command == "info":
+        return _info()
+    if args.command == "render" and args.list:
+        _list(args.inputs)
+        return 0
+    checked = _checked(args)
+    if args.command == "demo":
+        print(_save(sw.examples.protease(), checked["output"] or Path("demo.png"), checked))
+    elif args.jobs:
+        _render_each(args.inputs, checked, args.jobs)
+    else:
+        scene = sw.Scene()
+        for path in args.inputs:
+            scene.add(path)
+        print(_save(scene, checked["output"], checked))
+    return 0
+
+
+def _save(scene, output: Path, checked: dict) -> str:
+    """Style `scene` as the command line says, write it to `output`; the line that says so."""
+    from .export import save_png
+
+    for key in ("gamma", "color", "opacity"):
+        _apply(scene, key, checked.get(key, []))
+    if checked["background"]:
+        scene.background = checked["background"]
+    if checked["view"]:
+        scene.camera.set(azimuth=checked["view"][0], elevation=checked["view"][1])
+    w, h = checked["size"]
+    path = save_png(scene, output, w, h, transparent=checked["transparent"])
+    return f"wrote {path} ({w}x{h}, {len(scene)} structures)"
+
+
+def _render_each(inputs: list[str], checked: dict, jobs: int) -> None:
+    """`render --jobs N`: every input a scene of its own, loaded and rendered in N worker processes."""
+    from .batch import map_ordered
+    from .io import stem_of
+    from .progress import progress
+
+    outputs: dict[Path, str] = {}
+    for name in inputs:
+        output = checked["output"] / f"{stem_of(Path(name))}.png"
+        if output in outputs:
+            raise ValueError(f"{outputs[output]} and {name} would both be written to {output}")
+        outputs[output] = name
+    tasks = [{**checked, "input": name, "output": output} for output, name in outputs.items()]
+    for line in progress(map_ordered(_render_one, tasks, workers=jobs), desc="rendering", total=len(tasks)):
+        print(line)
+
+
+def _render_one(task: dict) -> str:
+    """One input of `render --jobs`, in a worker process."""
+    from .scene import Scene
+
+    scene = Scene()
+    try:
+        scene.add(task["input"])
+        return _save(scene, task["output"], task)
+    except KeyError as e:  # a --gamma/--color/--opacity NAME this input does not have
+        raise ValueError(f"{task['input']}: {e.args[0]}") from None

@@ -2,7 +2,7 @@
 
 Every source (a file, a trimesh, a pyvista mesh, arrays) becomes a `Mesh` through `Mesh.from_arrays`, which
 validates, welds duplicate vertices, drops degenerate and duplicate faces and orients each connected component
-outward (ALGORITHMS §9, pitfalls 2–4). Units are kept as they come.
+outward (docs/algorithms.md §9, items 1–3). Units are kept as they come.
 """
 
 from __future__ import annotations
@@ -168,9 +168,8 @@ def _validated(vertices, faces, where: str) -> tuple[np.ndarray, np.ndarray]:
         raise LoadError(f"{where}: faces must have shape (m, 3) triangles, got {f.shape}")
     if len(v) == 0 or len(f) == 0:
         raise LoadError(f"{where}: the mesh is empty ({len(v)} vertices, {len(f)} faces)")
-    if not np.issubdtype(f.dtype, np.integer):
-        if not np.all(np.isfinite(f)) or np.any(f != np.round(f)):
-            raise LoadError(f"{where}: face indices must be whole numbers")
+    if not np.issubdtype(f.dtype, np.integer) and (not np.all(np.isfinite(f)) or np.any(f != np.round(f))):
+        raise LoadError(f"{where}: face indices must be whole numbers")
     f = f.astype(np.int64)
     bad = ~np.isfinite(v).all(axis=1)
     if bad.any():

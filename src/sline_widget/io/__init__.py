@@ -6,6 +6,9 @@ raises into a `LoadError` that names the file, so bad input never escapes as a f
 
 from __future__ import annotations
 
+import bz2
+import gzip
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,12 +26,15 @@ class Part:
     kind: str = "surface"  # "surface", "chain" or "ligand"
 
 
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf", ".vtk", ".vtp", ".gii", ".gii.gz")
-MOLECULE_SUFFIXES = (".pdb", ".pdb.gz", ".ent", ".ent.gz", ".cif", ".cif.gz", ".mmcif", ".mmcif.gz")
+COMPRESSIONS = (".gz", ".bz2")
+# every format but GLB (a binary container) is also read gzip- or bzip2-compressed: `brain.vtk.gz`, `1hvr.pdb.bz2`
+MESH_SUFFIXES = (".glb", *(f"{s}{c}" for s in (".obj", ".stl", ".ply", ".off", ".gltf", ".vtk", ".vtp", ".gii")
+                           for c in ("", *COMPRESSIONS)))
+MOLECULE_SUFFIXES = tuple(f"{s}{c}" for s in (".pdb", ".ent", ".cif", ".mmcif") for c in ("", *COMPRESSIONS))
 
 
 def suffix_of(path: Path) -> str:
-    """The format suffix, including a trailing .gz: ``brain.gii.gz`` → ``.gii.gz``."""
+    """The format suffix, including a trailing .gz or .bz2: ``brain.gii.gz`` → ``.gii.gz``."""
     name = path.name.lower()
     for s in sorted(MESH_SUFFIXES + MOLECULE_SUFFIXES, key=len, reverse=True):
         if name.endswith(s):
@@ -36,10 +42,41 @@ def suffix_of(path: Path) -> str:
     return path.suffix.lower()
 
 
+def format_of(path: Path) -> str:
+    """The format suffix without its compression: ``brain.vtk.gz`` → ``.vtk``."""
+    s = suffix_of(path)
+    for c in COMPRESSIONS:
+        if s.endswith(c) and s != c:
+            return s[: -len(c)]
+    return s
+
+
+def compressed(path: Path) -> bool:
+    return path.name.lower().endswith(COMPRESSIONS)
+
+
 def stem_of(path: Path) -> str:
     """The file name without its format suffix: ``1hvr.pdb.gz`` → ``1hvr``."""
     s = suffix_of(path)
     return path.name[: -len(s)] if s and path.name.lower().endswith(s) else path.stem
+
+
+def read_bytes(path: Path) -> bytes:
+    """The file's bytes, decompressed when its name ends in .gz or .bz2.
+
+    Python's own gzip and bz2, not a reader's: they refuse a truncated stream instead of handing on the part
+    they got.
+    """
+    name = path.name.lower()
+    try:
+        raw = path.read_bytes()
+        if name.endswith(".gz"):
+            return gzip.decompress(raw)
+        if name.endswith(".bz2"):
+            return bz2.decompress(raw)
+        return raw
+    except (OSError, EOFError, ValueError, zlib.error) as e:  # bz2 says ValueError for a cut stream
+        raise LoadError(f"{path}: cannot be read ({e})") from None
 
 
 def load(source, name: str | None = None, **options) -> list[Part]:
@@ -60,10 +97,21 @@ def load(source, name: str | None = None, **options) -> list[Part]:
                 raise LoadError(f"{path}: options {sorted(options)} apply to molecules only")
             parts = meshes.read(path)
         else:
-            known = " ".join(MESH_SUFFIXES + MOLECULE_SUFFIXES)
-            raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known}")
+            known = " ".join(s for s in MESH_SUFFIXES + MOLECULE_SUFFIXES if not s.endswith(COMPRESSIONS))
+            raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known} "
+                            "(all but .glb also as .gz or .bz2)")
     else:
         parts = meshes.from_object(source, name or "structure")
     if name is not None and len(parts) == 1:
         parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind)]
     return parts
+
+
+def outline(path, **options) -> list[tuple[str, str | None, str]]:
+    """(name, group, what) of each part `load(path)` gives; molecules are parsed but not surfaced."""
+    from . import molecules
+
+    path = Path(path).expanduser()
+    if path.is_file() and suffix_of(path) in MOLECULE_SUFFIXES:
+        return molecules.outline(path, **options)
+    return [(p.name, p.group, f"{len(p.mesh.faces)} faces") for p in load(path, **options)]
