@@ -481,7 +481,8 @@ class Scene:
         color : a CSS name, "#rrggbb" or (r, g, b) in 0–1; None picks the next palette colour per structure.
         group : put the parts under this group (in front of the file's own group path).
         hatching, halo : the hatching style and the halo's stroke value (see `Structure`).
-        options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``.
+        options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``; for label maps
+            (.nii .nii.gz .mgz .nrrd, or a 3D array) those of `add_labels`.
 
         Raises LoadError (a ValueError) naming the file and the problem; the scene is then unchanged.
         """
@@ -509,7 +510,7 @@ class Scene:
             structures.append(Structure(
                 unique, part.mesh, gamma=gamma, line_color=line_color, opacity=opacity, visible=visible, group=g,
                 hatching=hatching, halo=halo,
-                color=color if color is not None else PALETTE[(self._added + i) % len(PALETTE)],
+                color=color if color is not None else part.color or PALETTE[(self._added + i) % len(PALETTE)],
                 kind=part.kind, source=ref))
         self._added += len(structures)
         first = not self._structures
@@ -527,6 +528,35 @@ class Scene:
                 self._fitting = False
         self._changed(self, "structures")
         return structures
+
+    def add_labels(self, volume, affine=None, spacing=None, names=None, table=None, labels=None, space="RAS",
+                   smoothing: float = 0.5, **style) -> list[Structure]:
+        """Add one smooth closed surface per label of a label map (a segmentation or an atlas).
+
+        volume : a NIfTI (.nii, .nii.gz) or FreeSurfer (.mgz) file, a NRRD file (3D Slicer's .nrrd /
+            .seg.nrrd), a nibabel image, or a 3D integer array indexed ``[i, j, k]``
+        affine : for an array, the (4, 4) matrix taking ``(i, j, k, 1)`` to world millimetres; or
+        spacing : for an array, the voxel size in mm (one number or three)
+        space : the frame of an array's affine, "RAS" or "LPS"; surfaces are placed in RAS (files say
+            their own frame: NIfTI is RAS, NRRD's LPS is converted)
+        names : {value: name}; table : a FreeSurfer LUT, a 3D Slicer colour table (.ctbl, .txt, .csv) or a
+            value/name/colour TSV — names and colours per value
+        labels : the values (or names) to surface; default every non-zero value
+        smoothing : 0 (the voxel staircase) … 1, 3D Slicer's smoothing factor
+        style : gamma, color (overrides the table's), opacity, group, … as for `add`
+
+        Returns the structures added, one per label, each enclosing its voxels (the volume is kept within a
+        few percent). Raises LoadError naming the value or file at fault; the scene is then unchanged.
+        """
+        given = {"affine": affine, "spacing": spacing, "names": names, "labels": labels}
+        options = {k: v for k, v in given.items() if v is not None}
+        if table is not None:
+            options["table"] = str(table)
+        if str(space).upper() != "RAS":
+            options["space"] = space
+        if smoothing != 0.5:
+            options["smoothing"] = smoothing
+        return self.add(volume, **options, **style)
 
     def remove(self, name: str) -> None:
         """Remove a structure, or every member of a group."""

@@ -21,16 +21,18 @@ class Part:
     mesh: Mesh
     group: str | None = None
     kind: str = "surface"  # "surface", "chain" or "ligand"
+    color: tuple | None = None  # (r, g, b) in 0–1 where the source names one (a label map's colour table)
 
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf", ".vtk", ".vtp", ".gii", ".gii.gz")
 MOLECULE_SUFFIXES = (".pdb", ".pdb.gz", ".ent", ".ent.gz", ".cif", ".cif.gz", ".mmcif", ".mmcif.gz")
+LABEL_SUFFIXES = (".nii", ".nii.gz", ".mgz", ".mgh", ".seg.nrrd", ".nrrd", ".nhdr")
 
 
 def suffix_of(path: Path) -> str:
     """The format suffix, including a trailing .gz: ``brain.gii.gz`` → ``.gii.gz``."""
     name = path.name.lower()
-    for s in sorted(MESH_SUFFIXES + MOLECULE_SUFFIXES, key=len, reverse=True):
+    for s in sorted(MESH_SUFFIXES + MOLECULE_SUFFIXES + LABEL_SUFFIXES, key=len, reverse=True):
         if name.endswith(s):
             return s
     return path.suffix.lower()
@@ -43,8 +45,9 @@ def stem_of(path: Path) -> str:
 
 
 def load(source, name: str | None = None, **options) -> list[Part]:
-    """Read `source` (a path, a trimesh.Trimesh, a pyvista.PolyData, or a (vertices, faces) pair)."""
-    from . import meshes, molecules
+    """Read `source` (a path, a trimesh.Trimesh, a pyvista.PolyData, a (vertices, faces) pair, or a label map:
+    a 3D array or a nibabel image)."""
+    from . import labels, meshes, molecules
 
     if isinstance(source, (str, Path)):
         path = Path(source).expanduser()
@@ -55,15 +58,19 @@ def load(source, name: str | None = None, **options) -> list[Part]:
         suffix = suffix_of(path)
         if suffix in MOLECULE_SUFFIXES:
             parts = molecules.read(path, **options)
+        elif suffix in LABEL_SUFFIXES:
+            parts = labels.read(path, **options)
         elif suffix in MESH_SUFFIXES:
             if options:
                 raise LoadError(f"{path}: options {sorted(options)} apply to molecules only")
             parts = meshes.read(path)
         else:
-            known = " ".join(MESH_SUFFIXES + MOLECULE_SUFFIXES)
+            known = " ".join(MESH_SUFFIXES + MOLECULE_SUFFIXES + LABEL_SUFFIXES)
             raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known}")
+    elif labels.is_label_source(source):
+        parts = labels.read(source, **options)
     else:
         parts = meshes.from_object(source, name or "structure")
     if name is not None and len(parts) == 1:
-        parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind)]
+        parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind, parts[0].color)]
     return parts
