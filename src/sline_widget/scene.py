@@ -558,6 +558,37 @@ class Scene:
             options["smoothing"] = smoothing
         return self.add(volume, **options, **style)
 
+    def add_pocket(self, ligand: str, distance: float = 5.0, source=None, **style) -> Structure:
+        """Add the binding pocket of a ligand: the patch of the protein's surface that belongs to the residues
+        with an atom within `distance` Å of the ligand's atoms, as its own structure with its own Γ (the
+        paper's domain experts asked for cavities apart from the rest of the protein).
+
+        ligand : a ligand structure of this scene (``"1hvr_XK2"``) or its residue name (``"XK2"``)
+        source : the structure file, if the ligand's molecule is not in the scene (or to pick one)
+        style : gamma, color, opacity, group, … as for `add`
+
+        The residues are `sline_widget.io.molecules.pocket_residues(path, ligand, distance)`.
+        Raises LoadError for a ligand that does not exist (naming the ones that do).
+        """
+        options = {}
+        if source is None:
+            ligands = [s for s in self if s.kind == "ligand" and s.source and "path" in s.source]
+            exact = [s for s in ligands if ligand in (s.name, s.source["part"])]
+            candidates = exact or [s for s in ligands if f"_{ligand}" in s.source["part"]] or ligands
+            files = list(dict.fromkeys(s.source["path"] for s in candidates))
+            if not files:
+                raise LoadError(f"no ligand {ligand!r} in the scene (its ligands: "
+                                f"{[s.name for s in self if s.kind == 'ligand'] or 'none'}); add the structure "
+                                "file first or pass add_pocket(..., source=path)")
+            if len(files) > 1:
+                raise LoadError(f"ligand {ligand!r} may be in several files {files}; pass source=path")
+            source = files[0]
+            if exact:
+                ligand = exact[0].source["part"]  # the reader's own name for it
+            options = {k: v for k, v in candidates[0].source.get("options", {}).items()
+                       if k in ("probe", "spacing", "waters", "hydrogens")}
+        return self.add(source, pocket=str(ligand), distance=distance, **options, **style)[0]
+
     def remove(self, name: str) -> None:
         """Remove a structure, or every member of a group."""
         target = self[name]

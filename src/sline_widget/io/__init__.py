@@ -57,7 +57,8 @@ def load(source, name: str | None = None, **options) -> list[Part]:
             raise LoadError(f"{path}: is a folder; give the mesh or structure files inside it")
         suffix = suffix_of(path)
         if suffix in MOLECULE_SUFFIXES:
-            parts = molecules.read(path, **options)
+            selecting = any(k in options for k in molecules.SELECT_OPTIONS)
+            parts = (molecules.read_selected if selecting else molecules.read)(path, **options)
         elif suffix in LABEL_SUFFIXES:
             parts = labels.read(path, **options)
         elif suffix in MESH_SUFFIXES:

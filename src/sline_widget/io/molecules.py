@@ -277,3 +277,189 @@ def _contour(field: np.ndarray, origin: np.ndarray, h: float) -> tuple[np.ndarra
     if surf.n_cells == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
     return np.asarray(surf.points, float), surf.regular_faces.astype(np.int64)
+
+
+# -- parts by entity or selection, and binding pockets ---------------------------------------------------
+SELECT_OPTIONS = ("by", "select", "pocket", "distance")
+
+
+def read_selected(path: Path, by: str = "chain", select: str | None = None, pocket: str | None = None,
+                  distance: float = 5.0, probe: float = 1.4, spacing: float = 0.5, waters: bool = False,
+                  hydrogens: bool = False, **unknown) -> list[Part]:
+    """Parts other than one per chain and ligand (`read`'s): per entity, a selection, or a binding pocket.
+
+    by : "chain" (as `read`) or "entity": one part per polymer entity (all chains of one sequence together)
+    select : a gemmi selection string (e.g. ``"/1/A/25-30"``, ``"(ASP,GLU)"``): one part of those atoms
+    pocket : a ligand (its residue name or its part name, e.g. ``"XK2"`` or ``"1a28_STR_A901"``): one part,
+        the patch of the polymer's solvent-excluded surface that belongs to the residues with an atom within
+        `distance` Å of the ligand's atoms
+    """
+    if unknown:
+        raise LoadError(f"{path}: unknown option(s) {sorted(unknown)}; molecules take probe, spacing, waters, "
+                        "hydrogens, by, select, pocket, distance")
+    if by not in ("chain", "entity"):
+        raise LoadError(f"{path}: by must be 'chain' or 'entity', got {by!r}")
+    if sum(x is not None for x in (select, pocket)) + (by == "entity") > 1:
+        raise LoadError(f"{path}: give one of by='entity', select= and pocket=")
+    if select is None and pocket is None and by == "chain":
+        return read(path, probe=probe, spacing=spacing, waters=waters, hydrogens=hydrogens)
+    probe, spacing = _number(path, "probe", probe), _number(path, "spacing", spacing)
+    if probe < 0 or not 0.05 < spacing <= 5:
+        return read(path, probe=probe, spacing=spacing)  # its own message for the bad value
+    st = _structure(path, waters, hydrogens)
+    stem = stem_of(path)
+    if pocket is not None:
+        return [_pocket_part(path, st, stem, pocket, distance, probe, spacing)]
+    if select is not None:
+        groups = [(f"{stem} {select}", "selection", _selected_residues(path, st, select))]
+    else:
+        groups = _entity_groups(st, stem) + [(n, "ligand", [r]) for n, r in _ligands(st, stem)]
+    return _surfaced(path, groups, probe, spacing)
+
+
+def pocket_residues(path, ligand: str, distance: float = 5.0, waters: bool = False,
+                    hydrogens: bool = False) -> list[tuple[str, str, str]]:
+    """(chain, residue number with insertion code, residue name) of every polymer residue with an atom
+    within `distance` Å of an atom of `ligand`, in file order."""
+    path = Path(path)
+    st = _structure(path, waters, hydrogens)
+    _, residues = _pocket(path, st, stem_of(path), ligand, distance)
+    return [(chain, f"{r.seqid.num}{r.seqid.icode.strip()}", r.name) for chain, r in residues]
+
+
+def _radii(elements) -> np.ndarray:
+    import gemmi
+
+    radius_of = {}
+    for el in set(elements):
+        r = gemmi.Element(el).vdw_r
+        radius_of[el] = r if el != "X" and r > 0 else DEFAULT_RADIUS
+    return np.array([radius_of[e] for e in elements], float)
+
+
+def _coordinates(residues) -> tuple[np.ndarray, np.ndarray]:
+    xyz = [a.pos.tolist() for r in residues for a in r]
+    return np.array(xyz, float).reshape(-1, 3), _radii([a.element.name for r in residues for a in r])
+
+
+def _surfaced(path: Path, groups, probe: float, spacing: float) -> list[Part]:
+    """Size every grid first (a too-large request fails at once), then one SES part per group."""
+    groups = [(name, kind, _coordinates(residues)) for name, kind, residues in groups]
+    for name, _, (xyz, radii) in groups:
+        n = math.prod(_grid(xyz, radii, probe, spacing)[1])
+        if n > MAX_VOXELS:
+            raise LoadError(f"{path}: {name} needs a grid of {n:.2g} voxels at spacing {spacing} Å "
+                            f"(limit {MAX_VOXELS:.0e}); use a larger spacing")
+    parts = []
+    stem = stem_of(path)
+    for name, kind, (xyz, radii) in progress(groups, desc=f"surfacing {path.name}", total=len(groups)):
+        vertices, faces = ses(xyz, radii, probe, spacing)
+        if len(faces) == 0:
+            raise LoadError(f"{path}: {name} gives no surface at spacing {spacing} Å; use a smaller spacing")
+        parts.append(Part(name, Mesh.from_arrays(vertices, faces, where=f"{path}: {name}"), stem, kind))
+    return parts
+
+
+def _polymer(st) -> list[tuple[str, object]]:
+    import gemmi
+
+    return [(chain.name, r) for chain in st[0] for r in chain if r.entity_type == gemmi.EntityType.Polymer]
+
+
+def _ligands(st, stem: str) -> list[tuple[str, object]]:
+    """(part name as `read` gives it, residue) per ligand."""
+    import gemmi
+
+    found = [(chain.name, r) for chain in st[0] for r in chain
+             if r.entity_type not in (gemmi.EntityType.Polymer, gemmi.EntityType.Water) and len(r)]
+    count = Counter(r.name for _, r in found)
+    return [(f"{stem}_{r.name}" if count[r.name] == 1 else f"{stem}_{r.name}_{c}{r.seqid.num}{r.seqid.icode.strip()}",
+             r) for c, r in found]
+
+
+def _entity_groups(st, stem: str):
+    by_entity: dict[str, list] = {}
+    chains: dict[str, list[str]] = {}
+    for chain in st[0]:
+        polymer = chain.get_polymer()
+        if not len(polymer):
+            continue
+        entity = st.get_entity_of(polymer)
+        key = entity.name if entity is not None else chain.name
+        by_entity.setdefault(key, []).extend(polymer)
+        chains.setdefault(key, []).append(chain.name)
+    return [(f"{stem}_entity_{key}" if len(by_entity) > 1 else f"{stem}_{''.join(chains[key])}", "chain", residues)
+            for key, residues in by_entity.items()]
+
+
+def _selected_residues(path: Path, st, select: str):
+    """Residues cut down to the atoms the gemmi selection picks (copies: the structure is left as it is)."""
+    import gemmi
+
+    try:
+        selection = gemmi.Selection(str(select))
+    except (RuntimeError, ValueError) as e:
+        raise LoadError(f"{path}: selection {select!r} is not valid gemmi selection syntax ({e})") from None
+    picked = selection.copy_model_selection(st[0])
+    residues = [r for chain in picked for r in chain if len(r)]
+    if not residues:
+        raise LoadError(f"{path}: selection {select!r} matches no atoms "
+                        f"(chains {[c.name for c in st[0]]}; waters and hydrogens are left out unless asked)")
+    return residues
+
+
+def _pocket(path: Path, st, stem: str, ligand: str, distance) -> tuple[object, list]:
+    """The ligand's residue and the polymer residues within `distance` Å of it (chain name, residue)."""
+    from scipy.spatial import cKDTree
+
+    d = _number(path, "distance", distance)
+    if d <= 0:
+        raise LoadError(f"{path}: distance must be > 0 Å, got {distance!r}")
+    ligands = _ligands(st, stem)
+    exact = [r for name, r in ligands if name == ligand]
+    by_residue = [(name, r) for name, r in ligands if r.name == str(ligand)]
+    if exact:
+        target = exact[0]
+    elif len(by_residue) == 1:
+        target = by_residue[0][1]
+    elif by_residue:
+        raise LoadError(f"{path}: ligand {ligand!r} occurs {len(by_residue)} times; pass one of "
+                        f"{[n for n, _ in by_residue]}")
+    else:
+        raise LoadError(f"{path}: no ligand {ligand!r}; its ligands are "
+                        f"{sorted({r.name for _, r in ligands} | {n for n, _ in ligands}) or 'none'}")
+    polymer = _polymer(st)
+    if not polymer:
+        raise LoadError(f"{path}: holds no polymer for a pocket around {ligand!r}")
+    atoms = np.array([a.pos.tolist() for _, r in polymer for a in r], float).reshape(-1, 3)
+    owner = np.repeat(np.arange(len(polymer)), [len(r) for _, r in polymer])
+    ligand_xyz = np.array([a.pos.tolist() for a in target], float)
+    near = cKDTree(ligand_xyz).query(atoms, distance_upper_bound=d)[0] <= d
+    return target, [polymer[i] for i in np.unique(owner[near])]
+
+
+def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float, spacing: float) -> Part:
+    """The polymer's SES (all chains at once: pockets often lie between chains) cut to where it lies within
+    `distance` Å of the ligand's atoms — cut exactly at that distance (VTK's scalar clip), not face by face."""
+    import pyvista as pv
+    from scipy.spatial import cKDTree
+
+    target, lining = _pocket(path, st, stem, ligand, distance)
+    d = float(distance)
+    if not lining:
+        raise LoadError(f"{path}: no polymer atom lies within {d} Å of ligand {ligand!r}")
+    xyz, radii = _coordinates([r for _, r in _polymer(st)])
+    n = math.prod(_grid(xyz, radii, probe, spacing)[1])
+    if n > MAX_VOXELS:
+        raise LoadError(f"{path}: the polymer needs a grid of {n:.2g} voxels at spacing {spacing} Å "
+                        f"(limit {MAX_VOXELS:.0e}); use a larger spacing")
+    vertices, faces = ses(xyz, radii, probe, spacing)
+    surface = pv.PolyData(vertices, np.c_[np.full(len(faces), 3), faces].ravel())
+    surface.point_data["reach"] = cKDTree(np.array([a.pos.tolist() for a in target])).query(vertices)[0]
+    patch = surface.clip_scalar(scalars="reach", value=d, invert=True).triangulate()
+    name = f"{stem}_{target.name}_pocket"
+    if patch.n_cells == 0:
+        raise LoadError(f"{path}: the protein's surface comes nowhere within {d} Å of ligand {ligand!r} "
+                        "at this probe; use a larger distance")
+    return Part(name, Mesh.from_arrays(np.asarray(patch.points, float), patch.regular_faces,
+                                       where=f"{path}: {name}"), stem, "pocket")
