@@ -181,6 +181,49 @@ class Group:
         return f"Group({self.name!r}, {len(self.members)} structures)"
 
 
+def group_paths(groups: dict, structures: list[Structure]) -> dict[Structure, str]:
+    """{structure: group path} from a group tree ``{group: [names or fnmatch patterns] or {subgroup: ...}}``.
+
+    Every entry must match a structure and each structure may sit in one group only; a ValueError names the
+    entry otherwise.
+    """
+    from fnmatch import fnmatchcase
+
+    if not isinstance(groups, dict):
+        raise ValueError(f"groups must be a dict {{group: [structure names] or {{subgroup: ...}}}}, "
+                         f"got {type(groups).__name__}")
+    by_name = {s.name: s for s in structures}
+    paths: dict[Structure, str] = {}
+
+    def walk(tree: dict, prefix: str):
+        for key, value in tree.items():
+            if not isinstance(key, str) or not key.strip("/ "):
+                raise ValueError(f"group name {key!r} must be a non-empty string")
+            path = "/".join(p for p in (prefix, key) if p)
+            if isinstance(value, dict):
+                walk(value, path)
+                continue
+            entries = [value] if isinstance(value, str) else value
+            try:
+                entries = list(entries)
+            except TypeError:
+                raise ValueError(f"group {path!r}: give a list of structure names, got {value!r}") from None
+            for entry in entries:
+                entry = str(entry)
+                found = [by_name[entry]] if entry in by_name else \
+                    [s for s in structures if fnmatchcase(s.name, entry)] if any(c in entry for c in "*?[") else []
+                if not found:
+                    raise ValueError(f"group {path!r}: no structure named {entry!r} "
+                                     f"(there are {len(by_name)}: {list(by_name)[:8]}{' …' if len(by_name) > 8 else ''})")
+                for s in found:
+                    if s in paths and paths[s] != path:
+                        raise ValueError(f"structure {s.name!r} is put in two groups, {paths[s]!r} and {path!r}")
+                    paths[s] = path
+
+    walk(groups, "")
+    return paths
+
+
 class Camera(_Observed):
     """An orbit camera around `target`.
 
@@ -472,7 +515,8 @@ class Scene:
 
     # -- structures -----------------------------------------------------------------------------------
     def add(self, source, name: str | None = None, gamma=5.0, color=None, opacity=1.0, group: str | None = None,
-            visible: bool = True, line_color="#1a1a1a", hatching="lines", halo=0.6, **options) -> list[Structure]:
+            visible: bool = True, line_color="#1a1a1a", hatching="lines", halo=0.6, groups: dict | None = None,
+            **options) -> list[Structure]:
         """Add every part of `source`; returns the structures added.
 
         source : a file path (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii .gii.gz, .pdb .cif and their .gz),
@@ -480,6 +524,9 @@ class Scene:
         name : the structure's name when the source has one part (default: the file stem or "structure").
         color : a CSS name, "#rrggbb" or (r, g, b) in 0–1; None picks the next palette colour per structure.
         group : put the parts under this group (in front of the file's own group path).
+        groups : a group tree for the parts, ``{"vessels": ["portal_vein", "*artery*"], "bones": {...}}``: each
+            key a group, each value the names (or fnmatch patterns) of its members or a dict of subgroups;
+            these parts go under `group` / their path instead of the file's own group (see `set_groups`).
         hatching, halo : the hatching style and the halo's stroke value (see `Structure`).
         options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``; for label maps
             (.nii .nii.gz .mgz .nrrd, or a 3D array) those of `add_labels`.
@@ -512,6 +559,9 @@ class Scene:
                 hatching=hatching, halo=halo,
                 color=color if color is not None else part.color or PALETTE[(self._added + i) % len(PALETTE)],
                 kind=part.kind, source=ref))
+        if groups is not None:
+            for s, path in group_paths(groups, structures).items():
+                object.__setattr__(s, "group", s._check_group("/".join(x for x in (group, path) if x)))
         self._added += len(structures)
         first = not self._structures
         for s in structures:
@@ -637,6 +687,30 @@ class Scene:
                 for i in range(1, len(parts) + 1):
                     seen.setdefault("/".join(parts[:i]), None)
         return list(seen)
+
+    def set_groups(self, groups: dict) -> "Scene":
+        """Regroup structures already in the scene by a group tree (as `add`'s ``groups=``), all or nothing:
+        ``scene.set_groups({"organs": {"liver": ["VH_M_liver_*"]}, "bones": ["VH_F_*bone*", "VH_F_sacrum"]})``.
+        Structures the tree does not name keep their group. Raises ValueError naming an entry that matches no
+        structure; the scene is then unchanged."""
+        paths = group_paths(groups, list(self))
+        changed = {s: path for s, path in paths.items() if s.group != path}
+        for s, path in changed.items():
+            object.__setattr__(s, "group", s._check_group(path))
+        if changed:
+            self._changed(self, "structures")
+        return self
+
+    def group_tree(self) -> dict:
+        """The groups as nested dicts, each holding its subgroups and, under ``"structures"``, its members'
+        names; the top level's ``"structures"`` are the ungrouped ones — the tree the widget's panel shows."""
+        tree: dict = {"structures": []}
+        for s in self:
+            node = tree
+            for part in (s.group.split("/") if s.group else []):
+                node = node.setdefault(part, {"structures": []})
+            node["structures"].append(s.name)
+        return tree
 
     def __repr__(self):
         return f"Scene({len(self)} structures: {', '.join(self.names[:6])}{' …' if len(self) > 6 else ''})"
