@@ -83,6 +83,19 @@ def test_spacing_alone_and_the_staircase_without_smoothing_is_exact():
     assert not np.isclose(enclosed_volume(smoothed[0].mesh), enclosed_volume(parts[0].mesh), rtol=1e-6)
 
 
+def test_a_label_around_others_is_one_outer_shell_unless_its_cavities_are_kept():
+    volume = two_touching(56)
+    shell = np.zeros_like(volume, bool)
+    shell[4:52, 4:52, 4:52] = True
+    volume[shell & (volume == 0)] = 1  # a body label around the ball and the box
+    body, ball, box = load(volume)
+    assert closed(body.mesh)
+    assert enclosed_volume(body.mesh) == pytest.approx(shell.sum(), rel=0.02)
+    body_with_cavities, *_ = load(volume, fill_cavities=False)
+    inner = len(body_with_cavities.mesh.faces) - len(body.mesh.faces)  # the shells around ball and box
+    assert inner == pytest.approx(len(ball.mesh.faces) + len(box.mesh.faces), rel=0.2)
+
+
 def test_nifti_file_with_a_freesurfer_lut_gives_names_and_colours(tmp_path):
     import nibabel as nib
 

@@ -10,9 +10,11 @@ from .rendering import render
 from .scene import Scene
 
 
-def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | None = None) -> bytes:
+def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | None = None,
+               dpi: float | None = None) -> bytes:
     """PNG bytes of an (h, w, 4) uint8 image; `level` the zlib effort (1 for streaming, 6 for files); with
-    `scene`, the software and the scene's JSON as text chunks, so a figure says how it was made."""
+    `scene`, the software and the scene's JSON as text chunks, so a figure says how it was made; with `dpi`,
+    the print resolution (PNG's pHYs chunk), so a layout program places it at its intended size."""
     from PIL import Image, PngImagePlugin
 
     meta = None
@@ -21,8 +23,9 @@ def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | N
         meta.add_text("Software", "sline-widget")
         meta.add_text("sline-widget-scene", scene.to_json(indent=None))
     buf = io.BytesIO()
+    extra = {} if dpi is None else {"dpi": (dpi, dpi)}
     Image.fromarray(rgba if transparent else rgba[..., :3]).save(buf, format="PNG", pnginfo=meta,
-                                                                 compress_level=level)
+                                                                 compress_level=level, **extra)
     return buf.getvalue()
 
 
@@ -34,17 +37,21 @@ def encode_jpeg(rgba, quality: int = 80) -> bytes:
     return buf.getvalue()
 
 
-def save_png(scene: Scene, path, width: int = 1600, height: int = 1200, transparent: bool = False) -> Path:
+def save_png(scene: Scene, path, width: int = 1600, height: int = 1200, transparent: bool = False,
+             dpi: float | None = None) -> Path:
     """Render `scene` at width × height (tiled past the GL limit, so up to 32768²) and write a PNG.
 
     transparent : an alpha channel with the background left clear, for figures laid over other material.
+    dpi : the print resolution to record (e.g. 300: a 2400-pixel-wide figure is then 8 inches wide).
     Returns the path written.
     """
+    if dpi is not None and not (isinstance(dpi, (int, float)) and not isinstance(dpi, bool) and 0 < dpi <= 10000):
+        raise ValueError(f"dpi must be a number in (0, 10000], got {dpi!r}")
     path = Path(path).expanduser()
     if path.suffix.lower() != ".png":
         raise ValueError(f"{path}: save_png writes PNG files; give a path ending in .png")
     if not path.parent.exists():
         raise ValueError(f"{path}: the folder {path.parent} does not exist")
     img = render(scene, width, height, transparent=transparent)
-    path.write_bytes(encode_png(img, transparent, level=6, scene=scene))
+    path.write_bytes(encode_png(img, transparent, level=6, scene=scene, dpi=dpi))
     return path

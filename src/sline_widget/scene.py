@@ -580,7 +580,7 @@ class Scene:
         return structures
 
     def add_labels(self, volume, affine=None, spacing=None, names=None, table=None, labels=None, space="RAS",
-                   smoothing: float = 0.5, **style) -> list[Structure]:
+                   smoothing: float = 0.5, fill_cavities: bool = True, **style) -> list[Structure]:
         """Add one smooth closed surface per label of a label map (a segmentation or an atlas).
 
         volume : a NIfTI (.nii, .nii.gz) or FreeSurfer (.mgz) file, a NRRD file (3D Slicer's .nrrd /
@@ -593,6 +593,8 @@ class Scene:
             value/name/colour TSV — names and colours per value
         labels : the values (or names) to surface; default every non-zero value
         smoothing : 0 (the voxel staircase) … 1, 3D Slicer's smoothing factor
+        fill_cavities : a label with other labels inside it (a body around its organs) becomes one outer
+            shell; False keeps the inner shells around the cavities too
         style : gamma, color (overrides the table's), opacity, group, … as for `add`
 
         Returns the structures added, one per label, each enclosing its voxels (the volume is kept within a
@@ -606,6 +608,8 @@ class Scene:
             options["space"] = space
         if smoothing != 0.5:
             options["smoothing"] = smoothing
+        if not fill_cavities:
+            options["fill_cavities"] = False
         return self.add(volume, **options, **style)
 
     def add_pocket(self, ligand: str, distance: float = 5.0, source=None, **style) -> Structure:

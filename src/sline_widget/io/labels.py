@@ -48,7 +48,7 @@ def is_label_source(source) -> bool:
 
 
 def read(source, affine=None, spacing=None, names=None, table=None, labels=None, space="RAS",
-         smoothing: float = 0.5, where: str | None = None, **unknown) -> list[Part]:
+         smoothing: float = 0.5, fill_cavities: bool = True, where: str | None = None, **unknown) -> list[Part]:
     """One part per label of a label map, named and coloured from `names` / `table`.
 
     affine : (4, 4) voxel (i, j, k, 1) → world mm, for an array (files carry their own)
@@ -58,10 +58,12 @@ def read(source, affine=None, spacing=None, names=None, table=None, labels=None,
     table : path of a FreeSurfer LUT, a Slicer colour table or a value/name/colour TSV/CSV
     labels : the values (or names) to surface; default every non-zero value in the volume
     smoothing : 0 (voxel staircase) … 1 (smoothest), Slicer's smoothing factor
+    fill_cavities : surface a label without the holes inside it (where other labels lie within it, as organs
+        within a body label), so it is one outer shell; False keeps an inner shell around each cavity
     """
     if unknown:
         raise LoadError(f"{_describe(source, where)}: unknown option(s) {sorted(unknown)}; label maps take "
-                        "affine, spacing, space, names, table, labels, smoothing")
+                        "affine, spacing, space, names, table, labels, smoothing, fill_cavities")
     volume, matrix, header_table, stem, where = _volume(source, affine, spacing, space, where)
     try:
         smoothing = float(smoothing)
@@ -102,7 +104,7 @@ def read(source, affine=None, spacing=None, names=None, table=None, labels=None,
         while unique in taken:  # tables may give two values one name (left / right of a symmetric atlas)
             unique, k = f"{name}_{k}", k + 1
         taken.add(unique)
-        vertices, faces = _surface(volume, value, boxes[value], smoothing > 0, pass_band)
+        vertices, faces = _surface(volume, value, boxes[value], smoothing > 0, pass_band, bool(fill_cavities))
         vertices = vertices @ ras[:3, :3].T + ras[:3, 3]
         mesh = Mesh.from_arrays(vertices, faces, where=f"{where}: label {value} ({unique})")
         parts.append(Part(unique, mesh, stem, "surface", color))
@@ -318,11 +320,17 @@ def _chosen(labels, boxes: dict, entries: dict, where: str) -> list[int]:
     return list(dict.fromkeys(values))
 
 
-def _surface(volume, value: int, box, smooth: bool, pass_band: float):
+def _surface(volume, value: int, box, smooth: bool, pass_band: float, fill_cavities: bool):
     """Vertices in voxel indices and triangles of the closed surface around the voxels equal to `value`."""
     import pyvista as pv
+    from scipy import ndimage
 
-    mask = (volume[box] == value).view(np.uint8)
+    mask = volume[box] == value
+    if fill_cavities:
+        # the background reachable from outside the box is the one component touching the padding
+        outside, _ = ndimage.label(np.pad(~mask, 1, constant_values=True))
+        mask = (outside != outside[0, 0, 0])[1:-1, 1:-1, 1:-1]
+    mask = mask.view(np.uint8)
     grid = pv.ImageData(dimensions=mask.shape, origin=tuple(s.start for s in box))
     grid.point_data["label"] = mask.ravel(order="F")  # VTK runs x fastest
     surf = grid.contour_labels(smoothing=False, output_mesh_type="triangles")

@@ -181,15 +181,19 @@ def _grid(xyz: np.ndarray, radii: np.ndarray, probe: float, spacing: float):
     return lo, shape
 
 
-def ses(xyz: np.ndarray, radii: np.ndarray, probe: float = 1.4, spacing: float = 0.5):
-    """Vertices (Å) and triangles of the solvent-excluded surface of atoms at `xyz` with `radii`."""
+def ses(xyz: np.ndarray, radii: np.ndarray, probe: float = 1.4, spacing: float = 0.5, cavities: bool = False):
+    """Vertices (Å) and triangles of the solvent-excluded surface of atoms at `xyz` with `radii`.
+
+    cavities : keep the inner surfaces of cavities the probe cannot reach from outside (a buried ligand's
+        pocket) instead of filling them
+    """
     from scipy import ndimage
 
     h = float(spacing)
     reach = probe + radii
     origin, shape = _grid(xyz, radii, probe, h)
     sas = _sas_field(xyz, reach, origin, shape, h)
-    inside = ndimage.binary_fill_holes(sas < 0)
+    inside = (sas < 0) if cavities else ndimage.binary_fill_holes(sas < 0)
     cavity = inside & (sas >= 0)
     sas[cavity] = -h
     # The SES field (depth below the SAS minus probe) changes by at most h along a cell edge, so only
@@ -453,7 +457,7 @@ def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float,
     if n > MAX_VOXELS:
         raise LoadError(f"{path}: the polymer needs a grid of {n:.2g} voxels at spacing {spacing} Å "
                         f"(limit {MAX_VOXELS:.0e}); use a larger spacing")
-    vertices, faces = ses(xyz, radii, probe, spacing)
+    vertices, faces = ses(xyz, radii, probe, spacing, cavities=True)  # a buried ligand sits in a cavity
     surface = pv.PolyData(vertices, np.c_[np.full(len(faces), 3), faces].ravel())
     surface.point_data["reach"] = cKDTree(np.array([a.pos.tolist() for a in target])).query(vertices)[0]
     patch = surface.clip_scalar(scalars="reach", value=d, invert=True).triangulate()
