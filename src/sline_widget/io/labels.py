@@ -175,11 +175,13 @@ def _array_affine(affine, spacing, space, where) -> np.ndarray:
         if matrix.shape != (4, 4):
             raise LoadError(f"{where}: affine must be 4 × 4 (or 3 × 4), got shape {matrix.shape}")
     else:
-        s = np.broadcast_to(np.asarray(1.0 if spacing is None else spacing, float), (3,)) \
-            if np.size(1.0 if spacing is None else spacing) in (1, 3) else None
-        if s is None or not np.all(np.isfinite(s)) or np.any(s <= 0):
+        try:
+            steps = np.broadcast_to(np.asarray(1.0 if spacing is None else spacing, float), (3,))
+        except (TypeError, ValueError):
+            steps = np.full(3, np.nan)
+        if not np.all(np.isfinite(steps)) or np.any(steps <= 0):
             raise LoadError(f"{where}: spacing must be one positive number or three, got {spacing!r}")
-        matrix = np.diag([*s, 1.0])
+        matrix = np.diag([*steps, 1.0])
     key = str(space).lower()
     if key not in _SPACES:
         raise LoadError(f"{where}: space must be 'RAS', 'LPS' or 'LAS', got {space!r}")
