@@ -61,6 +61,8 @@ def test_pocket_of_one_of_two_copies_of_a_ligand():
         pocket_residues(A28, "STR")
     name = next(p.name for p in load(A28, spacing=1.0) if p.kind == "ligand" and "_B" in p.name)
     assert set(pocket_residues(A28, name, 4.0)) == brute_force_pocket(A28, "STR", "B", 4.0)
+    pocket, = load(A28, pocket=name, distance=4.0, spacing=1.0)
+    assert pocket.name == f"{name}_pocket"  # each copy's pocket has its own name
 
 
 def test_the_pocket_is_a_patch_of_the_protein_surface_around_the_ligand():

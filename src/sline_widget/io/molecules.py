@@ -327,7 +327,7 @@ def pocket_residues(path, ligand: str, distance: float = 5.0, waters: bool = Fal
     within `distance` Å of an atom of `ligand`, in file order."""
     path = Path(path)
     st = _structure(path, waters, hydrogens)
-    _, residues = _pocket(path, st, stem_of(path), ligand, distance)
+    _, _, residues = _pocket(path, st, stem_of(path), ligand, distance)
     return [(chain, f"{r.seqid.num}{r.seqid.icode.strip()}", r.name) for chain, r in residues]
 
 
@@ -412,20 +412,21 @@ def _selected_residues(path: Path, st, select: str):
     return residues
 
 
-def _pocket(path: Path, st, stem: str, ligand: str, distance) -> tuple[object, list]:
-    """The ligand's residue and the polymer residues within `distance` Å of it (chain name, residue)."""
+def _pocket(path: Path, st, stem: str, ligand: str, distance) -> tuple[str, object, list]:
+    """The ligand's part name and residue, and the polymer residues within `distance` Å of it
+    (chain name, residue)."""
     from scipy.spatial import cKDTree
 
     d = _number(path, "distance", distance)
     if d <= 0:
         raise LoadError(f"{path}: distance must be > 0 Å, got {distance!r}")
     ligands = _ligands(st, stem)
-    exact = [r for name, r in ligands if name == ligand]
+    exact = [(name, r) for name, r in ligands if name == ligand]
     by_residue = [(name, r) for name, r in ligands if r.name == str(ligand)]
     if exact:
-        target = exact[0]
+        name, target = exact[0]
     elif len(by_residue) == 1:
-        target = by_residue[0][1]
+        name, target = by_residue[0]
     elif by_residue:
         raise LoadError(f"{path}: ligand {ligand!r} occurs {len(by_residue)} times; pass one of "
                         f"{[n for n, _ in by_residue]}")
@@ -439,7 +440,7 @@ def _pocket(path: Path, st, stem: str, ligand: str, distance) -> tuple[object, l
     owner = np.repeat(np.arange(len(polymer)), [len(r) for _, r in polymer])
     ligand_xyz = np.array([a.pos.tolist() for a in target], float)
     near = cKDTree(ligand_xyz).query(atoms, distance_upper_bound=d)[0] <= d
-    return target, [polymer[i] for i in np.unique(owner[near])]
+    return name, target, [polymer[i] for i in np.unique(owner[near])]
 
 
 def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float, spacing: float) -> Part:
@@ -448,7 +449,7 @@ def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float,
     import pyvista as pv
     from scipy.spatial import cKDTree
 
-    target, lining = _pocket(path, st, stem, ligand, distance)
+    ligand_name, target, lining = _pocket(path, st, stem, ligand, distance)
     d = float(distance)
     if not lining:
         raise LoadError(f"{path}: no polymer atom lies within {d} Å of ligand {ligand!r}")
@@ -461,7 +462,7 @@ def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float,
     surface = pv.PolyData(vertices, np.c_[np.full(len(faces), 3), faces].ravel())
     surface.point_data["reach"] = cKDTree(np.array([a.pos.tolist() for a in target])).query(vertices)[0]
     patch = surface.clip_scalar(scalars="reach", value=d, invert=True).triangulate()
-    name = f"{stem}_{target.name}_pocket"
+    name = f"{ligand_name}_pocket"
     if patch.n_cells == 0:
         raise LoadError(f"{path}: the protein's surface comes nowhere within {d} Å of ligand {ligand!r} "
                         "at this probe; use a larger distance")
