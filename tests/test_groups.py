@@ -24,10 +24,11 @@ def test_a_nested_group_tree_with_patterns_sets_and_round_trips():
                       "bones": ["sacrum", "ilium_?"]})
     assert scene["portal_vein"].group == scene["hepatic_artery"].group == "abdomen/vessels"
     assert scene.groups == ["abdomen", "abdomen/vessels", "abdomen/organs", "bones"]
-    assert scene.group_tree() == {"structures": [],
-                                  "abdomen": {"structures": [], "vessels": {"structures": ["portal_vein", "hepatic_artery"]},
-                                              "organs": {"structures": ["liver"]}},
-                                  "bones": {"structures": ["sacrum", "ilium_L"]}}
+    assert scene.group_tree() == {
+        "structures": [],
+        "abdomen": {"structures": [], "vessels": {"structures": ["portal_vein", "hepatic_artery"]},
+                    "organs": {"structures": ["liver"]}},
+        "bones": {"structures": ["sacrum", "ilium_L"]}}
     scene["abdomen"].gamma = 1.5
     scene["vessels"].opacity = 0.4
     scene["bones"].visible = False

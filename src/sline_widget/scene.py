@@ -208,13 +208,15 @@ def group_paths(groups: dict, structures: list[Structure]) -> dict[Structure, st
                 entries = list(entries)
             except TypeError:
                 raise ValueError(f"group {path!r}: give a list of structure names, got {value!r}") from None
-            for entry in entries:
-                entry = str(entry)
-                found = [by_name[entry]] if entry in by_name else \
-                    [s for s in structures if fnmatchcase(s.name, entry)] if any(c in entry for c in "*?[") else []
+            for entry in map(str, entries):
+                if entry in by_name:
+                    found = [by_name[entry]]
+                else:  # a pattern (a name alone matches only itself, even with brackets in it)
+                    found = [s for s in structures if fnmatchcase(s.name, entry)]
                 if not found:
+                    more = " …" if len(by_name) > 8 else ""
                     raise ValueError(f"group {path!r}: no structure named {entry!r} "
-                                     f"(there are {len(by_name)}: {list(by_name)[:8]}{' …' if len(by_name) > 8 else ''})")
+                                     f"(there are {len(by_name)}: {list(by_name)[:8]}{more})")
                 for s in found:
                     if s in paths and paths[s] != path:
                         raise ValueError(f"structure {s.name!r} is put in two groups, {paths[s]!r} and {path!r}")
