@@ -221,3 +221,18 @@ def test_a_file_refuses_an_affine_of_its_own(tmp_path):
     (tmp_path / "broken.nii.gz").write_bytes(b"not a nifti")
     with pytest.raises(LoadError, match="broken.nii.gz: could not read as a label map"):
         load(tmp_path / "broken.nii.gz")
+
+
+
+@needs_data
+def test_an_spl_model_file_is_named_and_coloured_by_the_atlas_table(tmp_path):
+    atlas = DATA / "brain_atlas_spl_subcortical"
+    table = atlas / "brain-atlas-labels-with-metadata.tsv"
+    scene = sw.Scene()
+    hippocampus, = scene.add(atlas / "Model_17_left_hippocampus.vtk", table=table, gamma=3)
+    assert hippocampus.name == "left hippocampus" and sw.scene.to_hex(hippocampus.color) == "#dcd814"
+    assert sw.Scene.from_json(scene.to_json())["left hippocampus"].color == hippocampus.color
+    unnumbered = tmp_path / "amygdala.vtk"
+    unnumbered.write_bytes((atlas / "Model_18_left_amygdala.vtk").read_bytes())
+    with pytest.raises(LoadError, match="amygdala.vtk: a colour table names a mesh file by the label value"):
+        load(unnumbered, table=table)

@@ -553,7 +553,8 @@ class Scene:
             taken.add(unique)
             g = "/".join(x for x in (group, part.group) if x) or None
             if isinstance(source, (str, Path)):
-                ref = {"path": str(Path(source).expanduser().resolve()), "part": part.name, "options": options}
+                ref = {"path": str(Path(source).expanduser().resolve()), "part": part.name,
+                       "options": {k: str(v) if isinstance(v, Path) else v for k, v in options.items()}}
             else:
                 ref = {"memory": unique}
             structures.append(Structure(

@@ -62,9 +62,12 @@ def load(source, name: str | None = None, **options) -> list[Part]:
         elif suffix in LABEL_SUFFIXES:
             parts = labels.read(path, **options)
         elif suffix in MESH_SUFFIXES:
+            table = options.pop("table", None)
             if options:
-                raise LoadError(f"{path}: options {sorted(options)} apply to molecules only")
+                raise LoadError(f"{path}: options {sorted(options)} apply to molecules and label maps only")
             parts = meshes.read(path)
+            if table is not None:
+                parts = labels.named_by_table(path, parts, table)
         else:
             known = " ".join(MESH_SUFFIXES + MOLECULE_SUFFIXES + LABEL_SUFFIXES)
             raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known}")

@@ -343,6 +343,25 @@ def _surface(volume, value: int, box, smooth: bool, pass_band: float, fill_cavit
 
 
 # -- tables --------------------------------------------------------------------------------------------
+_MODEL_VALUE = re.compile(r"^Model_(\d+)(?:_|$)")  # 3D Slicer's Model Maker: Model_<label value>_<name>.vtk
+
+
+def named_by_table(path: Path, parts: list[Part], table) -> list[Part]:
+    """A mesh file surfaced from one label (``Model_17_left_hippocampus.vtk``, as 3D Slicer's Model Maker and
+    the SPL atlases name them), named and coloured by that label's entry in a colour table."""
+    m = _MODEL_VALUE.match(stem_of(path))
+    if m is None or len(parts) != 1:
+        raise LoadError(f"{path}: a colour table names a mesh file by the label value in its name "
+                        "('Model_<value>_<name>.vtk'); this name has none")
+    entries = read_table(table)
+    value = int(m[1])
+    if value not in entries:
+        raise LoadError(f"{path}: label value {value} is not in the table {Path(table).name}")
+    name, color = entries[value]
+    part = parts[0]
+    return [Part(name or part.name, part.mesh, part.group, part.kind, color)]
+
+
 def read_table(table) -> dict[int, tuple[str, tuple | None]]:
     """{value: (name, rgb in 0–1)} from a colour table file.
 
