@@ -102,10 +102,12 @@ def test_a_gemmi_selection_gives_one_part_of_those_atoms():
     (dict(pocket="ABC"), r"no ligand 'ABC'; its ligands are \['1hvr_XK2', 'XK2'\]"),
     (dict(pocket="XK2", distance=-1), "distance must be > 0"),
     (dict(by="residue"), "by must be 'chain' or 'entity'"),
+    (dict(by="entity", select="//*/25"), "give one of by='entity', select= and pocket="),
+    (dict(select="//*/25", spacing=0.01), r"spacing must be in \(0.05, 5\]"),
 ])
 def test_bad_selections_and_ligands_are_load_errors_naming_them(options, message):
     with pytest.raises(LoadError, match=message):
-        load(HVR, spacing=1.0, **options)
+        load(HVR, **{"spacing": 1.0, **options})
 
 
 def test_add_pocket_finds_the_ligand_in_the_scene_and_round_trips():

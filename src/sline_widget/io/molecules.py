@@ -308,8 +308,10 @@ def read_selected(path: Path, by: str = "chain", select: str | None = None, pock
     if select is None and pocket is None and by == "chain":
         return read(path, probe=probe, spacing=spacing, waters=waters, hydrogens=hydrogens)
     probe, spacing = _number(path, "probe", probe), _number(path, "spacing", spacing)
-    if probe < 0 or not 0.05 < spacing <= 5:
-        return read(path, probe=probe, spacing=spacing)  # its own message for the bad value
+    if probe < 0:
+        raise LoadError(f"{path}: probe must be >= 0 Å (0 gives the van der Waals surface), got {probe!r}")
+    if not 0.05 < spacing <= 5:
+        raise LoadError(f"{path}: spacing must be in (0.05, 5] Å, got {spacing!r}")
     st = _structure(path, waters, hydrogens)
     stem = stem_of(path)
     if pocket is not None:
