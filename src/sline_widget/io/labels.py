@@ -65,6 +65,7 @@ def read(source, affine=None, spacing=None, names=None, table=None, labels=None,
         raise LoadError(f"{_describe(source, where)}: unknown option(s) {sorted(unknown)}; label maps take "
                         "affine, spacing, space, names, table, labels, smoothing, fill_cavities")
     volume, matrix, header_table, stem, where = _volume(source, affine, spacing, space, where)
+    ras = _checked_affine(matrix, where)
     try:
         smoothing = float(smoothing)
     except (TypeError, ValueError):
@@ -94,10 +95,9 @@ def read(source, affine=None, spacing=None, names=None, table=None, labels=None,
         raise LoadError(f"{where}: label value(s) {absent[:10]}{' …' if len(absent) > 10 else ''} are not in "
                         f"{origin}; name them with names={{value: name}} or pick labels=[...]")
 
-    ras = _checked_affine(matrix, where)
     pass_band = 10.0 ** (-4.0 * smoothing)
     parts, taken = [], set()
-    for value in progress(chosen, desc=f"surfacing {len(chosen)} labels", total=len(chosen)):
+    for value in progress(chosen, desc=f"surfacing {len(chosen)} labels of {stem}", total=len(chosen)):
         name, color = entries.get(value, (None, None))
         name = name or f"{stem}_{value}"
         unique, k = name, 2
