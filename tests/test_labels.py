@@ -236,3 +236,28 @@ def test_an_spl_model_file_is_named_and_coloured_by_the_atlas_table(tmp_path):
     unnumbered.write_bytes((atlas / "Model_18_left_amygdala.vtk").read_bytes())
     with pytest.raises(LoadError, match="amygdala.vtk: a colour table names a mesh file by the label value"):
         load(unnumbered, table=table)
+
+
+def test_a_slow_label_map_shows_a_bar_over_its_labels(monkeypatch):
+    import tqdm.auto
+
+    from sline_widget import progress as progress_module
+
+    made = []
+
+    class Bar:
+        def __init__(self, **kwargs):
+            self.kwargs, self.n = kwargs, kwargs.get("initial", 0)
+            made.append(self)
+
+        def update(self, n=1):
+            self.n += n
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(tqdm.auto, "tqdm", Bar)
+    monkeypatch.setattr(progress_module, "DELAY_S", 0.0)  # as if each label took over a second
+    load(two_touching())
+    (bar,) = made
+    assert bar.kwargs["total"] == 2 and bar.n == 2 and bar.kwargs["desc"] == "surfacing 2 labels of labels"
