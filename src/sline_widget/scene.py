@@ -192,6 +192,51 @@ class Group:
         return f"Group({self.name!r}, {len(self.members)} structures)"
 
 
+def group_paths(groups: dict, structures: list[Structure]) -> dict[Structure, str]:
+    """{structure: group path} from a group tree ``{group: [names or fnmatch patterns] or {subgroup: ...}}``.
+
+    Every entry must match a structure and each structure may sit in one group only; a ValueError names the
+    entry otherwise.
+    """
+    from fnmatch import fnmatchcase
+
+    if not isinstance(groups, dict):
+        raise ValueError(f"groups must be a dict {{group: [structure names] or {{subgroup: ...}}}}, "
+                         f"got {type(groups).__name__}")
+    by_name = {s.name: s for s in structures}
+    paths: dict[Structure, str] = {}
+
+    def walk(tree: dict, prefix: str):
+        for key, value in tree.items():
+            if not isinstance(key, str) or not key.strip("/ "):
+                raise ValueError(f"group name {key!r} must be a non-empty string")
+            path = "/".join(p for p in (prefix, key) if p)
+            if isinstance(value, dict):
+                walk(value, path)
+                continue
+            entries = [value] if isinstance(value, str) else value
+            try:
+                entries = list(entries)
+            except TypeError:
+                raise ValueError(f"group {path!r}: give a list of structure names, got {value!r}") from None
+            for entry in map(str, entries):
+                if entry in by_name:
+                    found = [by_name[entry]]
+                else:  # a pattern (a name alone matches only itself, even with brackets in it)
+                    found = [s for s in structures if fnmatchcase(s.name, entry)]
+                if not found:
+                    more = " …" if len(by_name) > 8 else ""
+                    raise ValueError(f"group {path!r}: no structure named {entry!r} "
+                                     f"(there are {len(by_name)}: {list(by_name)[:8]}{more})")
+                for s in found:
+                    if s in paths and paths[s] != path:
+                        raise ValueError(f"structure {s.name!r} is put in two groups, {paths[s]!r} and {path!r}")
+                    paths[s] = path
+
+    walk(groups, "")
+    return paths
+
+
 class Camera(_Observed):
     """An orbit camera around `target`.
 
@@ -494,7 +539,8 @@ class Scene:
 
     # -- structures -----------------------------------------------------------------------------------
     def add(self, source, name: str | None = None, gamma=5.0, color=None, opacity=1.0, group: str | None = None,
-            visible: bool = True, line_color="#1a1a1a", hatching="lines", halo=0.6, **options) -> list[Structure]:
+            visible: bool = True, line_color="#1a1a1a", hatching="lines", halo=0.6, groups: dict | None = None,
+            **options) -> list[Structure]:
         """Add every part of `source`; returns the structures added.
 
         source : a file path (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii, .pdb .ent .cif .mmcif; all but
@@ -503,8 +549,12 @@ class Scene:
         name : the structure's name when the source has one part (default: the file stem or "structure").
         color : a CSS name, "#rrggbb" or (r, g, b) in 0–1; None picks the next palette colour per structure.
         group : put the parts under this group (in front of the file's own group path).
+        groups : a group tree for the parts, ``{"vessels": ["portal_vein", "*artery*"], "bones": {...}}``: each
+            key a group, each value the names (or fnmatch patterns) of its members or a dict of subgroups;
+            these parts go under `group` / their path instead of the file's own group (see `set_groups`).
         hatching, halo : the hatching style and the halo's stroke value (see `Structure`).
-        options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``.
+        options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``; for label maps
+            (.nii .nii.gz .mgz .nrrd, or a 3D array) those of `add_labels`.
 
         Raises LoadError (a ValueError) naming the file and the problem; the scene is then unchanged.
         """
@@ -526,14 +576,18 @@ class Scene:
             taken.add(unique)
             g = "/".join(x for x in (group, part.group) if x) or None
             if isinstance(source, (str, Path)):
-                ref = {"path": str(Path(source).expanduser().resolve()), "part": part.name, "options": options}
+                ref = {"path": str(Path(source).expanduser().resolve()), "part": part.name,
+                       "options": {k: str(v) if isinstance(v, Path) else v for k, v in options.items()}}
             else:
                 ref = {"memory": unique}
             structures.append(Structure(
                 unique, part.mesh, gamma=gamma, line_color=line_color, opacity=opacity, visible=visible, group=g,
                 hatching=hatching, halo=halo,
-                color=color if color is not None else PALETTE[(self._added + i) % len(PALETTE)],
+                color=color if color is not None else part.color or PALETTE[(self._added + i) % len(PALETTE)],
                 kind=part.kind, source=ref))
+        if groups is not None:
+            for s, path in group_paths(groups, structures).items():
+                object.__setattr__(s, "group", s._check_group("/".join(x for x in (group, path) if x)))
         self._added += len(structures)
         first = not self._structures
         for s in structures:
@@ -550,6 +604,70 @@ class Scene:
                 self._fitting = False
         self._changed(self, "structures")
         return structures
+
+    def add_labels(self, volume, affine=None, spacing=None, names=None, table=None, labels=None, space="RAS",
+                   smoothing: float = 0.5, fill_cavities: bool = True, **style) -> list[Structure]:
+        """Add one smooth closed surface per label of a label map (a segmentation or an atlas).
+
+        volume : a NIfTI (.nii, .nii.gz) or FreeSurfer (.mgz) file, a NRRD file (3D Slicer's .nrrd /
+            .seg.nrrd), a nibabel image, or a 3D integer array indexed ``[i, j, k]``
+        affine : for an array, the (4, 4) matrix taking ``(i, j, k, 1)`` to world millimetres; or
+        spacing : for an array, the voxel size in mm (one number or three)
+        space : the frame of an array's affine, "RAS" or "LPS"; surfaces are placed in RAS (files say
+            their own frame: NIfTI is RAS, NRRD's LPS is converted)
+        names : {value: name}; table : a FreeSurfer LUT, a 3D Slicer colour table (.ctbl, .txt, .csv) or a
+            value/name/colour TSV — names and colours per value
+        labels : the values (or names) to surface; default every non-zero value
+        smoothing : 0 (the voxel staircase) … 1, 3D Slicer's smoothing factor
+        fill_cavities : a label with other labels inside it (a body around its organs) becomes one outer
+            shell; False keeps the inner shells around the cavities too
+        style : gamma, color (overrides the table's), opacity, group, … as for `add`
+
+        Returns the structures added, one per label, each enclosing its voxels (the volume is kept within a
+        few percent). Raises LoadError naming the value or file at fault; the scene is then unchanged.
+        """
+        given = {"affine": affine, "spacing": spacing, "names": names, "labels": labels}
+        options = {k: v for k, v in given.items() if v is not None}
+        if table is not None:
+            options["table"] = str(table)
+        if str(space).upper() != "RAS":
+            options["space"] = space
+        if smoothing != 0.5:
+            options["smoothing"] = smoothing
+        if not fill_cavities:
+            options["fill_cavities"] = False
+        return self.add(volume, **options, **style)
+
+    def add_pocket(self, ligand: str, distance: float = 5.0, source=None, **style) -> Structure:
+        """Add the binding pocket of a ligand: the patch of the protein's surface that belongs to the residues
+        with an atom within `distance` Å of the ligand's atoms, as its own structure with its own Γ (the
+        paper's domain experts asked for cavities apart from the rest of the protein).
+
+        ligand : a ligand structure of this scene (``"1hvr_XK2"``) or its residue name (``"XK2"``)
+        source : the structure file, if the ligand's molecule is not in the scene (or to pick one)
+        style : gamma, color, opacity, group, … as for `add`
+
+        The residues are `sline_widget.io.molecules.pocket_residues(path, ligand, distance)`.
+        Raises LoadError for a ligand that does not exist (naming the ones that do).
+        """
+        options = {}
+        if source is None:
+            ligands = [s for s in self if s.kind == "ligand" and s.source and "path" in s.source]
+            exact = [s for s in ligands if ligand in (s.name, s.source["part"])]
+            candidates = exact or [s for s in ligands if f"_{ligand}" in s.source["part"]] or ligands
+            files = list(dict.fromkeys(s.source["path"] for s in candidates))
+            if not files:
+                raise LoadError(f"no ligand {ligand!r} in the scene (its ligands: "
+                                f"{[s.name for s in self if s.kind == 'ligand'] or 'none'}); add the structure "
+                                "file first or pass add_pocket(..., source=path)")
+            if len(files) > 1:
+                raise LoadError(f"ligand {ligand!r} may be in several files {files}; pass source=path")
+            source = files[0]
+            if exact:
+                ligand = exact[0].source["part"]  # the reader's own name for it
+            options = {k: v for k, v in candidates[0].source.get("options", {}).items()
+                       if k in ("probe", "spacing", "waters", "hydrogens")}
+        return self.add(source, pocket=str(ligand), distance=distance, **options, **style)[0]
 
     def remove(self, name: str) -> None:
         """Remove a structure, or every member of a group."""
@@ -599,6 +717,30 @@ class Scene:
                 for i in range(1, len(parts) + 1):
                     seen.setdefault("/".join(parts[:i]), None)
         return list(seen)
+
+    def set_groups(self, groups: dict) -> "Scene":
+        """Regroup structures already in the scene by a group tree (as `add`'s ``groups=``), all or nothing:
+        ``scene.set_groups({"organs": {"liver": ["VH_M_liver_*"]}, "bones": ["VH_F_*bone*", "VH_F_sacrum"]})``.
+        Structures the tree does not name keep their group. Raises ValueError naming an entry that matches no
+        structure; the scene is then unchanged."""
+        paths = group_paths(groups, list(self))
+        changed = {s: path for s, path in paths.items() if s.group != path}
+        for s, path in changed.items():
+            object.__setattr__(s, "group", s._check_group(path))
+        if changed:
+            self._changed(self, "structures")
+        return self
+
+    def group_tree(self) -> dict:
+        """The groups as nested dicts, each holding its subgroups and, under ``"structures"``, its members'
+        names; the top level's ``"structures"`` are the ungrouped ones — the tree the widget's panel shows."""
+        tree: dict = {"structures": []}
+        for s in self:
+            node = tree
+            for part in (s.group.split("/") if s.group else []):
+                node = node.setdefault(part, {"structures": []})
+            node["structures"].append(s.name)
+        return tree
 
     def __repr__(self):
         return f"Scene({len(self)} structures: {', '.join(self.names[:6])}{' …' if len(self) > 6 else ''})"

@@ -24,6 +24,7 @@ class Part:
     mesh: Mesh
     group: str | None = None
     kind: str = "surface"  # "surface", "chain" or "ligand"
+    color: tuple | None = None  # (r, g, b) in 0–1 where the source names one (a label map's colour table)
 
 
 COMPRESSIONS = (".gz", ".bz2")
@@ -31,12 +32,13 @@ COMPRESSIONS = (".gz", ".bz2")
 MESH_SUFFIXES = (".glb", *(f"{s}{c}" for s in (".obj", ".stl", ".ply", ".off", ".gltf", ".vtk", ".vtp", ".gii")
                            for c in ("", *COMPRESSIONS)))
 MOLECULE_SUFFIXES = tuple(f"{s}{c}" for s in (".pdb", ".ent", ".cif", ".mmcif") for c in ("", *COMPRESSIONS))
+LABEL_SUFFIXES = (".nii", ".nii.gz", ".mgz", ".mgh", ".seg.nrrd", ".nrrd", ".nhdr")
 
 
 def suffix_of(path: Path) -> str:
     """The format suffix, including a trailing .gz or .bz2: ``brain.gii.gz`` → ``.gii.gz``."""
     name = path.name.lower()
-    for s in sorted(MESH_SUFFIXES + MOLECULE_SUFFIXES, key=len, reverse=True):
+    for s in sorted(MESH_SUFFIXES + MOLECULE_SUFFIXES + LABEL_SUFFIXES, key=len, reverse=True):
         if name.endswith(s):
             return s
     return path.suffix.lower()
@@ -80,8 +82,9 @@ def read_bytes(path: Path) -> bytes:
 
 
 def load(source, name: str | None = None, **options) -> list[Part]:
-    """Read `source` (a path, a trimesh.Trimesh, a pyvista.PolyData, or a (vertices, faces) pair)."""
-    from . import meshes, molecules
+    """Read `source` (a path, a trimesh.Trimesh, a pyvista.PolyData, a (vertices, faces) pair, or a label map:
+    a 3D array or a nibabel image)."""
+    from . import labels, meshes, molecules
 
     if isinstance(source, (str, Path)):
         path = Path(source).expanduser()
@@ -91,19 +94,27 @@ def load(source, name: str | None = None, **options) -> list[Part]:
             raise LoadError(f"{path}: is a folder; give the mesh or structure files inside it")
         suffix = suffix_of(path)
         if suffix in MOLECULE_SUFFIXES:
-            parts = molecules.read(path, **options)
+            selecting = any(k in options for k in molecules.SELECT_OPTIONS)
+            parts = (molecules.read_selected if selecting else molecules.read)(path, **options)
+        elif suffix in LABEL_SUFFIXES:
+            parts = labels.read(path, **options)
         elif suffix in MESH_SUFFIXES:
+            table = options.pop("table", None)
             if options:
-                raise LoadError(f"{path}: options {sorted(options)} apply to molecules only")
+                raise LoadError(f"{path}: options {sorted(options)} apply to molecules and label maps only")
             parts = meshes.read(path)
+            if table is not None:
+                parts = labels.named_by_table(path, parts, table)
         else:
             known = " ".join(s for s in MESH_SUFFIXES + MOLECULE_SUFFIXES if not s.endswith(COMPRESSIONS))
             raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known} "
-                            "(all but .glb also as .gz or .bz2)")
+                            f"(all but .glb also as .gz or .bz2), and label maps: {' '.join(LABEL_SUFFIXES)}")
+    elif labels.is_label_source(source):
+        parts = labels.read(source, **options)
     else:
         parts = meshes.from_object(source, name or "structure")
     if name is not None and len(parts) == 1:
-        parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind)]
+        parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind, parts[0].color)]
     return parts
 
 
