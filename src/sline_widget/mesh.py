@@ -15,6 +15,7 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 
 from .errors import LoadError
+from .validation import MAX_COORDINATE, MIN_EXTENT
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,9 +184,17 @@ def _validated(vertices, faces, where: str) -> tuple[np.ndarray, np.ndarray]:
     if bad.any():
         raise LoadError(f"{where}: {int(bad.sum())} vertices have NaN or infinite coordinates "
                         f"(first at index {int(np.flatnonzero(bad)[0])})")
+    far = float(np.abs(v).max())
+    if far > MAX_COORDINATE:
+        raise LoadError(f"{where}: coordinates reach {far:.3g}; sline-widget draws coordinates within "
+                        f"±{MAX_COORDINATE:g} (rescale the mesh, e.g. metres to kilometres)")
     if f.min() < 0 or f.max() >= len(v):
         raise LoadError(f"{where}: face indices out of range: they span [{f.min()}, {f.max()}] "
                         f"but there are {len(v)} vertices")
+    extent = float(np.linalg.norm(np.ptp(v, axis=0)))
+    if extent < MIN_EXTENT:
+        raise LoadError(f"{where}: the mesh is {extent:.3g} across; sline-widget draws meshes at least "
+                        f"{MIN_EXTENT:g} across (rescale it, e.g. metres to micrometres)")
     return v, f
 
 

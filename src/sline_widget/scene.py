@@ -18,7 +18,7 @@ import numpy as np
 from .errors import LoadError
 from .mesh import Mesh
 from .stages import HATCH_STYLES, check_gamma
-from .validation import number, unit
+from .validation import MAX_COORDINATE, MIN_EXTENT, number, unit
 
 # A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
 PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb",
@@ -210,6 +210,8 @@ class Camera(_Observed):
             t = ()
         if len(t) != 3 or not all(math.isfinite(c) for c in t):
             raise ValueError(f"camera target must be three finite numbers, got {v!r}")
+        if max(map(abs, t)) > MAX_COORDINATE:
+            raise ValueError(f"camera target {t} is too far out: coordinates must be within ±{MAX_COORDINATE:g}")
         return t
 
     def _check_azimuth(self, v):
@@ -220,8 +222,8 @@ class Camera(_Observed):
 
     def _check_distance(self, v):
         v = self._number(v, "distance")
-        if v <= 0:
-            raise ValueError(f"camera distance must be positive, got {v!r}")
+        if not MIN_EXTENT <= v <= MAX_COORDINATE:
+            raise ValueError(f"camera distance must be in [{MIN_EXTENT:g}, {MAX_COORDINATE:g}], got {v!r}")
         return v
 
     def _check_fov(self, v):
@@ -231,6 +233,8 @@ class Camera(_Observed):
         return v
 
     def _check_orthographic(self, v):
+        if not isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"camera orthographic must be True or False, got {v!r}")
         return bool(v)
 
     def _check_up(self, v):
@@ -312,14 +316,18 @@ class Camera(_Observed):
 
     def zoom(self, factor: float) -> "Camera":
         """factor > 1 moves closer."""
-        self.distance = self.distance / self._number(factor, "zoom factor")
+        factor = self._number(factor, "zoom factor")
+        if factor <= 0:
+            raise ValueError(f"zoom factor must be positive (> 1 moves closer), got {factor!r}")
+        self.distance = self.distance / factor
         return self
 
     def fit(self, what, margin: float = 1.05) -> "Camera":
         """Aim at and frame a Scene, a Structure, a Group, a Mesh or a (2, 3) box; keeps the view direction."""
         center, radius = bounding_sphere(what, tight=True)
         self.target = tuple(center)
-        self.distance = max(margin * radius / math.sin(math.radians(self.fov) / 2), 1e-9)
+        distance = margin * radius / math.sin(math.radians(self.fov) / 2)
+        self.distance = min(max(distance, MIN_EXTENT), MAX_COORDINATE)
         return self
 
     def state(self) -> dict:
@@ -401,6 +409,19 @@ class Light(_Observed):
 
     def state(self) -> dict:
         return {k: getattr(self, k) for k in self._fields}
+
+    def set(self, **state) -> "Light":
+        """Set several fields at once, all-or-nothing."""
+        unknown = set(state) - set(self._fields)
+        if unknown:
+            raise ValueError(f"light has no fields {sorted(unknown)}; it has {list(self._fields)}")
+        checked = {k: getattr(self, "_check_" + k)(v) for k, v in state.items()}
+        changed = [k for k, v in checked.items() if getattr(self, k) != v]
+        for k in changed:
+            object.__setattr__(self, k, checked[k])
+        if changed:
+            self._notify("light")
+        return self
 
 
 class Scene:
@@ -494,7 +515,11 @@ class Scene:
         to_rgb(line_color, "line_color")
         check_hatching(hatching)
         unit(halo, "halo")
-        parts = io.load(source, name=name, **options)
+        from_file = isinstance(source, (str, Path))
+        parts = io.load(source, name=None if from_file else name, **options)
+        file_names = [p.name for p in parts]
+        if name is not None and len(parts) == 1:
+            parts = [io.Part(str(name), parts[0].mesh, parts[0].group, parts[0].kind)]
         structures, taken = [], set(self._structures)
         for i, part in enumerate(parts):
             unique, k = part.name, 2
@@ -502,8 +527,10 @@ class Scene:
                 unique, k = f"{part.name}_{k}", k + 1
             taken.add(unique)
             g = "/".join(x for x in (group, part.group) if x) or None
-            if isinstance(source, (str, Path)):
-                ref = {"path": str(Path(source).expanduser().resolve()), "part": part.name, "options": options}
+            if from_file:
+                # the part's name in the file, which `name` may have replaced: what from_json looks up
+                ref = {"path": str(Path(source).expanduser().resolve()), "part": file_names[i],
+                       "options": options}
             else:
                 ref = {"memory": unique}
             structures.append(Structure(
@@ -581,61 +608,191 @@ class Scene:
         return f"Scene({len(self)} structures: {', '.join(self.names[:6])}{' …' if len(self) > 6 else ''})"
 
     # -- JSON -----------------------------------------------------------------------------------------
-    def to_json(self, indent: int | None = 2) -> str:
-        """Everything but the mesh data; file sources are referenced by absolute path."""
+    def to_json(self, indent: int | None = 2, relative_to=None) -> str:
+        """Everything but the mesh data. File sources are referenced by absolute path, or with `relative_to`
+        (a folder) by their path from it, as `save` does so that a folder of files and their scene can move."""
+        folder = None if relative_to is None else Path(relative_to).expanduser().resolve()
+        return self._json(indent, lambda path: _relative(path, folder) if folder else path)
+
+    def _json(self, indent, path_of: Callable[[str], str]) -> str:
         structures = []
         for s in self:
             d = s.style()
-            d["source"] = s.source
+            d["source"] = ({**s.source, "path": path_of(s.source["path"])} if "path" in (s.source or {})
+                           else s.source)
             structures.append(d)
         return json.dumps({"format": "sline-widget.scene", "version": 1, "background": to_hex(self.background),
                            "camera": self.camera.state(), "light": self.light.state(),
                            "structures": structures}, indent=indent)
 
+    def save(self, path) -> Path:
+        """Write the scene as JSON, its files referenced relative to the scene file's folder."""
+        path = Path(path).expanduser()
+        if not path.parent.exists():
+            raise ValueError(f"{path}: the folder {path.parent} does not exist")
+        path.write_text(self.to_json(relative_to=path.parent) + "\n", encoding="utf-8")
+        return path
+
     @classmethod
-    def from_json(cls, text: str, meshes: dict | None = None) -> "Scene":
+    def load(cls, path, meshes: dict | None = None) -> "Scene":
+        """Read a scene written by `save`: relative file paths in it are taken from the scene file's folder."""
+        path = Path(path).expanduser()
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            raise LoadError(f"{path}: cannot be read as a scene file ({type(e).__name__})") from None
+        return cls._from_text(text, meshes, path.resolve().parent, str(path))
+
+    @classmethod
+    def from_json(cls, text: str, meshes: dict | None = None, folder=None) -> "Scene":
         """Rebuild a scene saved by `to_json`, reloading each file once.
 
         meshes : sources for structures that were added from memory, by structure name.
-        """
-        from . import io
+        folder : where relative file paths in `text` start from (`load` takes the scene file's folder).
 
+        Only the fields `to_json` writes are taken, each checked as its setter checks it: anything else is a
+        LoadError naming the field and the value, and no scene is made.
+        """
+        return cls._from_text(text, meshes, None if folder is None else Path(folder).expanduser().resolve(),
+                              "scene JSON")
+
+    @classmethod
+    def _from_text(cls, text, meshes, folder: Path | None, where: str) -> "Scene":
         try:
             data = json.loads(text)
         except (TypeError, json.JSONDecodeError) as e:
-            raise LoadError(f"scene JSON: not valid JSON ({e})") from None
+            raise LoadError(f"{where}: not valid JSON ({e})") from None
+        except RecursionError:
+            raise LoadError(f"{where}: nested too deeply to be a scene") from None
         if not isinstance(data, dict) or data.get("format") != "sline-widget.scene":
-            raise LoadError("scene JSON: not a sline-widget scene (no 'format': 'sline-widget.scene')")
-        meshes = meshes or {}
-        loaded: dict[tuple, dict[str, io.Part]] = {}
+            raise LoadError(f"{where}: not a sline-widget scene (no 'format': 'sline-widget.scene')")
+        try:
+            return cls._from_data(data, meshes or {}, folder, where)
+        except LoadError:
+            raise
+        except (KeyError, TypeError, ValueError) as e:
+            raise LoadError(f"{where}: {_message(e)}") from None
+
+    @classmethod
+    def _from_data(cls, data: dict, meshes: dict, folder: Path | None, where: str) -> "Scene":
+        from . import io
+
+        _known(data, "the scene", _SCENE_KEYS, required=("format", "structures"))
+        if data.get("version", 1) != 1:
+            raise ValueError(f"version {data['version']!r} is not one this sline-widget reads (1)")
+        entries = data["structures"]
+        if not isinstance(entries, list):
+            raise ValueError(f"'structures' must be a list, got {type(entries).__name__}")
+        for d in entries:
+            _known(d, "a structure", _STRUCTURE_KEYS, required=_STRUCTURE_REQUIRED)
+            if not isinstance(d["name"], str) or not d["name"]:
+                raise ValueError(f"a structure's name must be a non-empty string, got {d['name']!r}")
+        names = [d["name"] for d in entries]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ValueError(f"two structures are named {twice[0]!r}; names must be unique")
+        # everything that needs no file first, so a bad field fails before any surfacing
         scene = cls(background=data.get("background", "white"))
+        camera = data.get("camera", {})
+        light = data.get("light", {})
+        for what, value in (("camera", camera), ("light", light)):
+            if not isinstance(value, dict):
+                raise ValueError(f"'{what}' must be an object of {what} fields, got {value!r}")
+        scene.camera.set(**camera)
+        scene.light.set(**light)
+        sources = [_source(d, folder) for d in entries]
+        styles = [_style_of(d) for d in entries]
+        loaded: dict[tuple, dict[str, io.Part]] = {}
         built = []
-        for d in data.get("structures", []):
-            src = d.get("source") or {}
+        for d, src, style in zip(entries, sources, styles):
             if "path" in src:
-                key = (src["path"], json.dumps(src.get("options", {}), sort_keys=True))
+                options = src.get("options", {})
+                key = (src["path"], json.dumps(options, sort_keys=True))
                 if key not in loaded:
-                    loaded[key] = {p.name: p for p in io.load(src["path"], **src.get("options", {}))}
-                part = loaded[key].get(src.get("part"))
+                    loaded[key] = {p.name: p for p in io.load(src["path"], **options)}
+                part = loaded[key].get(src["part"])
                 if part is None:
-                    raise LoadError(f"{src['path']}: has no part {src.get('part')!r} any more "
+                    raise LoadError(f"{src['path']}: has no part {src['part']!r} any more "
                                     f"(it has {sorted(loaded[key])[:8]})")
             elif d["name"] in meshes:
                 part = io.load(meshes[d["name"]], name=d["name"])[0]
             else:
-                raise LoadError(f"scene JSON: structure {d['name']!r} was added from memory; "
-                                f"pass its mesh as from_json(text, meshes={{{d['name']!r}: ...}})")
-            s = Structure(d["name"], part.mesh, gamma=d["gamma"], color=d["color"],
-                          line_color=d.get("line_color", "#1a1a1a"), opacity=d["opacity"], visible=d["visible"],
-                          group=d.get("group"), kind=d.get("kind", part.kind), source=src or {"memory": d["name"]},
-                          hatching=d.get("hatching", "lines"), halo=d.get("halo", 0.6))
-            built.append(s)
+                raise LoadError(f"{where}: structure {d['name']!r} was added from memory and its mesh is not "
+                                f"saved; pass it as from_json(text, meshes={{{d['name']!r}: ...}})")
+            built.append(Structure(d["name"], part.mesh, kind=d.get("kind", part.kind), source=src, **style))
         for s in built:
             object.__setattr__(s, "_owner", scene)
             scene._structures[s.name] = s
         scene._added = len(built)
         scene._auto_camera = False
-        scene.camera.set(**data["camera"])
-        for k, v in data.get("light", {}).items():
-            setattr(scene.light, k, v)
         return scene
+
+
+_SCENE_KEYS = ("format", "version", "background", "camera", "light", "structures")
+_STRUCTURE_KEYS = ("name", "gamma", "color", "line_color", "opacity", "visible", "group", "kind", "hatching",
+                   "halo", "source")
+_STRUCTURE_REQUIRED = ("name", "gamma", "color", "opacity", "visible")
+_KINDS = ("surface", "chain", "ligand")
+
+
+def _message(e: Exception) -> str:
+    return str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+
+
+def _known(d, what: str, keys, required=()) -> None:
+    """`d` is a JSON object with only `keys`, among them all of `required`."""
+    if not isinstance(d, dict):
+        raise ValueError(f"{what} must be an object, got {d!r:.80}")
+    unknown = sorted(set(d) - set(keys))
+    if unknown:
+        raise ValueError(f"{what} has unknown fields {unknown}; known are {list(keys)}")
+    missing = [k for k in required if k not in d]
+    if missing:
+        raise ValueError(f"{what} lacks the fields {missing}" + (f" (in {d['name']!r})" if "name" in d else ""))
+
+
+def _style_of(d: dict) -> dict:
+    """A saved structure's style, checked strictly: Γ outside [0, 5] is an error here, not clamped."""
+    name = d["name"]
+    if d.get("kind", "surface") not in _KINDS:
+        raise ValueError(f"kind of {name!r} must be one of {_KINDS}, got {d['kind']!r}")
+    style = {"gamma": number(d["gamma"], f"gamma of {name!r}", 0.0, 5.0), "color": d["color"],
+             "line_color": d.get("line_color", "#1a1a1a"), "opacity": d["opacity"], "visible": d["visible"],
+             "group": d.get("group"), "hatching": d.get("hatching", "lines"), "halo": d.get("halo", 0.6)}
+    if style["group"] is not None and not isinstance(style["group"], str):
+        raise ValueError(f"group of {name!r} must be a string or null, got {style['group']!r}")
+    Structure(name, None, **style)  # every setter's check
+    return style
+
+
+def _source(d: dict, folder: Path | None) -> dict:
+    """A saved structure's source: {"path", "part", "options"} (a relative path starts at `folder`) or
+    {"memory"}."""
+    name, src = d["name"], d.get("source") or {"memory": d["name"]}
+    if isinstance(src, dict) and "path" in src:
+        _known(src, f"the source of {name!r}", ("path", "part", "options"), required=("path", "part"))
+        if not isinstance(src["path"], str) or not isinstance(src["part"], str):
+            raise ValueError(f"the source of {name!r} needs a path and a part that are strings, got {src!r:.120}")
+        options = src.get("options", {})
+        if not isinstance(options, dict):
+            raise ValueError(f"the options of {name!r} must be an object, got {options!r:.80}")
+        path = Path(src["path"]).expanduser()
+        if not path.is_absolute():
+            if folder is None:
+                raise ValueError(f"the source of {name!r} is the relative path {src['path']!r}; read the scene "
+                                 f"with Scene.load(path), or pass from_json(text, folder=...) to say where it "
+                                 f"starts")
+            path = folder / path
+        return {"path": str(path), "part": src["part"], "options": options}
+    _known(src, f"the source of {name!r}", ("memory",), required=("memory",))
+    return {"memory": name}
+
+
+def _relative(path: str, folder: Path) -> str:
+    """`path` from `folder` with forward slashes (absolute where there is no relative way, as across drives)."""
+    import os
+
+    try:
+        return Path(os.path.relpath(path, folder)).as_posix()
+    except ValueError:
+        return path

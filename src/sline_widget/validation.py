@@ -8,6 +8,11 @@ import numbers
 
 MAX_FRAME_SIZE = 32768  # pixels a side of a rendered frame or export (drawn in tiles past the GL limit)
 MAX_VIEW_SIZE = 8192  # CSS pixels a side of the widget's view; its frames are that times the pixel ratio
+# Scene units. The GPU draws in single precision (relative to the scene's centre, so far from the origin is
+# fine): lengths past these, and their squares and inverse squares (curvature derivatives), would overflow or
+# vanish there, so meshes, camera targets and distances outside are refused rather than drawn wrong.
+MAX_COORDINATE = 1e12
+MIN_EXTENT = 1e-9  # the smallest mesh (box diagonal) and camera distance
 
 
 def number(value, what: str, lo: float = -math.inf, hi: float = math.inf) -> float:

@@ -25,7 +25,7 @@ from .rendering.renderer import Superseded, get_renderer
 from .scene import Camera, Scene, Structure
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 from .streaming import Stream
-from .validation import MAX_VIEW_SIZE, number
+from .validation import MAX_VIEW_SIZE, number, pixels
 
 STYLE_FIELDS = tuple(f for f in Structure._fields if f != "group")  # what the panel may set
 
@@ -440,6 +440,8 @@ class SlineWidget(anywidget.AnyWidget):
         from .export import save_png
 
         scale = number(scale, "scale", 1e-3, 1e3)
+        width = None if width is None else pixels(width, "width")
+        height = None if height is None else pixels(height, "height")
         vw, vh = self._render_size()
         if width and height:
             w, h = width, height
@@ -449,7 +451,7 @@ class SlineWidget(anywidget.AnyWidget):
             w, h = max(1, round(height * vw / vh)), height
         else:
             w, h = max(1, round(vw * scale)), max(1, round(vh * scale))
-        return save_png(self._scene, path, w, h, transparent=transparent)
+        return save_png(self._scene, path, pixels(w, "width"), pixels(h, "height"), transparent=transparent)
 
     def _repr_mimebundle_(self, **kwargs):
         # a static PNG beside the live view: nbconvert, GitHub and kernel-less viewers show the figure

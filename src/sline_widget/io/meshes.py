@@ -7,6 +7,7 @@ through pyvista read legacy VTK (including the triangle strips of the SPL atlas)
 from __future__ import annotations
 
 import gzip
+import json
 import re
 from pathlib import Path
 
@@ -53,6 +54,9 @@ def from_object(obj, name: str) -> list[Part]:
 def _read_trimesh(path: Path) -> list[Part]:
     import trimesh
 
+    check = {".gltf": _check_gltf, ".stl": _check_stl}.get(suffix_of(path))
+    if check is not None:
+        check(path, path.read_bytes())
     loaded = trimesh.load(str(path), process=False, force=None)
     if isinstance(loaded, trimesh.Scene):
         return _scene_parts(loaded, stem_of(path), str(path))
@@ -61,6 +65,43 @@ def _read_trimesh(path: Path) -> list[Part]:
             raise LoadError(f"{path}: the file holds no triangles (a point cloud or an empty mesh)")
         return [Part(stem_of(path), Mesh.from_arrays(loaded.vertices, loaded.faces, str(path)))]
     raise LoadError(f"{path}: holds a {type(loaded).__name__}, not a triangle mesh")
+
+
+def _check_gltf(path: Path, raw: bytes) -> None:
+    """A .gltf is JSON; trimesh reports one that is not as a missing 'model.gltf'."""
+    try:
+        json.loads(raw)
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise LoadError(f"{path}: not a glTF file: not valid JSON ({e})") from None
+    except RecursionError:
+        raise LoadError(f"{path}: not a glTF file: its JSON is nested too deeply") from None
+
+
+def _check_stl(path: Path, raw: bytes) -> None:
+    """Binary STL is an 80-byte header, a triangle count and 50 bytes per triangle; ASCII STL is `solid`,
+    facets and `endsolid`. trimesh reads anything else as an empty scene."""
+    if len(raw) >= 84:
+        declared = int.from_bytes(raw[80:84], "little")
+        if len(raw) == 84 + 50 * declared:
+            return
+    head = raw[:1024].lstrip()
+    if head[:5].lower() == b"solid" and b"\0" not in head:
+        facets = len(re.findall(rb"(?im)^\s*facet\s", raw))
+        complete = len(re.findall(rb"(?im)^\s*endfacet\b", raw))
+        if not raw.rstrip().split(b"\n")[-1].lstrip().lower().startswith(b"endsolid"):
+            raise LoadError(f"{path}: ASCII STL ends early: {complete} complete facets of {facets} begun, and no "
+                            "'endsolid' line")
+        if complete != facets:
+            raise LoadError(f"{path}: damaged ASCII STL: {facets} facets begun but {complete} ended")
+        return
+    if len(raw) < 84:
+        raise LoadError(f"{path}: not an STL file: {len(raw)} bytes, too short for a binary STL's 84-byte "
+                        "header, and no ASCII 'solid' line")
+    if len(raw) > 84 + 50 * declared:
+        return  # trailing bytes after the triangles: trimesh reads the declared ones
+    raise LoadError(f"{path}: binary STL ends early: its header declares {declared} triangles "
+                    f"({84 + 50 * declared} bytes) but the file has {len(raw)} bytes, "
+                    f"{max(len(raw) - 84, 0) // 50} triangles")
 
 
 def _scene_parts(scene, stem: str, where: str) -> list[Part]:

@@ -32,6 +32,7 @@ import numpy as np
 from ..errors import LoadError
 from ..mesh import Mesh
 from ..progress import progress
+from ..validation import MAX_COORDINATE
 from . import Part, stem_of, suffix_of
 
 DEFAULT_RADIUS = 1.7  # carbon's, for elements gemmi has no van der Waals radius for
@@ -67,6 +68,10 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
 
     # size every grid before surfacing any, so a too-large request fails at once
     for name, _, xyz, radii in groups:
+        bad = ~(np.isfinite(xyz).all(axis=1) & (np.abs(xyz).max(axis=1) <= MAX_COORDINATE))
+        if bad.any():
+            raise LoadError(f"{path}: {name}: {int(bad.sum())} of its {len(xyz)} atoms have coordinates that are "
+                            f"NaN, infinite or beyond ±{MAX_COORDINATE:g} Å")
         n = math.prod(_grid(xyz, radii, probe, spacing)[1])
         if n > MAX_VOXELS:
             raise LoadError(f"{path}: {name} needs a grid of {n:.2g} voxels at spacing {spacing} Å "

@@ -1,0 +1,160 @@
+"""Defects that a sweep of bad inputs found (issue 18): each test here failed before its fix."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+import sline_widget as sw
+from sline_widget.errors import LoadError
+
+
+def ball_file(tmp_path, name="good.obj", subdivisions=2):
+    path = tmp_path / name
+    trimesh.creation.icosphere(subdivisions).export(path)
+    return path
+
+
+def glb_with_two_nodes(path):
+    scene = trimesh.Scene()
+    scene.add_geometry(trimesh.creation.icosphere(2), node_name="left", geom_name="left")
+    scene.add_geometry(trimesh.creation.box(), node_name="right", geom_name="right",
+                       transform=trimesh.transformations.translation_matrix([3, 0, 0]))
+    scene.export(path)
+    return path
+
+
+# -- 1: a saved scene reloads ------------------------------------------------------------------------------
+def test_a_file_added_under_its_own_name_reloads(tmp_path):
+    scene = sw.Scene()
+    scene.add(ball_file(tmp_path), name="ball", gamma=2)
+    again = sw.Scene.from_json(scene.to_json())
+    assert again.names == ["ball"] and again["ball"].gamma == 2
+    assert np.array_equal(again["ball"].mesh.vertices, scene["ball"].mesh.vertices)
+
+
+def test_every_kind_of_source_round_trips(tmp_path):
+    scene = sw.Scene()
+    scene.add(ball_file(tmp_path), name="ball", group="organs/left")
+    scene.add(ball_file(tmp_path), name="ball")  # the same file again: "ball_2"
+    scene.add(glb_with_two_nodes(tmp_path / "pair.glb"), group="pairs", opacity=0.5)
+    scene.add(sw.examples.data_path("1hvr.pdb"), probe=1.2, spacing=0.9)
+    scene.add((np.eye(3), [[0, 1, 2]]), name="sheet")
+    text = scene.to_json()
+    with pytest.raises(LoadError, match="'sheet' was added from memory and its mesh is not saved"):
+        sw.Scene.from_json(text)
+    again = sw.Scene.from_json(text, meshes={"sheet": (np.eye(3), [[0, 1, 2]])})
+    assert again.to_json() == text
+    for s in scene:
+        assert np.array_equal(again[s.name].mesh.faces, s.mesh.faces), s.name
+
+
+# -- 5: scene files are read strictly ----------------------------------------------------------------------
+def saved(tmp_path):
+    scene = sw.Scene()
+    scene.add(ball_file(tmp_path), name="ball")
+    return json.loads(scene.to_json())
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda d: d["light"].update({"_fields": [], "shininess": -1e308}), r"light has no fields \['_fields'\]"),
+    (lambda d: d["light"].update(shininess=-1e308), "shininess"),
+    (lambda d: d.update(colour="red"), r"unknown fields \['colour'\]"),
+    (lambda d: d["structures"][0].update(mesh="x"), r"unknown fields \['mesh'\]"),
+    (lambda d: d["structures"][0]["source"].update(extra=1), r"unknown fields \['extra'\]"),
+    (lambda d: d["structures"][0].pop("gamma"), r"lacks the fields \['gamma'\]"),
+    (lambda d: d.pop("structures"), r"lacks the fields \['structures'\]"),
+    (lambda d: d["structures"][0].update(gamma=1e308), "gamma of 'ball' must be in"),
+    (lambda d: d["structures"][0].update(gamma=float("nan")), "gamma of 'ball' must be a finite number"),
+    (lambda d: d["structures"][0].update(gamma="2"), "gamma of 'ball' must be a number"),
+    (lambda d: d["structures"][0].update(visible="yes"), "visible of 'ball'"),
+    (lambda d: d["structures"][0].update(kind="blob"), "kind of 'ball'"),
+    (lambda d: d["structures"].append(dict(d["structures"][0])), "two structures are named 'ball'"),
+    (lambda d: d.update(structures={"ball": 1}), "'structures' must be a list"),
+    (lambda d: d["structures"].append(3), "a structure must be an object"),
+    (lambda d: d.update(camera=[1, 2]), "'camera' must be an object"),
+    (lambda d: d["camera"].update(orthographic="no"), "orthographic must be True or False"),
+    (lambda d: d["camera"].update(distance=1e308), "camera distance"),
+    (lambda d: d["camera"].update(target=[0, 0, None]), "camera target"),
+    (lambda d: d.update(background=[2, 0, 0]), "background"),
+    (lambda d: d.update(version=7), "version 7"),
+])
+def test_a_bad_scene_file_is_a_load_error_naming_the_field(tmp_path, edit, match):
+    data = saved(tmp_path)
+    edit(data)
+    with pytest.raises(LoadError, match=match):
+        sw.Scene.from_json(json.dumps(data))
+
+
+def test_deep_nesting_is_a_load_error():
+    with pytest.raises(LoadError, match="nested too deeply"):
+        sw.Scene.from_json("[" * 100_000 + "]" * 100_000)
+
+
+def test_light_set_is_all_or_nothing():
+    light = sw.Scene().light
+    with pytest.raises(ValueError, match="shininess"):
+        light.set(specular=0.9, shininess=0)
+    assert light.specular == 0.25
+
+
+# -- 7: messages say what is wrong ---------------------------------------------------------------------------
+def test_a_broken_gltf_says_it_is_not_json(tmp_path):
+    path = tmp_path / "model.gltf"
+    path.write_text('{"asset": {"version": "2.0"}, "meshes": [')
+    with pytest.raises(LoadError, match=r"model.gltf: not a glTF file: not valid JSON \(.*line 1"):
+        sw.Scene().add(path)
+
+
+def test_broken_stl_files_say_what_is_wrong(tmp_path):
+    good = ball_file(tmp_path, "good.stl")
+    raw = good.read_bytes()
+    (tmp_path / "cut.stl").write_bytes(raw[:-700])
+    with pytest.raises(LoadError, match=r"cut.stl: binary STL ends early: its header declares 320 triangles "
+                                        r"\(16084 bytes\) but the file has 15384 bytes, 306 triangles"):
+        sw.Scene().add(tmp_path / "cut.stl")
+    (tmp_path / "tiny.stl").write_bytes(b"\0" * 20)
+    with pytest.raises(LoadError, match="tiny.stl: not an STL file: 20 bytes"):
+        sw.Scene().add(tmp_path / "tiny.stl")
+    text = trimesh.exchange.stl.export_stl_ascii(trimesh.creation.icosphere(1))
+    (tmp_path / "cut_ascii.stl").write_text(text[: len(text) // 2])
+    with pytest.raises(LoadError, match=r"cut_ascii.stl: ASCII STL ends early: \d+ complete facets"):
+        sw.Scene().add(tmp_path / "cut_ascii.stl")
+
+
+def test_nan_atoms_are_a_load_error_naming_the_file(tmp_path):
+    lines = sw.examples.data_path("1hvr.pdb").read_text().splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("ATOM"))
+    lines[i] = lines[i][:30] + "     nan     nan     nan" + lines[i][54:]
+    path = tmp_path / "nan.pdb"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LoadError, match=r"nan.pdb: nan_A: 1 of its \d+ atoms have coordinates that are NaN"):
+        sw.Scene().add(path)
+
+
+def test_huge_coordinates_are_not_called_degenerate():
+    with pytest.raises(LoadError, match=r"coordinates reach 1e\+308"):
+        sw.Scene().add((np.array([[0, 0, 0], [1e308, 0, 0], [0, 1e308, 0]]), [[0, 1, 2]]))
+
+
+def test_camera_inputs_are_checked():
+    camera = sw.Camera()
+    with pytest.raises(ValueError, match="zoom factor must be positive"):
+        camera.zoom(0)
+    with pytest.raises(ValueError, match="orthographic must be True or False, got 'no'"):
+        camera.orthographic = "no"
+    for bad in (1e308, 1e-300):
+        with pytest.raises(ValueError, match="camera distance must be in"):
+            camera.distance = bad
+    with pytest.raises(ValueError, match="camera distance"):
+        camera.zoom(1e-300)
+    assert camera.distance == 1.0 and camera.orthographic is False
+
+
+def test_widget_save_png_refuses_a_zero_width(tmp_path):
+    widget = sw.SlineWidget(sw.Scene(), width=64, height=48)
+    for bad in ({"width": 0}, {"height": 0}, {"width": -5, "height": 10}, {"width": 2.5}):
+        with pytest.raises(ValueError, match="pixels"):
+            widget.save_png(tmp_path / "x.png", **bad)
+    assert not (tmp_path / "x.png").exists()
