@@ -158,3 +158,73 @@ def test_widget_save_png_refuses_a_zero_width(tmp_path):
         with pytest.raises(ValueError, match="pixels"):
             widget.save_png(tmp_path / "x.png", **bad)
     assert not (tmp_path / "x.png").exists()
+
+
+# -- 3: a file that ends early is an error ------------------------------------------------------------------
+def cut_at_line(raw: bytes, fraction: float, partial: bool) -> bytes:
+    """`raw` cut after the line break nearest `fraction` of it, or a few bytes into the next line."""
+    end = raw.index(b"\n", int(len(raw) * fraction)) + 1
+    return raw[:end + 3] if partial else raw[:end]
+
+
+@pytest.mark.parametrize("export, name, found", [
+    (lambda m, p: m.export(p, encoding="ascii"), "ball.ply", "ASCII PLY ends early: its header declares 162 "
+                                                             "vertices and 320 faces, but the file holds 162 vertices and"),
+    (lambda m, p: m.export(p), "ball.off", "OFF ends early: its header declares 162 vertices and 320 faces, "
+                                           "but the file holds 162 vertices and"),
+])
+@pytest.mark.parametrize("partial", [False, True])
+def test_a_cut_ply_or_off_says_how_much_was_declared_and_found(tmp_path, export, name, found, partial):
+    path = tmp_path / name
+    export(trimesh.creation.icosphere(2), path)
+    path.write_bytes(cut_at_line(path.read_bytes(), 0.9, partial))
+    with pytest.raises(LoadError, match=rf"{name}: {found} \d+ faces"):
+        sw.Scene().add(path)
+
+
+def test_a_cut_last_face_shows_even_at_the_very_end(tmp_path):
+    path = tmp_path / "ball.ply"
+    trimesh.creation.icosphere(2).export(path, encoding="ascii")
+    raw = path.read_bytes().rstrip()
+    path.write_bytes(raw[: raw.rindex(b" ")])  # "3 a b c" → "3 a b"
+    with pytest.raises(LoadError, match="holds 162 vertices and 319 faces"):
+        sw.Scene().add(path)
+
+
+@pytest.mark.parametrize("name, old, new", [
+    ("claims.ply", b"element face 320", b"element face 1000000000"),
+    ("claims.off", b"162 320 0", b"162 1000000000 0"),
+])
+def test_a_header_claiming_more_faces_than_there_are_is_an_error(tmp_path, name, old, new):
+    path = tmp_path / name
+    trimesh.creation.icosphere(2).export(path, **({"encoding": "ascii"} if name.endswith("ply") else {}))
+    path.write_bytes(path.read_bytes().replace(old, new))
+    with pytest.raises(LoadError, match=f"{name}: .* declares 162 vertices and 1000000000 faces, but the file "
+                                        "holds 162 vertices and 320 faces"):
+        sw.Scene().add(path)
+
+
+def test_an_obj_whose_last_face_is_cut_is_an_error(tmp_path):
+    path = ball_file(tmp_path, "ball.obj")
+    raw = path.read_bytes().rstrip()
+    path.write_bytes(raw[: raw.rindex(b" ")])  # "f 1 2 3" → "f 1 2"
+    with pytest.raises(LoadError, match="ball.obj: OBJ ends early: its last line, 'f' with 2 values, is cut short"):
+        sw.Scene().add(path)
+
+
+def test_a_pdb_cut_in_half_is_an_error(tmp_path):
+    raw = sw.examples.data_path("1hvr.pdb").read_bytes()
+    path = tmp_path / "half.pdb"
+    path.write_bytes(cut_at_line(raw, 0.5, False))
+    with pytest.raises(LoadError, match=r"half.pdb: PDB ends early: no END record after its \d+ ATOM/HETATM"):
+        sw.Scene().add(path)
+
+
+def test_complete_text_files_still_load(tmp_path):
+    mesh = trimesh.creation.icosphere(2)
+    for name, kw in (("a.ply", {"encoding": "ascii"}), ("b.off", {}), ("c.obj", {})):
+        mesh.export(tmp_path / name, **kw)
+        raw = (tmp_path / name).read_bytes()
+        (tmp_path / name).write_bytes(raw.rstrip())  # no line break at the end is fine when nothing is cut
+        (s,) = sw.Scene().add(tmp_path / name)
+        assert len(s.mesh.faces) == 320, name

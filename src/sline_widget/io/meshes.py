@@ -54,7 +54,8 @@ def from_object(obj, name: str) -> list[Part]:
 def _read_trimesh(path: Path) -> list[Part]:
     import trimesh
 
-    check = {".gltf": _check_gltf, ".stl": _check_stl}.get(suffix_of(path))
+    check = {".gltf": _check_gltf, ".stl": _check_stl, ".ply": _check_ply, ".off": _check_off,
+             ".obj": _check_obj}.get(suffix_of(path))
     if check is not None:
         check(path, path.read_bytes())
     loaded = trimesh.load(str(path), process=False, force=None)
@@ -102,6 +103,86 @@ def _check_stl(path: Path, raw: bytes) -> None:
     raise LoadError(f"{path}: binary STL ends early: its header declares {declared} triangles "
                     f"({84 + 50 * declared} bytes) but the file has {len(raw)} bytes, "
                     f"{max(len(raw) - 84, 0) // 50} triangles")
+
+
+# Text formats that end early still parse: trimesh reads the records that are there. PLY and OFF declare their
+# counts in the header; OBJ declares none, so only a last record cut in the middle shows.
+
+def _records(body: bytes, comment: bytes | None = None) -> list[bytes]:
+    lines = (line.strip() for line in body.split(b"\n"))
+    return [line for line in lines if line and not (comment and line.startswith(comment))]
+
+
+def _counted(path: Path, kind: str, declared: dict[str, int], lines: list[bytes], list_at: dict[str, int]):
+    """Elements with `declared` counts, one per line in that order, are all in `lines`, the last one whole.
+    `list_at[element]`: the token holding the length of its list (0 for a face "3 1 2 3")."""
+    found, rest = {}, len(lines)
+    for element, n in declared.items():
+        found[element] = min(n, rest)
+        rest -= found[element]
+    filled = [e for e, n in declared.items() if n]
+    if found == declared and filled:
+        last, end = filled[-1], sum(declared.values())
+        tokens, first = lines[end - 1].split(), lines[end - declared[last]].split()
+        at = list_at.get(last)
+        if at is None:
+            whole = len(tokens) >= len(first)
+        else:
+            whole = len(tokens) > at and tokens[at].isdigit() and len(tokens) >= at + 1 + int(tokens[at])
+        found[last] -= not whole
+    if found != declared:
+        said = " and ".join(f"{n} {e}" for e, n in declared.items())
+        got = " and ".join(f"{found[e]} {e}" for e in declared)
+        raise LoadError(f"{path}: {kind} ends early: its header declares {said}, but the file holds {got}")
+
+
+def _check_ply(path: Path, raw: bytes) -> None:
+    """An ASCII PLY holds the elements its header declares (binary PLY: trimesh checks the length)."""
+    end = raw.find(b"end_header")
+    header = raw[:end].decode("ascii", "replace").splitlines() if end >= 0 else []
+    if not header or not any(line.split()[:2] == ["format", "ascii"] for line in header if line.strip()):
+        return
+    declared, list_of, element, scalars = {}, {}, None, 0
+    for line in header:
+        words = line.split()
+        if words[:1] == ["element"] and len(words) == 3 and words[2].isdigit():
+            element, scalars = ("vertices" if words[1] == "vertex" else "faces" if words[1] == "face"
+                                else words[1]), 0
+            declared[element] = int(words[2])
+        elif words[:1] == ["property"] and element is not None:
+            if words[1:2] == ["list"]:
+                list_of.setdefault(element, scalars)
+            scalars += 1
+    body = raw[raw.index(b"\n", end) + 1:] if b"\n" in raw[end:] else b""
+    _counted(path, "ASCII PLY", declared, _records(body, b"comment"), list_of)
+
+
+def _check_off(path: Path, raw: bytes) -> None:
+    """An OFF holds the vertices and faces its count line declares."""
+    lines = _records(raw, b"#")
+    if not lines or not lines[0].upper().endswith(b"OFF") and not lines[0].upper().startswith(b"OFF"):
+        return  # trimesh reports a missing header
+    words = lines[0].split()
+    counts, rest = (words[1:4], lines[1:]) if len(words) > 1 else (lines[1].split()[:3] if len(lines) > 1
+                                                                   else [], lines[2:])
+    if len(counts) < 2 or not all(c.isdigit() for c in counts[:2]):
+        return
+    declared = {"vertices": int(counts[0]), "faces": int(counts[1])}
+    _counted(path, "OFF", declared, rest, {"faces": 0})
+
+
+def _check_obj(path: Path, raw: bytes) -> None:
+    """OBJ declares no counts: a last vertex or face cut short (no line break after it) is all that shows."""
+    if raw.endswith(b"\n") or not raw.strip():
+        return
+    last = raw.rsplit(b"\n", 1)[-1].split()
+    kind, values = (last[0], last[1:]) if last else (b"", [])
+    cut = (kind == b"v" and len(values) < 3
+           or kind == b"f" and (len(values) < 3 or values[-1].count(b"/") != values[0].count(b"/")
+                                or values[-1].endswith(b"/")))
+    if cut:
+        raise LoadError(f"{path}: OBJ ends early: its last line, {kind.decode('ascii', 'replace')!r} with "
+                        f"{len(values)} values, is cut short")
 
 
 def _scene_parts(scene, stem: str, where: str) -> list[Part]:

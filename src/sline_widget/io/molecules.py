@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import gzip
 import math
+import re
 import zlib
 from collections import Counter
 from pathlib import Path
@@ -115,6 +116,11 @@ def _structure(path: Path, waters: bool, hydrogens: bool):
     if len(st) == 0 or st[0].count_atom_sites() == 0:
         records = "ATOM/HETATM records" if fmt == gemmi.CoorFormat.Pdb else "_atom_site rows"
         raise LoadError(f"{path}: holds no atoms (no {records})")
+    if fmt == gemmi.CoorFormat.Pdb and not re.search(rb"(?m)^END *\r?$", data):
+        # gemmi reads the records that are there; a file cut short would lose its later chains unsaid
+        records = len(re.findall(rb"(?m)^(?:ATOM  |HETATM)", data))
+        raise LoadError(f"{path}: PDB ends early: no END record after its {records} ATOM/HETATM records "
+                        "(a complete PDB file ends with END)")
     while len(st) > 1:
         del st[1]
     st.setup_entities()
