@@ -228,3 +228,56 @@ def test_complete_text_files_still_load(tmp_path):
         (tmp_path / name).write_bytes(raw.rstrip())  # no line break at the end is fine when nothing is cut
         (s,) = sw.Scene().add(tmp_path / name)
         assert len(s.mesh.faces) == 320, name
+
+
+# -- 4: the widget checks what its front end sends -----------------------------------------------------------
+def small_widget(**kwargs):
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(2), name="ball")
+    w = sw.SlineWidget(scene, width=40, height=30, **kwargs)
+    w.sent = []
+    w.send = lambda content, buffers=None: w.sent.append((content, buffers))
+    return w
+
+
+def front_end(w, type_, **content):
+    w._handle_custom_msg({"type": type_, "id": 1, "view": "test", **content}, [])
+
+
+@pytest.mark.parametrize("trait, bad", [
+    ("max_unacked", 0), ("max_unacked", -3), ("pixel_ratio", float("nan")), ("pixel_ratio", 0.0),
+    ("pixel_ratio", 1e9), ("jpeg_quality", 0), ("jpeg_quality", 1000), ("interactive_scale", float("inf")),
+    ("interactive_scale", 0.0), ("settle_delay", -1.0), ("export_scale", 0.0), ("export_scale", 1e6),
+])
+def test_every_synced_setting_is_checked(trait, bad):
+    import traitlets
+
+    w = small_widget()
+    before = getattr(w, trait)
+    with pytest.raises(traitlets.TraitError, match=trait):
+        setattr(w, trait, bad)
+    assert getattr(w, trait) == before
+    w._render()  # still draws
+    assert w.error == ""
+
+
+def test_a_huge_view_streams_frames_of_at_most_the_cap(monkeypatch):
+    from sline_widget import widget as widget_module
+
+    monkeypatch.setattr(widget_module, "MAX_STREAM_PIXELS", 120 * 90)
+    w = small_widget()
+    front_end(w, "resize", width=8192, height=6144, pixel_ratio=4)
+    assert w.error == ""
+    w._render()
+    info = w.frame_info
+    assert info["width"] * info["height"] <= 120 * 90 and info["width"] == 120 and info["height"] == 90
+
+
+def test_a_huge_export_from_the_front_end_is_refused(monkeypatch):
+    from sline_widget import widget as widget_module
+
+    monkeypatch.setattr(widget_module, "MAX_EXPORT_PIXELS", 100 * 100)
+    w = small_widget()
+    front_end(w, "export", scale=16)
+    reply, buffers = w.sent[-1]
+    assert reply["type"] == "error" and "past the panel's limit" in reply["message"] and not buffers

@@ -8,6 +8,10 @@ import numbers
 
 MAX_FRAME_SIZE = 32768  # pixels a side of a rendered frame or export (drawn in tiles past the GL limit)
 MAX_VIEW_SIZE = 8192  # CSS pixels a side of the widget's view; its frames are that times the pixel ratio
+# Pixels of a frame the widget streams (a 4K display's 3840 × 2160 is 8.3 M): a larger view times its pixel
+# ratio is rendered at this many and the browser scales it up, so a front end cannot ask for gigabytes.
+MAX_STREAM_PIXELS = 4096 * 4096
+MAX_EXPORT_PIXELS = 8192 * 8192  # of a PNG the panel's Export asks for; `save_png` from Python goes to 32768²
 # Scene units. The GPU draws in single precision (relative to the scene's centre, so far from the origin is
 # fine): lengths past these, and their squares and inverse squares (curvature derivatives), would overflow or
 # vanish there, so meshes, camera targets and distances outside are refused rather than drawn wrong.

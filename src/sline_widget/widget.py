@@ -25,7 +25,7 @@ from .rendering.renderer import Superseded, get_renderer
 from .scene import Camera, Scene, Structure
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 from .streaming import Stream
-from .validation import MAX_VIEW_SIZE, number, pixels
+from .validation import MAX_EXPORT_PIXELS, MAX_STREAM_PIXELS, MAX_VIEW_SIZE, number, pixels
 
 STYLE_FIELDS = tuple(f for f in Structure._fields if f != "group")  # what the panel may set
 
@@ -38,6 +38,11 @@ MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "
 # faces drawn per streamed frame on a CPU renderer (`interactive_faces`): in the half-size streamed frames of a
 # 512² view, copies of 40k faces in all look like those of 60k (cortex, protease) and draw a fifth to a third faster
 SOFTWARE_INTERACTIVE_FACES = 40_000
+
+
+# the accepted range of each numeric setting (max_unacked ≤ 0 would hold every frame back for good)
+SETTING_RANGES = {"pixel_ratio": (0.25, 8), "max_unacked": (1, 64), "jpeg_quality": (1, 100),
+                  "interactive_scale": (0.05, 1), "settle_delay": (0, 60), "export_scale": (0.1, 16)}
 
 
 def _message(e: Exception) -> str:
@@ -67,7 +72,9 @@ class SlineWidget(anywidget.AnyWidget):
     height = traitlets.Int(480).tag(sync=True)
     """int: height of the view in CSS pixels (default 480)."""
     pixel_ratio = traitlets.Float(1.0).tag(sync=True)
-    """float: the browser's devicePixelRatio, reported by the front end (default 1.0)."""
+    """float: the browser's devicePixelRatio, reported by the front end (default 1.0), in [0.25, 8]. Frames are
+    the size shown times this, but at most `MAX_STREAM_PIXELS` (4096² = 16.8 M pixels): a larger one is drawn
+    at that many pixels and the browser scales it up."""
     structures = traitlets.List().tag(sync=True)
     """list of dict: {name, gamma, color, line_color, opacity, visible, group, kind} per structure, in scene
     order; assigning a list with changed values sets them in the scene."""
@@ -122,7 +129,7 @@ class SlineWidget(anywidget.AnyWidget):
         # made on the kernel's main thread and loop: the scene, the GL context and the comm sends belong there
         self._stream = Stream(
             draw=lambda lossless: self._render(lossless=lossless),
-            draw_steps=lambda: get_renderer().frame_steps(self._scene, *self._render_size(self.pixel_ratio),
+            draw_steps=lambda: get_renderer().frame_steps(self._scene, *self._stream_size(self.pixel_ratio),
                                                           samples=4),
             publish=lambda image, t0: self._publish(image, True, t0, time.perf_counter()),
             last_seq=lambda: self.frame_seq, lossy=lambda: self.frame_format != "png",
@@ -194,6 +201,18 @@ class SlineWidget(anywidget.AnyWidget):
         if not self._syncing:
             self._scene.camera.set(**change["new"])
             self._sync_state()  # normalised values (azimuth mod 360, clamped elevation)
+
+    @traitlets.validate("pixel_ratio", "max_unacked", "jpeg_quality", "interactive_scale", "settle_delay",
+                        "export_scale")
+    def _valid_setting(self, proposal):
+        # a front end may set any synced trait: a value the frames cannot be made with is refused here
+        name = proposal["trait"].name
+        lo, hi = SETTING_RANGES[name]
+        try:
+            value = number(proposal["value"], name, lo, hi)
+        except ValueError as e:
+            raise traitlets.TraitError(str(e)) from None
+        return proposal["value"] if name in ("max_unacked", "jpeg_quality") else value
 
     @traitlets.validate("interactive_faces")
     def _valid_interactive_faces(self, proposal):
@@ -329,7 +348,7 @@ class SlineWidget(anywidget.AnyWidget):
     def _msg_resize(self, c):
         w = round(number(c.get("width"), "view width", 1, MAX_VIEW_SIZE))
         h = round(number(c.get("height"), "view height", 1, MAX_VIEW_SIZE))
-        ratio = number(c.get("pixel_ratio", 1.0), "pixel_ratio", 0.25, 8)
+        ratio = number(c.get("pixel_ratio", 1.0), "pixel_ratio", *SETTING_RANGES["pixel_ratio"])
         before = (self._render_size(self.pixel_ratio), self.pixel_ratio)
         self._shown = (w, h)
         self.pixel_ratio = ratio
@@ -342,8 +361,12 @@ class SlineWidget(anywidget.AnyWidget):
             self._stats.ack(c, round_trip)
 
     def _msg_export(self, c):
-        scale = number(c.get("scale", self.export_scale), "export scale", 0.1, 16)
+        scale = number(c.get("scale", self.export_scale), "export scale", *SETTING_RANGES["export_scale"])
         w, h = self._render_size(scale * self.pixel_ratio)
+        if w * h > MAX_EXPORT_PIXELS:
+            raise ValueError(f"an export of {w}×{h} pixels is past the panel's limit of "
+                             f"{MAX_EXPORT_PIXELS / 1e6:.0f} M pixels; lower export_scale or call "
+                             f"save_png(path, width, height) from Python")
         img = get_renderer().frame(self._scene, w, h)
         self._reply(c, {"type": "export", "filename": "sline-widget.png", "width": w, "height": h},
                     [encode_png(img, level=6, scene=self._scene)])
@@ -361,10 +384,17 @@ class SlineWidget(anywidget.AnyWidget):
         w, h = self._shown or (self.width, self.height)
         return max(1, round(w * scale)), max(1, round(h * scale))
 
+    def _stream_size(self, scale: float) -> tuple[int, int]:
+        """The size of a streamed frame: the view's times `scale`, within `MAX_STREAM_PIXELS`."""
+        w, h = self._render_size(scale)
+        if w * h > MAX_STREAM_PIXELS:
+            w, h = self._render_size(scale * (MAX_STREAM_PIXELS / (w * h)) ** 0.5)
+        return min(w, MAX_STREAM_PIXELS // h), h
+
     def _render(self, lossless: bool = True) -> bool:
         t0 = time.perf_counter()
         scale = self.pixel_ratio * (1.0 if lossless else self.interactive_scale)
-        w, h = self._render_size(scale)
+        w, h = self._stream_size(scale)
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
             img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1,
