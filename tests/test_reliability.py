@@ -281,3 +281,70 @@ def test_a_huge_export_from_the_front_end_is_refused(monkeypatch):
     front_end(w, "export", scale=16)
     reply, buffers = w.sent[-1]
     assert reply["type"] == "error" and "past the panel's limit" in reply["message"] and not buffers
+
+
+# -- 9: nothing of the file's text or the author's disk leaks ------------------------------------------------
+def test_a_bad_pdb_line_is_not_quoted_in_the_error(tmp_path):
+    lines = sw.examples.data_path("1hvr.pdb").read_text().splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith("ATOM"))
+    lines[i] = "ATOM      1  N   PRO A   1  PATIENT SMITH"
+    path = tmp_path / "bad.pdb"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(LoadError, match=rf"bad.pdb: not a valid PDB file \(RuntimeError: Problem in line {i + 1}") as e:
+        sw.Scene().add(path)
+    assert "SMITH" not in str(e.value)
+
+
+def test_a_bad_mmcif_value_is_not_quoted(tmp_path):
+    path = tmp_path / "bad.cif"
+    path.write_text('data_x\n_struct.title "PATIENT SMITH\nloop_\n_atom_site.id\n')
+    with pytest.raises(LoadError, match=r"bad.cif: not a valid mmCIF file \(ValueError: line 2") as e:
+        sw.Scene().add(path)
+    assert "SMITH" not in str(e.value)
+
+
+def png_scene(path) -> dict:
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return json.loads(im.text["sline-widget-scene"])
+
+
+def test_save_png_names_files_from_the_png_not_from_the_root(tmp_path):
+    data = tmp_path / "private" / "data"
+    data.mkdir(parents=True)
+    (tmp_path / "figures").mkdir()
+    scene = sw.Scene()
+    scene.add(ball_file(data), name="ball")
+    sw.save_png(scene, tmp_path / "figures" / "fig.png", 32, 24)
+    (source,) = [s["source"] for s in png_scene(tmp_path / "figures" / "fig.png")["structures"]]
+    assert source["path"] == "../private/data/good.obj"
+
+
+def test_the_panels_export_names_files_only(tmp_path):
+    w = small_widget()
+    w.scene.add(ball_file(tmp_path), name="file ball")
+    front_end(w, "export")
+    reply, (png,) = w.sent[-1]
+    (tmp_path / "out.png").write_bytes(png)
+    sources = [s["source"] for s in png_scene(tmp_path / "out.png")["structures"]]
+    assert {"memory": "ball"} in sources and {"path": "good.obj", "part": "good", "options": {}} in sources
+    assert str(tmp_path) not in png.decode("latin-1")
+
+
+def test_scene_files_resolve_paths_from_their_own_folder(tmp_path, monkeypatch):
+    project = tmp_path / "project"
+    (project / "meshes").mkdir(parents=True)
+    scene = sw.Scene()
+    scene.add(ball_file(project / "meshes"), name="ball", gamma=3)
+    scene.save(project / "scene.json")
+    assert json.loads((project / "scene.json").read_text())["structures"][0]["source"]["path"] == "meshes/good.obj"
+    moved = tmp_path / "moved"
+    project.rename(moved)
+    monkeypatch.chdir(tmp_path)  # not the scene's folder
+    again = sw.Scene.load(moved / "scene.json")
+    assert again["ball"].gamma == 3 and again["ball"].source["path"] == str(moved / "meshes" / "good.obj")
+    text = (moved / "scene.json").read_text()
+    with pytest.raises(LoadError, match="relative path 'meshes/good.obj'.*Scene.load"):
+        sw.Scene.from_json(text)
+    assert sw.Scene.from_json(text, folder=moved).names == ["ball"]

@@ -10,16 +10,19 @@ from .rendering import render
 from .scene import Scene
 
 
-def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | None = None) -> bytes:
+def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | None = None,
+               folder=None) -> bytes:
     """PNG bytes of an (h, w, 4) uint8 image; `level` the zlib effort (1 for streaming, 6 for files); with
-    `scene`, the software and the scene's JSON as text chunks, so a figure says how it was made."""
+    `scene`, the software and the scene's JSON as text chunks, so a figure says how it was made. Its files are
+    named by their path from `folder` (the PNG's own), or without one by their names only: a figure that is
+    shared should not tell where on the author's disk its data lie."""
     from PIL import Image, PngImagePlugin
 
     meta = None
     if scene is not None:
         meta = PngImagePlugin.PngInfo()
         meta.add_text("Software", "sline-widget")
-        meta.add_text("sline-widget-scene", scene.to_json(indent=None))
+        meta.add_text("sline-widget-scene", scene.to_json(indent=None, relative_to=folder, names_only=folder is None))
     buf = io.BytesIO()
     Image.fromarray(rgba if transparent else rgba[..., :3]).save(buf, format="PNG", pnginfo=meta,
                                                                  compress_level=level)
@@ -46,5 +49,5 @@ def save_png(scene: Scene, path, width: int = 1600, height: int = 1200, transpar
     if not path.parent.exists():
         raise ValueError(f"{path}: the folder {path.parent} does not exist")
     img = render(scene, width, height, transparent=transparent)
-    path.write_bytes(encode_png(img, transparent, level=6, scene=scene))
+    path.write_bytes(encode_png(img, transparent, level=6, scene=scene, folder=path.parent))
     return path

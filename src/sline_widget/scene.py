@@ -608,13 +608,15 @@ class Scene:
         return f"Scene({len(self)} structures: {', '.join(self.names[:6])}{' …' if len(self) > 6 else ''})"
 
     # -- JSON -----------------------------------------------------------------------------------------
-    def to_json(self, indent: int | None = 2, relative_to=None) -> str:
-        """Everything but the mesh data. File sources are referenced by absolute path, or with `relative_to`
-        (a folder) by their path from it, as `save` does so that a folder of files and their scene can move."""
+    def to_json(self, indent: int | None = 2, relative_to=None, names_only: bool = False) -> str:
+        """Everything but the mesh data. File sources are referenced by absolute path; with `relative_to` (a
+        folder) by their path from it, as `save` does, so that a folder of files and their scene can move; with
+        `names_only` by their file names alone (what a shared figure carries)."""
         folder = None if relative_to is None else Path(relative_to).expanduser().resolve()
-        return self._json(indent, lambda path: _relative(path, folder) if folder else path)
 
-    def _json(self, indent, path_of: Callable[[str], str]) -> str:
+        def path_of(path: str) -> str:
+            return Path(path).name if names_only else _relative(path, folder) if folder else path
+
         structures = []
         for s in self:
             d = s.style()

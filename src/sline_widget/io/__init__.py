@@ -6,6 +6,7 @@ raises into a `LoadError` that names the file, so bad input never escapes as a f
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +26,16 @@ class Part:
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf", ".vtk", ".vtp", ".gii", ".gii.gz")
 MOLECULE_SUFFIXES = (".pdb", ".pdb.gz", ".ent", ".ent.gz", ".cif", ".cif.gz", ".mmcif", ".mmcif.gz")
+
+
+def library_message(e: Exception) -> str:
+    """What a reading library's exception says, without the file's own text: gemmi and numpy quote the line
+    or the value they could not parse, which may be anything (a patient's name in a header), so the message
+    keeps its first line, drops what it quotes, and says where by line number."""
+    text = str(e).strip().splitlines()[0] if str(e).strip() else ""
+    text = re.sub(r"^string:(\d+):\d+(?:\(\d+\))?:\s*", r"line \1: ", text)  # gemmi's position in the text
+    text = re.sub(r"'[^']*'|\"[^\"]*\"", "…", text).rstrip(" :")
+    return f"{type(e).__name__}: {text[:160]}" if text else type(e).__name__
 
 
 def suffix_of(path: Path) -> str:

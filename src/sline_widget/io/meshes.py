@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import LoadError
 from ..mesh import Mesh
-from . import Part, stem_of, suffix_of
+from . import Part, library_message, stem_of, suffix_of
 
 
 def read(path: Path) -> list[Part]:
@@ -26,7 +26,7 @@ def read(path: Path) -> list[Part]:
     except LoadError:
         raise
     except Exception as e:  # each library has its own exceptions for a damaged file
-        raise LoadError(f"{path}: could not read as {suffix[1:].upper()} ({type(e).__name__}: {e})") from None
+        raise LoadError(f"{path}: could not read as {suffix[1:].upper()} ({library_message(e)})") from None
     if not parts:
         raise LoadError(f"{path}: the file holds no triangles")
     return parts

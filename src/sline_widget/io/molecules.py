@@ -34,7 +34,7 @@ from ..errors import LoadError
 from ..mesh import Mesh
 from ..progress import progress
 from ..validation import MAX_COORDINATE
-from . import Part, stem_of, suffix_of
+from . import Part, library_message, stem_of, suffix_of
 
 DEFAULT_RADIUS = 1.7  # carbon's, for elements gemmi has no van der Waals radius for
 MAX_VOXELS = 200_000_000  # ~0.8 GB per float32 field; larger grids would exhaust memory before finishing
@@ -109,10 +109,10 @@ def _structure(path: Path, waters: bool, hydrogens: bool):
             data = fh.read()
         st = gemmi.read_structure_string(data, format=fmt)
     except (OSError, EOFError, zlib.error) as e:
-        raise LoadError(f"{path}: cannot be read ({e})") from None
-    except Exception as e:  # gemmi raises RuntimeError / ValueError with the offending line
+        raise LoadError(f"{path}: cannot be read ({library_message(e)})") from None
+    except Exception as e:  # gemmi raises RuntimeError / ValueError quoting the offending line
         raise LoadError(f"{path}: not a valid {'PDB' if fmt == gemmi.CoorFormat.Pdb else 'mmCIF'} "
-                        f"file ({e})") from None
+                        f"file ({library_message(e)})") from None
     if len(st) == 0 or st[0].count_atom_sites() == 0:
         records = "ATOM/HETATM records" if fmt == gemmi.CoorFormat.Pdb else "_atom_site rows"
         raise LoadError(f"{path}: holds no atoms (no {records})")
