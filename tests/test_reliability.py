@@ -348,3 +348,29 @@ def test_scene_files_resolve_paths_from_their_own_folder(tmp_path, monkeypatch):
     with pytest.raises(LoadError, match="relative path 'meshes/good.obj'.*Scene.load"):
         sw.Scene.from_json(text)
     assert sw.Scene.from_json(text, folder=moved).names == ["ball"]
+
+
+# -- 8: resource limits ---------------------------------------------------------------------------------------
+def test_a_gzip_bomb_is_refused_before_it_inflates(tmp_path, monkeypatch):
+    import gzip
+
+    from sline_widget import io
+
+    monkeypatch.setattr(io, "MAX_DECOMPRESSED_BYTES", 1 << 20)
+    for name in ("bomb.gii.gz", "bomb.pdb.gz"):
+        path = tmp_path / name
+        path.write_bytes(gzip.compress(b"\0" * (2 << 20)))
+        with pytest.raises(LoadError, match=rf"{name}: inflates to more than 1 MiB"):
+            sw.Scene().add(path)
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"probe": 20}, r"probe must be in \[0, 10\] Å"),
+    ({"probe": -1}, r"probe must be in \[0, 10\] Å"),
+    ({"probe": 10, "spacing": 0.25}, r"atom × voxel steps \(limit 6e\+08\); use a larger spacing"),
+])
+def test_surfacing_options_are_bounded(options, match):
+    scene = sw.Scene()
+    with pytest.raises(LoadError, match=match):
+        scene.add(sw.examples.data_path("1hvr.pdb"), **options)
+    assert len(scene) == 0

@@ -28,6 +28,30 @@ MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf", ".vtk", ".vtp"
 MOLECULE_SUFFIXES = (".pdb", ".pdb.gz", ".ent", ".ent.gz", ".cif", ".cif.gz", ".mmcif", ".mmcif.gz")
 
 
+# Bytes a compressed file may inflate to (a GIFTI surface of 160k vertices is ~5 MB, a ribosome's mmCIF ~50 MB):
+# a small file of zeros could otherwise ask for gigabytes.
+MAX_DECOMPRESSED_BYTES = 1 << 29
+
+
+def read_maybe_gzip(path: Path) -> bytes:
+    """The file's bytes, inflated if it ends in .gz, refusing more than `MAX_DECOMPRESSED_BYTES`. Python's
+    gzip, not a library's own: it refuses a truncated stream instead of returning the part it got."""
+    import gzip
+    import zlib
+
+    try:
+        if not path.name.lower().endswith(".gz"):
+            return path.read_bytes()
+        with gzip.open(path, "rb") as fh:
+            data = fh.read(MAX_DECOMPRESSED_BYTES + 1)
+    except (OSError, EOFError, zlib.error) as e:
+        raise LoadError(f"{path}: cannot be read ({library_message(e)})") from None
+    if len(data) > MAX_DECOMPRESSED_BYTES:
+        raise LoadError(f"{path}: inflates to more than {MAX_DECOMPRESSED_BYTES / 2 ** 20:g} MiB "
+                        "(MAX_DECOMPRESSED_BYTES); not read")
+    return data
+
+
 def library_message(e: Exception) -> str:
     """What a reading library's exception says, without the file's own text: gemmi and numpy quote the line
     or the value they could not parse, which may be anything (a patient's name in a header), so the message

@@ -6,7 +6,6 @@ through pyvista read legacy VTK (including the triangle strips of the SPL atlas)
 
 from __future__ import annotations
 
-import gzip
 import json
 import re
 from pathlib import Path
@@ -15,7 +14,7 @@ import numpy as np
 
 from ..errors import LoadError
 from ..mesh import Mesh
-from . import Part, library_message, stem_of, suffix_of
+from . import Part, library_message, read_maybe_gzip, stem_of, suffix_of
 
 
 def read(path: Path) -> list[Part]:
@@ -308,9 +307,7 @@ def _polydata_mesh(data, where: str) -> Mesh:
 def _read_gifti(path: Path) -> list[Part]:
     import nibabel as nib
 
-    raw = path.read_bytes()
-    if path.name.lower().endswith(".gz"):
-        raw = gzip.decompress(raw)
+    raw = read_maybe_gzip(path)
     image = nib.GiftiImage.from_bytes(raw)
     code = nib.nifti1.intent_codes.code
     points = [d for d in image.darrays if d.intent == code["NIFTI_INTENT_POINTSET"]]

@@ -21,10 +21,8 @@ Chains and ligands are surfaced separately, each from its own atoms only.
 
 from __future__ import annotations
 
-import gzip
 import math
 import re
-import zlib
 from collections import Counter
 from pathlib import Path
 
@@ -34,9 +32,13 @@ from ..errors import LoadError
 from ..mesh import Mesh
 from ..progress import progress
 from ..validation import MAX_COORDINATE
-from . import Part, library_message, stem_of, suffix_of
+from . import Part, library_message, read_maybe_gzip, stem_of, suffix_of
 
 DEFAULT_RADIUS = 1.7  # carbon's, for elements gemmi has no van der Waals radius for
+MAX_PROBE = 10.0  # Å; the work per atom grows with the cube of probe + radius (20 Å took 152 s on 1HVR)
+# atom × voxel steps of the SAS field, ~5e6 a second on one core (1HVR at the defaults: 5e6; a ribosome's
+# 150k atoms: 5e8): past this a request would run for minutes
+MAX_STENCIL_ENTRIES = 600_000_000
 MAX_VOXELS = 200_000_000  # ~0.8 GB per float32 field; larger grids would exhaust memory before finishing
 _STENCIL_BATCH = 2_000_000  # atom × stencil entries per batch, bounding the temporaries to a few tens of MB
 
@@ -54,8 +56,9 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
         raise LoadError(f"{path}: unknown option(s) {sorted(unknown)}; "
                         "molecules take probe, spacing, waters, hydrogens")
     probe = _number(path, "probe", probe)
-    if probe < 0:
-        raise LoadError(f"{path}: probe must be >= 0 Å (0 gives the van der Waals surface), got {probe!r}")
+    if not 0 <= probe <= MAX_PROBE:
+        raise LoadError(f"{path}: probe must be in [0, {MAX_PROBE:g}] Å (0 gives the van der Waals surface, "
+                        f"1.4 a water's), got {probe!r}")
     spacing = _number(path, "spacing", spacing)
     if not 0.05 < spacing <= 5:
         raise LoadError(f"{path}: spacing must be in (0.05, 5] Å, got {spacing!r}")
@@ -68,6 +71,7 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
                         "(pass waters=True or hydrogens=True to surface those)")
 
     # size every grid before surfacing any, so a too-large request fails at once
+    work = 0
     for name, _, xyz, radii in groups:
         bad = ~(np.isfinite(xyz).all(axis=1) & (np.abs(xyz).max(axis=1) <= MAX_COORDINATE))
         if bad.any():
@@ -77,6 +81,11 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
         if n > MAX_VOXELS:
             raise LoadError(f"{path}: {name} needs a grid of {n:.2g} voxels at spacing {spacing} Å "
                             f"(limit {MAX_VOXELS:.0e}); use a larger spacing")
+        work += len(xyz) * _stencil_size(radii.max() + probe, spacing)
+    if work > MAX_STENCIL_ENTRIES:
+        raise LoadError(f"{path}: surfacing at probe {probe} Å and spacing {spacing} Å takes {work:.2g} atom × "
+                        f"voxel steps (limit {MAX_STENCIL_ENTRIES:.0e}); use a larger spacing "
+                        "or a smaller probe")
 
     parts = []
     for name, kind, xyz, radii in progress(groups, desc=f"surfacing {path.name}", total=len(groups)):
@@ -103,13 +112,9 @@ def _structure(path: Path, waters: bool, hydrogens: bool):
 
     fmt = gemmi.CoorFormat.Pdb if suffix_of(path) in (".pdb", ".pdb.gz", ".ent", ".ent.gz") \
         else gemmi.CoorFormat.Mmcif
+    data = read_maybe_gzip(path)
     try:
-        # Python's gzip, not gemmi's: it refuses a truncated stream instead of parsing the part it got
-        with (gzip.open(path, "rb") if path.name.lower().endswith(".gz") else open(path, "rb")) as fh:
-            data = fh.read()
         st = gemmi.read_structure_string(data, format=fmt)
-    except (OSError, EOFError, zlib.error) as e:
-        raise LoadError(f"{path}: cannot be read ({library_message(e)})") from None
     except Exception as e:  # gemmi raises RuntimeError / ValueError quoting the offending line
         raise LoadError(f"{path}: not a valid {'PDB' if fmt == gemmi.CoorFormat.Pdb else 'mmCIF'} "
                         f"file ({library_message(e)})") from None
@@ -182,6 +187,11 @@ def _atom_groups(model, stem: str, waters: bool) -> list[tuple[str, str, np.ndar
     if waters and water:
         groups.append((unique(f"{stem}_waters"), "ligand", *atoms(water)))
     return [g for g in groups if len(g[2])]
+
+
+def _stencil_size(reach: float, h: float) -> int:
+    """About how many voxels `_sas_field` visits per atom of this `reach` on a grid of spacing `h`."""
+    return int(4 / 3 * math.pi * ((reach + 2 * h) / h + 0.87) ** 3)
 
 
 def _grid(xyz: np.ndarray, radii: np.ndarray, probe: float, spacing: float):
