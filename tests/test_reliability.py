@@ -374,3 +374,31 @@ def test_surfacing_options_are_bounded(options, match):
     with pytest.raises(LoadError, match=match):
         scene.add(sw.examples.data_path("1hvr.pdb"), **options)
     assert len(scene) == 0
+
+
+# -- 6: far and tiny geometry ------------------------------------------------------------------------------------
+def ball_image(offset, gamma, scale=1.0):
+    m = trimesh.creation.icosphere(3)
+    scene = sw.Scene()
+    scene.add((m.vertices * scale + offset, m.faces), name="ball", gamma=gamma)
+    scene.camera.set(azimuth=30, elevation=20)
+    scene.camera.fit(scene)
+    return sw.render(scene, 96, 96).astype(int)
+
+
+@pytest.mark.parametrize("gamma", [1.0, 3.5, 5.0])
+def test_a_mesh_far_from_the_origin_draws_like_one_at_it(gamma):
+    at_origin = ball_image(0.0, gamma)
+    for offset in (1e6, np.array([3.3e6, -7.7e6, 1.1e7])):
+        far = ball_image(offset, gamma)
+        assert np.abs(far - at_origin).max() <= 2, offset
+
+
+def test_what_cannot_be_drawn_is_refused():
+    m = trimesh.creation.icosphere(1)
+    scene = sw.Scene()
+    with pytest.raises(LoadError, match=r"speck.: the mesh is 3.46e-30 across; sline-widget draws meshes at least 1e-09"):
+        scene.add((m.vertices * 1e-30, m.faces), name="speck")
+    with pytest.raises(LoadError, match="coordinates reach 1e\\+13"):
+        scene.add((m.vertices + 1e13, m.faces), name="far")
+    assert len(scene) == 0

@@ -18,6 +18,7 @@ matching off-centre slice of the frustum, so any size comes out seamless.
 
 from __future__ import annotations
 
+import math
 import threading
 
 import numpy as np
@@ -158,13 +159,17 @@ class Renderer:
         view = camera.view_matrix()
         projection = camera.projection_matrix(aspect, near, far, window)
         view_projection = projection @ view
+        # the GPU draws relative to `origin` (meshes are uploaded so): the matrices take it back, in double
+        gpu.origin = render_origin(centre, radius)
+        local_view = view.copy()
+        local_view[:3, 3] += view[:3, :3] @ np.asarray(gpu.origin)
         light = scene.light
         common = {
-            "view": view.T.astype("f4").tobytes(),
+            "view": local_view.T.astype("f4").tobytes(),
             "projection": projection.T.astype("f4").tobytes(),
             # one product per frame: a shader compiler does not hoist it out of the per-fragment code
-            "view_projection": view_projection.T.astype("f4").tobytes(),
-            "viewport": (w, h), "eye_model": tuple(eye), "toward_eye": tuple(camera.direction),
+            "view_projection": (projection @ local_view).T.astype("f4").tobytes(),
+            "viewport": (w, h), "eye_model": tuple(eye - gpu.origin), "toward_eye": tuple(camera.direction),
             "orthographic": camera.orthographic, "orthographic_view": camera.orthographic,
             "light": (light.ambient, light.diffuse, light.specular, light.shininess),
         }
@@ -216,6 +221,7 @@ class Renderer:
             if not hasattr(self, "_capture"):
                 self._capture = program(self.ctx, "capture_fields",
                                         varyings=("out_ndotl", "out_kr_s", "out_dwkr", "out_k"))
+            self.gpu.origin = (0.0, 0.0, 0.0)
             b = self.gpu.mesh(mesh)
             prog = self._capture
             self.gpu.set(prog, {"eye_model": tuple(camera.eye), "toward_eye": tuple(camera.direction),
@@ -229,6 +235,17 @@ class Renderer:
             vao.release()
             out.release()
         return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
+
+
+def render_origin(centre, radius: float) -> tuple[float, float, float]:
+    """Where the GPU's model coordinates start for a scene of this bounding sphere: the origin itself while the
+    scene is within 1000 radii of it (a single-precision position is then good to 6e-5 radii), else the
+    centre snapped to a power-of-two grid of about the radius, so small changes of the scene keep the buffers."""
+    centre = np.asarray(centre, np.float64)
+    if float(np.abs(centre).max()) <= 1000 * radius:
+        return (0.0, 0.0, 0.0)
+    grid = 2.0 ** math.ceil(math.log2(radius))
+    return tuple(float(c) for c in np.round(centre / grid) * grid)
 
 
 def _unpremultiply(img: np.ndarray) -> None:

@@ -35,9 +35,10 @@ class MeshBuffers:
     """A mesh on the GPU: positions and normals always, the curvature fields when first needed. It holds the
     meshes of its content only weakly (`users`), so a mesh that nothing else holds frees its buffers."""
 
-    def __init__(self, ctx, mesh, users: weakref.WeakSet):
+    def __init__(self, ctx, mesh, users: weakref.WeakSet, origin=(0.0, 0.0, 0.0)):
         self.ctx, self._users = ctx, users
-        self.basic = ctx.buffer(np.hstack([mesh.vertices, mesh.vertex_normals]).astype("f4").tobytes())
+        self.origin = tuple(origin)
+        self.basic = ctx.buffer(self._basic_data(mesh))
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
         self.fields = None
         self.candidates = None  # the faces the line pass looks at this frame, and their VAOs
@@ -45,6 +46,18 @@ class MeshBuffers:
         self._corners = None
         self.closed = mesh.is_closed
         self._vaos: dict = {}
+
+    def _basic_data(self, mesh) -> bytes:
+        # positions relative to the frame's origin, subtracted in double precision: in single precision a
+        # mesh at 1e7 from the origin would keep under a unit of resolution
+        positions = mesh.vertices - np.asarray(self.origin)
+        return np.hstack([positions, mesh.vertex_normals]).astype("f4").tobytes()
+
+    def move_to(self, origin) -> None:
+        """Hold the positions relative to `origin` (the same buffer, so its VAOs stay valid)."""
+        if tuple(origin) != self.origin:
+            self.origin = tuple(origin)
+            self.basic.write(self._basic_data(self.mesh))
 
     @property
     def mesh(self):
@@ -264,6 +277,7 @@ class Gpu:
         self._users: dict[str, weakref.WeakSet] = {}  # mesh digest → the Mesh objects drawn from its buffers
         self._targets: OrderedDict[tuple, Target] = OrderedDict()
         self.timing: dict | None = None  # {pass: ms} while `pass_times` is on
+        self.origin = (0.0, 0.0, 0.0)  # the frame's model origin (`render_origin`): mesh positions are relative to it
 
     def program(self, name: str, **defines):
         """A shader variant, compiled once."""
@@ -316,8 +330,9 @@ class Gpu:
         users.add(mesh)
         if key in self._buffers:
             self._buffers.move_to_end(key)
+            self._buffers[key].move_to(self.origin)
             return self._buffers[key]
-        entry = MeshBuffers(self.ctx, mesh, users)
+        entry = MeshBuffers(self.ctx, mesh, users, self.origin)
         self._buffers[key] = entry
         while sum(b.nbytes for b in self._buffers.values()) > GPU_CACHE_BYTES and len(self._buffers) > 1:
             old, buffers = self._buffers.popitem(last=False)
