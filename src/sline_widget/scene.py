@@ -530,7 +530,7 @@ class Scene:
             if from_file:
                 # the part's name in the file, which `name` may have replaced: what from_json looks up
                 ref = {"path": str(Path(source).expanduser().resolve()), "part": file_names[i],
-                       "options": options}
+                       "options": {k: v.item() if isinstance(v, np.generic) else v for k, v in options.items()}}
             else:
                 ref = {"memory": unique}
             structures.append(Structure(
