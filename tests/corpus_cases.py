@@ -106,6 +106,13 @@ for sfx in MESH_SUFFIXES + MOLECULE_SUFFIXES:
         case(f"half-{name}", add(lambda tmp, s=sfx: write(tmp, f"half{s}", (lambda raw: raw[: len(raw) // 2])(
             good_file(tmp, s).read_bytes()))), "LoadError", rf"half{sfx}: ")
 
+    case(f"cut90-{name}", add(lambda tmp, s=sfx: write(tmp, f"cut90{s}", (lambda raw: raw[: len(raw) * 9 // 10])(
+        good_file(tmp, s).read_bytes()))), "LoadError", rf"cut90{sfx}: ")
+    case(f"png-as-{name}", add(lambda tmp, s=sfx: write(tmp, f"picture{s}", b"\x89PNG\r\n\x1a\n" + RANDOM[:200])),
+         "LoadError", rf"picture{sfx}: ")
+    case(f"json-as-{name}", add(lambda tmp, s=sfx: write(tmp, f"data{s}", '{"vertices": [[0, 0, 0]]}')),
+         "LoadError", rf"data{sfx}: ")
+
 case("no-such-file", add(lambda tmp: tmp / "missing.obj"), "LoadError", r"missing.obj: no such file")
 case("a-folder", add(lambda tmp: tmp), "LoadError", r"is a folder")
 case("unknown-type", add(lambda tmp: write(tmp, "mesh.xyz", "1 2 3\n")), "LoadError", r"mesh.xyz: unknown file type '.xyz'")
@@ -192,6 +199,17 @@ case("save-png-suffix", lambda tmp, scene: __import__("sline_widget").save_png(s
      "ValueError", r"fig.jpg: save_png writes PNG files")
 case("save-png-no-folder", lambda tmp, scene: __import__("sline_widget").save_png(scene, tmp / "no" / "f.png", 8, 8),
      "ValueError", r"the folder .*no does not exist")
+case("getitem-number", lambda tmp, scene: scene[3], "KeyError", r"no structure or group named 3")
+case("group-unknown-attribute", lambda tmp, scene: setattr(scene["pair"], "mesh", None), "AttributeError", r"'mesh'")
+case("faces-fractional", add((np.eye(3), [[0, 1, 1.5]])), "LoadError", r"face indices must be whole numbers")
+case("faces-negative", add((np.eye(3), [[0, 1, -1]])), "LoadError", r"face indices out of range")
+case("widget-of-a-string", lambda tmp, scene: __import__("sline_widget").SlineWidget("scene"), "ValueError",
+     r"needs a sline_widget.Scene, got str")
+case("scene-camera-string", lambda tmp, scene: setattr(scene, "camera", "top"), "ValueError",
+     r"scene.camera must be a Camera, got str")
+case("render-fraction", lambda tmp, scene: __import__("sline_widget").render(scene, 10, 10.5), "ValueError", r"10.5")
+case("render-not-a-scene", lambda tmp, scene: __import__("sline_widget").render("scene"), "ValueError",
+     r"render needs a sline_widget.Scene")
 case("remove-unknown", lambda tmp, scene: scene.remove("nothing"), "KeyError", r"nothing")
 
 
@@ -281,6 +299,11 @@ for id_, content, pattern in (
     ("batch-nested", {"type": "batch", "parts": [{"type": "batch", "parts": []}]}, r"batch parts"),
     ("batch-not-list", {"type": "batch", "parts": "orbit"}, r"batch parts must be a list"),
     ("export-scale", {"type": "export", "scale": 1e9}, r"export scale must be in"),
+    ("style-visible-string", {"type": "style", "name": "ball", "field": "visible", "value": "yes"}, r"'yes'"),
+    ("style-halo-nan", {"type": "style", "name": "pair", "field": "halo", "value": math.nan}, r"halo of 'pair'"),
+    ("style-hatching", {"type": "style", "name": "ball", "field": "hatching", "value": "dots"}, r"'dots'"),
+    ("no-type", {"d_azimuth": 3}, r"None is not a message"),
+    ("type-number", {"type": 7}, r"7 is not a message"),
 ):
     case(f"message-{id_}", message(content), "WidgetError", pattern)
 
@@ -293,10 +316,14 @@ def widget_trait(name, value):
     return action
 
 
-for name, value in (("max_unacked", 0), ("pixel_ratio", math.nan), ("width", 0), ("height", 10 ** 6),
-                    ("jpeg_quality", -1), ("interactive_scale", 5.0), ("export_scale", math.inf),
-                    ("interactive_faces", -1)):
-    case(f"trait-{name}-{value}", widget_trait(name, value), "TraitError", name)
+for name, value, pattern in (
+        ("camera", {"distance": -1.0}, "camera distance"), ("camera", {"fov": 1000}, "camera fov"),
+        ("structures", "all", "structures must be a list"), ("structures", [{"name": "nobody"}], "'nobody'"),
+        ("structures", [{"name": "ball", "gamma": "x"}], "gamma of 'ball'"), ("max_unacked", 0, "max_unacked"),
+        ("pixel_ratio", math.nan, "pixel_ratio"), ("width", 0, "width"), ("height", 10 ** 6, "height"),
+        ("jpeg_quality", -1, "jpeg_quality"), ("interactive_scale", 5.0, "interactive_scale"),
+        ("export_scale", math.inf, "export_scale"), ("interactive_faces", -1, "interactive_faces")):
+    case(f"trait-{name}-{value}", widget_trait(name, value), "TraitError", pattern)
 
 
 # -- the runner of one child process -------------------------------------------------------------------------
