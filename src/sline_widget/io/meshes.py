@@ -141,7 +141,7 @@ def _check_ply(path: Path, raw: bytes) -> None:
     header = raw[:end].decode("ascii", "replace").splitlines() if end >= 0 else []
     if not header or not any(line.split()[:2] == ["format", "ascii"] for line in header if line.strip()):
         return
-    declared, list_of, element, scalars = {}, {}, None, 0
+    declared, list_at, element, scalars = {}, {}, None, 0
     for line in header:
         words = line.split()
         if words[:1] == ["element"] and len(words) == 3 and words[2].isdigit():
@@ -150,10 +150,10 @@ def _check_ply(path: Path, raw: bytes) -> None:
             declared[element] = int(words[2])
         elif words[:1] == ["property"] and element is not None:
             if words[1:2] == ["list"]:
-                list_of.setdefault(element, scalars)
+                list_at.setdefault(element, scalars)
             scalars += 1
     body = raw[raw.index(b"\n", end) + 1:] if b"\n" in raw[end:] else b""
-    _counted(path, "ASCII PLY", declared, _records(body, b"comment"), list_of)
+    _counted(path, "ASCII PLY", declared, _records(body, b"comment"), list_at)
 
 
 def _check_off(path: Path, raw: bytes) -> None:
