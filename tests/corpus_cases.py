@@ -140,7 +140,7 @@ case("gltf-buffer-outside", add(lambda tmp: write(tmp, "sneaky.gltf", json.dumps
     "bufferViews": [{"buffer": 0, "byteLength": 36}],
     "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
     "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}], "nodes": [{"mesh": 0}],
-    "scenes": [{"nodes": [0]}]}))), "LoadError", r"sneaky.gltf: ")
+    "scenes": [{"nodes": [0]}]}))), "LoadError", r"sneaky.gltf: .*escapes resolver root")
 case("pdb-cut", add(lambda tmp: write(tmp, "cut.pdb", "".join(pdb_atom(i + 1, (1.5 * i, 0, 0)) for i in range(4)))),
      "LoadError", r"cut.pdb: PDB ends early: no END record after its 4 ATOM/HETATM records")
 case("pdb-nan", add(lambda tmp: write(tmp, "nan.pdb", pdb_atom(1, (0, 0, 0)) + pdb_atom(2, (math.nan, 0, 0))
