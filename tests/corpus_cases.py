@@ -179,6 +179,8 @@ for field, value, pattern in (("gamma", math.nan, "gamma.* NaN"), ("gamma", "hig
          "ValueError", pattern)
 case("set-unknown-attribute", lambda tmp, scene: setattr(scene["ball"], "shininess", 3), "AttributeError", "'shininess'")
 case("group-bad-value", lambda tmp, scene: setattr(scene["pair"], "opacity", -1), "ValueError", r"opacity of")
+case("arrays-with-options", add(mesh_arrays(), name="x", probe=1), "LoadError", r"options \['probe'\] apply to "
+     r"molecule files only, not to a tuple")
 case("add-arrays-wrong-shape", add((np.zeros((4, 2)), [[0, 1, 2]])), "LoadError", r"vertices must have shape \(n, 3\)")
 case("add-arrays-strings", add((["a", "b", "c"], [[0, 1, 2]])), "LoadError", r"numeric arrays")
 case("add-an-int", add(7), "LoadError", r"cannot add a int")

@@ -98,6 +98,9 @@ def load(source, name: str | None = None, **options) -> list[Part]:
             known = " ".join(MESH_SUFFIXES + MOLECULE_SUFFIXES)
             raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known}")
     else:
+        if options:
+            raise LoadError(f"options {sorted(options)} apply to molecule files only, not to a "
+                            f"{type(source).__name__}")
         parts = meshes.from_object(source, name or "structure")
     if name is not None and len(parts) == 1:
         parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind)]
