@@ -321,7 +321,8 @@ def widget_trait(name, value):
 for name, value, pattern in (
         ("camera", {"distance": -1.0}, "camera distance"), ("camera", {"fov": 1000}, "camera fov"),
         ("structures", "all", "structures must be a list"), ("structures", [{"name": "nobody"}], "'nobody'"),
-        ("structures", [{"name": "ball", "gamma": "x"}], "gamma of 'ball'"), ("max_unacked", 0, "max_unacked"),
+        ("structures", [{"name": "ball", "gamma": "x"}], "Γ of 'ball'"),
+        ("structures", [{"name": "ball", "gamma": 1e308}], r"Γ of 'ball' must be in \[0, 5\]"), ("max_unacked", 0, "max_unacked"),
         ("pixel_ratio", math.nan, "pixel_ratio"), ("width", 0, "width"), ("height", 10 ** 6, "height"),
         ("jpeg_quality", -1, "jpeg_quality"), ("interactive_scale", 5.0, "interactive_scale"),
         ("export_scale", math.inf, "export_scale"), ("interactive_faces", -1, "interactive_faces")):

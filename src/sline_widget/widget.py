@@ -227,6 +227,8 @@ class SlineWidget(anywidget.AnyWidget):
         if not self._syncing:
             try:
                 for name, field, value in self._style_changes(proposal["value"]):
+                    if field == "gamma":  # as in a style message: Γ past [0, 5] from a front end is an error
+                        number(value, f"Γ of {name!r}", GAMMA_MIN, GAMMA_MAX)
                     target = self._scene[name]
                     for s in [target] if isinstance(target, Structure) else target.members:
                         getattr(Structure, "_check_" + field)(s, value)
