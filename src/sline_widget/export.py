@@ -11,17 +11,19 @@ from .scene import Scene
 
 
 def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | None = None,
-               dpi: float | None = None) -> bytes:
+               dpi: float | None = None, folder=None) -> bytes:
     """PNG bytes of an (h, w, 4) uint8 image; `level` the zlib effort (1 for streaming, 6 for files); with
     `scene`, the software and the scene's JSON as text chunks, so a figure says how it was made; with `dpi`,
-    the print resolution (PNG's pHYs chunk), so a layout program places it at its intended size."""
+    the print resolution (PNG's pHYs chunk), so a layout program places it at its intended size. The scene's
+    files are named by their path from `folder` (the PNG's own), or without one by their names only: a figure
+    that is shared should not tell where on the author's disk its data lie."""
     from PIL import Image, PngImagePlugin
 
     meta = None
     if scene is not None:
         meta = PngImagePlugin.PngInfo()
         meta.add_text("Software", "sline-widget")
-        meta.add_text("sline-widget-scene", scene.to_json(indent=None))
+        meta.add_text("sline-widget-scene", scene.to_json(indent=None, relative_to=folder, names_only=folder is None))
     buf = io.BytesIO()
     extra = {} if dpi is None else {"dpi": (dpi, dpi)}
     Image.fromarray(rgba if transparent else rgba[..., :3]).save(buf, format="PNG", pnginfo=meta,
@@ -59,5 +61,5 @@ def save_png(scene: Scene, path, width: int = 1600, height: int = 1200, transpar
         raise ValueError(f"dpi must be a number in (0, 10000], got {dpi!r}")
     path = png_path(path)
     img = render(scene, width, height, transparent=transparent)
-    path.write_bytes(encode_png(img, transparent, level=6, scene=scene, dpi=dpi))
+    path.write_bytes(encode_png(img, transparent, level=6, scene=scene, dpi=dpi, folder=path.parent))
     return path

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import bz2
 import gzip
+import re
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +34,21 @@ MESH_SUFFIXES = (".glb", *(f"{s}{c}" for s in (".obj", ".stl", ".ply", ".off", "
                            for c in ("", *COMPRESSIONS)))
 MOLECULE_SUFFIXES = tuple(f"{s}{c}" for s in (".pdb", ".ent", ".cif", ".mmcif") for c in ("", *COMPRESSIONS))
 LABEL_SUFFIXES = (".nii", ".nii.gz", ".mgz", ".mgh", ".seg.nrrd", ".nrrd", ".nhdr")
+
+
+# Bytes a compressed file may inflate to (a GIFTI surface of 160k vertices is ~5 MB, a ribosome's mmCIF ~50 MB):
+# a small file of zeros could otherwise ask for gigabytes.
+MAX_DECOMPRESSED_BYTES = 1 << 29
+
+
+def library_message(e: Exception) -> str:
+    """What a reading library's exception says, without the file's own text: gemmi and numpy quote the line
+    or the value they could not parse, which may be anything (a patient's name in a header), so the message
+    keeps its first line, drops what it quotes, and says where by line number."""
+    text = str(e).strip().splitlines()[0] if str(e).strip() else ""
+    text = re.sub(r"^string:(\d+):\d+(?:\(\d+\))?:\s*", r"line \1: ", text)  # gemmi's position in the text
+    text = re.sub(r"'[^']*'|\"[^\"]*\"", "…", text).rstrip(" :")
+    return f"{type(e).__name__}: {text[:160]}" if text else type(e).__name__
 
 
 def suffix_of(path: Path) -> str:
@@ -64,21 +80,25 @@ def stem_of(path: Path) -> str:
 
 
 def read_bytes(path: Path) -> bytes:
-    """The file's bytes, decompressed when its name ends in .gz or .bz2.
+    """The file's bytes, decompressed when its name ends in .gz or .bz2, refusing more than
+    `MAX_DECOMPRESSED_BYTES` (a small file of zeros can inflate to gigabytes).
 
     Python's own gzip and bz2, not a reader's: they refuse a truncated stream instead of handing on the part
     they got.
     """
     name = path.name.lower()
+    opener = gzip.open if name.endswith(".gz") else bz2.open if name.endswith(".bz2") else None
     try:
-        raw = path.read_bytes()
-        if name.endswith(".gz"):
-            return gzip.decompress(raw)
-        if name.endswith(".bz2"):
-            return bz2.decompress(raw)
-        return raw
+        if opener is None:
+            return path.read_bytes()
+        with opener(path, "rb") as fh:
+            data = fh.read(MAX_DECOMPRESSED_BYTES + 1)
     except (OSError, EOFError, ValueError, zlib.error) as e:  # bz2 says ValueError for a cut stream
-        raise LoadError(f"{path}: cannot be read ({e})") from None
+        raise LoadError(f"{path}: cannot be read ({library_message(e)})") from None
+    if len(data) > MAX_DECOMPRESSED_BYTES:
+        raise LoadError(f"{path}: inflates to more than {MAX_DECOMPRESSED_BYTES / 2 ** 20:g} MiB "
+                        "(MAX_DECOMPRESSED_BYTES); not read")
+    return data
 
 
 def load(source, name: str | None = None, **options) -> list[Part]:
@@ -112,6 +132,9 @@ def load(source, name: str | None = None, **options) -> list[Part]:
     elif labels.is_label_source(source):
         parts = labels.read(source, **options)
     else:
+        if options:
+            raise LoadError(f"options {sorted(options)} apply to molecule files only, not to a "
+                            f"{type(source).__name__}")
         parts = meshes.from_object(source, name or "structure")
     if name is not None and len(parts) == 1:
         parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind, parts[0].color)]

@@ -8,6 +8,7 @@ Each also reads its format gzip- or bzip2-compressed, decompressed here first.
 from __future__ import annotations
 
 import io
+import json
 import re
 import tempfile
 from pathlib import Path
@@ -16,7 +17,7 @@ import numpy as np
 
 from ..errors import LoadError
 from ..mesh import Mesh
-from . import Part, compressed, format_of, read_bytes, stem_of, suffix_of
+from . import Part, compressed, format_of, library_message, read_bytes, stem_of, suffix_of
 
 
 def read(path: Path) -> list[Part]:
@@ -27,7 +28,7 @@ def read(path: Path) -> list[Part]:
     except LoadError:
         raise
     except Exception as e:  # each library has its own exceptions for a damaged file
-        raise LoadError(f"{path}: could not read as {suffix[1:].upper()} ({type(e).__name__}: {e})") from None
+        raise LoadError(f"{path}: could not read as {suffix[1:].upper()} ({library_message(e)})") from None
     if not parts:
         raise LoadError(f"{path}: the file holds no triangles")
     return parts
@@ -55,9 +56,14 @@ def from_object(obj, name: str) -> list[Part]:
 def _read_trimesh(path: Path) -> list[Part]:
     import trimesh
 
+    check = {".gltf": _check_gltf, ".stl": _check_stl, ".ply": _check_ply, ".off": _check_off,
+             ".obj": _check_obj}.get(format_of(path))
+    data = read_bytes(path) if check is not None or compressed(path) else b""
+    if check is not None:
+        check(path, data)
     if compressed(path):
         # a glTF's buffers and textures are still found beside the file
-        loaded = trimesh.load(io.BytesIO(read_bytes(path)), file_type=format_of(path)[1:], process=False, force=None,
+        loaded = trimesh.load(io.BytesIO(data), file_type=format_of(path)[1:], process=False, force=None,
                               resolver=trimesh.resolvers.FilePathResolver(str(path)))
     else:
         loaded = trimesh.load(str(path), process=False, force=None)
@@ -68,6 +74,123 @@ def _read_trimesh(path: Path) -> list[Part]:
             raise LoadError(f"{path}: the file holds no triangles (a point cloud or an empty mesh)")
         return [Part(stem_of(path), Mesh.from_arrays(loaded.vertices, loaded.faces, str(path)))]
     raise LoadError(f"{path}: holds a {type(loaded).__name__}, not a triangle mesh")
+
+
+def _check_gltf(path: Path, raw: bytes) -> None:
+    """A .gltf is JSON; trimesh reports one that is not as a missing 'model.gltf'."""
+    try:
+        json.loads(raw)
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise LoadError(f"{path}: not a glTF file: not valid JSON ({e})") from None
+    except RecursionError:
+        raise LoadError(f"{path}: not a glTF file: its JSON is nested too deeply") from None
+
+
+def _check_stl(path: Path, raw: bytes) -> None:
+    """Binary STL is an 80-byte header, a triangle count and 50 bytes per triangle; ASCII STL is `solid`,
+    facets and `endsolid`. trimesh reads anything else as an empty scene."""
+    if len(raw) >= 84:
+        declared = int.from_bytes(raw[80:84], "little")
+        if len(raw) == 84 + 50 * declared:
+            return
+    head = raw[:1024].lstrip()
+    if head[:5].lower() == b"solid" and b"\0" not in head:
+        facets = len(re.findall(rb"(?im)^\s*facet\s", raw))
+        complete = len(re.findall(rb"(?im)^\s*endfacet\b", raw))
+        if not raw.rstrip().split(b"\n")[-1].lstrip().lower().startswith(b"endsolid"):
+            raise LoadError(f"{path}: ASCII STL ends early: {complete} complete facets of {facets} begun, and no "
+                            "'endsolid' line")
+        if complete != facets:
+            raise LoadError(f"{path}: damaged ASCII STL: {facets} facets begun but {complete} ended")
+        return
+    if len(raw) < 84:
+        raise LoadError(f"{path}: not an STL file: {len(raw)} bytes, too short for a binary STL's 84-byte "
+                        "header, and no ASCII 'solid' line")
+    if len(raw) > 84 + 50 * declared:
+        return  # trailing bytes after the triangles: trimesh reads the declared ones
+    raise LoadError(f"{path}: binary STL ends early: its header declares {declared} triangles "
+                    f"({84 + 50 * declared} bytes) but the file has {len(raw)} bytes, "
+                    f"{max(len(raw) - 84, 0) // 50} triangles")
+
+
+# Text formats that end early still parse: trimesh reads the records that are there. PLY and OFF declare their
+# counts in the header; OBJ declares none, so only a last record cut in the middle shows.
+
+def _records(body: bytes, comment: bytes | None = None) -> list[bytes]:
+    lines = (line.strip() for line in body.split(b"\n"))
+    return [line for line in lines if line and not (comment and line.startswith(comment))]
+
+
+def _counted(path: Path, kind: str, declared: dict[str, int], lines: list[bytes], list_at: dict[str, int]):
+    """Elements with `declared` counts, one per line in that order, are all in `lines`, the last one whole.
+    `list_at[element]`: the token holding the length of its list (0 for a face "3 1 2 3")."""
+    found, rest = {}, len(lines)
+    for element, n in declared.items():
+        found[element] = min(n, rest)
+        rest -= found[element]
+    filled = [e for e, n in declared.items() if n]
+    if found == declared and filled:
+        last, end = filled[-1], sum(declared.values())
+        tokens, first = lines[end - 1].split(), lines[end - declared[last]].split()
+        at = list_at.get(last)
+        if at is None:
+            whole = len(tokens) >= len(first)
+        else:
+            whole = len(tokens) > at and tokens[at].isdigit() and len(tokens) >= at + 1 + int(tokens[at])
+        found[last] -= not whole
+    if found != declared:
+        said = " and ".join(f"{n} {e}" for e, n in declared.items())
+        got = " and ".join(f"{found[e]} {e}" for e in declared)
+        raise LoadError(f"{path}: {kind} ends early: its header declares {said}, but the file holds {got}")
+
+
+def _check_ply(path: Path, raw: bytes) -> None:
+    """An ASCII PLY holds the elements its header declares (binary PLY: trimesh checks the length)."""
+    end = raw.find(b"end_header")
+    header = raw[:end].decode("ascii", "replace").splitlines() if end >= 0 else []
+    if not header or not any(line.split()[:2] == ["format", "ascii"] for line in header if line.strip()):
+        return
+    declared, list_at, element, scalars = {}, {}, None, 0
+    for line in header:
+        words = line.split()
+        if words[:1] == ["element"] and len(words) == 3 and words[2].isdigit():
+            element, scalars = ("vertices" if words[1] == "vertex" else "faces" if words[1] == "face"
+                                else words[1]), 0
+            declared[element] = int(words[2])
+        elif words[:1] == ["property"] and element is not None:
+            if words[1:2] == ["list"]:
+                list_at.setdefault(element, scalars)
+            scalars += 1
+    body = raw[raw.index(b"\n", end) + 1:] if b"\n" in raw[end:] else b""
+    _counted(path, "ASCII PLY", declared, _records(body, b"comment"), list_at)
+
+
+def _check_off(path: Path, raw: bytes) -> None:
+    """An OFF holds the vertices and faces its count line declares."""
+    lines = _records(raw, b"#")
+    if not lines or not lines[0].upper().endswith(b"OFF") and not lines[0].upper().startswith(b"OFF"):
+        return  # trimesh reports a missing header
+    words = lines[0].split()
+    counts, rest = (words[1:4], lines[1:]) if len(words) > 1 else (lines[1].split()[:3] if len(lines) > 1
+                                                                   else [], lines[2:])
+    if len(counts) < 2 or not all(c.isdigit() for c in counts[:2]):
+        return
+    declared = {"vertices": int(counts[0]), "faces": int(counts[1])}
+    _counted(path, "OFF", declared, rest, {"faces": 0})
+
+
+def _check_obj(path: Path, raw: bytes) -> None:
+    """OBJ declares no counts: a last vertex or face cut short (no line break after it) is all that shows."""
+    if raw.endswith(b"\n") or not raw.strip():
+        return
+    last = raw.rsplit(b"\n", 1)[-1].split()
+    kind, values = (last[0], last[1:]) if last else (b"", [])
+    cut = (kind == b"v" and len(values) < 3
+           or kind == b"f" and (len(values) < 3 or values[-1].count(b"/") != values[0].count(b"/")
+                                or values[-1].endswith(b"/")))
+    if cut:
+        raise LoadError(f"{path}: OBJ ends early: its last line, {kind.decode('ascii', 'replace')!r} with "
+                        f"{len(values)} values, is cut short")
 
 
 def _scene_parts(scene, stem: str, where: str) -> list[Part]:

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ...stages import HATCH
 from . import Own, Tile
 from .fills import shading_uniforms
@@ -85,7 +87,7 @@ def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
     ctx.enable_only(ctx.DEPTH_TEST)
     prog = gpu.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if blend > 0 else {}))
     gpu.set(prog, tile.common)
-    gpu.set(prog, {"bounds_lo": tuple(s.mesh.bounds[0]), "cell": cell, "halo": s.halo, "beta": HATCH["beta"],
+    gpu.set(prog, {"bounds_lo": tuple(s.mesh.bounds[0] - np.asarray(gpu.origin)), "cell": cell, "halo": s.halo, "beta": HATCH["beta"],
                    "theta_c_h": st.theta_c_h, **shading_uniforms(s, st)})
     gpu.cull(buffers)
     buffers.vao(prog, True).render()
