@@ -151,7 +151,7 @@ case("pdb-probe-20", add(lambda tmp: good_file(tmp, ".pdb"), probe=20), "LoadErr
 case("pdb-probe-nan", add(lambda tmp: good_file(tmp, ".pdb"), probe=math.nan), "LoadError", r"probe must be a finite")
 case("pdb-spacing-0", add(lambda tmp: good_file(tmp, ".pdb"), spacing=0), "LoadError", r"spacing must be in")
 case("pdb-unknown-option", add(lambda tmp: good_file(tmp, ".pdb"), colour=1), "LoadError", r"unknown option\(s\) \['colour'\]")
-case("mesh-with-options", add(lambda tmp: good_file(tmp, ".obj"), probe=1), "LoadError", r"apply to molecules only")
+case("mesh-with-options", add(lambda tmp: good_file(tmp, ".obj"), probe=1), "LoadError", r"apply to molecules and label maps only")
 
 
 def gzip_bomb(tmp, scene):
@@ -198,7 +198,7 @@ case("background", lambda tmp, scene: setattr(scene, "background", "#12"), "Valu
 case("render-zero", lambda tmp, scene: __import__("sline_widget").render(scene, 0, 10), "ValueError", r"width")
 case("render-huge", lambda tmp, scene: __import__("sline_widget").render(scene, 10 ** 6, 10), "ValueError", r"1000000")
 case("save-png-suffix", lambda tmp, scene: __import__("sline_widget").save_png(scene, tmp / "fig.jpg", 8, 8),
-     "ValueError", r"fig.jpg: save_png writes PNG files")
+     "ValueError", r"fig.jpg: sline-widget writes PNG files")
 case("save-png-no-folder", lambda tmp, scene: __import__("sline_widget").save_png(scene, tmp / "no" / "f.png", 8, 8),
      "ValueError", r"the folder .*no does not exist")
 case("getitem-number", lambda tmp, scene: scene[3], "KeyError", r"no structure or group named 3")

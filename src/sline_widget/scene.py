@@ -475,9 +475,9 @@ class Light(_Observed):
 
     def set(self, **state) -> "Light":
         """Set several fields at once, all-or-nothing."""
-        unknown = set(state) - set(self._fields)
+        unknown = set(state) - set(self._checked_fields)
         if unknown:
-            raise ValueError(f"light has no fields {sorted(unknown)}; it has {list(self._fields)}")
+            raise ValueError(f"light has no fields {sorted(unknown)}; it has {list(self._checked_fields)}")
         checked = {k: getattr(self, "_check_" + k)(v) for k, v in state.items()}
         changed = [k for k, v in checked.items() if getattr(self, k) != v]
         for k in changed:
@@ -899,7 +899,7 @@ _SCENE_KEYS = ("format", "version", "background", "camera", "light", "structures
 _STRUCTURE_KEYS = ("name", "gamma", "color", "line_color", "opacity", "visible", "group", "kind", "hatching",
                    "halo", "source")
 _STRUCTURE_REQUIRED = ("name", "gamma", "color", "opacity", "visible")
-_KINDS = ("surface", "chain", "ligand")
+_KINDS = ("surface", "chain", "ligand", "pocket")
 
 
 def _message(e: Exception) -> str:

@@ -24,7 +24,7 @@ class Part:
     name: str
     mesh: Mesh
     group: str | None = None
-    kind: str = "surface"  # "surface", "chain" or "ligand"
+    kind: str = "surface"  # "surface", "chain", "ligand" or "pocket"
     color: tuple | None = None  # (r, g, b) in 0–1 where the source names one (a label map's colour table)
 
 
