@@ -24,8 +24,9 @@ VIEWS = ({"azimuth": 30, "elevation": 15}, {"azimuth": 200, "elevation": -50})
 
 
 def scenes():
-    import sline_widget as sw
     from structures import height_field, tiles
+
+    import sline_widget as sw
 
     out = {"protease": sw.examples.protease()}
     if DATA.exists():
@@ -66,7 +67,7 @@ def frames():
             if view is VIEWS[0] and name in ("liver", "tiles"):
                 for s in members:
                     s.gamma = 3.5
-                img, layers = r.frame(scene, 256, 256, samples=1, layers=True)
+                _img, layers = r.frame(scene, 256, 256, samples=1, layers=True)
                 for k, v in layers.items():
                     yield f"{name}/layer/{k}", v
 
@@ -86,8 +87,10 @@ def main(argv=None) -> int:
         worst = max(worst, int(d.max()))
         if d.max():
             print(f"{k}: max {d.max()}, {(d.max(-1) if d.ndim == 3 else d).astype(bool).sum()} pixels differ")
-    print(f"{len(old.files)} frames, {sum(np.array_equal(old[k], new[k]) for k in old.files)} identical, "
-          f"largest difference {worst}")
+    print(
+        f"{len(old.files)} frames, {sum(np.array_equal(old[k], new[k]) for k in old.files)} identical, "
+        f"largest difference {worst}"
+    )
     return 0
 
 

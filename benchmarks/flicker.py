@@ -44,6 +44,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itertools
+
 import numpy as np
 from _common import DATA, RESULTS, metadata, table, write_json
 
@@ -119,9 +121,16 @@ def run_mesh(which: str, size: int, steps: int, step_deg: float, log) -> tuple[d
         s.gamma = 5.0
         img5, lay5 = sw.render(scene, size, size, layers=True)
         pts = scene.camera.project(mesh.vertices, size, size)
-        views.append({"hatch": lay3["hatching"], "lines": np.maximum.reduce([lay3["silhouette"], lay3["contours"],
-                                                                              lay3["suggestive"]]),
-                      "phong_layer": lay5["shading"], "phong_luma": luminance(img5), "frame3": img3, "pts": pts})
+        views.append(
+            {
+                "hatch": lay3["hatching"],
+                "lines": np.maximum.reduce([lay3["silhouette"], lay3["contours"], lay3["suggestive"]]),
+                "phong_layer": lay5["shading"],
+                "phong_luma": luminance(img5),
+                "frame3": img3,
+                "pts": pts,
+            }
+        )
     render_s = time.perf_counter() - t0
 
     motion = [float(np.linalg.norm(views[k + 1]["pts"] - views[k]["pts"], axis=1).max()) for k in range(steps)]
@@ -143,12 +152,22 @@ def run_mesh(which: str, size: int, steps: int, step_deg: float, log) -> tuple[d
     bmean = {k: float(np.mean(v)) for k, v in blurred.items()}
     ink = {k: float((views[0][k] > 127).mean()) for k in ("hatch", "lines")}
     res = {
-        "mesh": which, "structure": name, "faces": len(mesh.faces), "vertices": len(mesh.vertices),
-        "size": size, "steps": steps, "step_deg": step_deg, "gamma": 3.0, "camera_start": start,
-        "render_s": render_s, "load_average": load_avg(),
+        "mesh": which,
+        "structure": name,
+        "faces": len(mesh.faces),
+        "vertices": len(mesh.vertices),
+        "size": size,
+        "steps": steps,
+        "step_deg": step_deg,
+        "gamma": 3.0,
+        "camera_start": start,
+        "render_s": render_s,
+        "load_average": load_avg(),
         "screen_motion_px_per_step": {"max": max(motion), "median_of_max": float(np.median(motion))},
-        "pop_px": pop_px, "ink_share_of_image": ink,
-        "mean_change": mean, "mean_change_blurred": bmean,
+        "pop_px": pop_px,
+        "ink_share_of_image": ink,
+        "mean_change": mean,
+        "mean_change_blurred": bmean,
         "flicker_hatch_vs_phong_luma": mean["hatch"] / mean["phong_luma"],
         "flicker_hatch_vs_phong_layer": mean["hatch"] / mean["phong_layer"],
         "flicker_lines_vs_phong_luma": mean["lines"] / mean["phong_luma"],
@@ -160,8 +179,10 @@ def run_mesh(which: str, size: int, steps: int, step_deg: float, log) -> tuple[d
     }
     files = save_images(which, views, steps, pop_px)
     res["files"] = files
-    log(f"  {which}: {len(mesh.faces)} faces, {steps} steps of {step_deg}°, renders {render_s:.0f} s, "
-        f"max screen motion {max(motion):.1f} px/step, load {load_avg()}")
+    log(
+        f"  {which}: {len(mesh.faces)} faces, {steps} steps of {step_deg}°, renders {render_s:.0f} s, "
+        f"max screen motion {max(motion):.1f} px/step, load {load_avg()}"
+    )
     return res, views
 
 
@@ -182,8 +203,11 @@ def save_images(which, views, steps, pop_px) -> list[str]:
     gap = lambda h: np.full((h, 6), 128, np.uint8)
     h, w = hatch[0].shape
     strip = np.hstack(_interleave(hatch, gap(h)))
-    paths = [RESULTS / f"flicker_{which}_strip.png", RESULTS / f"flicker_{which}_strip_zoom.png",
-             RESULTS / f"flicker_{which}_diff.png"]
+    paths = [
+        RESULTS / f"flicker_{which}_strip.png",
+        RESULTS / f"flicker_{which}_strip_zoom.png",
+        RESULTS / f"flicker_{which}_diff.png",
+    ]
     Image.fromarray(strip).save(paths[0])
     # a crop at the densest ink: the 160² window with the most ink in the first of the four
     ink = views[ids[0]]["hatch"].astype(np.float64)
@@ -191,7 +215,7 @@ def save_images(which, views, steps, pop_px) -> list[str]:
     integ = np.pad(ink.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
     sums = integ[c:, c:] - integ[:-c, c:] - integ[c:, :-c] + integ[:-c, :-c]
     y, x = np.unravel_index(np.argmax(sums), sums.shape)
-    crops = [np.kron(im[y:y + c, x:x + c], np.ones((3, 3), np.uint8)) for im in hatch]
+    crops = [np.kron(im[y : y + c, x : x + c], np.ones((3, 3), np.uint8)) for im in hatch]
     Image.fromarray(np.hstack(_interleave(crops, gap(3 * c)))).save(paths[1])
     a, b = views[ids[0]]["hatch"] > 127, views[ids[1]]["hatch"] > 127
     diff = np.full((h, w, 3), 255, np.uint8)
@@ -208,8 +232,9 @@ def zoom_jump(size: int = 480, fades=(0.5, 0.0)) -> list[dict]:
     hatch layer magnified about the centre to its size at x = 1 and blurred (σ = 1 px), so the middle 120 px
     show the same piece of cortex; jump = the change over the step across x = 1 / the mean of the others.
     Once with the seeds fading to the next level (`HATCH["level_fade"]`), once switching at once (0)."""
-    import sline_widget as sw
     from scipy import ndimage
+
+    import sline_widget as sw
     from sline_widget.rendering import renderer as R
     from sline_widget.stages import HATCH
 
@@ -225,20 +250,22 @@ def zoom_jump(size: int = 480, fades=(0.5, 0.0)) -> list[dict]:
             HATCH["level_fade"] = fade
             crops, ms = [], []
             for x in xs:
-                scene.camera.distance *= 2 ** x * fit / float(np.linalg.norm(scene.camera.eye - centre))
+                scene.camera.distance *= 2**x * fit / float(np.linalg.norm(scene.camera.eye - centre))
                 t = time.perf_counter()
                 _, layers = sw.render(scene, size, size, layers=True)
                 ms.append((time.perf_counter() - t) * 1e3)
-                m, c = 2 ** x / 2, (size - 1) / 2
-                same = ndimage.affine_transform(layers["hatching"].astype(float), np.diag([1 / m, 1 / m]),
-                                                offset=(c - c / m, c - c / m), order=1)
+                m, c = 2**x / 2, (size - 1) / 2
+                same = ndimage.affine_transform(
+                    layers["hatching"].astype(float), np.diag([1 / m, 1 / m]), offset=(c - c / m, c - c / m), order=1
+                )
                 h = size // 2
-                crops.append(ndimage.gaussian_filter(same[h - 60:h + 60, h - 60:h + 60], 1.0))
-            d = [float(np.abs(a - b).mean()) for a, b in zip(crops, crops[1:])]
+                crops.append(ndimage.gaussian_filter(same[h - 60 : h + 60, h - 60 : h + 60], 1.0))
+            d = [float(np.abs(a - b).mean()) for a, b in itertools.pairwise(crops)]
             k = int(np.searchsorted(xs, 1.0)) - 1  # the step from below x = 1 to above it
             others = [v for i, v in enumerate(d) if i != k]
-            rows.append({"level_fade": fade, "steps": d, "jump": d[k] / float(np.mean(others)),
-                         "render_ms_with_layers": ms})
+            rows.append(
+                {"level_fade": fade, "steps": d, "jump": d[k] / float(np.mean(others)), "render_ms_with_layers": ms}
+            )
     finally:
         HATCH["level_fade"] = saved
     return rows
@@ -263,43 +290,91 @@ def main(argv=None) -> int:
 
     f3 = lambda x: "" if x is None else f"{x:.3f}"
     f2 = lambda x: "" if x is None else f"{x:.2f}"
-    log(f"\nflicker at Γ = 3, {steps} steps of {args.step}° azimuth, {args.size}², 4× MSAA; {meta['gl_renderer']}; "
-        f"load average {load_start} → {load_avg()}")
+    log(
+        f"\nflicker at Γ = 3, {steps} steps of {args.step}° azimuth, {args.size}², 4× MSAA; {meta['gl_renderer']}; "
+        f"load average {load_start} → {load_avg()}"
+    )
     rows = []
     for r in results:
         m = r["mean_change"]
-        rows.append({"mesh": f"{r['mesh']} ({r['faces']})", "dh": f"{m['hatch'] * 1e3:.2f}", "dl": f"{m['lines'] * 1e3:.2f}",
-                     "dp": f"{m['phong_luma'] * 1e3:.2f}", "dc": f"{m['phong_layer'] * 1e3:.2f}",
-                     "fh": f2(r["flicker_hatch_vs_phong_luma"]), "fhc": f2(r["flicker_hatch_vs_phong_layer"]),
-                     "fl": f2(r["flicker_lines_vs_phong_luma"]), "flc": f2(r["flicker_lines_vs_phong_layer"]),
-                     "bh": f2(r["flicker_blurred_hatch_vs_phong_luma"]), "bl": f2(r["flicker_blurred_lines_vs_phong_luma"]),
-                     "ph": f3(r["pop_share"]["hatch"]), "pl": f3(r["pop_share"]["lines"]),
-                     "mo": f"{r['screen_motion_px_per_step']['max']:.1f}"})
-    log(table(rows, [("mesh", "mesh"), ("dh", "Δhatch‰"), ("dl", "Δlines‰"), ("dp", "ΔPhong luma‰"),
-                     ("dc", "ΔPhong layer‰"), ("fh", "hatch/luma"), ("fhc", "hatch/layer"),
-                     ("fl", "lines/luma"), ("flc", "lines/layer"), ("bh", "blurred hatch/luma"),
-                     ("bl", "blurred lines/luma"), ("ph", "hatch pop"), ("pl", "lines pop"),
-                     ("mo", "max px/step")]))
-    log("Δ: mean |frame-to-frame change| per step, ‰ of full scale, over the whole image. hatch/luma = flicker "
+        rows.append(
+            {
+                "mesh": f"{r['mesh']} ({r['faces']})",
+                "dh": f"{m['hatch'] * 1e3:.2f}",
+                "dl": f"{m['lines'] * 1e3:.2f}",
+                "dp": f"{m['phong_luma'] * 1e3:.2f}",
+                "dc": f"{m['phong_layer'] * 1e3:.2f}",
+                "fh": f2(r["flicker_hatch_vs_phong_luma"]),
+                "fhc": f2(r["flicker_hatch_vs_phong_layer"]),
+                "fl": f2(r["flicker_lines_vs_phong_luma"]),
+                "flc": f2(r["flicker_lines_vs_phong_layer"]),
+                "bh": f2(r["flicker_blurred_hatch_vs_phong_luma"]),
+                "bl": f2(r["flicker_blurred_lines_vs_phong_luma"]),
+                "ph": f3(r["pop_share"]["hatch"]),
+                "pl": f3(r["pop_share"]["lines"]),
+                "mo": f"{r['screen_motion_px_per_step']['max']:.1f}",
+            }
+        )
+    log(
+        table(
+            rows,
+            [
+                ("mesh", "mesh"),
+                ("dh", "Δhatch‰"),
+                ("dl", "Δlines‰"),
+                ("dp", "ΔPhong luma‰"),
+                ("dc", "ΔPhong layer‰"),
+                ("fh", "hatch/luma"),
+                ("fhc", "hatch/layer"),
+                ("fl", "lines/luma"),
+                ("flc", "lines/layer"),
+                ("bh", "blurred hatch/luma"),
+                ("bl", "blurred lines/luma"),
+                ("ph", "hatch pop"),
+                ("pl", "lines pop"),
+                ("mo", "max px/step"),
+            ],
+        )
+    )
+    log(
+        "Δ: mean |frame-to-frame change| per step, ‰ of full scale, over the whole image. hatch/luma = flicker "
         "= mean Δhatch / mean ΔPhong (the Γ = 5 frame's luminance); /layer uses the Γ = 5 shading *coverage* "
         "layer instead (changes only at the moving outline, so it overstates).\n"
         "ratio 1: the hatching changes as much per degree as the shading; > 1: more (the hatching flickers/moves "
         "more than the shading). Thin strokes that move rigidly with the surface already give > 1, hence the "
         f"blurred ratio (σ = {SIGMA:g} px: ink-density changes only) and pop (share of ink pixels with no ink of the "
         "previous/next view within 2 × max vertex motion + 1 px: strokes appearing or vanishing rather than "
-        "moving; 0 = all strokes move with the surface).")
+        "moving; 0 = all strokes move with the surface)."
+    )
     for r in results:
         log(f"  images: {', '.join(r['files'])}")
     zoom = zoom_jump()
-    log("\nzoom across a power-of-two step of the seed grid (cortex, Γ = 3): change over the step / the other "
-        "3 % zoom steps (1 = no jump)")
-    log(table([{"fade": f"{z['level_fade']:g}", "jump": f"{z['jump']:.2f}"} for z in zoom],
-              [("fade", "level_fade"), ("jump", "jump")]))
+    log(
+        "\nzoom across a power-of-two step of the seed grid (cortex, Γ = 3): change over the step / the other "
+        "3 % zoom steps (1 = no jump)"
+    )
+    log(
+        table(
+            [{"fade": f"{z['level_fade']:g}", "jump": f"{z['jump']:.2f}"} for z in zoom],
+            [("fade", "level_fade"), ("jump", "jump")],
+        )
+    )
     wall = time.perf_counter() - t_start
     log(f"wall {wall:.0f} s")
-    out = write_json("flicker", {"benchmark": "flicker", "quick": args.quick, **meta, "load_average_start": load_start,
-                                 "load_average_end": load_avg(), "sigma_px": SIGMA, "results": results, "zoom": zoom,
-                                 "wall_s": wall})
+    out = write_json(
+        "flicker",
+        {
+            "benchmark": "flicker",
+            "quick": args.quick,
+            **meta,
+            "load_average_start": load_start,
+            "load_average_end": load_avg(),
+            "sigma_px": SIGMA,
+            "results": results,
+            "zoom": zoom,
+            "wall_s": wall,
+        },
+    )
     log(f"wrote {out}")
     return 0
 

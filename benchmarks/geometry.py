@@ -26,7 +26,7 @@ from pathlib import Path
 
 os.environ.setdefault("TQDM_DISABLE", "1")
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import median, metadata, table, write_json  # noqa: E402
+from _common import median, metadata, table, write_json
 
 R, A = 1.0, 0.4
 SIZES = (20_000, 100_000, 300_000, 800_000)
@@ -36,8 +36,8 @@ METHODS = ("ours", "ours_exact", "libigl")
 def torus(faces: int):
     import numpy as np
 
-    nphi = max(8, int(round((faces / 5) ** 0.5)))
-    nu = max(8, int(round(faces / (2 * nphi))))
+    nphi = max(8, round((faces / 5) ** 0.5))
+    nu = max(8, round(faces / (2 * nphi)))
     u, phi = np.meshgrid(np.arange(nu) * 2 * np.pi / nu, np.arange(nphi) * 2 * np.pi / nphi, indexing="ij")
     v = np.stack([(R + A * np.cos(phi)) * np.cos(u), (R + A * np.cos(phi)) * np.sin(u), A * np.sin(phi)], -1)
     i, j = np.meshgrid(np.arange(nu), np.arange(nphi), indexing="ij")
@@ -103,10 +103,19 @@ def child(method: str, faces: int, repeat: int) -> dict:
     times = [first] + [_timed(run) for _ in range(repeat - 1)]
     k1, k2 = sign * k1, sign * k2
     k_u = np.cos(phi) / (R + A * np.cos(phi))
-    return {"method": method, "faces": len(f), "vertices": len(v), "grid": list(grid),
-            "runs_s": times, "min_s": min(times), "median_s": median(times), "cpu_s_first_run": cpu,
-            "peak_mb": peak_mb,
-            "max_err_k1": float(np.abs(k1 - 1 / A).max()), "max_err_k2": float(np.abs(k2 - k_u).max())}
+    return {
+        "method": method,
+        "faces": len(f),
+        "vertices": len(v),
+        "grid": list(grid),
+        "runs_s": times,
+        "min_s": min(times),
+        "median_s": median(times),
+        "cpu_s_first_run": cpu,
+        "peak_mb": peak_mb,
+        "max_err_k1": float(np.abs(k1 - 1 / A).max()),
+        "max_err_k2": float(np.abs(k2 - k_u).max()),
+    }
 
 
 def _timed(fn) -> float:
@@ -118,8 +127,9 @@ def _timed(fn) -> float:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="only 20k and 100k faces")
-    ap.add_argument("--repeat", type=int, default=None, help="runs per measurement (default 5, 2 for libigl "
-                                                              "above 300k faces)")
+    ap.add_argument(
+        "--repeat", type=int, default=None, help="runs per measurement (default 5, 2 for libigl above 300k faces)"
+    )
     ap.add_argument("--child", nargs=3, metavar=("METHOD", "FACES", "REPEAT"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
@@ -127,6 +137,7 @@ def main(argv=None) -> int:
         return 0
     try:
         import igl  # noqa: F401
+
         methods = METHODS
     except ImportError:
         print("libigl is not installed (pip install libigl): timing sline_widget only")
@@ -138,8 +149,12 @@ def main(argv=None) -> int:
     for faces in sizes:
         for method in methods:
             repeat = args.repeat or (2 if method == "libigl" and faces > 300_000 else 5)
-            out = subprocess.run([sys.executable, __file__, "--child", method, str(faces), str(repeat)],
-                                 capture_output=True, text=True, check=True)
+            out = subprocess.run(
+                [sys.executable, __file__, "--child", method, str(faces), str(repeat)],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
             row = json.loads(out.stdout.strip().splitlines()[-1])
             rows.append(row)
             print(f"  {method:10s} {row['faces']:>8,d} faces  {row['min_s']:7.3f} s", flush=True)
@@ -151,24 +166,58 @@ def main(argv=None) -> int:
             r["speedup_vs_libigl"] = igl_row["min_s"] / r["min_s"]
             r["k1_error_ratio_libigl_over_ours"] = igl_row["max_err_k1"] / max(r["max_err_k1"], 1e-300)
             r["k2_error_ratio_libigl_over_ours"] = igl_row["max_err_k2"] / max(r["max_err_k2"], 1e-300)
-    shown = [{**r, "faces": f"{r['faces']:,}", "time": f"{r['min_s']:.3f}", "med": f"{r['median_s']:.3f}",
-              "peak": "" if r["peak_mb"] is None else f"{r['peak_mb']:.0f}",
-              "e1": f"{r['max_err_k1']:.1e}", "e2": f"{r['max_err_k2']:.1e}",
-              "speed": f"{r['speedup_vs_libigl']:.1f}x" if "speedup_vs_libigl" in r else "",
-              "ratio": (f"{r['k1_error_ratio_libigl_over_ours']:.0f}x / {r['k2_error_ratio_libigl_over_ours']:.0f}x"
-                        if "speedup_vs_libigl" in r else "")} for r in rows]
+    shown = [
+        {
+            **r,
+            "faces": f"{r['faces']:,}",
+            "time": f"{r['min_s']:.3f}",
+            "med": f"{r['median_s']:.3f}",
+            "peak": "" if r["peak_mb"] is None else f"{r['peak_mb']:.0f}",
+            "e1": f"{r['max_err_k1']:.1e}",
+            "e2": f"{r['max_err_k2']:.1e}",
+            "speed": f"{r['speedup_vs_libigl']:.1f}x" if "speedup_vs_libigl" in r else "",
+            "ratio": (
+                f"{r['k1_error_ratio_libigl_over_ours']:.0f}x / {r['k2_error_ratio_libigl_over_ours']:.0f}x"
+                if "speedup_vs_libigl" in r
+                else ""
+            ),
+        }
+        for r in rows
+    ]
     print()
-    print(table(shown, [("faces", "faces"), ("method", "method"), ("time", "min s"), ("med", "median s"),
-                        ("peak", "peak MB"),
-                        ("e1", "max|Δk1|"), ("e2", "max|Δk2|"), ("speed", "vs libigl"),
-                        ("ratio", "libigl err / ours (k1 / k2)")]))
-    print("\nours = SurfaceFields.compute with the renderer's smoothing σ = 1 edge (all fields: normals, areas, k, e,"
-          " dcurv, F);\nours_exact = the default, smoothing 0; libigl = igl.principal_curvature (k and directions only).")
+    print(
+        table(
+            shown,
+            [
+                ("faces", "faces"),
+                ("method", "method"),
+                ("time", "min s"),
+                ("med", "median s"),
+                ("peak", "peak MB"),
+                ("e1", "max|Δk1|"),
+                ("e2", "max|Δk2|"),
+                ("speed", "vs libigl"),
+                ("ratio", "libigl err / ours (k1 / k2)"),
+            ],
+        )
+    )
+    print(
+        "\nours = SurfaceFields.compute with the renderer's smoothing σ = 1 edge (all fields: normals, areas, k, e,"
+        " dcurv, F);\nours_exact = the default, smoothing 0; libigl = igl.principal_curvature (k and directions only)."
+    )
     load = [round(x, 2) for x in load_before + os.getloadavg()]
     print(f"load average (1, 5, 15 min) before {load[:3]}, after {load[3:]}")
-    path = write_json("geometry", {"benchmark": "geometry", "quick": args.quick,
-                                   "mesh": "torus R=1 a=0.4 regular grid, nu ≈ 2.5 nφ", **metadata(),
-                                   "load_average_before_after": load, "results": rows})
+    path = write_json(
+        "geometry",
+        {
+            "benchmark": "geometry",
+            "quick": args.quick,
+            "mesh": "torus R=1 a=0.4 regular grid, nu ≈ 2.5 nφ",
+            **metadata(),
+            "load_average_before_after": load,
+            "results": rows,
+        },
+    )
     print(f"wrote {path}")
     return 0
 

@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import median, metadata, table, write_json, yardstick_ms  # noqa: E402
+from _common import median, metadata, table, write_json, yardstick_ms
 
 
 def phantom(size: int = 256, n_labels: int = 20, seed: int = 19) -> np.ndarray:
@@ -36,8 +36,8 @@ def phantom(size: int = 256, n_labels: int = 20, seed: int = 19) -> np.ndarray:
         hi = np.minimum(np.ceil(centre + reach) + 1, size).astype(int)
         idx = np.stack(np.meshgrid(*[np.arange(a, b) for a, b in zip(lo, hi)], indexing="ij"), axis=-1)
         local = (idx - centre) @ rotation / half
-        inside = (local ** 2).sum(axis=-1) <= 1
-        volume[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]][inside] = value
+        inside = (local**2).sum(axis=-1) <= 1
+        volume[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]][inside] = value
     return volume
 
 
@@ -52,10 +52,14 @@ def main(argv=None) -> int:
     import sline_widget as sw
 
     volume = phantom(args.size, args.labels)
-    affine = np.array([[1.2 * np.cos(0.3), -np.sin(0.3), 0.0, -150.0],
-                       [1.2 * np.sin(0.3), np.cos(0.3), 0.0, -130.0],
-                       [0.0, 0.0, 1.5, -190.0],
-                       [0.0, 0.0, 0.0, 1.0]])
+    affine = np.array(
+        [
+            [1.2 * np.cos(0.3), -np.sin(0.3), 0.0, -150.0],
+            [1.2 * np.sin(0.3), np.cos(0.3), 0.0, -130.0],
+            [0.0, 0.0, 1.5, -190.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
     present = int(len(np.unique(volume)) - 1)
     yard = yardstick_ms()
     runs, faces = [], 0
@@ -66,14 +70,27 @@ def main(argv=None) -> int:
         runs.append(time.perf_counter() - t)
         faces = sum(len(s.mesh.faces) for s in added)
     meta = metadata()
-    row = {"volume": f"{args.size}³", "labels": present, "structures": len(added), "faces": faces,
-           "median_s": median(runs), "runs": runs}
-    print(f"\nScene.add_labels — median of {repeat} run(s); {meta['cpu_count']} CPUs ({meta['processor']}); "
-          f"yardstick {yard} ms; {meta['date']}")
-    print(table([dict(row, s=f"{row['median_s']:.2f}")], [("volume", "volume"), ("labels", "labels"),
-                                                            ("faces", "faces"), ("s", "seconds")]))
-    out = write_json("labels", {"benchmark": "labels", "repeat": repeat, "yardstick_ms": yard, **meta,
-                                "results": [row]})
+    row = {
+        "volume": f"{args.size}³",
+        "labels": present,
+        "structures": len(added),
+        "faces": faces,
+        "median_s": median(runs),
+        "runs": runs,
+    }
+    print(
+        f"\nScene.add_labels — median of {repeat} run(s); {meta['cpu_count']} CPUs ({meta['processor']}); "
+        f"yardstick {yard} ms; {meta['date']}"
+    )
+    print(
+        table(
+            [dict(row, s=f"{row['median_s']:.2f}")],
+            [("volume", "volume"), ("labels", "labels"), ("faces", "faces"), ("s", "seconds")],
+        )
+    )
+    out = write_json(
+        "labels", {"benchmark": "labels", "repeat": repeat, "yardstick_ms": yard, **meta, "results": [row]}
+    )
     print(f"wrote {out}")
     return 0
 

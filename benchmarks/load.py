@@ -16,15 +16,19 @@ import time
 os.environ.setdefault("TQDM_DISABLE", "1")  # molecules draw progress bars; keep the table readable
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import DATA, median, metadata, table, write_json  # noqa: E402
+import contextlib
+
+from _common import DATA, median, metadata, table, write_json
 
 SUFFIXES = (".glb", ".vtk", ".gii.gz", ".pdb", ".pdb.gz", ".cif.gz")
 NOT_SURFACES = {"sulc_left.gii.gz": "not a surface"}  # per-vertex data (sulcal depth), no mesh
 
 
 def files():
-    return sorted((p for p in DATA.rglob("*") if p.is_file() and p.name.lower().endswith(SUFFIXES)),
-                  key=lambda p: (p.parent.name, p.name))
+    return sorted(
+        (p for p in DATA.rglob("*") if p.is_file() and p.name.lower().endswith(SUFFIXES)),
+        key=lambda p: (p.parent.name, p.name),
+    )
 
 
 def main(argv=None) -> int:
@@ -45,18 +49,23 @@ def main(argv=None) -> int:
     # import every reader once (trimesh/nibabel/gemmi/... imports are not the files' cost)
     for p in paths:
         if p.name not in NOT_SURFACES and p.stat().st_size < 50_000:
-            try:
+            with contextlib.suppress(Exception):
                 load(p)
-            except Exception:
-                pass
             if p.suffix == ".vtk":
                 break
 
     rows = []
     t_all = time.perf_counter()
     for p in paths:
-        row = {"file": f"{p.parent.name}/{p.name}", "bytes": p.stat().st_size, "runs": [], "parts": None,
-               "vertices": None, "faces": None, "status": "ok"}
+        row = {
+            "file": f"{p.parent.name}/{p.name}",
+            "bytes": p.stat().st_size,
+            "runs": [],
+            "parts": None,
+            "vertices": None,
+            "faces": None,
+            "status": "ok",
+        }
         if p.name in NOT_SURFACES:
             row["status"] = NOT_SURFACES[p.name]
             rows.append(row)
@@ -84,17 +93,45 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t_all
 
     meta = metadata()
-    print(f"\nsline_widget.io.load — median of {repeat} run(s); {meta['gl_renderer']}; "
-          f"{meta['cpu_count']} CPUs ({meta['processor']}); {meta['date']}")
-    fmt = [dict(r, ms=(f"{r['median_s'] * 1e3:.1f}" if r.get("median_s") is not None and r["status"] == "ok" else ""),
-                status=(r["status"] if len(r["status"]) < 70 else r["status"][:67] + "..."))
-           for r in rows]
-    print(table(fmt, [("file", "file"), ("ms", "load ms"), ("parts", "parts"), ("vertices", "vertices"),
-                      ("faces", "faces"), ("status", "status")]))
+    print(
+        f"\nsline_widget.io.load — median of {repeat} run(s); {meta['gl_renderer']}; "
+        f"{meta['cpu_count']} CPUs ({meta['processor']}); {meta['date']}"
+    )
+    fmt = [
+        dict(
+            r,
+            ms=(f"{r['median_s'] * 1e3:.1f}" if r.get("median_s") is not None and r["status"] == "ok" else ""),
+            status=(r["status"] if len(r["status"]) < 70 else r["status"][:67] + "..."),
+        )
+        for r in rows
+    ]
+    print(
+        table(
+            fmt,
+            [
+                ("file", "file"),
+                ("ms", "load ms"),
+                ("parts", "parts"),
+                ("vertices", "vertices"),
+                ("faces", "faces"),
+                ("status", "status"),
+            ],
+        )
+    )
     ok = [r for r in rows if r["status"] == "ok"]
     print(f"total of medians: {sum(r['median_s'] for r in ok):.2f} s over {len(ok)} files; wall {wall:.1f} s")
-    out = write_json("load", {"benchmark": "load", "repeat": repeat, "quick": args.quick, "data": str(DATA),
-                              **meta, "results": rows, "wall_s": wall})
+    out = write_json(
+        "load",
+        {
+            "benchmark": "load",
+            "repeat": repeat,
+            "quick": args.quick,
+            "data": str(DATA),
+            **meta,
+            "results": rows,
+            "wall_s": wall,
+        },
+    )
     print(f"wrote {out}")
     return 0
 

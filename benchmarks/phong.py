@@ -10,7 +10,8 @@ exact 100k/300k/800k; decimating to exact counts opened the surface, which would
 Without the shared data an icosphere is used.
 
 Ours: one warm-up frame (uploads), then `sw.render(scene, w, h)` per frame (4× MSAA) and
-`get_renderer().frame(scene, w, h, samples=1)` (no AA; see the samples=1 note in the JSON), camera +1° azimuth between frames.
+`get_renderer().frame(scene, w, h, samples=1)` (no AA; see the samples=1 note in the JSON), camera +1° azimuth
+between frames.
 PyVista: `Plotter(off_screen=True)` on vtkEGLRenderWindow, same mesh and vertex normals, smooth shading, one
 headlight, same material (ambient/diffuse/specular/shininess), same camera (eye, focal point, view up, view angle),
 `render_window.SetMultiSamples(4 or 0)`; per frame set the camera, `pl.render()` + `pl.screenshot(return_img=True)`.
@@ -32,9 +33,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _common import DATA, RESULTS, median, metadata, table, write_json  # noqa: E402
-
-import numpy as np  # noqa: E402
+import numpy as np
+from _common import DATA, RESULTS, median, metadata, table, write_json
 
 PIAL = DATA / "brain_cortex_fsaverage5" / "pial_left.gii.gz"
 SPLITS = {"20k": 1, "100k": 2, "300k": 4, "800k": 6}  # label → n (faces = 20480·n²)
@@ -109,7 +109,7 @@ def _probe_frame(size: int):
     r = get_renderer()
     scene = sw.Scene()
     scene.add((np.array([[-1.0, -1, 0], [1, -1, 0], [0, 1, 0]]), np.array([[0, 1, 2]])))
-    r.ctx.error  # reading it clears it
+    _ = r.ctx.error  # reading it clears it
     img = r.frame(scene, size, size, samples=1)
     err = r.ctx.error
     return err, float((img[..., 3] == 255).mean())
@@ -124,9 +124,11 @@ def probe_single_sample() -> dict:
     err, opaque = _probe_frame(32)
     if err == "GL_NO_ERROR" and opaque == 1.0:
         return SINGLE_SAMPLE
-    SINGLE_SAMPLE["bug"] = (f"Renderer.frame(samples=1) returns a black alpha-0 frame ({err} on the read: samples=1 "
-                            f"makes 1-sample multisampled renderbuffers; moderngl wants samples=0); "
-                            f"{opaque * 100:.0f}% opaque pixels where 100% expected")
+    SINGLE_SAMPLE["bug"] = (
+        f"Renderer.frame(samples=1) returns a black alpha-0 frame ({err} on the read: samples=1 "
+        f"makes 1-sample multisampled renderbuffers; moderngl wants samples=0); "
+        f"{opaque * 100:.0f}% opaque pixels where 100% expected"
+    )
     ctx = get_renderer().ctx
     for name in ("renderbuffer", "depth_renderbuffer", "texture", "depth_texture"):
         orig = getattr(ctx, name)
@@ -138,9 +140,11 @@ def probe_single_sample() -> dict:
 
         setattr(ctx, name, patched)  # instance attribute: only this benchmark's context
     err, opaque = _probe_frame(33)  # a size not cached yet
-    SINGLE_SAMPLE["workaround"] = ("benchmark maps samples=1 to 0 in ctx.renderbuffer/depth_renderbuffer/texture: "
-                                   + ("works" if err == "GL_NO_ERROR" and opaque == 1.0 else
-                                      f"did NOT help ({err}, {opaque * 100:.0f}% opaque): noAA times are invalid"))
+    SINGLE_SAMPLE["workaround"] = "benchmark maps samples=1 to 0 in ctx.renderbuffer/depth_renderbuffer/texture: " + (
+        "works"
+        if err == "GL_NO_ERROR" and opaque == 1.0
+        else f"did NOT help ({err}, {opaque * 100:.0f}% opaque): noAA times are invalid"
+    )
     return SINGLE_SAMPLE
 
 
@@ -152,8 +156,12 @@ def shading_normals(mesh) -> np.ndarray:
 def camera_of(scene) -> dict:
     c = scene.camera
     view = c.view_matrix()
-    return {"position": c.eye.tolist(), "focal_point": list(c.target), "view_up": view[1, :3].tolist(),
-            "view_angle": c.fov}
+    return {
+        "position": c.eye.tolist(),
+        "focal_point": list(c.target),
+        "view_up": view[1, :3].tolist(),
+        "view_angle": c.fov,
+    }
 
 
 def bench_ours(mesh, sizes, frames, samples_list):
@@ -246,8 +254,10 @@ def breakdown(mesh, w, h, samples, repeat=5) -> dict:
     small = med(lambda: r.frame(scene, 64, 64, samples=samples))
     cpu = med(lambda: (bounding_sphere(scene), bounding_sphere(s), scene.camera.view_matrix()))
 
-    ms = ctx.framebuffer(ctx.renderbuffer((w, h), 4, samples=samples if samples > 1 else 0),
-                         ctx.depth_renderbuffer((w, h), samples=samples if samples > 1 else 0))
+    ms = ctx.framebuffer(
+        ctx.renderbuffer((w, h), 4, samples=samples if samples > 1 else 0),
+        ctx.depth_renderbuffer((w, h), samples=samples if samples > 1 else 0),
+    )
     single = ctx.framebuffer(ctx.renderbuffer((w, h), 4)) if samples > 1 else ms
     ms.use()
     ms.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
@@ -268,9 +278,18 @@ def breakdown(mesh, w, h, samples, repeat=5) -> dict:
             if a is not None:
                 a.release()
         fbo.release()
-    return {"size": [w, h], "samples": samples, "closed_culled": bool(mesh.is_closed), "upload": upload,
-            "whole_frame_s": whole, "cpu_setup_s": cpu, "resolve_s": res, "read_flip_s": rd,
-            "draw_s": whole - cpu - res - rd, "frame_at_64px_s": small}
+    return {
+        "size": [w, h],
+        "samples": samples,
+        "closed_culled": bool(mesh.is_closed),
+        "upload": upload,
+        "whole_frame_s": whole,
+        "cpu_setup_s": cpu,
+        "resolve_s": res,
+        "read_flip_s": rd,
+        "draw_s": whole - cpu - res - rd,
+        "frame_at_64px_s": small,
+    }
 
 
 # -- PyVista (child process) --------------------------------------------------------------------------------
@@ -295,13 +314,21 @@ def pyvista_worker(spec_path: str) -> None:
         pl.remove_all_lights()
         pl.add_light(pv.Light(light_type="headlight"))
         lt = spec["light"]
-        pl.add_mesh(poly, color=spec["color"], smooth_shading=True, ambient=lt["ambient"], diffuse=lt["diffuse"],
-                    specular=lt["specular"], specular_power=lt["shininess"], show_scalar_bar=False)
+        pl.add_mesh(
+            poly,
+            color=spec["color"],
+            smooth_shading=True,
+            ambient=lt["ambient"],
+            diffuse=lt["diffuse"],
+            specular=lt["specular"],
+            specular_power=lt["shininess"],
+            show_scalar_bar=False,
+        )
         pl.render_window.SetMultiSamples(int(job["samples"]) if job["samples"] > 1 else 0)
         if not out.get("window"):
             out["window"] = pl.render_window.GetClassName()
 
-        def set_camera(c):
+        def set_camera(c, pl=pl):
             cam = pl.camera
             cam.position, cam.focal_point, cam.up = c["position"], c["focal_point"], c["view_up"]
             cam.view_angle = c["view_angle"]
@@ -322,8 +349,16 @@ def pyvista_worker(spec_path: str) -> None:
             pl.screenshot(return_img=True)
             times.append(time.perf_counter() - t)
         pl.close()
-        out["results"].append({"label": job["label"], "size": w, "samples": job["samples"], "first_s": first,
-                               "times": times, "median_s": median(times)})
+        out["results"].append(
+            {
+                "label": job["label"],
+                "size": w,
+                "samples": job["samples"],
+                "first_s": first,
+                "times": times,
+                "median_s": median(times),
+            }
+        )
     Path(spec["out"]).write_text(json.dumps(out))
 
 
@@ -332,8 +367,12 @@ def run_pyvista(jobs, light, color, tmp) -> dict:
     spec_path = Path(tmp) / "pv_spec.json"
     spec_path.write_text(json.dumps(spec))
     env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow")
-    proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--pyvista-worker", str(spec_path)],
-                          env=env, capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, os.path.abspath(__file__), "--pyvista-worker", str(spec_path)],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     if proc.returncode != 0:
         tail = (proc.stderr or proc.stdout)[-1500:]
         return {"error": f"PyVista worker failed (rc {proc.returncode}): {tail}"}
@@ -346,10 +385,12 @@ def compare_images(ours: np.ndarray, theirs: np.ndarray) -> dict:
     b = theirs[..., :3].astype(np.int16)
     fa, fb = (a < 250).any(axis=2), (b < 250).any(axis=2)  # not the white background
     both = fa & fb
-    return {"silhouette_iou": float((fa & fb).sum() / max((fa | fb).sum(), 1)),
-            "mean_abs_diff_on_surface": float(np.abs(a - b)[both].mean()) if both.any() else None,
-            "mean_luma_ours": float(a[both].mean()) if both.any() else None,
-            "mean_luma_pyvista": float(b[both].mean()) if both.any() else None}
+    return {
+        "silhouette_iou": float((fa & fb).sum() / max((fa | fb).sum(), 1)),
+        "mean_abs_diff_on_surface": float(np.abs(a - b)[both].mean()) if both.any() else None,
+        "mean_luma_ours": float(a[both].mean()) if both.any() else None,
+        "mean_luma_pyvista": float(b[both].mean()) if both.any() else None,
+    }
 
 
 def save_pngs(ours: np.ndarray, theirs: np.ndarray) -> list[str]:
@@ -359,7 +400,9 @@ def save_pngs(ours: np.ndarray, theirs: np.ndarray) -> list[str]:
     paths = [RESULTS / "phong_ours_512.png", RESULTS / "phong_pyvista_512.png", RESULTS / "phong_side_by_side_512.png"]
     Image.fromarray(ours[..., :3]).save(paths[0])
     Image.fromarray(theirs[..., :3]).save(paths[1])
-    Image.fromarray(np.hstack([ours[..., :3], np.full((ours.shape[0], 8, 3), 128, np.uint8), theirs[..., :3]])).save(paths[2])
+    Image.fromarray(np.hstack([ours[..., :3], np.full((ours.shape[0], 8, 3), 128, np.uint8), theirs[..., :3]])).save(
+        paths[2]
+    )
     return [str(p) for p in paths]
 
 
@@ -377,8 +420,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="20k and 100k faces at 512², 3 frames")
     ap.add_argument("--frames", type=int, default=None, help="timed frames per row (default 11; quick 3)")
-    ap.add_argument("--passes", type=int, default=None,
-                    help="repeat the whole table and keep each row's lowest median (default 2; quick 1)")
+    ap.add_argument(
+        "--passes",
+        type=int,
+        default=None,
+        help="repeat the whole table and keep each row's lowest median (default 2; quick 1)",
+    )
     ap.add_argument("--no-pyvista", action="store_true")
     ap.add_argument("--pyvista-worker", metavar="SPEC", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -404,8 +451,11 @@ def main(argv=None) -> int:
     for npass in range(passes):
         for label in labels:
             mesh = meshes[label]["mesh"]
-            print(f"  pass {npass + 1}/{passes} ours: {label} = {len(mesh.faces)} faces ({len(mesh.vertices)} vertices, closed={mesh.is_closed})",
-                  flush=True)
+            print(
+                f"  pass {npass + 1}/{passes} ours: {label} = {len(mesh.faces)} faces "
+                f"({len(mesh.vertices)} vertices, closed={mesh.is_closed})",
+                flush=True,
+            )
             res, cams, imgs = bench_ours(mesh, sizes, frames, (4, 1))
             prev = ours_all.get(label)
             ours_all[label] = res if prev is None else {k: _better(prev[k], res[k]) for k in res}
@@ -414,11 +464,24 @@ def main(argv=None) -> int:
             for w, _ in sizes:
                 for samples in (4, 1):
                     save = None
-                    if npass == 0 and w == 512 and samples == 4 and label == ("100k" if "100k" in labels else labels[0]):
+                    if (
+                        npass == 0
+                        and w == 512
+                        and samples == 4
+                        and label == ("100k" if "100k" in labels else labels[0])
+                    ):
                         save = str(Path(tmp) / "pv_512.npy")
                         saved = {"label": label, "ours": imgs[(512, 4)]}
-                    jobs.append({"label": label, "npz": str(npz), "size": [w, w], "samples": samples,
-                                 "cameras": cams[w], "save": save})
+                    jobs.append(
+                        {
+                            "label": label,
+                            "npz": str(npz),
+                            "size": [w, w],
+                            "samples": samples,
+                            "cameras": cams[w],
+                            "save": save,
+                        }
+                    )
             if color is None:
                 s = sw.Scene()
                 s.add((mesh.vertices[:3], np.array([[0, 1, 2]])))
@@ -438,22 +501,34 @@ def main(argv=None) -> int:
     image_check = None
     if saved and (Path(tmp) / "pv_512.npy").exists():
         theirs = np.load(Path(tmp) / "pv_512.npy")
-        image_check = {"mesh": saved["label"], "files": save_pngs(saved["ours"], theirs),
-                       **compare_images(saved["ours"], theirs)}
+        image_check = {
+            "mesh": saved["label"],
+            "files": save_pngs(saved["ours"], theirs),
+            **compare_images(saved["ours"], theirs),
+        }
 
     for label in labels:
         mesh = meshes[label]["mesh"]
         for w, _ in sizes:
             o4, o1 = ours_all[label][(w, 4)], ours_all[label][(w, 1)]
             p4, p1 = pv_rows.get((label, w, 4)), pv_rows.get((label, w, 1))
-            rows.append({"mesh": label, "faces": len(mesh.faces), "vertices": len(mesh.vertices), "size": w,
-                         "ours_msaa4_ms": o4["median_s"] * 1e3, "pv_msaa4_ms": p4 and p4["median_s"] * 1e3,
-                         "ours_noaa_ms": o1["median_s"] * 1e3, "pv_noaa_ms": p1 and p1["median_s"] * 1e3,
-                         "ours_first_frame_ms": o4["first_s"] * 1e3,
-                         "ours_msaa4_times_ms": [t * 1e3 for t in o4["times"]],
-                         "ours_noaa_times_ms": [t * 1e3 for t in o1["times"]],
-                         "pv_msaa4_times_ms": p4 and [t * 1e3 for t in p4["times"]],
-                         "pv_noaa_times_ms": p1 and [t * 1e3 for t in p1["times"]]})
+            rows.append(
+                {
+                    "mesh": label,
+                    "faces": len(mesh.faces),
+                    "vertices": len(mesh.vertices),
+                    "size": w,
+                    "ours_msaa4_ms": o4["median_s"] * 1e3,
+                    "pv_msaa4_ms": p4 and p4["median_s"] * 1e3,
+                    "ours_noaa_ms": o1["median_s"] * 1e3,
+                    "pv_noaa_ms": p1 and p1["median_s"] * 1e3,
+                    "ours_first_frame_ms": o4["first_s"] * 1e3,
+                    "ours_msaa4_times_ms": [t * 1e3 for t in o4["times"]],
+                    "ours_noaa_times_ms": [t * 1e3 for t in o1["times"]],
+                    "pv_msaa4_times_ms": p4 and [t * 1e3 for t in p4["times"]],
+                    "pv_noaa_times_ms": p1 and [t * 1e3 for t in p1["times"]],
+                }
+            )
 
     big = labels[-1]
     try:  # replays Renderer internals: a refactor of src may break it; the table above stays valid
@@ -463,57 +538,126 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t_start
 
     meta = metadata()
-    f1 = lambda x: "" if x is None else f"{x:.1f}"  # noqa: E731
-    f2 = lambda x: "" if x is None else f"{x:.2f}"  # noqa: E731
-    fmt = [{"mesh": r["mesh"], "faces": r["faces"], "size": f"{r['size']}²",
-            "o4": f1(r["ours_msaa4_ms"]), "p4": f1(r["pv_msaa4_ms"]),
+    f1 = lambda x: "" if x is None else f"{x:.1f}"
+    f2 = lambda x: "" if x is None else f"{x:.2f}"
+    fmt = [
+        {
+            "mesh": r["mesh"],
+            "faces": r["faces"],
+            "size": f"{r['size']}²",
+            "o4": f1(r["ours_msaa4_ms"]),
+            "p4": f1(r["pv_msaa4_ms"]),
             "r4": f2(r["pv_msaa4_ms"] and r["ours_msaa4_ms"] / r["pv_msaa4_ms"]),
-            "o1": f1(r["ours_noaa_ms"]), "p1": f1(r["pv_noaa_ms"]),
+            "o1": f1(r["ours_noaa_ms"]),
+            "p1": f1(r["pv_noaa_ms"]),
             "r1": f2(r["pv_noaa_ms"] and r["ours_noaa_ms"] / r["pv_noaa_ms"]),
-            "ff": f1(r["ours_first_frame_ms"])} for r in rows]
-    print(f"\nPhong frame (render + read-back), median of {frames} frames (+1° azimuth per frame), lowest of "
-          f"{passes} pass(es); "
-          f"ours: {meta['gl_renderer']}; PyVista {pv.get('pyvista', '?')}: {pv.get('gl', pv.get('error', '?'))}; "
-          f"{meta['cpu_count']} CPUs; {meta['date']}")
+            "ff": f1(r["ours_first_frame_ms"]),
+        }
+        for r in rows
+    ]
+    print(
+        f"\nPhong frame (render + read-back), median of {frames} frames (+1° azimuth per frame), lowest of "
+        f"{passes} pass(es); "
+        f"ours: {meta['gl_renderer']}; PyVista {pv.get('pyvista', '?')}: {pv.get('gl', pv.get('error', '?'))}; "
+        f"{meta['cpu_count']} CPUs; {meta['date']}"
+    )
     print(f"mesh: {source}, split n×n")
-    print(table(fmt, [("mesh", "mesh"), ("faces", "faces"), ("size", "size"), ("o4", "ours MSAA4 ms"),
-                      ("p4", "PyVista MSAA4 ms"), ("r4", "ours/PV"), ("o1", "ours noAA ms"),
-                      ("p1", "PyVista noAA ms"), ("r1", "ours/PV"), ("ff", "ours 1st frame ms*")]))
-    print("* first frame at that size in pass 1: mesh upload (normals, buffers) in each mesh's first row only, "
-          "new framebuffers in every row")
+    print(
+        table(
+            fmt,
+            [
+                ("mesh", "mesh"),
+                ("faces", "faces"),
+                ("size", "size"),
+                ("o4", "ours MSAA4 ms"),
+                ("p4", "PyVista MSAA4 ms"),
+                ("r4", "ours/PV"),
+                ("o1", "ours noAA ms"),
+                ("p1", "PyVista noAA ms"),
+                ("r1", "ours/PV"),
+                ("ff", "ours 1st frame ms*"),
+            ],
+        )
+    )
+    print(
+        "* first frame at that size in pass 1: mesh upload (normals, buffers) in each mesh's first row only, "
+        "new framebuffers in every row"
+    )
     if isinstance(bd, dict):
         print(f"\nbreakdown failed: {bd['error']}")
     else:
-        print(f"\nwhere the time goes, ours, {big} ({len(meshes[big]['mesh'].faces)} faces) at {sizes[-1][0]}² "
-              f"(medians):")
-        print(table([{"samples": b["samples"], **{k: f"{b[k + '_s'] * 1e3:.1f}" for k in
-                      ("whole_frame", "cpu_setup", "draw", "resolve", "read_flip", "frame_at_64px")}} for b in bd],
-                    [("samples", "samples"), ("whole_frame", "whole frame"), ("cpu_setup", "CPU setup"),
-                     ("draw", "clear+draw (rest)"), ("resolve", "MSAA resolve"), ("read_flip", "read-back+flip"),
-                     ("frame_at_64px", "whole frame at 64²")]))
+        print(
+            f"\nwhere the time goes, ours, {big} ({len(meshes[big]['mesh'].faces)} faces) at {sizes[-1][0]}² (medians):"
+        )
+        print(
+            table(
+                [
+                    {
+                        "samples": b["samples"],
+                        **{
+                            k: f"{b[k + '_s'] * 1e3:.1f}"
+                            for k in ("whole_frame", "cpu_setup", "draw", "resolve", "read_flip", "frame_at_64px")
+                        },
+                    }
+                    for b in bd
+                ],
+                [
+                    ("samples", "samples"),
+                    ("whole_frame", "whole frame"),
+                    ("cpu_setup", "CPU setup"),
+                    ("draw", "clear+draw (rest)"),
+                    ("resolve", "MSAA resolve"),
+                    ("read_flip", "read-back+flip"),
+                    ("frame_at_64px", "whole frame at 64²"),
+                ],
+            )
+        )
         up = bd[0]["upload"]
         print("first-frame upload work: " + ", ".join(f"{k[:-2]} {v * 1e3:.0f} ms" for k, v in up.items()))
     if image_check:
-        print(f"\nimage check ({image_check['mesh']}, 512², MSAA4): silhouette IoU {image_check['silhouette_iou']:.3f}, "
-              f"mean |diff| on surface {image_check['mean_abs_diff_on_surface']:.1f}/255, "
-              f"mean level ours {image_check['mean_luma_ours']:.0f} vs PyVista {image_check['mean_luma_pyvista']:.0f}; "
-              f"{', '.join(image_check['files'])}")
+        print(
+            f"\nimage check ({image_check['mesh']}, 512², MSAA4): silhouette IoU {image_check['silhouette_iou']:.3f}, "
+            f"mean |diff| on surface {image_check['mean_abs_diff_on_surface']:.1f}/255, "
+            f"mean level ours {image_check['mean_luma_ours']:.0f} vs PyVista {image_check['mean_luma_pyvista']:.0f}; "
+            f"{', '.join(image_check['files'])}"
+        )
     elif "error" in pv:
         print(f"\nPyVista: {pv['error']}")
     print(f"wall {wall:.0f} s")
-    out = write_json("phong", {
-        "benchmark": "phong", "quick": args.quick, "frames": frames, "passes": passes, **meta,
-        "pyvista": {k: v for k, v in pv.items() if k != "results"},
-        "mesh_source": source, "meshes": {k: {"n": v["n"], "faces": len(v["mesh"].faces),
-                                              "vertices": len(v["mesh"].vertices), "closed": v["mesh"].is_closed,
-                                              "build_s": v["build_s"]} for k, v in meshes.items()},
-        "material": {"color": color, **light}, "results": rows, "breakdown": bd, "image_check": image_check,
-        "notes": ["PyVista runs in a child process: in one process a VTK EGL render leaves no current EGL context "
-                  "(and, when sline_widget's context was made first, terminates its display), after which "
-                  "sw.render silently returns background-only frames.",
-                  *([SINGLE_SAMPLE["bug"], SINGLE_SAMPLE["workaround"]] if SINGLE_SAMPLE["bug"] else []),
-                  "ours culls back faces of closed meshes; PyVista draws both sides (VTK default)."],
-        "wall_s": wall})
+    out = write_json(
+        "phong",
+        {
+            "benchmark": "phong",
+            "quick": args.quick,
+            "frames": frames,
+            "passes": passes,
+            **meta,
+            "pyvista": {k: v for k, v in pv.items() if k != "results"},
+            "mesh_source": source,
+            "meshes": {
+                k: {
+                    "n": v["n"],
+                    "faces": len(v["mesh"].faces),
+                    "vertices": len(v["mesh"].vertices),
+                    "closed": v["mesh"].is_closed,
+                    "build_s": v["build_s"],
+                }
+                for k, v in meshes.items()
+            },
+            "material": {"color": color, **light},
+            "results": rows,
+            "breakdown": bd,
+            "image_check": image_check,
+            "notes": [
+                "PyVista runs in a child process: in one process a VTK EGL render leaves no current EGL context "
+                "(and, when sline_widget's context was made first, terminates its display), after which "
+                "sw.render silently returns background-only frames.",
+                *([SINGLE_SAMPLE["bug"], SINGLE_SAMPLE["workaround"]] if SINGLE_SAMPLE["bug"] else []),
+                "ours culls back faces of closed meshes; PyVista draws both sides (VTK default).",
+            ],
+            "wall_s": wall,
+        },
+    )
     print(f"wrote {out}")
     return 0
 

@@ -47,14 +47,25 @@ from phong import (
     camera_of,
     probe_single_sample,
     run_pyvista,
-    make_meshes as split_meshes,
     shading_normals,
 )
+from phong import make_meshes as split_meshes
 
 GAMMAS = (0.0, 1.0, 1.5, 2.5, 3.5, 4.5, 5.0)
 MESHES = {"100k": 2, "800k": 6}  # label → n (faces = 20480·n²)
-PASSES = ("seeds", "line_search", "own_depth", "opaque_fills", "lines", "count_layers", "translucent_fills",
-          "peel_layers", "resolve", "readback", "rest")
+PASSES = (
+    "seeds",
+    "line_search",
+    "own_depth",
+    "opaque_fills",
+    "lines",
+    "count_layers",
+    "translucent_fills",
+    "peel_layers",
+    "resolve",
+    "readback",
+    "rest",
+)
 OFFSETS = (0.0, 1.0, -1.0, 2.0, -2.0)  # azimuth offsets from the start view, per round
 
 
@@ -114,14 +125,14 @@ def bench_group(mesh, size, samples, rounds, timed_rounds, warm_all, timer, log)
         SurfaceFields.compute(mesh.vertices, mesh.faces, show_progress=False)
         warm["surface_fields_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    for g in (GAMMAS if warm_all else (3.5,)):
+    for g in GAMMAS if warm_all else (3.5,):
         s.gamma = g
         frame()
     warm["warm_up_s"] = time.perf_counter() - t
 
     plain, timed, split, cpu, loads = (defaultdict(list) for _ in range(5))
     for k in range(rounds):
-        order = GAMMAS[k % len(GAMMAS):] + GAMMAS[:k % len(GAMMAS)]
+        order = GAMMAS[k % len(GAMMAS) :] + GAMMAS[: k % len(GAMMAS)]
         scene.camera.set(**start)
         scene.camera.orbit(OFFSETS[k % len(OFFSETS)])
         loads["before"].append(load_avg())
@@ -144,11 +155,19 @@ def bench_group(mesh, size, samples, rounds, timed_rounds, warm_all, timer, log)
         cams["frames"].append(camera_of(scene))
     rows = {}
     for g in GAMMAS:
-        rows[g] = {"total_ms": median(plain[g]), "total_times_ms": plain[g],
-                   "cpu_ms": median(cpu[g]), "timed_total_ms": median(timed[g]), "timed_times_ms": timed[g],
-                   "split_ms": {p: median([sp[p] for sp in split[g]]) for p in PASSES}}
-    log(f"    {len(mesh.faces)} faces {size}² samples={samples}: "
-        + "  ".join(f"Γ{g:g} {rows[g]['total_ms']:.0f}" for g in GAMMAS) + f" ms; load {load_avg()}")
+        rows[g] = {
+            "total_ms": median(plain[g]),
+            "total_times_ms": plain[g],
+            "cpu_ms": median(cpu[g]),
+            "timed_total_ms": median(timed[g]),
+            "timed_times_ms": timed[g],
+            "split_ms": {p: median([sp[p] for sp in split[g]]) for p in PASSES},
+        }
+    log(
+        f"    {len(mesh.faces)} faces {size}² samples={samples}: "
+        + "  ".join(f"Γ{g:g} {rows[g]['total_ms']:.0f}" for g in GAMMAS)
+        + f" ms; load {load_avg()}"
+    )
     return rows, cams, warm, dict(loads)
 
 
@@ -175,12 +194,24 @@ def f2(x):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="100k faces at 512² only, 2 rounds")
-    ap.add_argument("--rounds", type=int, default=None,
-                    help="rounds per group (each: a plain and a timed frame per Γ); default 100k 3, 800k 3, quick 2")
-    ap.add_argument("--timed-rounds", type=int, default=None,
-                    help="of those, rounds that also render a timed (per-pass) frame; default 100k 3, 800k 2, quick 2")
-    ap.add_argument("--passes", type=int, default=1,
-                    help="repeat everything, keep each row's lowest median (like phong.py); default 1 (≈ 4 min each)")
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=None,
+        help="rounds per group (each: a plain and a timed frame per Γ); default 100k 3, 800k 3, quick 2",
+    )
+    ap.add_argument(
+        "--timed-rounds",
+        type=int,
+        default=None,
+        help="of those, rounds that also render a timed (per-pass) frame; default 100k 3, 800k 2, quick 2",
+    )
+    ap.add_argument(
+        "--passes",
+        type=int,
+        default=1,
+        help="repeat everything, keep each row's lowest median (like phong.py); default 1 (≈ 4 min each)",
+    )
     ap.add_argument("--no-pyvista", action="store_true")
     args = ap.parse_args(argv)
 
@@ -193,8 +224,9 @@ def main(argv=None) -> int:
     labels = ["100k"] if args.quick else list(MESHES)
     sizes = [512] if args.quick else [512, 1024]
     rounds = {lab: args.rounds or (2 if args.quick else {"100k": 3, "800k": 3}[lab]) for lab in labels}
-    timed_rounds = {lab: min(rounds[lab], args.timed_rounds or (2 if args.quick else {"100k": 3, "800k": 2}[lab]))
-                    for lab in labels}
+    timed_rounds = {
+        lab: min(rounds[lab], args.timed_rounds or (2 if args.quick else {"100k": 3, "800k": 2}[lab])) for lab in labels
+    }
     load_start = load_avg()
     log(f"load average at start: {load_start}")
     probe_single_sample()  # maps samples=1 → 0 in this process if frame(samples=1) is still broken
@@ -212,23 +244,34 @@ def main(argv=None) -> int:
     for npass in range(passes):
         for label in labels:
             mesh = meshes[label]["mesh"]
-            log(f"  pass {npass + 1}/{passes} ours: {label} = {len(mesh.faces)} faces ({len(mesh.vertices)} vertices, "
-                f"closed={mesh.is_closed}), {rounds[label]} rounds ({timed_rounds[label]} with timed frames)")
+            log(
+                f"  pass {npass + 1}/{passes} ours: {label} = {len(mesh.faces)} faces ({len(mesh.vertices)} vertices, "
+                f"closed={mesh.is_closed}), {rounds[label]} rounds ({timed_rounds[label]} with timed frames)"
+            )
             jobs, first = [], npass == 0
             npz = Path(tmp) / f"{label}.npz"
             if npass == 0:
                 np.savez(npz, vertices=mesh.vertices, faces=mesh.faces, normals=shading_normals(mesh))
             for size in sizes:
                 for samples in (4, 1):
-                    rows, cams, warm, ld = bench_group(mesh, size, samples, rounds[label], timed_rounds[label], first,
-                                                       timer, log)
+                    rows, cams, warm, ld = bench_group(
+                        mesh, size, samples, rounds[label], timed_rounds[label], first, timer, log
+                    )
                     first = False
                     key = (label, size, samples)
                     ours[key] = rows if key not in ours else {g: _better(ours[key][g], rows[g]) for g in GAMMAS}
                     warmups[f"pass {npass + 1} {label} {size} {samples}"] = warm
                     loads[f"pass {npass + 1} {label} {size} {samples}"] = ld
-                    jobs.append({"label": label, "npz": str(npz), "size": [size, size], "samples": samples,
-                                 "cameras": cams, "save": None})
+                    jobs.append(
+                        {
+                            "label": label,
+                            "npz": str(npz),
+                            "size": [size, size],
+                            "samples": samples,
+                            "cameras": cams,
+                            "save": None,
+                        }
+                    )
             # PyVista right after ours for the same mesh, so both see similar load
             if not args.no_pyvista and "error" not in pv_info:
                 log(f"  pass {npass + 1}/{passes} pyvista: {label} (child process)")
@@ -237,8 +280,10 @@ def main(argv=None) -> int:
                 for r in got.get("results", []):
                     key = (r["label"], r["size"], r["samples"])
                     if key in pv:
-                        r = dict(min(pv[key], r, key=lambda x: x["median_s"]),
-                                 pass_medians_s=pv[key].get("pass_medians_s", [pv[key]["median_s"]]) + [r["median_s"]])
+                        r = dict(
+                            min(pv[key], r, key=lambda x: x["median_s"]),
+                            pass_medians_s=pv[key].get("pass_medians_s", [pv[key]["median_s"]]) + [r["median_s"]],
+                        )
                     pv[key] = r
     wall = time.perf_counter() - t_start
     load_end = load_avg()
@@ -251,12 +296,17 @@ def main(argv=None) -> int:
     def faces(lab):
         return len(meshes[lab]["mesh"].faces)
 
-    log(f"\nSline frame (render + read-back), ms, median of the plain frames (lowest of {passes} pass(es)); "
+    log(
+        f"\nSline frame (render + read-back), ms, median of the plain frames (lowest of {passes} pass(es)); "
         f"{meta['gl_renderer']}; "
-        f"{meta['cpu_count']} CPUs; load average {load_start} at start, {load_end} at end; {meta['date']}")
+        f"{meta['cpu_count']} CPUs; load average {load_start} at start, {load_end} at end; {meta['date']}"
+    )
     log(f"mesh: {source}")
-    cols = [("mesh", "mesh"), ("size", "size"), ("aa", "AA")] + [(f"g{g:g}", f"Γ{g:g}") for g in GAMMAS] + \
-           [("pv", "PyVista Phong")]
+    cols = (
+        [("mesh", "mesh"), ("size", "size"), ("aa", "AA")]
+        + [(f"g{g:g}", f"Γ{g:g}") for g in GAMMAS]
+        + [("pv", "PyVista Phong")]
+    )
     trows = []
     for lab, size, smp in groups:
         row = {"mesh": f"{lab} ({faces(lab)})", "size": f"{size}²", "aa": aa[smp]}
@@ -291,18 +341,39 @@ def main(argv=None) -> int:
         log(f"\nPyVista: {pv_info['error']}")
 
     log("\nper-pass split, ms (medians of the timed frames, each pass between ctx.finish() calls; exclusive times)")
-    scols = [("mesh", "mesh"), ("size", "size"), ("aa", "AA"), ("g", "Γ"), ("total", "plain total"),
-             ("timed", "timed total")] + [(p, p.replace("_", " ")) for p in PASSES] + [("cpu", "CPU ms*")]
+    scols = (
+        [
+            ("mesh", "mesh"),
+            ("size", "size"),
+            ("aa", "AA"),
+            ("g", "Γ"),
+            ("total", "plain total"),
+            ("timed", "timed total"),
+        ]
+        + [(p, p.replace("_", " ")) for p in PASSES]
+        + [("cpu", "CPU ms*")]
+    )
     srows = []
     for lab, size, smp in groups:
         for g in GAMMAS:
             o = ours[(lab, size, smp)][g]
-            srows.append({"mesh": lab, "size": f"{size}²", "aa": aa[smp], "g": f"{g:g}", "total": f0(o["total_ms"]),
-                          "timed": f0(o["timed_total_ms"]), "cpu": f0(o["cpu_ms"]),
-                          **{p: f0(o["split_ms"][p]) for p in PASSES}})
+            srows.append(
+                {
+                    "mesh": lab,
+                    "size": f"{size}²",
+                    "aa": aa[smp],
+                    "g": f"{g:g}",
+                    "total": f0(o["total_ms"]),
+                    "timed": f0(o["timed_total_ms"]),
+                    "cpu": f0(o["cpu_ms"]),
+                    **{p: f0(o["split_ms"][p]) for p in PASSES},
+                }
+            )
     log(table(srows, scols))
-    log("* process CPU time (all threads, llvmpipe's included) of a plain frame; ≈ 2× total means both cores "
-        "were ours, ≈ 1× or less that other jobs had a share")
+    log(
+        "* process CPU time (all threads, llvmpipe's included) of a plain frame; ≈ 2× total means both cores "
+        "were ours, ≈ 1× or less that other jobs had a share"
+    )
 
     goals = []
     log("\ngoals")
@@ -310,45 +381,99 @@ def main(argv=None) -> int:
         for size in sizes:
             o = ours[(lab, size, 4)]
             o1 = ours[(lab, size, 1)]
-            goals.append({"goal": "line pass (Γ 1.5) next to Phong-only", "mesh": lab, "faces": faces(lab),
-                          "size": size, "gamma_1.5_msaa4_ms": o[1.5]["total_ms"], "phong_msaa4_ms": o[5.0]["total_ms"],
-                          "gamma_1.5_noaa_ms": o1[1.5]["total_ms"], "phong_noaa_ms": o1[5.0]["total_ms"],
-                          "lines_pass_msaa4_ms": o[1.5]["split_ms"]["own_depth"] + o[1.5]["split_ms"]["lines"]})
-            log(f"  line pass Γ1.5, {lab} {size}²: frame {f0(o[1.5]['total_ms'])} ms MSAA4 / {f0(o1[1.5]['total_ms'])} ms "
+            goals.append(
+                {
+                    "goal": "line pass (Γ 1.5) next to Phong-only",
+                    "mesh": lab,
+                    "faces": faces(lab),
+                    "size": size,
+                    "gamma_1.5_msaa4_ms": o[1.5]["total_ms"],
+                    "phong_msaa4_ms": o[5.0]["total_ms"],
+                    "gamma_1.5_noaa_ms": o1[1.5]["total_ms"],
+                    "phong_noaa_ms": o1[5.0]["total_ms"],
+                    "lines_pass_msaa4_ms": o[1.5]["split_ms"]["own_depth"] + o[1.5]["split_ms"]["lines"],
+                }
+            )
+            log(
+                f"  line pass Γ1.5, {lab} {size}²: frame {f0(o[1.5]['total_ms'])} ms MSAA4 / "
+                f"{f0(o1[1.5]['total_ms'])} ms "
                 f"noAA vs Phong-only {f0(o[5.0]['total_ms'])} / {f0(o1[5.0]['total_ms'])} ms (ratio "
                 f"{f2(o[1.5]['total_ms'] / o[5.0]['total_ms'])} / {f2(o1[1.5]['total_ms'] / o1[5.0]['total_ms'])}); "
-                f"own depth + lines passes {f0(goals[-1]['lines_pass_msaa4_ms'])} ms (MSAA4, timed)")
+                f"own depth + lines passes {f0(goals[-1]['lines_pass_msaa4_ms'])} ms (MSAA4, timed)"
+            )
     if "100k" in labels and 512 in sizes:
         for g in (2.5, 3.5):
             for smp in (4, 1):
                 ms = ours[("100k", 512, smp)][g]["total_ms"]
-                goals.append({"goal": "full Sline frame, 100k faces, 512² ≤ 70 ms", "gamma": g, "samples": smp,
-                              "ms": ms, "met": ms <= 70})
-                log(f"  full Sline frame Γ{g:g}, 100k 512² {aa[smp]}: {f0(ms)} ms — goal ≤ 70 ms "
-                    f"{'met' if ms <= 70 else 'NOT met'} ({ms / 70:.1f}× the goal)")
+                goals.append(
+                    {
+                        "goal": "full Sline frame, 100k faces, 512² ≤ 70 ms",
+                        "gamma": g,
+                        "samples": smp,
+                        "ms": ms,
+                        "met": ms <= 70,
+                    }
+                )
+                log(
+                    f"  full Sline frame Γ{g:g}, 100k 512² {aa[smp]}: {f0(ms)} ms — goal ≤ 70 ms "
+                    f"{'met' if ms <= 70 else 'NOT met'} ({ms / 70:.1f}× the goal)"
+                )
     log(f"wall {wall:.0f} s")
 
     results = []
     for lab, size, smp in groups:
         for g in GAMMAS:
-            results.append({"mesh": lab, "faces": faces(lab), "size": size, "samples": smp, "gamma": g,
-                            **ours[(lab, size, smp)][g]})
-    out = write_json("stages", {
-        "benchmark": "stages", "quick": args.quick, "rounds": rounds, "timed_rounds": timed_rounds, "passes": passes,
-        **meta,
-        "load_average_start": load_start, "load_average_end": load_end, "load_average_per_group": loads,
-        "mesh_source": source,
-        "meshes": {k: {"n": v["n"], "faces": len(v["mesh"].faces), "vertices": len(v["mesh"].vertices),
-                       "closed": v["mesh"].is_closed, "build_s": v["build_s"]} for k, v in meshes.items()},
-        "gammas": GAMMAS, "pass_names": PASSES, "results": results, "warm_up": warmups,
-        "pyvista": {**pv_info, "results": [{**r, "times_ms": [t * 1e3 for t in r["times"]]} for r in pv.values()]},
-        "goals": goals,
-        "notes": [("total_ms: plain frames (no finishes); split_ms: timed frames, exclusive ms per pass between "
-                   "ctx.finish() calls; rest = timed total − passes (clear, CPU set-up, flip/copy)."),
-                  "passes as Renderer.pass_times names them (rendering/passes/).",
-                  "PyVista samples=1 means SetMultiSamples(0).",
-                  *([SINGLE_SAMPLE["bug"], SINGLE_SAMPLE["workaround"]] if SINGLE_SAMPLE["bug"] else [])],
-        "wall_s": wall})
+            results.append(
+                {
+                    "mesh": lab,
+                    "faces": faces(lab),
+                    "size": size,
+                    "samples": smp,
+                    "gamma": g,
+                    **ours[(lab, size, smp)][g],
+                }
+            )
+    out = write_json(
+        "stages",
+        {
+            "benchmark": "stages",
+            "quick": args.quick,
+            "rounds": rounds,
+            "timed_rounds": timed_rounds,
+            "passes": passes,
+            **meta,
+            "load_average_start": load_start,
+            "load_average_end": load_end,
+            "load_average_per_group": loads,
+            "mesh_source": source,
+            "meshes": {
+                k: {
+                    "n": v["n"],
+                    "faces": len(v["mesh"].faces),
+                    "vertices": len(v["mesh"].vertices),
+                    "closed": v["mesh"].is_closed,
+                    "build_s": v["build_s"],
+                }
+                for k, v in meshes.items()
+            },
+            "gammas": GAMMAS,
+            "pass_names": PASSES,
+            "results": results,
+            "warm_up": warmups,
+            "pyvista": {**pv_info, "results": [{**r, "times_ms": [t * 1e3 for t in r["times"]]} for r in pv.values()]},
+            "goals": goals,
+            "notes": [
+                (
+                    "total_ms: plain frames (no finishes); split_ms: timed frames, exclusive ms per pass between "
+                    "ctx.finish() calls; rest = timed total − passes (clear, CPU set-up, flip/copy)."
+                ),
+                "passes as Renderer.pass_times names them (rendering/passes/).",
+                "PyVista samples=1 means SetMultiSamples(0).",
+                *([SINGLE_SAMPLE["bug"], SINGLE_SAMPLE["workaround"]] if SINGLE_SAMPLE["bug"] else []),
+            ],
+            "wall_s": wall,
+        },
+    )
     log(f"wrote {out}")
     return 0
 

@@ -124,14 +124,14 @@ def bench(label: str, scenes: dict, baseline: str, samples: int, rounds: int, pa
     r = get_renderer()
     times = {(v, g): [] for v in scenes for g in GAMMAS}
     split = {}
-    for v, s in scenes.items():  # warm: fields, buffers, targets, shader variants
+    for s in scenes.values():  # warm: fields, buffers, targets, shader variants
         for g in GAMMAS:
             set_gamma(s, g)
             r.frame(s, SIZE, SIZE, samples=samples)
     for k in range(rounds):
         for g in GAMMAS:
             order = list(scenes)
-            order = order[k % len(order):] + order[:k % len(order)]
+            order = order[k % len(order) :] + order[: k % len(order)]
             for v in order:
                 set_gamma(scenes[v], g)
                 r.ctx.finish()
@@ -149,14 +149,24 @@ def bench(label: str, scenes: dict, baseline: str, samples: int, rounds: int, pa
     for v, s in scenes.items():
         for g in GAMMAS:
             ms, base = median(times[(v, g)]), median(times[(baseline, g)])
-            row = {"scene": label, "variant": v, "structures": len(s), "faces": sum(len(x.mesh.faces) for x in s),
-                   "gamma": g, "samples": samples, "ms": round(ms, 1), "ratio": round(ms / base, 2),
-                   "all_ms": [round(x, 1) for x in times[(v, g)]]}
+            row = {
+                "scene": label,
+                "variant": v,
+                "structures": len(s),
+                "faces": sum(len(x.mesh.faces) for x in s),
+                "gamma": g,
+                "samples": samples,
+                "ms": round(ms, 1),
+                "ratio": round(ms / base, 2),
+                "all_ms": [round(x, 1) for x in times[(v, g)]],
+            }
             if (v, g) in split:
                 row["passes"] = {k: round(x, 1) for k, x in split[(v, g)].items()}
             rows.append(row)
-            log(f"{label:7s} {v:9s} Γ {g:3.1f} samples {samples}: {ms:8.1f} ms  ×{ms / base:4.2f}"
-                + (f"  {row['passes']}" if "passes" in row else ""))
+            log(
+                f"{label:7s} {v:9s} Γ {g:3.1f} samples {samples}: {ms:8.1f} ms  ×{ms / base:4.2f}"
+                + (f"  {row['passes']}" if "passes" in row else "")
+            )
     return rows
 
 
@@ -207,21 +217,32 @@ def versus_pyvista(rounds: int, log) -> list[dict]:
     r.frame(scene, SIZE, SIZE)
     rows, ours, theirs = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        np.savez(Path(tmp) / "m.npz", **{f"{c}{k}": a for k, s in enumerate(scene)
-                                         for c, a in (("v", s.mesh.vertices), ("f", s.mesh.faces))})
-        spec = {"meshes": str(Path(tmp) / "m.npz"), "size": [SIZE, SIZE], "camera": camera_of(scene),
-                "frames": 5, "out": str(Path(tmp) / "out.json")}
+        np.savez(
+            Path(tmp) / "m.npz",
+            **{f"{c}{k}": a for k, s in enumerate(scene) for c, a in (("v", s.mesh.vertices), ("f", s.mesh.faces))},
+        )
+        spec = {
+            "meshes": str(Path(tmp) / "m.npz"),
+            "size": [SIZE, SIZE],
+            "camera": camera_of(scene),
+            "frames": 5,
+            "out": str(Path(tmp) / "out.json"),
+        }
         (Path(tmp) / "spec.json").write_text(json.dumps(spec))
         env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkEGLRenderWindow")
-        for k in range(rounds):
+        for _ in range(rounds):
             for _ in range(5):
                 scene.camera.orbit(1.0)
                 t = time.perf_counter()
                 r.frame(scene, SIZE, SIZE)
                 ours.append((time.perf_counter() - t) * 1e3)
             scene.camera.orbit(-5.0)
-            proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--pyvista-worker",
-                                   str(Path(tmp) / "spec.json")], env=env, capture_output=True, text=True)
+            proc = subprocess.run(
+                [sys.executable, os.path.abspath(__file__), "--pyvista-worker", str(Path(tmp) / "spec.json")],
+                env=env,
+                capture_output=True,
+                text=True,
+            )
             if proc.returncode:
                 log(f"PyVista worker failed: {(proc.stderr or proc.stdout)[-800:]}")
                 return []
@@ -230,11 +251,21 @@ def versus_pyvista(rounds: int, log) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         sw.save_png(scene, Path(tmp) / "liver.png", width=2400, height=1800)
     png_s = time.perf_counter() - t
-    rows.append({"scene": "liver", "ours_ms": round(median(ours), 1), "pyvista_ms": round(median(theirs), 1),
-                 "ratio": round(median(ours) / median(theirs), 2), "png_2400x1800_s": round(png_s, 2),
-                 "ours_all_ms": [round(x) for x in ours], "pyvista_all_ms": [round(x) for x in theirs]})
-    log(f"liver Γ 3.5 512² MSAA: ours {median(ours):.0f} ms, PyVista translucent {median(theirs):.0f} ms "
-        f"(×{median(ours) / median(theirs):.2f}); 2400×1800 PNG {png_s:.1f} s")
+    rows.append(
+        {
+            "scene": "liver",
+            "ours_ms": round(median(ours), 1),
+            "pyvista_ms": round(median(theirs), 1),
+            "ratio": round(median(ours) / median(theirs), 2),
+            "png_2400x1800_s": round(png_s, 2),
+            "ours_all_ms": [round(x) for x in ours],
+            "pyvista_all_ms": [round(x) for x in theirs],
+        }
+    )
+    log(
+        f"liver Γ 3.5 512² MSAA: ours {median(ours):.0f} ms, PyVista translucent {median(theirs):.0f} ms "
+        f"(×{median(ours) / median(theirs):.2f}); 2400×1800 PNG {png_s:.1f} s"
+    )
     return rows
 
 
@@ -252,7 +283,7 @@ def main(argv=None) -> int:
         pyvista_worker(a.pyvista_worker)
         return 0
     rounds = 3 if a.quick else a.rounds
-    log = lambda m: print(m, flush=True)  # noqa: E731
+    log = lambda m: print(m, flush=True)
     meta = {**metadata(), "yardstick_ms_start": yardstick_ms()}
     log(f"yardstick {meta['yardstick_ms_start']} ms")
     if a.pyvista:
@@ -270,8 +301,20 @@ def main(argv=None) -> int:
         for samples in a.samples:
             rows += bench(label, scenes, opts["baseline"], samples, rounds, a.passes, log)
     meta["yardstick_ms_end"] = yardstick_ms()
-    print(table(rows, [("scene", "scene"), ("variant", "variant"), ("structures", "n"), ("gamma", "Γ"),
-                       ("samples", "samples"), ("ms", "ms"), ("ratio", "× base")]))
+    print(
+        table(
+            rows,
+            [
+                ("scene", "scene"),
+                ("variant", "variant"),
+                ("structures", "n"),
+                ("gamma", "Γ"),
+                ("samples", "samples"),
+                ("ms", "ms"),
+                ("ratio", "× base"),
+            ],
+        )
+    )
     print(f"yardstick {meta['yardstick_ms_start']} → {meta['yardstick_ms_end']} ms")
     path = write_json("structures", {"meta": meta, "rows": rows})
     print(f"wrote {path}")

@@ -9,8 +9,9 @@ the RGB image (0–255). Reported: the largest step over the median step of the 
 most 4), the same within each stage (Γ in [k, k+1), which tests/test_hatching.py asserts), each stage's median
 step, and where the largest step lies; and the change between the stage images themselves (Γ = k → k+1) with
 the least max/median any monotone sweep through those images could reach (`least_ratio`): above 4, no easing
-within the stages can meet the issue's criterion while Γ = 0 … 5 keep the paper's stage images (Eq. 7). Meshes: the fsaverage5 left pial surface (lateral view) and the HuBMAP
-male liver's capsule alone, as in benchmarks/flicker.py. Writes benchmarks/results/sweep.json.
+within the stages can meet the issue's criterion while Γ = 0 … 5 keep the paper's stage images (Eq. 7). Meshes:
+the fsaverage5 left pial surface (lateral view) and the HuBMAP male liver's capsule alone, as in
+benchmarks/flicker.py. Writes benchmarks/results/sweep.json.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itertools
+
 import numpy as np
 from _common import metadata, table, write_json
 from flicker import LIVER, scene_of
@@ -54,19 +57,25 @@ def sweep(which: str, width: int, height: int) -> dict:
         scene[name].gamma = float(g)
         frames.append(sw.render(scene, width, height)[..., :3].astype(np.int16))
     wall = time.perf_counter() - t
-    steps = np.array([np.abs(a - b).mean() for a, b in zip(frames, frames[1:])])
+    steps = np.array([np.abs(a - b).mean() for a, b in itertools.pairwise(frames)])
     anchors = [frames[STEPS_PER_STAGE * k] for k in range(6)]
-    stage_changes = [float(np.abs(a - b).mean()) for a, b in zip(anchors, anchors[1:])]
-    per_stage = [steps[50 * k:50 * (k + 1)] for k in range(5)]
+    stage_changes = [float(np.abs(a - b).mean()) for a, b in itertools.pairwise(anchors)]
+    per_stage = [steps[50 * k : 50 * (k + 1)] for k in range(5)]
     k = int(steps.argmax())
-    return {"mesh": f"{which} ({len(scene[name].mesh.faces)} faces)", "size": f"{width}x{height}",
-            "max_over_median": float(steps.max() / np.median(steps)),
-            "stage_changes": stage_changes, "least_possible_ratio": least_ratio(stage_changes),
-            "max_step_at_gamma": float(GAMMAS[k]), "max_step": float(steps.max()),
-            "median_step": float(np.median(steps)),
-            "stage_medians": [float(np.median(s)) for s in per_stage],
-            "stage_max_over_median": [float(s.max() / np.median(s)) for s in per_stage],
-            "steps": steps.tolist(), "render_s": wall}
+    return {
+        "mesh": f"{which} ({len(scene[name].mesh.faces)} faces)",
+        "size": f"{width}x{height}",
+        "max_over_median": float(steps.max() / np.median(steps)),
+        "stage_changes": stage_changes,
+        "least_possible_ratio": least_ratio(stage_changes),
+        "max_step_at_gamma": float(GAMMAS[k]),
+        "max_step": float(steps.max()),
+        "median_step": float(np.median(steps)),
+        "stage_medians": [float(np.median(s)) for s in per_stage],
+        "stage_max_over_median": [float(s.max() / np.median(s)) for s in per_stage],
+        "steps": steps.tolist(),
+        "render_s": wall,
+    }
 
 
 def main(argv=None) -> int:
@@ -78,16 +87,36 @@ def main(argv=None) -> int:
     rows = [sweep(m, w, h) for m in meshes for w, h in sizes]
     f = lambda xs: " ".join(f"{x:.2f}" for x in xs)
     print("\nΓ 0 → 5 in steps of 0.02, mean |ΔRGB| per step (0–255); the issue's goal: max / median ≤ 4\n")
-    print(table([{"mesh": r["mesh"], "size": r["size"], "ratio": f"{r['max_over_median']:.1f}",
-                  "at": f"{r['max_step_at_gamma']:.2f}", "medians": f(r["stage_medians"]),
-                  "within": f(r["stage_max_over_median"]), "changes": f(r["stage_changes"]),
-                  "least": f"{r['least_possible_ratio']:.1f}"} for r in rows],
-                [("mesh", "mesh"), ("size", "size"), ("ratio", "max/median, whole sweep"),
-                 ("at", "largest step from Γ"), ("medians", "median step per stage 0-1 … 4-5"),
-                 ("within", "max/median within each stage"), ("changes", "stage image change D_k"),
-                 ("least", "least max/median possible")]))
-    path = write_json("sweep", {"benchmark": "gamma sweep", **metadata(), "gammas": GAMMAS.tolist(),
-                                "rows": rows, "notes": __doc__})
+    print(
+        table(
+            [
+                {
+                    "mesh": r["mesh"],
+                    "size": r["size"],
+                    "ratio": f"{r['max_over_median']:.1f}",
+                    "at": f"{r['max_step_at_gamma']:.2f}",
+                    "medians": f(r["stage_medians"]),
+                    "within": f(r["stage_max_over_median"]),
+                    "changes": f(r["stage_changes"]),
+                    "least": f"{r['least_possible_ratio']:.1f}",
+                }
+                for r in rows
+            ],
+            [
+                ("mesh", "mesh"),
+                ("size", "size"),
+                ("ratio", "max/median, whole sweep"),
+                ("at", "largest step from Γ"),
+                ("medians", "median step per stage 0-1 … 4-5"),
+                ("within", "max/median within each stage"),
+                ("changes", "stage image change D_k"),
+                ("least", "least max/median possible"),
+            ],
+        )
+    )
+    path = write_json(
+        "sweep", {"benchmark": "gamma sweep", **metadata(), "gammas": GAMMAS.tolist(), "rows": rows, "notes": __doc__}
+    )
     print(f"\nwrote {path}")
     return 0
 

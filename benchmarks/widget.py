@@ -46,7 +46,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
-from _common import DATA, metadata, table, write_json, yardstick_ms  # noqa: E402
+from _common import DATA, metadata, table, write_json, yardstick_ms
 
 SIZE = 512
 SETUP = """import json, sline_widget as sw
@@ -67,8 +67,11 @@ w"""
 # (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 40k faces on
 # llvmpipe), the second the same without level of detail
 SETTINGS = [(0.5, 80, None), (0.5, 80, 0), (0.75, 80, None), (1.0, 80, None)]
-CELLS = ["w.reset_stats()", 'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
-         *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}; w.interactive_faces = {f}" for s, q, f in SETTINGS]]
+CELLS = [
+    "w.reset_stats()",
+    'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
+    *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}; w.interactive_faces = {f}" for s, q, f in SETTINGS],
+]
 
 
 def drag_circle(page, view, seconds: float, rate: float = 60.0, radius: float = 120.0):
@@ -151,34 +154,74 @@ def main():
                 events = drag_circle(page, view, seconds)
                 tb.wait_settled(page, seq, timeout=60_000)
                 out = tb.run_cell(page, 2)
-                data = json.loads(out[out.index("STATS") + 5:].strip())
+                data = json.loads(out[out.index("STATS") + 5 :].strip())
                 st = data["stats"]
-                rows.append({"faces": data["faces"], "view": f"{SIZE}x{SIZE}", "interactive_scale": scale,
-                             "jpeg_quality": quality, "interactive_faces": "auto" if detail is None else detail, "drag_s": seconds, "events": events,
-                             "load_1min": round(os.getloadavg()[0], 2), "yardstick_ms": yardstick, **st})
+                rows.append(
+                    {
+                        "faces": data["faces"],
+                        "view": f"{SIZE}x{SIZE}",
+                        "interactive_scale": scale,
+                        "jpeg_quality": quality,
+                        "interactive_faces": "auto" if detail is None else detail,
+                        "drag_s": seconds,
+                        "events": events,
+                        "load_1min": round(os.getloadavg()[0], 2),
+                        "yardstick_ms": yardstick,
+                        **st,
+                    }
+                )
             regrabs = [regrab(page, view, tb) for _ in range(3)] if args.regrab else []
             browser.close()
     finally:
         tb.stop_lab(proc)
 
-    cols = [("interactive_scale", "scale"), ("interactive_faces", "LOD faces"), ("events", "events"), ("inputs", "inputs"), ("frames", "frames"),
-            ("fps", "fps"), ("latency_ms", "latency ms"), ("latency_p90_ms", "p90 ms"),
-            ("oldest_latency_ms", "oldest ms"),
-            ("streamed_faces", "faces drawn"), ("render_ms", "render ms"), ("encode_ms", "encode ms"), ("input_ms", "input→kernel ms"), ("kernel_ms", "in kernel ms"), ("transit_ms", "transit ms"), ("display_ms", "display ms"),
-            ("round_trip_ms", "sent→ack ms"),
-            ("frame_kb", "frame KiB"), ("waits", "waits"), ("messages", "messages"),
-            ("load_1min", "load"), ("yardstick_ms", "yardstick ms")]
+    cols = [
+        ("interactive_scale", "scale"),
+        ("interactive_faces", "LOD faces"),
+        ("events", "events"),
+        ("inputs", "inputs"),
+        ("frames", "frames"),
+        ("fps", "fps"),
+        ("latency_ms", "latency ms"),
+        ("latency_p90_ms", "p90 ms"),
+        ("oldest_latency_ms", "oldest ms"),
+        ("streamed_faces", "faces drawn"),
+        ("render_ms", "render ms"),
+        ("encode_ms", "encode ms"),
+        ("input_ms", "input→kernel ms"),
+        ("kernel_ms", "in kernel ms"),
+        ("transit_ms", "transit ms"),
+        ("display_ms", "display ms"),
+        ("round_trip_ms", "sent→ack ms"),
+        ("frame_kb", "frame KiB"),
+        ("waits", "waits"),
+        ("messages", "messages"),
+        ("load_1min", "load"),
+        ("yardstick_ms", "yardstick ms"),
+    ]
     scene = "HuBMAP liver (26 structures at Γ 3.5)" if args.liver else f"protease (chain A at Γ {gamma_a})"
-    print(f"\n{scene}, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
-          f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n")
+    print(
+        f"\n{scene}, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
+        f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n"
+    )
     print(table(rows, cols))
     if regrabs:
         print(f"\ngrabbed again 1 s after letting go: first streamed frame after {regrabs} ms")
-    path = write_json("widget_liver" if args.liver else "widget_hatched" if args.hatched else "widget", {
-        "benchmark": "widget drag in JupyterLab + Chromium", "machine": metadata(),
-        "scene": scene if args.liver else f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, ligand at 5",
-        "goal": {"fps_min": 10, "latency_median_ms_max": 120},
-        "browser_errors": errors, "rows": rows, "regrab_ms": regrabs, "notes": __doc__})
+    path = write_json(
+        "widget_liver" if args.liver else "widget_hatched" if args.hatched else "widget",
+        {
+            "benchmark": "widget drag in JupyterLab + Chromium",
+            "machine": metadata(),
+            "scene": scene
+            if args.liver
+            else f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, ligand at 5",
+            "goal": {"fps_min": 10, "latency_median_ms_max": 120},
+            "browser_errors": errors,
+            "rows": rows,
+            "regrab_ms": regrabs,
+            "notes": __doc__,
+        },
+    )
     print(f"\nwrote {path}")
 
 

@@ -47,12 +47,16 @@ export function createPanel({ model, sender, showMessage }) {
   const panel = make("div", "sline-panel");
   const tools = make("div", "sline-tools");
   const filter = make("input", "sline-filter", { type: "search", placeholder: "Filter structures", spellcheck: false });
-  const exportButton = make("button", "sline-export", { type: "button", textContent: "Export PNG",
-    title: "download a PNG rendered by the kernel at full resolution" });
+  const exportButton = make("button", "sline-export", {
+    type: "button",
+    textContent: "Export PNG",
+    title: "download a PNG rendered by the kernel at full resolution",
+  });
   tools.append(filter, exportButton);
   const scale = make("div", "sline-scale");
   const marks = make("div", "sline-scale-marks");
-  for (const [i, n] of names.entries()) marks.append(make("span", "", { textContent: n, style: `left:${(100 * i) / 5}%` }));
+  for (const [i, n] of names.entries())
+    marks.append(make("span", "", { textContent: n, style: `left:${(100 * i) / 5}%` }));
   scale.append(marks, make("span", "sline-scale-end", { textContent: "Γ" }));
   const ticks = make("datalist", "", { id: `sline-ticks-${sender.view}` });
   for (let i = 0; i <= 5; i++) ticks.append(make("option", "", { value: String(i) }));
@@ -109,7 +113,8 @@ export function createPanel({ model, sender, showMessage }) {
     const visible = make("input", "sline-visible", { type: "checkbox", title: "visible" });
     const label = make("span", "sline-name", { textContent: item.label, title: name });
     head.append(twisty, visible);
-    let color = null, opacity = null;
+    let color = null,
+      opacity = null;
     if (!isGroup) {
       color = make("input", "sline-color", { type: "color", title: "colour" });
       head.append(color);
@@ -124,8 +129,11 @@ export function createPanel({ model, sender, showMessage }) {
     gamma.setAttribute("list", ticks.id);
     gamma.setAttribute("aria-label", `Γ of ${name}`);
     const stage = make("span", "sline-stage");
-    const more = make("button", "sline-more", { type: "button", textContent: "⋯",
-      title: "line colour, stippling and halo" });
+    const more = make("button", "sline-more", {
+      type: "button",
+      textContent: "⋯",
+      title: "line colour, stippling and halo",
+    });
     more.setAttribute("aria-expanded", "false");
     line.append(gamma, stage, more);
     // the style of lines and hatching, folded away: set once per figure, not while exploring
@@ -133,11 +141,14 @@ export function createPanel({ model, sender, showMessage }) {
     const lineColorLabel = make("label", "sline-line-color", { title: "colour of the lines and hatching strokes" });
     const lineColor = make("input", "", { type: "color" });
     lineColorLabel.append(lineColor, document.createTextNode("lines"));
-    const stippleLabel = make("label", "sline-stipple", { title: "stippled hatching: dots instead of strokes (paper Fig. 10)" });
+    const stippleLabel = make("label", "sline-stipple", {
+      title: "stippled hatching: dots instead of strokes (paper Fig. 10)",
+    });
     const stipple = make("input", "", { type: "checkbox" });
     stippleLabel.append(stipple, document.createTextNode("⁘ stipple"));
-    const haloLabel = make("label", "sline-halo",
-      { title: "the stroke value around each seed (0.6 in the paper); lower gives darker, fuller hatching" });
+    const haloLabel = make("label", "sline-halo", {
+      title: "the stroke value around each seed (0.6 in the paper); lower gives darker, fuller hatching",
+    });
     const halo = make("input", "", { type: "number", min: "0", max: "1", step: "0.1" });
     haloLabel.append(document.createTextNode("halo"), halo);
     drawer.append(lineColorLabel, stippleLabel, haloLabel);
@@ -175,7 +186,10 @@ export function createPanel({ model, sender, showMessage }) {
     lineColor.addEventListener("input", () => (touch(lineColor), edit(name, "line_color", lineColor.value, true)));
     lineColor.addEventListener("change", () => (touch(lineColor), edit(name, "line_color", lineColor.value, false)));
     // numbers are sent as typed: the kernel checks the range and says so when it is wrong
-    for (const [input, field] of [[opacity, "opacity"], [halo, "halo"]]) {
+    for (const [input, field] of [
+      [opacity, "opacity"],
+      [halo, "halo"],
+    ]) {
       if (!input) continue;
       input.addEventListener("change", () => {
         touch(input);
@@ -183,8 +197,12 @@ export function createPanel({ model, sender, showMessage }) {
       });
       input.addEventListener("keydown", (e) => e.key === "Enter" && input.blur());
     }
-    return { item, el, name,
-             controls: { visible, gamma, stage, stipple, halo, lineColor, color, opacity, twisty, label } };
+    return {
+      item,
+      el,
+      name,
+      controls: { visible, gamma, stage, stipple, halo, lineColor, color, opacity, twisty, label },
+    };
   }
 
   // a control the user is moving is not overwritten by the kernel's echo of an earlier value; once it has
@@ -243,8 +261,7 @@ export function createPanel({ model, sender, showMessage }) {
       let show;
       if (text) {
         const inMatchingGroup = item.ancestors.some(matches);
-        show = matches(row.name) || inMatchingGroup
-          || (item.group !== undefined && item.members.some(matches));
+        show = matches(row.name) || inMatchingGroup || (item.group !== undefined && item.members.some(matches));
       } else {
         show = !item.ancestors.some((a) => collapsed.has(a));
       }

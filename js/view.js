@@ -22,7 +22,10 @@ function make(tag, className, props = {}) {
 }
 
 export function createView({ model, sender }) {
-  const view = make("div", "sline-view", { tabIndex: 0, title: "drag: orbit · right/shift-drag: pan · wheel: zoom · double-click: fit" });
+  const view = make("div", "sline-view", {
+    tabIndex: 0,
+    title: "drag: orbit · right/shift-drag: pan · wheel: zoom · double-click: fit",
+  });
   const img = make("img", "sline-frame", { alt: "sline-widget view", draggable: false });
   // streamed frames are drawn over the image: decoded into a bitmap off the main thread, without the Blob-URL
   // load an <img> makes (measured on the hatched protease: 10 ms less from arrival to display)
@@ -40,7 +43,9 @@ export function createView({ model, sender }) {
   let reported = "";
   let resizeTimer = 0;
   function reportSize() {
-    const width = view.clientWidth, height = view.clientHeight, ratio = window.devicePixelRatio || 1;
+    const width = view.clientWidth,
+      height = view.clientHeight,
+      ratio = window.devicePixelRatio || 1;
     if (!width || !height) return; // not laid out (a hidden tab)
     const key = `${width}x${height}@${ratio}`;
     if (key === reported) return;
@@ -119,8 +124,9 @@ export function createView({ model, sender }) {
   async function intoCanvas(bytes, type) {
     let bitmap;
     try {
-      bitmap = await (typeof ImageDecoder === "undefined" ? createImageBitmap(new Blob([bytes], { type }))
-                                                        : decodeBitmap(bytes, type));
+      bitmap = await (typeof ImageDecoder === "undefined"
+        ? createImageBitmap(new Blob([bytes], { type }))
+        : decodeBitmap(bytes, type));
     } catch {
       return null;
     }
@@ -172,7 +178,8 @@ export function createView({ model, sender }) {
   function ackOf(frame, shown) {
     if (frame.superseded) return { type: "ack", seq: frame.seq, format: frame.format, latencies: [] };
     // every pointer event's latency, and each message's oldest (the event that waited longest for it)
-    const latencies = [], oldest = [];
+    const latencies = [],
+      oldest = [];
     const input = frame.info.input;
     if (input && input.view === sender.view) {
       for (const [id, { events }] of pending) {
@@ -186,8 +193,16 @@ export function createView({ model, sender }) {
     // the kernel's clock and this one are the same machine's only when both run on it; the kernel drops
     // nonsense values
     const transit = frame.info.sent_at ? performance.timeOrigin + frame.arrived - frame.info.sent_at : null;
-    return { type: "ack", seq: frame.seq, format: frame.format, latencies, oldest_latencies: oldest,
-             shown_ms: shown, transit_ms: transit, display_ms: shown - frame.arrived };
+    return {
+      type: "ack",
+      seq: frame.seq,
+      format: frame.format,
+      latencies,
+      oldest_latencies: oldest,
+      shown_ms: shown,
+      transit_ms: transit,
+      display_ms: shown - frame.arrived,
+    };
   }
 
   function showError() {
@@ -206,8 +221,10 @@ export function createView({ model, sender }) {
   let lastFlush = -Infinity;
   let unshownTimer = 0;
   function unshown() {
-    const now = performance.now(), timeout = unshownTimeout();
-    let count = 0, oldest = Infinity;
+    const now = performance.now(),
+      timeout = unshownTimeout();
+    let count = 0,
+      oldest = Infinity;
     for (const [id, { sent, answered }] of pending) {
       if (answered) continue;
       if (now - sent < timeout) {
@@ -252,7 +269,8 @@ export function createView({ model, sender }) {
       if (batch.daz || batch.del)
         parts.push({ type: "orbit", d_azimuth: batch.daz, d_elevation: batch.del, interacting: true, sent_at: now });
       if (batch.zoom !== 1) parts.push({ type: "zoom", factor: batch.zoom, interacting: true, sent_at: now });
-      if (batch.dx || batch.dy) parts.push({ type: "pan", dx: batch.dx, dy: batch.dy, interacting: true, sent_at: now });
+      if (batch.dx || batch.dy)
+        parts.push({ type: "pan", dx: batch.dx, dy: batch.dy, interacting: true, sent_at: now });
     } else if ((moving || acks.length) && !unshownTimer) {
       unshownTimer = setTimeout(() => {
         unshownTimer = 0;
@@ -295,7 +313,8 @@ export function createView({ model, sender }) {
       queue(e, { zoom: after.dist / before.dist, dx: (after.x - before.x) / h, dy: (after.y - before.y) / h });
       return;
     }
-    const dx = e.clientX - p.x, dy = e.clientY - p.y;
+    const dx = e.clientX - p.x,
+      dy = e.clientY - p.y;
     p.x = e.clientX;
     p.y = e.clientY;
     if (!dx && !dy) return;
@@ -333,8 +352,10 @@ export function createView({ model, sender }) {
     e.preventDefault();
     handle.setPointerCapture(e.pointerId);
     const start = { x: e.clientX, y: e.clientY, w: view.clientWidth, h: view.clientHeight };
-    const size = (ev) => [Math.max(64, Math.round(start.w + ev.clientX - start.x)),
-                          Math.max(64, Math.round(start.h + ev.clientY - start.y))];
+    const size = (ev) => [
+      Math.max(64, Math.round(start.w + ev.clientX - start.x)),
+      Math.max(64, Math.round(start.h + ev.clientY - start.y)),
+    ];
     const move = (ev) => {
       const [w, h] = size(ev);
       view.style.width = `${w}px`;

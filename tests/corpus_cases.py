@@ -53,9 +53,12 @@ def good_file(tmp: Path, suffix: str) -> Path:
     elif suffix in (".gii", ".gii.gz"):
         import nibabel as nib
 
-        image = nib.gifti.GiftiImage(darrays=[
-            nib.gifti.GiftiDataArray(m.vertices.astype(np.float32), intent="NIFTI_INTENT_POINTSET"),
-            nib.gifti.GiftiDataArray(m.faces.astype(np.int32), intent="NIFTI_INTENT_TRIANGLE")])
+        image = nib.gifti.GiftiImage(
+            darrays=[
+                nib.gifti.GiftiDataArray(m.vertices.astype(np.float32), intent="NIFTI_INTENT_POINTSET"),
+                nib.gifti.GiftiDataArray(m.faces.astype(np.int32), intent="NIFTI_INTENT_TRIANGLE"),
+            ]
+        )
         raw = image.to_bytes()
         path.write_bytes(gzip.compress(raw) if suffix.endswith(".gz") else raw)
     elif suffix in (".pdb", ".pdb.gz"):
@@ -63,17 +66,20 @@ def good_file(tmp: Path, suffix: str) -> Path:
         path.write_bytes(gzip.compress(text.encode()) if suffix.endswith(".gz") else text.encode())
     elif suffix == ".cif":
         rows = "".join(f"HETATM {i + 1} C C1 . MTH A 1 {1.5 * i:.3f} 0.000 0.000 1.00 0.00\n" for i in range(4))
-        path.write_text("data_good\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.type_symbol\n"
-                        "_atom_site.label_atom_id\n_atom_site.label_alt_id\n_atom_site.label_comp_id\n"
-                        "_atom_site.auth_asym_id\n_atom_site.auth_seq_id\n_atom_site.Cartn_x\n_atom_site.Cartn_y\n"
-                        "_atom_site.Cartn_z\n_atom_site.occupancy\n_atom_site.B_iso_or_equiv\n" + rows + "#\n")
+        path.write_text(
+            "data_good\nloop_\n_atom_site.group_PDB\n_atom_site.id\n_atom_site.type_symbol\n"
+            "_atom_site.label_atom_id\n_atom_site.label_alt_id\n_atom_site.label_comp_id\n"
+            "_atom_site.auth_asym_id\n_atom_site.auth_seq_id\n_atom_site.Cartn_x\n_atom_site.Cartn_y\n"
+            "_atom_site.Cartn_z\n_atom_site.occupancy\n_atom_site.B_iso_or_equiv\n" + rows + "#\n"
+        )
     return path
 
 
 def pdb_atom(serial, xyz, res="MTH", chain="A"):
     x, y, z = xyz
-    return (f"HETATM{serial:5d}  C{serial:<2d} {res:>3s} {chain}   1    {x:8.3f}{y:8.3f}{z:8.3f}"
-            f"  1.00  0.00           C\n")
+    return (
+        f"HETATM{serial:5d}  C{serial:<2d} {res:>3s} {chain}   1    {x:8.3f}{y:8.3f}{z:8.3f}  1.00  0.00           C\n"
+    )
 
 
 def write(tmp: Path, name: str, data) -> Path:
@@ -103,55 +109,168 @@ for sfx in MESH_SUFFIXES + MOLECULE_SUFFIXES:
     case(f"empty-{name}", add(lambda tmp, s=sfx: write(tmp, f"empty{s}", b"")), "LoadError", rf"empty{sfx}: ")
     case(f"random-{name}", add(lambda tmp, s=sfx: write(tmp, f"noise{s}", RANDOM)), "LoadError", rf"noise{sfx}: ")
     if sfx != ".gltf":  # a cut .gltf is the JSON case below
-        case(f"half-{name}", add(lambda tmp, s=sfx: write(tmp, f"half{s}", (lambda raw: raw[: len(raw) // 2])(
-            good_file(tmp, s).read_bytes()))), "LoadError", rf"half{sfx}: ")
+        case(
+            f"half-{name}",
+            add(
+                lambda tmp, s=sfx: write(
+                    tmp, f"half{s}", (lambda raw: raw[: len(raw) // 2])(good_file(tmp, s).read_bytes())
+                )
+            ),
+            "LoadError",
+            rf"half{sfx}: ",
+        )
 
-    case(f"cut90-{name}", add(lambda tmp, s=sfx: write(tmp, f"cut90{s}", (lambda raw: raw[: len(raw) * 9 // 10])(
-        good_file(tmp, s).read_bytes()))), "LoadError", rf"cut90{sfx}: ")
-    case(f"png-as-{name}", add(lambda tmp, s=sfx: write(tmp, f"picture{s}", b"\x89PNG\r\n\x1a\n" + RANDOM[:200])),
-         "LoadError", rf"picture{sfx}: ")
-    case(f"json-as-{name}", add(lambda tmp, s=sfx: write(tmp, f"data{s}", '{"vertices": [[0, 0, 0]]}')),
-         "LoadError", rf"data{sfx}: ")
+    case(
+        f"cut90-{name}",
+        add(
+            lambda tmp, s=sfx: write(
+                tmp, f"cut90{s}", (lambda raw: raw[: len(raw) * 9 // 10])(good_file(tmp, s).read_bytes())
+            )
+        ),
+        "LoadError",
+        rf"cut90{sfx}: ",
+    )
+    case(
+        f"png-as-{name}",
+        add(lambda tmp, s=sfx: write(tmp, f"picture{s}", b"\x89PNG\r\n\x1a\n" + RANDOM[:200])),
+        "LoadError",
+        rf"picture{sfx}: ",
+    )
+    case(
+        f"json-as-{name}",
+        add(lambda tmp, s=sfx: write(tmp, f"data{s}", '{"vertices": [[0, 0, 0]]}')),
+        "LoadError",
+        rf"data{sfx}: ",
+    )
 
 case("no-such-file", add(lambda tmp: tmp / "missing.obj"), "LoadError", r"missing.obj: no such file")
 case("a-folder", add(lambda tmp: tmp), "LoadError", r"is a folder")
-case("unknown-type", add(lambda tmp: write(tmp, "mesh.xyz", "1 2 3\n")), "LoadError", r"mesh.xyz: unknown file type '.xyz'")
-case("obj-nan", add(lambda tmp: write(tmp, "nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n")),
-     "LoadError", r"nan.obj: 1 vertices have NaN")
-case("obj-huge", add(lambda tmp: write(tmp, "huge.obj", "v 0 0 0\nv 1e300 0 0\nv 0 1e300 0\nf 1 2 3\n")),
-     "LoadError", r"huge.obj: coordinates reach 1e\+300")
-case("obj-speck", add(lambda tmp: write(tmp, "speck.obj", "v 0 0 0\nv 1e-30 0 0\nv 0 1e-30 0\nf 1 2 3\n")),
-     "LoadError", r"speck.obj: the mesh is 1.41e-30 across")
-case("obj-index-out-of-range", add(lambda tmp: write(tmp, "far.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")),
-     "LoadError", r"far.obj")
-case("obj-cut-face", add(lambda tmp: write(tmp, "cut.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2")),
-     "LoadError", r"cut.obj: OBJ ends early")
-case("off-claims-more", add(lambda tmp: write(tmp, "claims.off", good_file(tmp, ".off").read_bytes().replace(
-    b"42 80 0", b"42 1000000000 0"))), "LoadError", r"claims.off: OFF ends early: its header declares 42 vertices "
-                                                    r"and 1000000000 faces, but the file holds 42 vertices and 80")
-case("ply-claims-more", add(lambda tmp: write(tmp, "claims.ply", good_file(tmp, ".ply").read_bytes().replace(
-    b"element face 80", b"element face 1000000000"))), "LoadError", r"claims.ply: ASCII PLY ends early")
-case("stl-binary-short", add(lambda tmp: write(tmp, "short.stl", good_file(tmp, ".stl").read_bytes()[:-60])),
-     "LoadError", r"short.stl: binary STL ends early: its header declares 80 triangles")
-case("gltf-not-json", add(lambda tmp: write(tmp, "model.gltf", '{"asset": ')), "LoadError",
-     r"model.gltf: not a glTF file: not valid JSON")
-case("gltf-buffer-outside", add(lambda tmp: write(tmp, "sneaky.gltf", json.dumps({
-    "asset": {"version": "2.0"}, "buffers": [{"uri": "../../../../etc/hostname", "byteLength": 36}],
-    "bufferViews": [{"buffer": 0, "byteLength": 36}],
-    "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
-    "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}], "nodes": [{"mesh": 0}],
-    "scenes": [{"nodes": [0]}]}))), "LoadError", r"sneaky.gltf: .*escapes resolver root")
-case("pdb-cut", add(lambda tmp: write(tmp, "cut.pdb", "".join(pdb_atom(i + 1, (1.5 * i, 0, 0)) for i in range(4)))),
-     "LoadError", r"cut.pdb: PDB ends early: no END record after its 4 ATOM/HETATM records")
-case("pdb-nan", add(lambda tmp: write(tmp, "nan.pdb", pdb_atom(1, (0, 0, 0)) + pdb_atom(2, (math.nan, 0, 0))
-                                      + "END\n")), "LoadError", r"nan.pdb: nan_MTH: 1 of its 2 atoms")
-case("pdb-secret-line", add(lambda tmp: write(tmp, "secret.pdb", "ATOM      1  C   MTH A   1  SMITH\nEND\n")),
-     "LoadError", r"secret.pdb: not a valid PDB file \(RuntimeError: Problem in line 1(?!.*SMITH)")
+case(
+    "unknown-type",
+    add(lambda tmp: write(tmp, "mesh.xyz", "1 2 3\n")),
+    "LoadError",
+    r"mesh.xyz: unknown file type '.xyz'",
+)
+case(
+    "obj-nan",
+    add(lambda tmp: write(tmp, "nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n")),
+    "LoadError",
+    r"nan.obj: 1 vertices have NaN",
+)
+case(
+    "obj-huge",
+    add(lambda tmp: write(tmp, "huge.obj", "v 0 0 0\nv 1e300 0 0\nv 0 1e300 0\nf 1 2 3\n")),
+    "LoadError",
+    r"huge.obj: coordinates reach 1e\+300",
+)
+case(
+    "obj-speck",
+    add(lambda tmp: write(tmp, "speck.obj", "v 0 0 0\nv 1e-30 0 0\nv 0 1e-30 0\nf 1 2 3\n")),
+    "LoadError",
+    r"speck.obj: the mesh is 1.41e-30 across",
+)
+case(
+    "obj-index-out-of-range",
+    add(lambda tmp: write(tmp, "far.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")),
+    "LoadError",
+    r"far.obj",
+)
+case(
+    "obj-cut-face",
+    add(lambda tmp: write(tmp, "cut.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2")),
+    "LoadError",
+    r"cut.obj: OBJ ends early",
+)
+case(
+    "off-claims-more",
+    add(
+        lambda tmp: write(
+            tmp, "claims.off", good_file(tmp, ".off").read_bytes().replace(b"42 80 0", b"42 1000000000 0")
+        )
+    ),
+    "LoadError",
+    r"claims.off: OFF ends early: its header declares 42 vertices "
+    r"and 1000000000 faces, but the file holds 42 vertices and 80",
+)
+case(
+    "ply-claims-more",
+    add(
+        lambda tmp: write(
+            tmp,
+            "claims.ply",
+            good_file(tmp, ".ply").read_bytes().replace(b"element face 80", b"element face 1000000000"),
+        )
+    ),
+    "LoadError",
+    r"claims.ply: ASCII PLY ends early",
+)
+case(
+    "stl-binary-short",
+    add(lambda tmp: write(tmp, "short.stl", good_file(tmp, ".stl").read_bytes()[:-60])),
+    "LoadError",
+    r"short.stl: binary STL ends early: its header declares 80 triangles",
+)
+case(
+    "gltf-not-json",
+    add(lambda tmp: write(tmp, "model.gltf", '{"asset": ')),
+    "LoadError",
+    r"model.gltf: not a glTF file: not valid JSON",
+)
+case(
+    "gltf-buffer-outside",
+    add(
+        lambda tmp: write(
+            tmp,
+            "sneaky.gltf",
+            json.dumps(
+                {
+                    "asset": {"version": "2.0"},
+                    "buffers": [{"uri": "../../../../etc/hostname", "byteLength": 36}],
+                    "bufferViews": [{"buffer": 0, "byteLength": 36}],
+                    "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
+                    "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+                    "nodes": [{"mesh": 0}],
+                    "scenes": [{"nodes": [0]}],
+                }
+            ),
+        )
+    ),
+    "LoadError",
+    r"sneaky.gltf: .*escapes resolver root",
+)
+case(
+    "pdb-cut",
+    add(lambda tmp: write(tmp, "cut.pdb", "".join(pdb_atom(i + 1, (1.5 * i, 0, 0)) for i in range(4)))),
+    "LoadError",
+    r"cut.pdb: PDB ends early: no END record after its 4 ATOM/HETATM records",
+)
+case(
+    "pdb-nan",
+    add(lambda tmp: write(tmp, "nan.pdb", pdb_atom(1, (0, 0, 0)) + pdb_atom(2, (math.nan, 0, 0)) + "END\n")),
+    "LoadError",
+    r"nan.pdb: nan_MTH: 1 of its 2 atoms",
+)
+case(
+    "pdb-secret-line",
+    add(lambda tmp: write(tmp, "secret.pdb", "ATOM      1  C   MTH A   1  SMITH\nEND\n")),
+    "LoadError",
+    r"secret.pdb: not a valid PDB file \(RuntimeError: Problem in line 1(?!.*SMITH)",
+)
 case("pdb-probe-20", add(lambda tmp: good_file(tmp, ".pdb"), probe=20), "LoadError", r"probe must be in \[0, 10\]")
 case("pdb-probe-nan", add(lambda tmp: good_file(tmp, ".pdb"), probe=math.nan), "LoadError", r"probe must be a finite")
 case("pdb-spacing-0", add(lambda tmp: good_file(tmp, ".pdb"), spacing=0), "LoadError", r"spacing must be in")
-case("pdb-unknown-option", add(lambda tmp: good_file(tmp, ".pdb"), colour=1), "LoadError", r"unknown option\(s\) \['colour'\]")
-case("mesh-with-options", add(lambda tmp: good_file(tmp, ".obj"), probe=1), "LoadError", r"apply to molecules and label maps only")
+case(
+    "pdb-unknown-option",
+    add(lambda tmp: good_file(tmp, ".pdb"), colour=1),
+    "LoadError",
+    r"unknown option\(s\) \['colour'\]",
+)
+case(
+    "mesh-with-options",
+    add(lambda tmp: good_file(tmp, ".obj"), probe=1),
+    "LoadError",
+    r"apply to molecules and label maps only",
+)
 
 
 def gzip_bomb(tmp, scene):
@@ -170,21 +289,39 @@ def mesh_arrays():
     return m.vertices, m.faces
 
 
-for field, value, pattern in (("gamma", math.nan, "gamma.* NaN"), ("gamma", "high", "gamma.* must be a number"),
-                              ("opacity", 2, r"opacity.* must be in \[0, 1\]"), ("color", "nocolour", "'nocolour'"),
-                              ("line_color", (1, 2, 3), "line_color"), ("hatching", "cross", "'cross'"),
-                              ("halo", -1, "halo")):
+for field, value, pattern in (
+    ("gamma", math.nan, "gamma.* NaN"),
+    ("gamma", "high", "gamma.* must be a number"),
+    ("opacity", 2, r"opacity.* must be in \[0, 1\]"),
+    ("color", "nocolour", "'nocolour'"),
+    ("line_color", (1, 2, 3), "line_color"),
+    ("hatching", "cross", "'cross'"),
+    ("halo", -1, "halo"),
+):
     case(f"add-{field}-{value}", add(mesh_arrays(), name="new", **{field: value}), "ValueError", pattern)
-    case(f"set-{field}-{value}", lambda tmp, scene, f=field, v=value: setattr(scene["ball"], f, v),
-         "ValueError", pattern)
-case("set-unknown-attribute", lambda tmp, scene: setattr(scene["ball"], "shininess", 3), "AttributeError", "'shininess'")
+    case(
+        f"set-{field}-{value}", lambda tmp, scene, f=field, v=value: setattr(scene["ball"], f, v), "ValueError", pattern
+    )
+case(
+    "set-unknown-attribute", lambda tmp, scene: setattr(scene["ball"], "shininess", 3), "AttributeError", "'shininess'"
+)
 case("group-bad-value", lambda tmp, scene: setattr(scene["pair"], "opacity", -1), "ValueError", r"opacity of")
-case("arrays-with-options", add(mesh_arrays(), name="x", probe=1), "LoadError", r"options \['probe'\] apply to "
-     r"molecule files only, not to a tuple")
+case(
+    "arrays-with-options",
+    add(mesh_arrays(), name="x", probe=1),
+    "LoadError",
+    r"options \['probe'\] apply to "
+    r"molecule files only, not to a tuple",
+)
 case("add-arrays-wrong-shape", add((np.zeros((4, 2)), [[0, 1, 2]])), "LoadError", r"vertices must have shape \(n, 3\)")
 case("add-arrays-strings", add((["a", "b", "c"], [[0, 1, 2]])), "LoadError", r"numeric arrays")
 case("add-an-int", add(7), "LoadError", r"cannot add a int")
-case("camera-nan", lambda tmp, scene: scene.camera.set(azimuth=math.nan), "ValueError", r"camera azimuth must be a finite")
+case(
+    "camera-nan",
+    lambda tmp, scene: scene.camera.set(azimuth=math.nan),
+    "ValueError",
+    r"camera azimuth must be a finite",
+)
 case("camera-far", lambda tmp, scene: scene.camera.set(distance=1e308), "ValueError", r"camera distance must be in")
 case("camera-near", lambda tmp, scene: scene.camera.set(distance=1e-300), "ValueError", r"camera distance must be in")
 case("camera-target-far", lambda tmp, scene: scene.camera.set(target=(1e300, 0, 0)), "ValueError", r"camera target")
@@ -193,25 +330,47 @@ case("camera-orthographic-string", lambda tmp, scene: scene.camera.set(orthograp
 case("zoom-0", lambda tmp, scene: scene.camera.zoom(0), "ValueError", r"zoom factor must be positive")
 case("pan-nan", lambda tmp, scene: scene.camera.pan(math.nan, 0), "ValueError", r"pan dx")
 case("light-shininess", lambda tmp, scene: setattr(scene.light, "shininess", -1e308), "ValueError", "shininess")
-case("light-unknown", lambda tmp, scene: scene.light.set(_fields=[]), "ValueError", r"light has no fields \['_fields'\]")
+case(
+    "light-unknown", lambda tmp, scene: scene.light.set(_fields=[]), "ValueError", r"light has no fields \['_fields'\]"
+)
 case("background", lambda tmp, scene: setattr(scene, "background", "#12"), "ValueError", r"background '#12'")
 case("render-zero", lambda tmp, scene: __import__("sline_widget").render(scene, 0, 10), "ValueError", r"width")
-case("render-huge", lambda tmp, scene: __import__("sline_widget").render(scene, 10 ** 6, 10), "ValueError", r"1000000")
-case("save-png-suffix", lambda tmp, scene: __import__("sline_widget").save_png(scene, tmp / "fig.jpg", 8, 8),
-     "ValueError", r"fig.jpg: sline-widget writes PNG files")
-case("save-png-no-folder", lambda tmp, scene: __import__("sline_widget").save_png(scene, tmp / "no" / "f.png", 8, 8),
-     "ValueError", r"the folder .*no does not exist")
+case("render-huge", lambda tmp, scene: __import__("sline_widget").render(scene, 10**6, 10), "ValueError", r"1000000")
+case(
+    "save-png-suffix",
+    lambda tmp, scene: __import__("sline_widget").save_png(scene, tmp / "fig.jpg", 8, 8),
+    "ValueError",
+    r"fig.jpg: sline-widget writes PNG files",
+)
+case(
+    "save-png-no-folder",
+    lambda tmp, scene: __import__("sline_widget").save_png(scene, tmp / "no" / "f.png", 8, 8),
+    "ValueError",
+    r"the folder .*no does not exist",
+)
 case("getitem-number", lambda tmp, scene: scene[3], "KeyError", r"no structure or group named 3")
 case("group-unknown-attribute", lambda tmp, scene: setattr(scene["pair"], "mesh", None), "AttributeError", r"'mesh'")
 case("faces-fractional", add((np.eye(3), [[0, 1, 1.5]])), "LoadError", r"face indices must be whole numbers")
 case("faces-negative", add((np.eye(3), [[0, 1, -1]])), "LoadError", r"face indices out of range")
-case("widget-of-a-string", lambda tmp, scene: __import__("sline_widget").SlineWidget("scene"), "ValueError",
-     r"needs a sline_widget.Scene, got str")
-case("scene-camera-string", lambda tmp, scene: setattr(scene, "camera", "top"), "ValueError",
-     r"scene.camera must be a Camera, got str")
+case(
+    "widget-of-a-string",
+    lambda tmp, scene: __import__("sline_widget").SlineWidget("scene"),
+    "ValueError",
+    r"needs a sline_widget.Scene, got str",
+)
+case(
+    "scene-camera-string",
+    lambda tmp, scene: setattr(scene, "camera", "top"),
+    "ValueError",
+    r"scene.camera must be a Camera, got str",
+)
 case("render-fraction", lambda tmp, scene: __import__("sline_widget").render(scene, 10, 10.5), "ValueError", r"10.5")
-case("render-not-a-scene", lambda tmp, scene: __import__("sline_widget").render("scene"), "ValueError",
-     r"render needs a sline_widget.Scene")
+case(
+    "render-not-a-scene",
+    lambda tmp, scene: __import__("sline_widget").render("scene"),
+    "ValueError",
+    r"render needs a sline_widget.Scene",
+)
 case("remove-unknown", lambda tmp, scene: scene.remove("nothing"), "KeyError", r"nothing")
 
 
@@ -223,6 +382,7 @@ def scene_file(edit):
         data = json.loads(scene.to_json())
         edit(data)
         Scene.from_json(json.dumps(data), meshes={"sphere": mesh_arrays()})
+
     return action
 
 
@@ -241,8 +401,11 @@ for id_, edit, pattern in (
     ("structure-number", lambda d: d["structures"].append(1), r"a structure must be an object"),
     ("source-extra", lambda d: d["structures"][0]["source"].update(eval="x"), r"unknown fields \['eval'\]"),
     ("source-path-number", lambda d: d["structures"][0]["source"].update(path=3), r"path and a part that are strings"),
-    ("source-missing-file", lambda d: d["structures"][0]["source"].update(path="/nonexistent/x.obj"),
-     r"/nonexistent/x.obj: no such file"),
+    (
+        "source-missing-file",
+        lambda d: d["structures"][0]["source"].update(path="/nonexistent/x.obj"),
+        r"/nonexistent/x.obj: no such file",
+    ),
     ("source-relative", lambda d: d["structures"][0]["source"].update(path="x.obj"), r"relative path 'x.obj'"),
     ("source-options-list", lambda d: d["structures"][0]["source"].update(options=[1]), r"options of 'ball'"),
     ("camera-list", lambda d: d.update(camera=[]), r"'camera' must be an object"),
@@ -251,16 +414,26 @@ for id_, edit, pattern in (
     ("background", lambda d: d.update(background=5), r"background 5"),
     ("version", lambda d: d.update(version=2), r"version 2"),
     ("kind", lambda d: d["structures"][0].update(kind="x"), r"kind of 'ball'"),
-    ("memory-without-mesh", lambda d: d["structures"][1].update(name="other", source={"memory": "other"}),
-     r"'other' was added from memory"),
+    (
+        "memory-without-mesh",
+        lambda d: d["structures"][1].update(name="other", source={"memory": "other"}),
+        r"'other' was added from memory",
+    ),
 ):
     case(f"scene-{id_}", scene_file(edit), "LoadError", pattern)
-for id_, text, pattern in (("not-json", "{nope", r"not valid JSON"), ("deep", "[" * 50_000 + "]" * 50_000,
-                                                                        r"nested too deeply"),
-                           ("not-a-scene", "[1, 2]", r"not a sline-widget scene"), ("null", "null", r"not a sline")):
+for id_, text, pattern in (
+    ("not-json", "{nope", r"not valid JSON"),
+    ("deep", "[" * 50_000 + "]" * 50_000, r"nested too deeply"),
+    ("not-a-scene", "[1, 2]", r"not a sline-widget scene"),
+    ("null", "null", r"not a sline"),
+):
     case(f"scene-{id_}", lambda tmp, scene, t=text: __import__("sline_widget").Scene.from_json(t), "LoadError", pattern)
-case("scene-load-missing", lambda tmp, scene: __import__("sline_widget").Scene.load(tmp / "none.json"), "LoadError",
-     r"none.json: cannot be read as a scene file")
+case(
+    "scene-load-missing",
+    lambda tmp, scene: __import__("sline_widget").Scene.load(tmp / "none.json"),
+    "LoadError",
+    r"none.json: cannot be read as a scene file",
+)
 
 
 # -- malformed widget messages: reported in `error`, nothing changes -------------------------------------------
@@ -273,6 +446,7 @@ def message(content):
         w._handle_custom_msg(content, [])
         if w.error:
             raise WidgetError(w.error)
+
     return action
 
 
@@ -281,7 +455,8 @@ class WidgetError(Exception):
 
 
 for id_, content, pattern in (
-    ("not-a-dict", [1, 2], r"None is not a message"), ("unknown-type", {"type": "eval"}, r"'eval' is not a message"),
+    ("not-a-dict", [1, 2], r"None is not a message"),
+    ("unknown-type", {"type": "eval"}, r"'eval' is not a message"),
     ("orbit-string", {"type": "orbit", "d_azimuth": "x"}, r"orbit d_azimuth must be a number, got 'x'"),
     ("orbit-nan", {"type": "orbit", "d_azimuth": math.nan}, r"orbit d_azimuth must be a finite"),
     ("orbit-huge", {"type": "orbit", "d_elevation": 1e300}, r"orbit d_elevation must be in"),
@@ -315,17 +490,26 @@ def widget_trait(name, value):
         from sline_widget import SlineWidget
 
         setattr(SlineWidget(scene, width=32, height=24), name, value)
+
     return action
 
 
 for name, value, pattern in (
-        ("camera", {"distance": -1.0}, "camera distance"), ("camera", {"fov": 1000}, "camera fov"),
-        ("structures", "all", "structures must be a list"), ("structures", [{"name": "nobody"}], "'nobody'"),
-        ("structures", [{"name": "ball", "gamma": "x"}], "Γ of 'ball'"),
-        ("structures", [{"name": "ball", "gamma": 1e308}], r"Γ of 'ball' must be in \[0, 5\]"), ("max_unacked", 0, "max_unacked"),
-        ("pixel_ratio", math.nan, "pixel_ratio"), ("width", 0, "width"), ("height", 10 ** 6, "height"),
-        ("jpeg_quality", -1, "jpeg_quality"), ("interactive_scale", 5.0, "interactive_scale"),
-        ("export_scale", math.inf, "export_scale"), ("interactive_faces", -1, "interactive_faces")):
+    ("camera", {"distance": -1.0}, "camera distance"),
+    ("camera", {"fov": 1000}, "camera fov"),
+    ("structures", "all", "structures must be a list"),
+    ("structures", [{"name": "nobody"}], "'nobody'"),
+    ("structures", [{"name": "ball", "gamma": "x"}], "Γ of 'ball'"),
+    ("structures", [{"name": "ball", "gamma": 1e308}], r"Γ of 'ball' must be in \[0, 5\]"),
+    ("max_unacked", 0, "max_unacked"),
+    ("pixel_ratio", math.nan, "pixel_ratio"),
+    ("width", 0, "width"),
+    ("height", 10**6, "height"),
+    ("jpeg_quality", -1, "jpeg_quality"),
+    ("interactive_scale", 5.0, "interactive_scale"),
+    ("export_scale", math.inf, "export_scale"),
+    ("interactive_faces", -1, "interactive_faces"),
+):
     case(f"trait-{name}-{value}", widget_trait(name, value), "TraitError", pattern)
 
 
@@ -358,8 +542,9 @@ def run(folder: Path, ids: list[str]) -> None:
         try:
             by_id[id_][1](tmp, scene)
         except Exception as e:  # the exception is the case's outcome
-            result.update(type=type(e).__name__, message=str(e.args[0]) if isinstance(e, KeyError) and e.args
-                          else str(e))
+            result.update(
+                type=type(e).__name__, message=str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+            )
         result["unchanged"] = state(scene) == before
         print(json.dumps(result), flush=True)
 

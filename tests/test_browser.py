@@ -21,10 +21,19 @@ import pytest
 from PIL import Image
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(),
-                                reason="Debian's chromium is not installed (apt-get install chromium)")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+pytestmark = pytest.mark.skipif(
+    not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (apt-get install chromium)"
+)
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 TOKEN = "sline-test"
 
 CELLS = [
@@ -57,18 +66,36 @@ def start_lab(root: Path, cells: list[str], name: str = "view.ipynb"):
     settings = root / "settings" / "@jupyterlab" / "apputils-extension"
     settings.mkdir(parents=True)
     (settings / "notification.jupyterlab-settings").write_text(
-        json.dumps({"fetchNews": "false", "checkForUpdates": False}))
-    nb = {"cells": [{"cell_type": "code", "metadata": {}, "source": c, "outputs": [], "execution_count": None}
-                    for c in cells],
-          "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}},
-          "nbformat": 4, "nbformat_minor": 5}
+        json.dumps({"fetchNews": "false", "checkForUpdates": False})
+    )
+    nb = {
+        "cells": [
+            {"cell_type": "code", "metadata": {}, "source": c, "outputs": [], "execution_count": None} for c in cells
+        ],
+        "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}},
+        "nbformat": 4,
+        "nbformat_minor": 5,
+    }
     (root / name).write_text(json.dumps(nb))
     port = free_port()
     env = dict(os.environ, JUPYTERLAB_SETTINGS_DIR=str(root / "settings"), JUPYTER_CONFIG_DIR=str(root / "config"))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "jupyterlab", "--no-browser", "--allow-root", f"--port={port}", "--ip=127.0.0.1",
-         f"--IdentityProvider.token={TOKEN}", f"--ServerApp.root_dir={root}"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, start_new_session=True)
+        [
+            sys.executable,
+            "-m",
+            "jupyterlab",
+            "--no-browser",
+            "--allow-root",
+            f"--port={port}",
+            "--ip=127.0.0.1",
+            f"--IdentityProvider.token={TOKEN}",
+            f"--ServerApp.root_dir={root}",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+        start_new_session=True,
+    )
     url = f"http://127.0.0.1:{port}"
     for _ in range(120):
         try:
@@ -103,17 +130,22 @@ def run_cell(page, index: int, timeout: float = 60_000) -> str:
     cell.locator(".cm-content").click()
     page.keyboard.press("Control+Enter")
     handle = prompt.element_handle()
-    page.wait_for_function("([el, before]) => { const t = el.textContent.trim();"
-                           " return t !== before.trim() && /\\[\\d+\\]/.test(t); }",
-                           arg=[handle, before], timeout=timeout)
+    page.wait_for_function(
+        "([el, before]) => { const t = el.textContent.trim(); return t !== before.trim() && /\\[\\d+\\]/.test(t); }",
+        arg=[handle, before],
+        timeout=timeout,
+    )
     return cell.locator(".jp-OutputArea").inner_text()
 
 
 def wait_settled(page, after_seq: int, timeout: float = 30_000) -> int:
     """Wait for a lossless frame newer than `after_seq`; returns its sequence number."""
-    page.wait_for_function("(s) => { const v = document.querySelector('.sline-widget .sline-view');"
-                           " return v && Number(v.dataset.frameSeq) > s && v.dataset.frameFormat === 'png'; }",
-                           arg=after_seq, timeout=timeout)
+    page.wait_for_function(
+        "(s) => { const v = document.querySelector('.sline-widget .sline-view');"
+        " return v && Number(v.dataset.frameSeq) > s && v.dataset.frameFormat === 'png'; }",
+        arg=after_seq,
+        timeout=timeout,
+    )
     return frame_seq(page)
 
 
@@ -168,7 +200,7 @@ def session(lab):
 
 def state(page) -> dict:
     out = run_cell(page, 1)
-    return json.loads(out[out.index("STATE") + 5:].strip())
+    return json.loads(out[out.index("STATE") + 5 :].strip())
 
 
 def shot(page) -> np.ndarray:
@@ -179,9 +211,11 @@ def shot(page) -> np.ndarray:
 # -- tests -----------------------------------------------------------------------------------------------------
 def test_widget_shows_its_frame_and_panel(session):
     page, _ = session
-    page.wait_for_function("() => { const i = document.querySelector('img.sline-frame');"
-                           " return i && i.complete && i.naturalWidth === 320 && i.naturalHeight === 240; }",
-                           timeout=60_000)
+    page.wait_for_function(
+        "() => { const i = document.querySelector('img.sline-frame');"
+        " return i && i.complete && i.naturalWidth === 320 && i.naturalHeight === 240; }",
+        timeout=60_000,
+    )
     img = shot(page)
     red = (img[..., 0] > 150) & (img[..., 1] < 100) & (img[..., 2] < 100)
     assert red.mean() > 0.05, "the red ball is visible in the browser"
@@ -218,9 +252,12 @@ def test_streamed_frames_show_on_the_canvas_while_dragging(session, decoder):
     try:
         seq = frame_seq(page)
         drag(page, view, 80, 0)
-        page.wait_for_function("(s) => { const v = document.querySelector('.sline-widget .sline-view');"
-                               " return Number(v.dataset.frameSeq) > s && v.dataset.frameFormat === 'jpeg'; }",
-                               arg=seq, timeout=30_000)
+        page.wait_for_function(
+            "(s) => { const v = document.querySelector('.sline-widget .sline-view');"
+            " return Number(v.dataset.frameSeq) > s && v.dataset.frameFormat === 'jpeg'; }",
+            arg=seq,
+            timeout=30_000,
+        )
         # the canvas copied into a 2D one: the share of its pixels unlike the background corner
         looked = page.evaluate("""() => {
             const c = document.querySelector('.sline-widget canvas.sline-stream');
@@ -278,8 +315,10 @@ def test_touch_pinch_zooms_and_one_finger_orbits(session):
     cdp.send("Emulation.setTouchEmulationEnabled", {"enabled": True, "maxTouchPoints": 2})
 
     def touch(kind, points):
-        cdp.send("Input.dispatchTouchEvent",
-                 {"type": kind, "touchPoints": [{"x": x, "y": y, "id": i} for i, (x, y) in enumerate(points)]})
+        cdp.send(
+            "Input.dispatchTouchEvent",
+            {"type": kind, "touchPoints": [{"x": x, "y": y, "id": i} for i, (x, y) in enumerate(points)]},
+        )
 
     try:
         before = state(page)["camera"]
@@ -312,8 +351,9 @@ def test_the_frame_follows_the_size_of_the_cell(session):
         wait_settled(page, seq)
         width = page.evaluate("() => document.querySelector('.sline-widget .sline-view').clientWidth")
         assert width < 320
-        page.wait_for_function("(w) => document.querySelector('img.sline-frame').naturalWidth === w", arg=width,
-                               timeout=10_000)
+        page.wait_for_function(
+            "(w) => document.querySelector('img.sline-frame').naturalWidth === w", arg=width, timeout=10_000
+        )
     finally:
         settle(page, lambda: page.set_viewport_size({"width": 1200, "height": 900}))
 
@@ -331,8 +371,9 @@ def test_the_panel_stays_beside_a_view_wider_than_the_cell(session):
                      panelLeft: panel.left, viewRight: view.right }; }""")
         assert at["panelTop"] == at["viewTop"] and at["panelLeft"] > at["viewRight"], at
         assert 300 < at["view"] < 1600 and at["view"] + 260 <= at["root"], at
-        page.wait_for_function("(w) => document.querySelector('img.sline-frame').naturalWidth === w",
-                               arg=round(at["view"]), timeout=10_000)
+        page.wait_for_function(
+            "(w) => document.querySelector('img.sline-frame').naturalWidth === w", arg=round(at["view"]), timeout=10_000
+        )
     finally:
         run_cell(page, 6)
         wait_settled(page, seq)
@@ -361,10 +402,10 @@ def test_python_change_moves_the_slider(session):
 
 def open_style(page, row: str):
     """Open the style drawer of a row (`data-structure=…` or `data-group=…`) behind its ⋯ button."""
-    button = page.locator(f'.sline-widget [{row}] .sline-more')
+    button = page.locator(f".sline-widget [{row}] .sline-more")
     if button.get_attribute("aria-expanded") != "true":
         button.click()
-    page.locator(f'.sline-widget [{row}] .sline-style').wait_for(state="visible", timeout=10_000)
+    page.locator(f".sline-widget [{row}] .sline-style").wait_for(state="visible", timeout=10_000)
 
 
 def test_stipple_switch_sets_the_hatching_style(session):
@@ -403,8 +444,9 @@ def test_style_drawer_sets_line_colour_and_halo_of_a_structure_and_of_a_group(se
     box.fill("1.5")  # out of range: said in the view, the box shows the kernel's value again
     box.press("Enter")
     message = page.locator(".sline-widget .sline-message")
-    page.wait_for_function("(el) => !el.hidden && el.textContent.includes('halo')",
-                           arg=message.element_handle(), timeout=10_000)
+    page.wait_for_function(
+        "(el) => !el.hidden && el.textContent.includes('halo')", arg=message.element_handle(), timeout=10_000
+    )
     page.wait_for_function("(el) => el.value === '0.8'", arg=box.element_handle(), timeout=10_000)
     assert state(page)["styles"]["moon"]["halo"] == 0.8
     message.click()
@@ -418,8 +460,9 @@ def test_bad_input_is_shown_and_the_kernel_keeps_working(session):
     opacity.press("Enter")
     message = page.locator(".sline-widget .sline-message")
     # the kernel's word on this edit, not one still shown from before
-    page.wait_for_function("(el) => !el.hidden && el.textContent.includes('opacity')",
-                           arg=message.element_handle(), timeout=10_000)
+    page.wait_for_function(
+        "(el) => !el.hidden && el.textContent.includes('opacity')", arg=message.element_handle(), timeout=10_000
+    )
     page.wait_for_function("(el) => Number(el.value) === 1", arg=opacity.element_handle(), timeout=10_000)
     s = state(page)
     assert s["styles"]["moon"]["opacity"] == 1.0 and "opacity" in s["error"]

@@ -39,19 +39,40 @@ def test_render_files_with_gamma_view_and_size(tmp_path):
     mesh = tmp_path / "ball.obj"
     trimesh.creation.icosphere(3).export(mesh)
     out = tmp_path / "ball.png"
-    assert main([ "render", str(mesh), "-o", str(out), "--size", "100x80", "--gamma", "ball=2",
-                  "--view", "30,10", "--transparent", "--color", "*=gold"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(mesh),
+                "-o",
+                str(out),
+                "--size",
+                "100x80",
+                "--gamma",
+                "ball=2",
+                "--view",
+                "30,10",
+                "--transparent",
+                "--color",
+                "*=gold",
+            ]
+        )
+        == 0
+    )
     with Image.open(out) as im:
         assert im.size == (100, 80) and im.mode == "RGBA"
         assert "gamma" in im.text["sline-widget-scene"]
 
 
-@pytest.mark.parametrize("args, message", [
-    (["render", "missing.obj", "-o", "x.png"], "missing.obj: no such file"),
-    (["render", "{mesh}", "-o", "x.png", "--gamma", "nobody=2"], "no structure or group named 'nobody'"),
-    (["render", "{mesh}", "-o", "x.png", "--gamma", "ball=high"], "'high' is not a number"),
-    (["render", "{mesh}", "-o", "x.jpg"], "PNG"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["render", "missing.obj", "-o", "x.png"], "missing.obj: no such file"),
+        (["render", "{mesh}", "-o", "x.png", "--gamma", "nobody=2"], "no structure or group named 'nobody'"),
+        (["render", "{mesh}", "-o", "x.png", "--gamma", "ball=high"], "'high' is not a number"),
+        (["render", "{mesh}", "-o", "x.jpg"], "PNG"),
+    ],
+)
 def test_bad_input_is_a_message_not_a_traceback(tmp_path, args, message):
     mesh = tmp_path / "ball.obj"
     trimesh.creation.icosphere(2).export(mesh)
@@ -84,13 +105,16 @@ def test_out_of_range_values_are_refused_alike(tmp_path, flag, value):
     assert not (tmp_path / "ball.png").exists()
 
 
-@pytest.mark.parametrize("args, message", [
-    (["-o", "x.jpg"], "PNG"),
-    (["-o", "{tmp}/no/such/folder/x.png"], "does not exist"),
-    (["-o", "x.png", "--color", "ball=blurple"], "'blurple' is not a CSS colour"),
-    (["-o", "x.png", "--background", "#12"], "--background '#12'"),
-    (["-o", "x.png", "--gamma", "ball=9"], "--gamma ball must be in [0, 5]"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["-o", "x.jpg"], "PNG"),
+        (["-o", "{tmp}/no/such/folder/x.png"], "does not exist"),
+        (["-o", "x.png", "--color", "ball=blurple"], "'blurple' is not a CSS colour"),
+        (["-o", "x.png", "--background", "#12"], "--background '#12'"),
+        (["-o", "x.png", "--gamma", "ball=9"], "--gamma ball must be in [0, 5]"),
+    ],
+)
 def test_argument_errors_come_before_any_loading(tmp_path, monkeypatch, capsys, args, message):
     import sline_widget.io
 
@@ -122,8 +146,11 @@ def test_list_into_a_closed_pipe_ends_without_a_traceback(tmp_path):
     mesh = tmp_path / "ball.obj"
     trimesh.creation.icosphere(1).export(mesh)
     # a reader that is gone before the first line, as `head` is after its lines
-    p = subprocess.Popen([sys.executable, "-m", "sline_widget", "render", str(mesh), "--list"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "sline_widget", "render", str(mesh), "--list"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     p.stdout.close()
     err = p.stderr.read().decode()
     assert p.wait(timeout=300) == 1

@@ -13,7 +13,7 @@ import pytest
 import sline_widget
 
 sys.path.insert(0, str(Path(__file__).parent))
-from corpus_cases import CASES  # noqa: E402
+from corpus_cases import CASES
 
 BATCH = 40  # cases per child process: a child costs about a second of imports
 
@@ -29,16 +29,27 @@ def outcomes(tmp_path_factory):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([package_root, os.environ.get("PYTHONPATH", "")])}
     results = {}
     for start in range(0, len(ids), BATCH):
-        batch = ids[start:start + BATCH]
-        done = subprocess.run([sys.executable, str(Path(__file__).parent / "corpus_cases.py"), str(folder), *batch],
-                              capture_output=True, text=True, errors="replace", env=env, timeout=600)
+        batch = ids[start : start + BATCH]
+        done = subprocess.run(
+            [sys.executable, str(Path(__file__).parent / "corpus_cases.py"), str(folder), *batch],
+            capture_output=True,
+            text=True,
+            errors="replace",
+            env=env,
+            timeout=600,
+        )
         for line in done.stdout.splitlines():
             if line.startswith("{"):
                 r = json.loads(line)
                 results[r["id"]] = r
         for id_ in batch:
-            results.setdefault(id_, {"crashed": f"the child process ended with code {done.returncode} before it "
-                                                f"reported; its last error output: {done.stderr[-2000:]}"})
+            results.setdefault(
+                id_,
+                {
+                    "crashed": f"the child process ended with code {done.returncode} before it "
+                    f"reported; its last error output: {done.stderr[-2000:]}"
+                },
+            )
     return results
 
 

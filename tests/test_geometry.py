@@ -1,4 +1,4 @@
-"""sline_widget.geometry against analytic truth (docs/algorithms.md §1–3, §8), on broken meshes and on the shared data."""
+"""sline_widget.geometry against analytic truth (docs/algorithms.md §1–3, §8), on broken meshes and the shared data."""
 
 from __future__ import annotations
 
@@ -46,9 +46,16 @@ def torus_fields(u, phi) -> SurfaceFields:
     e_phi = np.stack([-np.sin(phi) * np.cos(u), -np.sin(phi) * np.sin(u), np.cos(phi)], -1)
     zero = np.zeros_like(u)
     c122 = -R * np.sin(phi) / (A * (R + A * np.cos(phi)) ** 2)
-    return SurfaceFields(normals=n, k1=np.full_like(u, 1 / A), k2=np.cos(phi) / (R + A * np.cos(phi)),
-                         e1=e_phi, e2=np.cross(n, e_phi), dcurv=np.stack([zero, zero, c122, zero], -1),
-                         point_areas=np.ones_like(u), feature_size=R + A)
+    return SurfaceFields(
+        normals=n,
+        k1=np.full_like(u, 1 / A),
+        k2=np.cos(phi) / (R + A * np.cos(phi)),
+        e1=e_phi,
+        e2=np.cross(n, e_phi),
+        dcurv=np.stack([zero, zero, c122, zero], -1),
+        point_areas=np.ones_like(u),
+        feature_size=R + A,
+    )
 
 
 def cylinder_mesh(nu=64, nz=20, r=0.5, height=2.0):
@@ -122,10 +129,13 @@ def test_cylinder_is_exact_including_boundary_rows():
     assert np.abs(fl.dcurv).max() < 1e-9
 
 
-@pytest.mark.parametrize("nu, nphi, dk1, dk2, dc122, dcother", [
-    (120, 48, 1.7e-3, 6.7e-3, 0.028, 0.011),
-    (240, 96, 4e-4, 1.7e-3, 7e-3, 0.003),
-])
+@pytest.mark.parametrize(
+    "nu, nphi, dk1, dk2, dc122, dcother",
+    [
+        (120, 48, 1.7e-3, 6.7e-3, 0.028, 0.011),
+        (240, 96, 4e-4, 1.7e-3, 7e-3, 0.003),
+    ],
+)
 def test_torus_errors_within_the_table(nu, nphi, dk1, dk2, dc122, dcother):
     v, f, u, phi = torus_mesh(nu, nphi)
     fl = SurfaceFields.compute(v, f, smoothing=0)
@@ -153,7 +163,7 @@ def test_saddle():
     al, be, x, y = 1.0, 0.5, 0.2, 0.125
     W = np.sqrt(1 + al**2 * x**2 + be**2 * y**2)
     K, H = -al * be / W**4, -((1 + be**2 * y**2) * al - (1 + al**2 * x**2) * be) / (2 * W**3)
-    assert (K, H) == pytest.approx((-0.45882, -0.22685), abs=1e-5)
+    assert pytest.approx((-0.45882, -0.22685), abs=1e-5) == (K, H)
     assert fl.gaussian_curvature[i] == pytest.approx(K, abs=1e-3)
     assert fl.mean_curvature[i] == pytest.approx(H, abs=1e-3)
 
@@ -185,7 +195,7 @@ def test_enclosing_sphere_holds_every_point():
         diameter = np.linalg.norm(sample[:, None] - sample[None], axis=2).max()
         assert radius >= 0.5 * diameter
         assert radius <= 1.05 * 0.5 * np.linalg.norm(np.ptp(p, axis=0))  # about the box sphere at worst
-        c2, r2 = geo.enclosing_sphere(p[rng.permutation(len(p))])
+        _c2, r2 = geo.enclosing_sphere(p[rng.permutation(len(p))])
         assert r2 == pytest.approx(radius, rel=1e-12)
     v, f, _, _ = torus_mesh(120, 48)
     assert geo.feature_size(v, f) == pytest.approx(R + A, rel=1e-12)
@@ -222,8 +232,10 @@ def test_dwkr_matches_finite_differences_on_the_analytic_torus(projection):
     alpha = -np.einsum("ij,ij->i", w, f.e2) / (R + A * np.cos(phi))
     beta = np.einsum("ij,ij->i", w, f.e1) / A
     h = 1e-5
-    fd = (kappa_r_along(u + h * alpha, phi + h * beta, to_camera)
-          - kappa_r_along(u - h * alpha, phi - h * beta, to_camera)) / (2 * h)
+    fd = (
+        kappa_r_along(u + h * alpha, phi + h * beta, to_camera)
+        - kappa_r_along(u - h * alpha, phi - h * beta, to_camera)
+    ) / (2 * h)
     np.testing.assert_allclose(vf.dwkr[keep], fd[keep], rtol=1e-6, atol=1e-7)
     # the other fields against their definitions
     np.testing.assert_allclose(vf.ndotl, np.einsum("ij,ij->i", f.normals, l), atol=1e-14)
@@ -234,8 +246,12 @@ def test_dwkr_matches_finite_differences_on_the_analytic_torus(projection):
 
 
 # (u, φ), cos θ, D_ŵκ of the §8 oblique orthographic view l = (2, 0, 1)/√5; the last one is not drawn
-OBLIQUE = [((1.30, 2.093863), 0.26790, 2.76158), ((1.40, 1.707275), 0.42237, 1.49790),
-           ((1.50, 1.586147), 0.44619, 0.55275), ((1.841593, 1.683795), 0.47134, -1.97295)]
+OBLIQUE = [
+    ((1.30, 2.093863), 0.26790, 2.76158),
+    ((1.40, 1.707275), 0.42237, 1.49790),
+    ((1.50, 1.586147), 0.44619, 0.55275),
+    ((1.841593, 1.683795), 0.47134, -1.97295),
+]
 
 
 def test_oblique_view_table_from_analytic_inputs():
@@ -265,13 +281,17 @@ def test_oblique_view_table_from_a_fine_mesh():
     fl = SurfaceFields.compute(v, f, smoothing=0)
     vf = view_fields(fl, v, view_direction=[2.0, 0.0, 1.0])
     grid = vf.dwkr_unit.reshape(nu, nphi)
-    for (u, phi), cos, d in OBLIQUE:
+    for (u, phi), _cos, d in OBLIQUE:
         # bilinear in the (u, φ) parameter grid; D_ŵκ is even in the sign of e1, so it interpolates
         x, y = u / (2 * np.pi) * nu, phi / (2 * np.pi) * nphi
         i, j = int(x), int(y)
         s, t = x - i, y - j
-        val = ((1 - s) * (1 - t) * grid[i, j] + s * (1 - t) * grid[i + 1, j]
-               + (1 - s) * t * grid[i, j + 1] + s * t * grid[i + 1, j + 1])
+        val = (
+            (1 - s) * (1 - t) * grid[i, j]
+            + s * (1 - t) * grid[i + 1, j]
+            + (1 - s) * t * grid[i, j + 1]
+            + s * t * grid[i + 1, j + 1]
+        )
         assert val == pytest.approx(d, abs=5e-3), (u, phi)  # 2e-3 observed
         assert (val > 0) == (d > 0)
 
@@ -330,8 +350,15 @@ def test_units_only_rescale(scale):
     with np.errstate(divide="raise", over="raise", invalid="raise"):
         b = SurfaceFields.compute(v * scale, f)
     sign = np.sign(np.einsum("ij,ij->i", b.e1, a.e1))[:, None]  # e1's sign is arbitrary; C follows it
-    for name, power, flip in (("normals", 0, 1), ("e1", 0, sign), ("e2", 0, sign), ("k1", -1, 1),
-                              ("k2", -1, 1), ("dcurv", -2, sign), ("point_areas", 2, 1)):
+    for name, power, flip in (
+        ("normals", 0, 1),
+        ("e1", 0, sign),
+        ("e2", 0, sign),
+        ("k1", -1, 1),
+        ("k2", -1, 1),
+        ("dcurv", -2, sign),
+        ("point_areas", 2, 1),
+    ):
         want = getattr(a, name) * scale**power
         got = getattr(b, name) * (flip if np.ndim(flip) == 0 or getattr(b, name).ndim == 2 else flip[:, 0])
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max(), err_msg=name)
@@ -394,8 +421,11 @@ def test_smoothing_tames_marching_cubes_noise():
 
     def rms_errors(fl):
         sign = np.sign(np.einsum("ij,ij->i", fl.e1, exact.e1))
-        return (np.sqrt(np.mean((fl.k1 - exact.k1) ** 2)), np.sqrt(np.mean((fl.k2 - exact.k2) ** 2)),
-                np.sqrt(np.mean((sign[:, None] * fl.dcurv - exact.dcurv) ** 2)))
+        return (
+            np.sqrt(np.mean((fl.k1 - exact.k1) ** 2)),
+            np.sqrt(np.mean((fl.k2 - exact.k2) ** 2)),
+            np.sqrt(np.mean((sign[:, None] * fl.dcurv - exact.dcurv) ** 2)),
+        )
 
     raw = rms_errors(SurfaceFields.compute(mesh, smoothing=0))
     smooth = rms_errors(SurfaceFields.compute(mesh, smoothing=geo.RENDER_SMOOTHING))

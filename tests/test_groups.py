@@ -8,7 +8,6 @@ import pytest
 import trimesh
 
 import sline_widget as sw
-
 from conftest import DATA, needs_data
 
 
@@ -20,15 +19,20 @@ def spheres(scene, names, group=None):
 def test_a_nested_group_tree_with_patterns_sets_and_round_trips():
     scene = sw.Scene()
     spheres(scene, ["portal_vein", "hepatic_artery", "liver", "sacrum", "ilium_L"])
-    scene.set_groups({"abdomen": {"vessels": ["portal_vein", "*artery*"], "organs": "liver"},
-                      "bones": ["sacrum", "ilium_?"]})
+    scene.set_groups(
+        {"abdomen": {"vessels": ["portal_vein", "*artery*"], "organs": "liver"}, "bones": ["sacrum", "ilium_?"]}
+    )
     assert scene["portal_vein"].group == scene["hepatic_artery"].group == "abdomen/vessels"
     assert scene.groups == ["abdomen", "abdomen/vessels", "abdomen/organs", "bones"]
     assert scene.group_tree() == {
         "structures": [],
-        "abdomen": {"structures": [], "vessels": {"structures": ["portal_vein", "hepatic_artery"]},
-                    "organs": {"structures": ["liver"]}},
-        "bones": {"structures": ["sacrum", "ilium_L"]}}
+        "abdomen": {
+            "structures": [],
+            "vessels": {"structures": ["portal_vein", "hepatic_artery"]},
+            "organs": {"structures": ["liver"]},
+        },
+        "bones": {"structures": ["sacrum", "ilium_L"]},
+    }
     scene["abdomen"].gamma = 1.5
     scene["vessels"].opacity = 0.4
     scene["bones"].visible = False
@@ -57,8 +61,12 @@ def test_a_bad_tree_names_the_entry_and_changes_nothing():
 
 def test_add_groups_builds_the_tree_under_the_add_group():
     scene = sw.Scene()
-    parts = scene.add((trimesh.creation.box().vertices, trimesh.creation.box().faces), name="box",
-                      group="lab", groups={"solids": ["box"]})
+    parts = scene.add(
+        (trimesh.creation.box().vertices, trimesh.creation.box().faces),
+        name="box",
+        group="lab",
+        groups={"solids": ["box"]},
+    )
     assert parts[0].group == "lab/solids"
     with pytest.raises(ValueError, match="no structure named 'ball'"):
         scene.add(trimesh.creation.icosphere(1), name="cube", groups={"solids": ["ball"]})
@@ -68,9 +76,10 @@ def test_add_groups_builds_the_tree_under_the_add_group():
 @needs_data
 def test_hubmap_liver_regrouped_by_kind_of_part():
     scene = sw.Scene()
-    scene.add(DATA / "organs_hubmap" / "VH_M_Liver.glb",
-              groups={"liver": {"ligaments": ["*ligament*"], "segments": ["*segment*"],
-                                "impressions": ["*impression*"]}})
+    scene.add(
+        DATA / "organs_hubmap" / "VH_M_Liver.glb",
+        groups={"liver": {"ligaments": ["*ligament*"], "segments": ["*segment*"], "impressions": ["*impression*"]}},
+    )
     assert len(scene["liver/ligaments"]) == 6 and len(scene["segments"]) == 8
     # the parts the tree does not name keep the file's own node tree
     assert scene["VH_M_liver_capsule"].group == "VH_M_Liver"

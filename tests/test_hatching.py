@@ -1,5 +1,7 @@
 """Line-search hatching, the Phong fade-in and transparency (issue 5)."""
 
+import itertools
+
 import numpy as np
 import pytest
 import trimesh
@@ -60,8 +62,9 @@ def test_no_hatching_below_gamma_two_or_at_five(gl):
 
 @needs_data
 def test_hatching_grows_with_gamma_between_two_and_three(gl):
-    amounts = [sw.render(cortex_scene(g), 240, 240, layers=True)[1]["hatching"].astype(float).sum()
-               for g in (2.2, 2.5, 2.8)]
+    amounts = [
+        sw.render(cortex_scene(g), 240, 240, layers=True)[1]["hatching"].astype(float).sum() for g in (2.2, 2.5, 2.8)
+    ]
     assert 0 < amounts[0] < amounts[1] < amounts[2]
 
 
@@ -130,7 +133,7 @@ def test_a_decimated_copy_hatches_about_as_much_as_its_original(gl):
     is smoothed over as much of the surface as the original's, so the hatching does not thin out until the
     full-detail frame after the drag brings it back. (Smoothed over σ = 1 of its own, longer edges, the
     copy of this chain at 23k faces kept 56% of the ink, at 12k 33%.)"""
-    from sline_widget.rendering import detail, get_renderer
+    from sline_widget.rendering import get_renderer
 
     scene = sw.examples.protease()
     for s in scene:
@@ -172,15 +175,15 @@ def test_gamma_sweep_is_seamless(gl):
     for g in gammas:
         scene["pial_left"].gamma = float(g)
         frames.append(sw.render(scene, 160, 120).astype(np.int16))
-    steps = np.array([np.abs(a - b).mean() for a, b in zip(frames, frames[1:])])
+    steps = np.array([np.abs(a - b).mean() for a, b in itertools.pairwise(frames)])
     medians = []
     for k in range(5):
-        stage = steps[50 * k:50 * (k + 1)]
+        stage = steps[50 * k : 50 * (k + 1)]
         medians.append(np.median(stage))
         assert stage.max() <= 4 * medians[-1], (k, stage.max(), medians[-1])
     for k in range(1, 5):  # the first step into each stage: no jump at the join, nor against the steps after
         assert steps[50 * k] <= 4 * max(medians[k - 1], medians[k])
-        assert steps[50 * k] <= 3 * max(np.median(steps[50 * k + 1:50 * k + 6]), 0.01), (k, steps[50 * k])
+        assert steps[50 * k] <= 3 * max(np.median(steps[50 * k + 1 : 50 * k + 6]), 0.01), (k, steps[50 * k])
     assert steps[150:200].max() <= 1.5 * medians[3], "the Phong fade-in (Γ 3–4) changes the picture evenly"
     assert steps[200:].max() <= 1.5 * medians[4], "the fade to plain Phong (Γ > 4) is linear"
 
@@ -196,8 +199,9 @@ def forward_and_deferred(scene):
     """The single-sampled frame of `scene` drawn with forward fills and with the deferred ones."""
     from sline_widget.rendering.renderer import get_renderer
 
-    scene.add(trimesh.creation.icosphere(3, radius=0.3).apply_translation((0.9, -0.9, 0.6)), name="ball",
-              color="red")  # opaque, in front of part of the rest
+    scene.add(
+        trimesh.creation.icosphere(3, radius=0.3).apply_translation((0.9, -0.9, 0.6)), name="ball", color="red"
+    )  # opaque, in front of part of the rest
     scene.camera.set(azimuth=20, elevation=35)
     renderer = get_renderer()
     try:
@@ -228,8 +232,12 @@ def test_deferred_depth_peeling_equals_the_forward_one(gl, gamma):
     # their shaded nearest layers from their preparation passes instead of drawing their meshes again
     scene = sw.Scene()
     scene.add(trimesh.creation.torus(1.0, 0.45, 64, 32), name="torus", gamma=gamma, opacity=0.8)
-    scene.add(trimesh.creation.icosphere(3, radius=0.5).apply_translation((0.9, 0.0, 0.2)), name="inside",
-              gamma=gamma, color="green")
+    scene.add(
+        trimesh.creation.icosphere(3, radius=0.5).apply_translation((0.9, 0.0, 0.2)),
+        name="inside",
+        gamma=gamma,
+        color="green",
+    )
     forward, deferred = forward_and_deferred(scene)
     assert np.abs(forward - deferred).max() <= 1
 
@@ -247,13 +255,14 @@ def test_seeds_fade_into_the_next_grid_level_while_zooming(gl, monkeypatch):
     centre, _ = R.bounding_sphere(s)
 
     def hatching_at(x):  # x = log2(distance / fit)
-        scene.camera.distance *= 2 ** x * fit / float(np.linalg.norm(scene.camera.eye - centre))
+        scene.camera.distance *= 2**x * fit / float(np.linalg.norm(scene.camera.eye - centre))
         _, layers = sw.render(scene, 480, 480, layers=True)
         # magnified about the centre to the size at x = 1 (the same piece of cortex in the middle 120 px),
         # blurred a little so that sub-pixel motion of the strokes counts less than a change of pattern
-        m, c = 2 ** x / 2, 239.5
-        same = ndimage.affine_transform(layers["hatching"].astype(float), np.diag([1 / m, 1 / m]),
-                                        offset=(c - c / m, c - c / m), order=1)
+        m, c = 2**x / 2, 239.5
+        same = ndimage.affine_transform(
+            layers["hatching"].astype(float), np.diag([1 / m, 1 / m]), offset=(c - c / m, c - c / m), order=1
+        )
         return ndimage.gaussian_filter(same[180:300, 180:300], 1.0)
 
     def jump():  # a 3 % zoom over the power-of-two step, against the same zoom within one level

@@ -60,11 +60,11 @@ def glb_node_names(path: Path) -> list[str]:
     assert magic == b"glTF"
     length, kind = struct.unpack("<I4s", raw[12:20])
     assert kind == b"JSON"
-    doc = json.loads(raw[20:20 + length])
+    doc = json.loads(raw[20 : 20 + length])
     return [n["name"] for n in doc["nodes"] if "mesh" in n]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def loaded(path: Path):
     """Each data file is loaded once per test session: (scene, structures added, seconds)."""
     scene = sw.Scene()
@@ -81,11 +81,17 @@ def write_gifti(path: Path, vertices, faces=None, gz=False):
     import nibabel as nib
 
     code = nib.nifti1.intent_codes.code
-    arrays = [nib.gifti.GiftiDataArray(np.asarray(vertices, np.float32), intent=code["NIFTI_INTENT_POINTSET"],
-                                       datatype="NIFTI_TYPE_FLOAT32")]
+    arrays = [
+        nib.gifti.GiftiDataArray(
+            np.asarray(vertices, np.float32), intent=code["NIFTI_INTENT_POINTSET"], datatype="NIFTI_TYPE_FLOAT32"
+        )
+    ]
     if faces is not None:
-        arrays.append(nib.gifti.GiftiDataArray(np.asarray(faces, np.int32), intent=code["NIFTI_INTENT_TRIANGLE"],
-                                               datatype="NIFTI_TYPE_INT32"))
+        arrays.append(
+            nib.gifti.GiftiDataArray(
+                np.asarray(faces, np.int32), intent=code["NIFTI_INTENT_TRIANGLE"], datatype="NIFTI_TYPE_INT32"
+            )
+        )
     image = nib.gifti.GiftiImage(darrays=arrays)
     if gz:
         path.write_bytes(gzip.compress(image.to_bytes()))
@@ -161,8 +167,12 @@ def test_liver_glb_structures_and_groups():
     scene, added, _ = loaded(path)
     assert len(added) == 26
     names = scene.names
-    for expected in ("VH_M_liver_capsule", "VH_M_falciform_ligament", "VH_M_caudate_lobe_of_liver",
-                     "VH_M_bare_area_of_liver"):
+    for expected in (
+        "VH_M_liver_capsule",
+        "VH_M_falciform_ligament",
+        "VH_M_caudate_lobe_of_liver",
+        "VH_M_bare_area_of_liver",
+    ):
         assert expected in names
     capsule = scene["VH_M_liver_capsule"]
     assert capsule.group.startswith("VH_M_Liver")
@@ -314,8 +324,9 @@ def test_pyvista_polydata_objects():
     strip = pv.PolyData(pts, strips=np.array([6, 0, 1, 2, 3, 4, 5]))
     s = sw.Scene().add(strip)[0]
     assert len(s.mesh.faces) == 4  # a 6-point strip is 4 triangles
-    assert {frozenset(f) for f in s.mesh.faces.tolist()} == {frozenset(x) for x in ([0, 1, 2], [1, 2, 3],
-                                                                                     [2, 3, 4], [3, 4, 5])}
+    assert {frozenset(f) for f in s.mesh.faces.tolist()} == {
+        frozenset(x) for x in ([0, 1, 2], [1, 2, 3], [2, 3, 4], [3, 4, 5])
+    }
     plane = pv.Plane(i_resolution=2, j_resolution=3)  # 6 quads
     assert plane.n_cells == 6
     q = sw.Scene().add(plane)[0]
@@ -384,19 +395,29 @@ def test_random_bytes(scene, tmp_path):
         assert_rejected(scene, path, path.name)
 
 
-TRUNCATED = [(".glb", False), (".stl", False), (".ply", False), (".vtk", False), (".vtp", False),
-             (".gii.gz", False), (".glb", True), (".vtk", True), (".gii.gz", True)]
+TRUNCATED = [
+    (".glb", False),
+    (".stl", False),
+    (".ply", False),
+    (".vtk", False),
+    (".vtp", False),
+    (".gii.gz", False),
+    (".glb", True),
+    (".vtk", True),
+    (".gii.gz", True),
+]
 
 
-@pytest.mark.parametrize("suffix, real", TRUNCATED,
-                         ids=[f"{s[1:]}-{'real' if r else 'written'}" for s, r in TRUNCATED])
+@pytest.mark.parametrize("suffix, real", TRUNCATED, ids=[f"{s[1:]}-{'real' if r else 'written'}" for s, r in TRUNCATED])
 def test_truncated_binary(scene, tmp_path, suffix, real):
     if real:
         if not DATA.exists():
             pytest.skip(f"shared data folder {DATA} not present")
-        source = {".glb": DATA / "organs_hubmap" / "VH_M_Liver.glb",
-                  ".vtk": DATA / "brain_atlas_spl_subcortical" / "Model_35_pons.vtk",
-                  ".gii.gz": DATA / "brain_cortex_fsaverage5" / "pial_left.gii.gz"}[suffix]
+        source = {
+            ".glb": DATA / "organs_hubmap" / "VH_M_Liver.glb",
+            ".vtk": DATA / "brain_atlas_spl_subcortical" / "Model_35_pons.vtk",
+            ".gii.gz": DATA / "brain_cortex_fsaverage5" / "pial_left.gii.gz",
+        }[suffix]
     else:
         source = write_valid(tmp_path, suffix)  # .stl .ply .glb are binary by default; .vtk/.vtp from pyvista
         sw.Scene().add(source)  # valid before cutting
@@ -490,12 +511,14 @@ VTK_NASTY = {
     "too_few_cells.vtk": _LEGACY + "POLYGONS 2 4\n3 0 1 2\n",
     "huge_points.vtk": "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 99999999999 float\n0 0 0\n",
     "binary_no_data.vtk": "# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\nPOINTS 1000 float\n",
-    "bad_offsets.vtp": ('<?xml version="1.0"?><VTKFile type="PolyData" version="0.1"><PolyData>'
-                        '<Piece NumberOfPoints="3" NumberOfPolys="1"><Points><DataArray type="Float32" '
-                        'NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0 1 0</DataArray></Points><Polys>'
-                        '<DataArray type="Int32" Name="connectivity" format="ascii">0 1 9</DataArray>'
-                        '<DataArray type="Int32" Name="offsets" format="ascii">3</DataArray></Polys></Piece>'
-                        '</PolyData></VTKFile>'),
+    "bad_offsets.vtp": (
+        '<?xml version="1.0"?><VTKFile type="PolyData" version="0.1"><PolyData>'
+        '<Piece NumberOfPoints="3" NumberOfPolys="1"><Points><DataArray type="Float32" '
+        'NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0 1 0</DataArray></Points><Polys>'
+        '<DataArray type="Int32" Name="connectivity" format="ascii">0 1 9</DataArray>'
+        '<DataArray type="Int32" Name="offsets" format="ascii">3</DataArray></Polys></Piece>'
+        "</PolyData></VTKFile>"
+    ),
     "image_data.vtp": '<?xml version="1.0"?><VTKFile type="ImageData" version="0.1"><ImageData/></VTKFile>',
 }
 
@@ -505,12 +528,14 @@ def test_damaged_vtk_files_raise_and_never_crash(tmp_path):
     for name, text in VTK_NASTY.items():
         (tmp_path / name).write_text(text)
     rng = np.random.default_rng(3)
-    (tmp_path / "noise.vtk").write_bytes(b"# vtk DataFile Version 4.2\nx\nBINARY\nDATASET POLYDATA\n"
-                                         b"POINTS 10 float\n" + rng.bytes(4000))
+    (tmp_path / "noise.vtk").write_bytes(
+        b"# vtk DataFile Version 4.2\nx\nBINARY\nDATASET POLYDATA\nPOINTS 10 float\n" + rng.bytes(4000)
+    )
     (tmp_path / "noise.vtp").write_bytes(rng.bytes(4000))
-    (tmp_path / "noise_strips.vtk").write_bytes(b"# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\n"
-                                                b"POINTS 3 float\n" + np.zeros(9, ">f4").tobytes()
-                                                + b"\nTRIANGLE_STRIPS 50 200\n" + rng.bytes(800))
+    (tmp_path / "noise_strips.vtk").write_bytes(
+        b"# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\n"
+        b"POINTS 3 float\n" + np.zeros(9, ">f4").tobytes() + b"\nTRIANGLE_STRIPS 50 200\n" + rng.bytes(800)
+    )
     names = sorted(p.name for p in tmp_path.iterdir())
     script = textwrap.dedent("""
         import sys, numpy as np, pyvista as pv, sline_widget as sw
@@ -533,8 +558,13 @@ def test_damaged_vtk_files_raise_and_never_crash(tmp_path):
             except sw.LoadError:
                 print("LoadError", flush=True)
     """)
-    r = subprocess.run([sys.executable, "-c", script, str(tmp_path), *names], capture_output=True, text=True,
-                       errors="replace", timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-c", script, str(tmp_path), *names],
+        capture_output=True,
+        text=True,
+        errors="replace",
+        timeout=120,
+    )
     assert r.returncode == 0, f"crashed (rc {r.returncode}) after:\n{r.stdout}\n{r.stderr[-2000:]}"
     results = dict(line.split(" ", 1) for line in r.stdout.strip().splitlines())
     assert set(results) == set(names) | {"polys", "strips"}

@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 import sline_widget as sw
+from conftest import DATA, needs_data
 from sline_widget.errors import LoadError
 from sline_widget.io import load
 from sline_widget.io.labels import read_table
-
-from conftest import DATA, needs_data
 
 # a rotation about (1, 2, 2) / 3 by 40°, anisotropic voxels and a shear: no axis of the grid stays a world axis
 _axis = np.array([1.0, 2.0, 2.0]) / 3
@@ -31,7 +30,7 @@ def two_touching(n=48) -> np.ndarray:
     """A ball (label 3) and a box (label 7) that share a face, so each is surfaced beside a neighbour."""
     i, j, k = np.mgrid[:n, :n, :n]
     v = np.zeros((n, n, n), np.uint16)
-    v[(i - 17) ** 2 + (j - 24) ** 2 + (k - 22.5) ** 2 <= 9.5 ** 2] = 3
+    v[(i - 17) ** 2 + (j - 24) ** 2 + (k - 22.5) ** 2 <= 9.5**2] = 3
     v[(i >= 27) & (i <= 40) & (abs(j - 24) <= 10) & (abs(k - 25) <= 6)] = 7
     return v
 
@@ -64,8 +63,11 @@ def check_placed(parts, volume, affine):
         assert np.linalg.norm(centroid - expected) < 0.05 * np.abs(affine[:3, :3]).max(), part.name
 
 
-@pytest.mark.parametrize("affine", [np.diag([0.7, 0.7, 1.5, 1.0]), np.diag([-0.7, 0.7, 1.5, 1.0]), OBLIQUE],
-                         ids=["axis-aligned", "mirrored", "oblique"])
+@pytest.mark.parametrize(
+    "affine",
+    [np.diag([0.7, 0.7, 1.5, 1.0]), np.diag([-0.7, 0.7, 1.5, 1.0]), OBLIQUE],
+    ids=["axis-aligned", "mirrored", "oblique"],
+)
 def test_each_surface_keeps_its_voxels_volume_where_the_affine_puts_it(affine):
     volume = two_touching()
     parts = load(volume, affine=affine)
@@ -102,10 +104,12 @@ def test_nifti_file_with_a_freesurfer_lut_gives_names_and_colours(tmp_path):
     volume = two_touching().astype(np.int16)
     nib.save(nib.Nifti1Image(volume, OBLIQUE), tmp_path / "seg.nii.gz")
     lut = tmp_path / "FreeSurferColorLUT.txt"
-    lut.write_text("#No. Label Name:                            R   G   B   A\n\n"
-                   "0   Unknown                                 0   0   0   0\n"
-                   "3   Left-Cerebral-Cortex                    205 62  78  0\n"
-                   "7   Left-Cerebellum-White-Matter            220 248 164 0\n")
+    lut.write_text(
+        "#No. Label Name:                            R   G   B   A\n\n"
+        "0   Unknown                                 0   0   0   0\n"
+        "3   Left-Cerebral-Cortex                    205 62  78  0\n"
+        "7   Left-Cerebellum-White-Matter            220 248 164 0\n"
+    )
     scene = sw.Scene()
     added = scene.add_labels(tmp_path / "seg.nii.gz", table=lut)
     assert [s.name for s in added] == ["Left-Cerebral-Cortex", "Left-Cerebellum-White-Matter"]
@@ -121,8 +125,12 @@ def test_nrrd_in_lps_is_converted_to_ras(tmp_path):
 
     volume = two_touching().astype(np.uint8)
     lps = OBLIQUE.copy()
-    header = {"space": "left-posterior-superior", "space directions": lps[:3, :3].T,
-              "space origin": lps[:3, 3], "kinds": ["domain"] * 3}
+    header = {
+        "space": "left-posterior-superior",
+        "space directions": lps[:3, :3].T,
+        "space origin": lps[:3, 3],
+        "kinds": ["domain"] * 3,
+    }
     nrrd.write(str(tmp_path / "seg.nrrd"), volume, header, index_order="F")
     from_file = load(tmp_path / "seg.nrrd")
     ras = np.diag([-1.0, -1.0, 1.0, 1.0]) @ lps
@@ -135,29 +143,42 @@ def test_slicer_seg_nrrd_names_and_colours_its_segments(tmp_path):
     import nrrd
 
     volume = two_touching().astype(np.uint8)
-    header = {"space": "left-posterior-superior", "space directions": np.diag([1.0, 1.0, 1.0]),
-              "space origin": np.zeros(3), "kinds": ["domain"] * 3,
-              "Segment0_Name": "tumour", "Segment0_LabelValue": "3", "Segment0_Layer": "0",
-              "Segment0_Color": "0.9 0.1 0.1",
-              "Segment1_Name": "liver", "Segment1_LabelValue": "7", "Segment1_Layer": "0",
-              "Segment1_Color": "0.5 0.3 0.2"}
+    header = {
+        "space": "left-posterior-superior",
+        "space directions": np.diag([1.0, 1.0, 1.0]),
+        "space origin": np.zeros(3),
+        "kinds": ["domain"] * 3,
+        "Segment0_Name": "tumour",
+        "Segment0_LabelValue": "3",
+        "Segment0_Layer": "0",
+        "Segment0_Color": "0.9 0.1 0.1",
+        "Segment1_Name": "liver",
+        "Segment1_LabelValue": "7",
+        "Segment1_Layer": "0",
+        "Segment1_Color": "0.5 0.3 0.2",
+    }
     nrrd.write(str(tmp_path / "case.seg.nrrd"), volume, header, index_order="F")
     parts = load(tmp_path / "case.seg.nrrd")
-    assert [(p.name, p.group, p.color) for p in parts] == [("tumour", "case", (0.9, 0.1, 0.1)),
-                                                           ("liver", "case", (0.5, 0.3, 0.2))]
+    assert [(p.name, p.group, p.color) for p in parts] == [
+        ("tumour", "case", (0.9, 0.1, 0.1)),
+        ("liver", "case", (0.5, 0.3, 0.2)),
+    ]
 
 
 def test_tables_in_slicer_and_tsv_forms(tmp_path):
     ctbl = tmp_path / "labels.ctbl"
-    ctbl.write_text("# Color table file labels.ctbl\n# 3 values\n0 background 0 0 0 0\n"
-                    "1 liver 221 130 101 255\n2 portal_vein 0 151 206 255\n")
+    ctbl.write_text(
+        "# Color table file labels.ctbl\n# 3 values\n0 background 0 0 0 0\n"
+        "1 liver 221 130 101 255\n2 portal_vein 0 151 206 255\n"
+    )
     assert read_table(ctbl) == {1: ("liver", rgb(221, 130, 101)), 2: ("portal_vein", rgb(0, 151, 206))}
     csv_table = tmp_path / "labels.csv"
     csv_table.write_text("LabelValue,Name,Color_R,Color_G,Color_B,Color_A\n1,liver,221,130,101,255\n")
     assert read_table(csv_table)[1][0] == "liver"
     tsv = tmp_path / "atlas.tsv"
-    tsv.write_text('value\tlabel\tcolor\n0\tbackground\t"rgba(0,0,0,0)"\n'
-                   '4\tleft lateral ventricle\t"rgb(90,105,215)"\n')
+    tsv.write_text(
+        'value\tlabel\tcolor\n0\tbackground\t"rgba(0,0,0,0)"\n4\tleft lateral ventricle\t"rgb(90,105,215)"\n'
+    )
     assert read_table(tsv) == {4: ("left lateral ventricle", rgb(90, 105, 215))}
 
 
@@ -183,16 +204,19 @@ def test_names_dict_labels_subset_and_json_round_trip(tmp_path):
     assert json.loads(scene.to_json())["structures"][0]["source"]["options"]["names"] == {"3": "ball", "7": "box"}
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    (dict(volume=np.zeros((8, 8, 8), np.uint8)), "holds no labels"),
-    (dict(names={3: "ball"}), r"label value\(s\) \[7\] are not in names"),
-    (dict(affine=np.diag([1.0, 1.0, 0.0, 1.0])), "not invertible"),
-    (dict(affine=[[1, 2, 3, 0], [2, 4, 6, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), "not invertible"),
-    (dict(labels=[5]), r"label value\(s\) \[5\] do not occur"),
-    (dict(volume=np.full((6, 6, 6), 0.5)), "holds value 0.5"),
-    (dict(spacing=(1, -1, 1)), "spacing must be"),
-    (dict(space="XYZ"), "space must be"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(volume=np.zeros((8, 8, 8), np.uint8)), "holds no labels"),
+        (dict(names={3: "ball"}), r"label value\(s\) \[7\] are not in names"),
+        (dict(affine=np.diag([1.0, 1.0, 0.0, 1.0])), "not invertible"),
+        (dict(affine=[[1, 2, 3, 0], [2, 4, 6, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), "not invertible"),
+        (dict(labels=[5]), r"label value\(s\) \[5\] do not occur"),
+        (dict(volume=np.full((6, 6, 6), 0.5)), "holds value 0.5"),
+        (dict(spacing=(1, -1, 1)), "spacing must be"),
+        (dict(space="XYZ"), "space must be"),
+    ],
+)
 def test_bad_input_is_a_load_error_naming_the_value_and_adds_nothing(kwargs, message):
     scene = sw.Scene()
     scene.add((np.eye(3), [[0, 1, 2]]), name="before")
@@ -208,7 +232,7 @@ def test_a_label_absent_from_the_table_names_the_value_and_the_table(tmp_path):
     with pytest.raises(LoadError, match=r"\[7\] are not in the table lut.txt"):
         load(two_touching(), table=lut)
     lut.write_text("3 ball red green blue\n")
-    with pytest.raises(LoadError, match="lut.txt: line '3 ball red green blue' is not"):
+    with pytest.raises(LoadError, match=r"lut.txt: line '3 ball red green blue' is not"):
         load(two_touching(), table=lut)
 
 
@@ -216,12 +240,11 @@ def test_a_file_refuses_an_affine_of_its_own(tmp_path):
     import nibabel as nib
 
     nib.save(nib.Nifti1Image(two_touching().astype(np.uint8), np.eye(4)), tmp_path / "seg.nii.gz")
-    with pytest.raises(LoadError, match="seg.nii.gz: the file carries its own affine"):
+    with pytest.raises(LoadError, match=r"seg.nii.gz: the file carries its own affine"):
         load(tmp_path / "seg.nii.gz", spacing=2)
     (tmp_path / "broken.nii.gz").write_bytes(b"not a nifti")
-    with pytest.raises(LoadError, match="broken.nii.gz: could not read as a label map"):
+    with pytest.raises(LoadError, match=r"broken.nii.gz: could not read as a label map"):
         load(tmp_path / "broken.nii.gz")
-
 
 
 @needs_data
@@ -229,12 +252,12 @@ def test_an_spl_model_file_is_named_and_coloured_by_the_atlas_table(tmp_path):
     atlas = DATA / "brain_atlas_spl_subcortical"
     table = atlas / "brain-atlas-labels-with-metadata.tsv"
     scene = sw.Scene()
-    hippocampus, = scene.add(atlas / "Model_17_left_hippocampus.vtk", table=table, gamma=3)
+    (hippocampus,) = scene.add(atlas / "Model_17_left_hippocampus.vtk", table=table, gamma=3)
     assert hippocampus.name == "left hippocampus" and sw.scene.to_hex(hippocampus.color) == "#dcd814"
     assert sw.Scene.from_json(scene.to_json())["left hippocampus"].color == hippocampus.color
     unnumbered = tmp_path / "amygdala.vtk"
     unnumbered.write_bytes((atlas / "Model_18_left_amygdala.vtk").read_bytes())
-    with pytest.raises(LoadError, match="amygdala.vtk: a colour table names a mesh file by the label value"):
+    with pytest.raises(LoadError, match=r"amygdala.vtk: a colour table names a mesh file by the label value"):
         load(unnumbered, table=table)
 
 

@@ -34,8 +34,9 @@ OBLIQUE = dict(azimuth=90.0, elevation=math.degrees(math.asin(1 / math.sqrt(5)))
 @pytest.mark.parametrize("orthographic", [True, False])
 def test_sphere_contour_is_a_circle_of_the_predicted_radius(gl, orthographic):
     size, D, r = 400, 5.0, 1.0
-    scene = scene_of(trimesh.creation.icosphere(5, radius=r), 0.0, azimuth=20, elevation=10, distance=D,
-                     orthographic=orthographic)
+    scene = scene_of(
+        trimesh.creation.icosphere(5, radius=r), 0.0, azimuth=20, elevation=10, distance=D, orthographic=orthographic
+    )
     _, layers = sw.render(scene, size, size, layers=True)
     ys, xs = np.nonzero(layers["silhouette"] > 127)
     dist = np.hypot(xs + 0.5 - size / 2, ys + 0.5 - size / 2)
@@ -54,8 +55,11 @@ def test_sphere_contour_is_a_circle_of_the_predicted_radius(gl, orthographic):
     assert layers["contours"].max() == 0 and layers["suggestive"].max() == 0
 
 
-@pytest.mark.parametrize("mesh", [trimesh.creation.icosphere(5), trimesh.creation.capsule(2.0, 0.5, count=(64, 64))],
-                         ids=["sphere", "capsule"])
+@pytest.mark.parametrize(
+    "mesh",
+    [trimesh.creation.icosphere(5), trimesh.creation.capsule(2.0, 0.5, count=(64, 64))],
+    ids=["sphere", "capsule"],
+)
 @pytest.mark.parametrize("view", [(20, 10), (70, 50), (0, 89)])
 def test_sphere_and_cylinder_have_no_suggestive_contours(gl, mesh, view):
     scene = scene_of(mesh, 2.0, azimuth=view[0], elevation=view[1], distance=8)
@@ -74,7 +78,7 @@ def test_torus_suggestive_contours_where_algorithms_8_says(gl):
     def near(p, reach=4):
         x, y = scene.camera.project(p, size, size)[0]
         x, y = int(x), int(y)
-        return sc[max(y - reach, 0):y + reach + 1, max(x - reach, 0):x + reach + 1].any()
+        return sc[max(y - reach, 0) : y + reach + 1, max(x - reach, 0) : x + reach + 1].any()
 
     for u, phi in [(1.30, 2.093863), (1.40, 1.707275)]:
         assert near(torus_point(u, phi)) and near(torus_point(2 * math.pi - u, phi)), (u, phi)
@@ -185,8 +189,12 @@ def test_faint_lines_leave_the_depth_peeling_of_the_fills_alone(gl):
     def scene_at(gamma):
         scene = scene_of(trimesh.creation.torus(1.0, 0.45, 96, 48), gamma, azimuth=20, elevation=35, distance=7)
         scene["m"].opacity = 0.5
-        scene.add(trimesh.creation.icosphere(4, radius=0.5).apply_translation((2.2, 0, 0)), name="ball",
-                  gamma=gamma, opacity=0.5)
+        scene.add(
+            trimesh.creation.icosphere(4, radius=0.5).apply_translation((2.2, 0, 0)),
+            name="ball",
+            gamma=gamma,
+            opacity=0.5,
+        )
         return scene
 
     faint, plain = (sw.render(scene_at(g), 240, 180).astype(int) for g in (4.99, 5.0))
@@ -208,8 +216,11 @@ def test_glsl_view_fields_match_the_numpy_reference(gl, orthographic):
     camera = sw.Camera(azimuth=35, elevation=25, distance=4.0, orthographic=orthographic)
     gpu = get_renderer().view_fields(mesh, camera)
     fields = SurfaceFields.compute(mesh.vertices, mesh.faces, smoothing=RENDER_SMOOTHING)
-    ref = (view_fields(fields, mesh.vertices, view_direction=camera.direction) if orthographic
-           else view_fields(fields, mesh.vertices, camera_position=camera.eye))
+    ref = (
+        view_fields(fields, mesh.vertices, view_direction=camera.direction)
+        if orthographic
+        else view_fields(fields, mesh.vertices, camera_position=camera.eye)
+    )
     for name, scale in (("ndotl", 1.0), ("kr_s", 2.5), ("dwkr", 8.0)):
         assert np.abs(gpu[name] - getattr(ref, name)).max() < 1e-5 * scale, name
     assert np.abs(gpu["k"] - ref.k).max() < 1e-5 * 2.5
@@ -228,8 +239,9 @@ def test_line_face_preselection_keeps_every_crossing_and_little_else():
     keep = line_faces(fields, mesh.vertices, mesh.faces, eye, eye / np.linalg.norm(eye), False)
     assert crossing.sum() > 100 and (keep >= crossing).all()
     assert keep.sum() <= crossing.sum() + 0.01 * len(keep)  # the margin adds a few faces, not many
-    suggestive = line_faces(fields, mesh.vertices, mesh.faces, eye, eye / np.linalg.norm(eye), False,
-                            (math.cos(math.radians(60)), 1.0))
+    suggestive = line_faces(
+        fields, mesh.vertices, mesh.faces, eye, eye / np.linalg.norm(eye), False, (math.cos(math.radians(60)), 1.0)
+    )
     assert (suggestive >= keep).all() and suggestive.sum() > keep.sum()  # a torus has suggestive contours
 
 

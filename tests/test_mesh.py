@@ -125,7 +125,7 @@ def test_degenerate_and_duplicate_faces_are_dropped():
 
 def test_only_degenerate_faces_is_an_error():
     v = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float)
-    with pytest.raises(sw.LoadError, match="line.obj.*degenerate"):
+    with pytest.raises(sw.LoadError, match=r"line.obj.*degenerate"):
         Mesh.from_arrays(v, [[0, 1, 2], [0, 0, 1]], "line.obj")
 
 
@@ -255,14 +255,18 @@ def raises_load_error(vertices, faces, *fragments):
     return msg
 
 
-@pytest.mark.parametrize("vertices, faces", [
-    (TRI_V[:, :2], TRI_F),  # 2-D points
-    (TRI_V.ravel(), TRI_F),  # flat
-    (np.zeros((4, 3, 1)), TRI_F),
-    (TRI_V, TRI_F[:, :2]),  # edges, not triangles
-    (TRI_V, np.array([[0, 1, 2, 3]])),  # quads
-    (TRI_V, TRI_F.ravel()),
-], ids=["v2d", "vflat", "v3d", "f2", "quad", "fflat"])
+@pytest.mark.parametrize(
+    "vertices, faces",
+    [
+        (TRI_V[:, :2], TRI_F),  # 2-D points
+        (TRI_V.ravel(), TRI_F),  # flat
+        (np.zeros((4, 3, 1)), TRI_F),
+        (TRI_V, TRI_F[:, :2]),  # edges, not triangles
+        (TRI_V, np.array([[0, 1, 2, 3]])),  # quads
+        (TRI_V, TRI_F.ravel()),
+    ],
+    ids=["v2d", "vflat", "v3d", "f2", "quad", "fflat"],
+)
 def test_wrong_shapes(vertices, faces):
     raises_load_error(vertices, faces, "shape")
 
@@ -271,11 +275,14 @@ def test_non_numeric_input():
     raises_load_error([["a", "b", "c"]], TRI_F, "numeric")
 
 
-@pytest.mark.parametrize("vertices, faces", [
-    (np.zeros((0, 3)), TRI_F[:0]),
-    (np.zeros((0, 3)), TRI_F),
-    (TRI_V, np.zeros((0, 3), int)),
-])
+@pytest.mark.parametrize(
+    "vertices, faces",
+    [
+        (np.zeros((0, 3)), TRI_F[:0]),
+        (np.zeros((0, 3)), TRI_F),
+        (TRI_V, np.zeros((0, 3), int)),
+    ],
+)
 def test_empty_mesh(vertices, faces):
     raises_load_error(vertices, faces, "empty")
 
@@ -289,9 +296,16 @@ def test_non_finite_coordinates_report_count_and_first_index(bad):
     assert "NaN" in msg or "infinite" in msg
 
 
-@pytest.mark.parametrize("faces", [
-    [[0, 1, 4]], [[0, 1, 100]], [[-1, 1, 2]], [[0, -3, 2]],
-], ids=["just-out", "far-out", "negative", "negative2"])
+@pytest.mark.parametrize(
+    "faces",
+    [
+        [[0, 1, 4]],
+        [[0, 1, 100]],
+        [[-1, 1, 2]],
+        [[0, -3, 2]],
+    ],
+    ids=["just-out", "far-out", "negative", "negative2"],
+)
 def test_face_indices_out_of_range(faces):
     raises_load_error(TRI_V, faces, "out of range", "4 vertices")
 

@@ -24,8 +24,10 @@ def atom(serial, res, chain, seq, xyz, element="C", name=None, het=True):
     rec = "HETATM" if het else "ATOM  "
     name = name or f" {element}{serial}"
     x, y, z = xyz
-    return (f"{rec}{serial:5d} {name:<4s} {res:>3s} {chain}{seq:4d}    {x:8.3f}{y:8.3f}{z:8.3f}"
-            f"  1.00  0.00          {element:>2s}\n")
+    return (
+        f"{rec}{serial:5d} {name:<4s} {res:>3s} {chain}{seq:4d}    {x:8.3f}{y:8.3f}{z:8.3f}"
+        f"  1.00  0.00          {element:>2s}\n"
+    )
 
 
 def write_pdb(path: Path, lines) -> Path:
@@ -89,8 +91,8 @@ def test_1hvr_surfaces_closed_and_plausible(hvr):
         volume, area = volume_and_area(part.mesh)
         r = np.array(radii[part.name])
         # isoperimetric bound below; the atoms' own spheres, none buried, above
-        assert (36 * math.pi * volume ** 2) ** (1 / 3) < area < np.sum(4 * math.pi * r ** 2), part.name
-        assert 0.3 * np.sum(4 / 3 * math.pi * r ** 3) < volume < 2 * np.sum(4 / 3 * math.pi * r ** 3)
+        assert (36 * math.pi * volume**2) ** (1 / 3) < area < np.sum(4 * math.pi * r**2), part.name
+        assert 0.3 * np.sum(4 / 3 * math.pi * r**3) < volume < 2 * np.sum(4 / 3 * math.pi * r**3)
         # the SES lies within the convex hull of the atoms' spheres, so within their box
         box = np.array(xyz[part.name])
         assert np.all(part.mesh.bounds[0] > box.min(axis=0) - r.max() - 0.1)
@@ -106,15 +108,15 @@ def test_one_atom_gives_its_vdw_sphere(tmp_path):
     assert d.min() > C_VDW - 0.1 and d.max() < C_VDW + 0.1
     assert closed_and_consistent(part.mesh)
     volume, area = volume_and_area(part.mesh)
-    assert volume == pytest.approx(4 / 3 * math.pi * C_VDW ** 3, rel=0.08)
-    assert area == pytest.approx(4 * math.pi * C_VDW ** 2, rel=0.08)
+    assert volume == pytest.approx(4 / 3 * math.pi * C_VDW**3, rel=0.08)
+    assert area == pytest.approx(4 * math.pi * C_VDW**2, rel=0.08)
 
 
 def test_two_atoms_have_a_filled_saddle(tmp_path):
     path = write_pdb(tmp_path / "two.pdb", [atom(1, "ETH", "A", 1, (0, 0, 0)), atom(2, "ETH", "A", 1, (3, 0, 0))])
-    union = math.sqrt(C_VDW ** 2 - 1.5 ** 2)  # 0.8 Å: where two bare spheres meet
+    union = math.sqrt(C_VDW**2 - 1.5**2)  # 0.8 Å: where two bare spheres meet
     probe = 1.4
-    ses_neck = math.sqrt((C_VDW + probe) ** 2 - 1.5 ** 2) - probe  # 1.31 Å: the probe touching both atoms
+    ses_neck = math.sqrt((C_VDW + probe) ** 2 - 1.5**2) - probe  # 1.31 Å: the probe touching both atoms
     (part,) = load(path, probe=probe)
     r = midplane_radii(part.mesh, 1.5)
     assert r.min() > union + 0.3
@@ -134,12 +136,15 @@ def test_probe_and_spacing_change_the_surface(tmp_path):
 
 
 def test_waters_and_hydrogens_left_out_unless_asked(tmp_path):
-    path = write_pdb(tmp_path / "mix.pdb", [
-        atom(1, "LIG", "A", 1, (0, 0, 0)),
-        atom(2, "LIG", "A", 1, (1.5, 0, 0)),
-        atom(3, "LIG", "A", 1, (-1.0, 0, 0), element="H", name=" H1 "),
-        atom(4, "HOH", "A", 2, (10, 0, 0), element="O", name=" O  "),
-    ])
+    path = write_pdb(
+        tmp_path / "mix.pdb",
+        [
+            atom(1, "LIG", "A", 1, (0, 0, 0)),
+            atom(2, "LIG", "A", 1, (1.5, 0, 0)),
+            atom(3, "LIG", "A", 1, (-1.0, 0, 0), element="H", name=" H1 "),
+            atom(4, "HOH", "A", 2, (10, 0, 0), element="O", name=" O  "),
+        ],
+    )
     (plain,) = load(path)
     assert plain.name == "mix_LIG"
     assert plain.mesh.bounds[0, 0] > -C_VDW - 0.1  # nothing reaches out around the hydrogen
@@ -159,11 +164,14 @@ def test_only_waters_is_an_error(tmp_path):
 
 
 def test_same_ligand_twice_gets_chain_and_number(tmp_path):
-    path = write_pdb(tmp_path / "pair.pdb", [
-        atom(1, "ZN", "A", 301, (0, 0, 0), element="ZN", name="ZN  "),
-        atom(2, "ZN", "B", 302, (20, 0, 0), element="ZN", name="ZN  "),
-        atom(3, "SO4", "B", 303, (40, 0, 0), element="S", name=" S  "),
-    ])
+    path = write_pdb(
+        tmp_path / "pair.pdb",
+        [
+            atom(1, "ZN", "A", 301, (0, 0, 0), element="ZN", name="ZN  "),
+            atom(2, "ZN", "B", 302, (20, 0, 0), element="ZN", name="ZN  "),
+            atom(3, "SO4", "B", 303, (40, 0, 0), element="S", name=" S  "),
+        ],
+    )
     parts = load(path)
     assert [p.name for p in parts] == ["pair_ZN_A301", "pair_ZN_B302", "pair_SO4"]
     # a lone ion still gets its small sphere (gemmi's vdW radius of Zn, 1.39 Å)
@@ -173,8 +181,10 @@ def test_same_ligand_twice_gets_chain_and_number(tmp_path):
 
 def test_first_model_only(tmp_path):
     path = tmp_path / "nmr.pdb"
-    path.write_text("MODEL        1\n" + atom(1, "MTH", "A", 1, (0, 0, 0)) + "ENDMDL\n"
-                    "MODEL        2\n" + atom(1, "MTH", "A", 1, (30, 0, 0)) + "ENDMDL\nEND\n")
+    path.write_text(
+        "MODEL        1\n" + atom(1, "MTH", "A", 1, (0, 0, 0)) + "ENDMDL\n"
+        "MODEL        2\n" + atom(1, "MTH", "A", 1, (30, 0, 0)) + "ENDMDL\nEND\n"
+    )
     (part,) = load(path)
     assert np.abs(part.mesh.vertices.mean(axis=0)).max() < 0.1
 
@@ -223,13 +233,16 @@ def test_truncated_gzip(tmp_path):
         load(path)
 
 
-@pytest.mark.parametrize("name, content, problem", [
-    ("x.pdb", b"this is not\na structure file at all\n", "no atoms"),
-    ("x.cif", bytes(range(256)) * 8, "mmCIF"),
-    ("header.pdb", b"HEADER    NOTHING HERE\nREMARK   1 NO COORDINATES\nEND\n", "holds no atoms"),
-    ("empty.cif", b"data_empty\n_cell.length_a 10.0\n", "no atoms"),
-    ("junk.pdb.gz", b"\x1f\x8b not really gzip", "cannot be read"),
-])
+@pytest.mark.parametrize(
+    "name, content, problem",
+    [
+        ("x.pdb", b"this is not\na structure file at all\n", "no atoms"),
+        ("x.cif", bytes(range(256)) * 8, "mmCIF"),
+        ("header.pdb", b"HEADER    NOTHING HERE\nREMARK   1 NO COORDINATES\nEND\n", "holds no atoms"),
+        ("empty.cif", b"data_empty\n_cell.length_a 10.0\n", "no atoms"),
+        ("junk.pdb.gz", b"\x1f\x8b not really gzip", "cannot be read"),
+    ],
+)
 def test_bad_files(tmp_path, name, content, problem):
     path = tmp_path / name
     path.write_bytes(content)
@@ -238,16 +251,19 @@ def test_bad_files(tmp_path, name, content, problem):
     assert name in str(e.value) and problem in str(e.value)
 
 
-@pytest.mark.parametrize("options, problem", [
-    ({"probe": -1}, "probe"),
-    ({"probe": float("inf")}, "probe"),
-    ({"probe": "big"}, "probe"),
-    ({"spacing": 0}, "spacing"),
-    ({"spacing": float("nan")}, "spacing"),
-    ({"spacing": 10}, "spacing"),
-    ({"spacing": 0.051}, "larger spacing"),  # 1hvr at 0.051 Å needs ~1e9 voxels
-    ({"probes": 1.0}, "probes"),
-])
+@pytest.mark.parametrize(
+    "options, problem",
+    [
+        ({"probe": -1}, "probe"),
+        ({"probe": float("inf")}, "probe"),
+        ({"probe": "big"}, "probe"),
+        ({"spacing": 0}, "spacing"),
+        ({"spacing": float("nan")}, "spacing"),
+        ({"spacing": 10}, "spacing"),
+        ({"spacing": 0.051}, "larger spacing"),  # 1hvr at 0.051 Å needs ~1e9 voxels
+        ({"probes": 1.0}, "probes"),
+    ],
+)
 def test_bad_options(options, problem):
     with pytest.raises(LoadError) as e:
         load(BUNDLED_1HVR, **options)

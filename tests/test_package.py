@@ -38,8 +38,10 @@ def sdist(tmp_path_factory):
 def wheel(sdist, tmp_path_factory):
     """The wheel built from the sdist on a machine without Node: the sdist carries the built bundle."""
     out = tmp_path_factory.mktemp("wheel")
-    _run([sys.executable, "-m", "pip", "wheel", str(sdist), "--no-deps", "-q", "-w", str(out)],
-         env=_without_node(tmp_path_factory))
+    _run(
+        [sys.executable, "-m", "pip", "wheel", str(sdist), "--no-deps", "-q", "-w", str(out)],
+        env=_without_node(tmp_path_factory),
+    )
     (path,) = out.glob("sline_widget-*.whl")
     return path
 
@@ -48,8 +50,15 @@ def wheel(sdist, tmp_path_factory):
 def test_sdist_carries_the_built_bundle_and_the_docs(sdist):
     with tarfile.open(sdist) as tar:
         names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
-    for expected in ("src/sline_widget/static/widget.js", "src/sline_widget/static/widget.css", "build_js.py",
-                     "LICENSE", "docs/algorithms.md", "js/widget.js", "package.json"):
+    for expected in (
+        "src/sline_widget/static/widget.js",
+        "src/sline_widget/static/widget.css",
+        "build_js.py",
+        "LICENSE",
+        "docs/algorithms.md",
+        "js/widget.js",
+        "package.json",
+    ):
         assert expected in names
     assert not [n for n in names if "node_modules" in n]
 
@@ -57,9 +66,14 @@ def test_sdist_carries_the_built_bundle_and_the_docs(sdist):
 @pytest.mark.packaging
 def test_wheel_carries_the_js_bundle_and_sample_data(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
-    for expected in ("sline_widget/static/widget.js", "sline_widget/static/widget.css",
-                     "sline_widget/examples/data/1hvr.pdb", "sline_widget/rendering/shaders/surface.glsl",
-                     "sline_widget/rendering/shaders/lines.glsl", "sline_widget-0.1.0.dist-info/licenses/LICENSE"):
+    for expected in (
+        "sline_widget/static/widget.js",
+        "sline_widget/static/widget.css",
+        "sline_widget/examples/data/1hvr.pdb",
+        "sline_widget/rendering/shaders/surface.glsl",
+        "sline_widget/rendering/shaders/lines.glsl",
+        "sline_widget-0.1.0.dist-info/licenses/LICENSE",
+    ):
         assert expected in names
     assert not [n for n in names if "node_modules" in n or n.startswith("tests/")]
     entry = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
@@ -74,9 +88,11 @@ def test_the_wheel_in_a_clean_venv_imports_and_renders_outside_the_tree(wheel, t
     python = env_dir / "bin" / "python"
     _run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "-q", str(wheel)])
     env = {**_without_node(tmp_path_factory), "PATH": str(env_dir / "bin")}
-    probe = ("import sline_widget as sw, numpy as np; from sline_widget.widget import SlineWidget; "
-             "img = sw.render(sw.examples.protease(), 64, 48); "
-             "print(sw.__file__); print(img.shape, int(np.ptp(img[..., :3])))")
+    probe = (
+        "import sline_widget as sw, numpy as np; from sline_widget.widget import SlineWidget; "
+        "img = sw.render(sw.examples.protease(), 64, 48); "
+        "print(sw.__file__); print(img.shape, int(np.ptp(img[..., :3])))"
+    )
     out = _run([str(python), "-c", probe], cwd=tmp_path, env=env).stdout.splitlines()
     assert out[0].startswith(str(env_dir)), f"imported {out[0]}, not the installed wheel"
     shape, spread = out[1].rsplit(" ", 1)
@@ -88,11 +104,20 @@ def test_the_wheel_in_a_clean_venv_imports_and_renders_outside_the_tree(wheel, t
 @pytest.mark.packaging
 def test_a_checkout_without_node_or_bundle_fails_with_one_clear_line(tmp_path, tmp_path_factory):
     checkout = tmp_path / "checkout"  # a fresh clone: the bundle is not in git
-    shutil.copytree(ROOT, checkout, ignore=shutil.ignore_patterns(".git", "node_modules", "static", "__pycache__",
-                                                                    "build", "dist", "results", "*.egg-info"))
-    result = subprocess.run([sys.executable, "-m", "pip", "wheel", str(checkout), "--no-deps", "-w",
-                             str(tmp_path / "out")], capture_output=True, text=True, timeout=600,
-                            env=_without_node(tmp_path_factory))
+    shutil.copytree(
+        ROOT,
+        checkout,
+        ignore=shutil.ignore_patterns(
+            ".git", "node_modules", "static", "__pycache__", "build", "dist", "results", "*.egg-info"
+        ),
+    )
+    result = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", str(checkout), "--no-deps", "-w", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=_without_node(tmp_path_factory),
+    )
     output = result.stdout + result.stderr
     assert result.returncode != 0
     assert "building the JS front end needs Node.js and npm" in output
@@ -108,8 +133,12 @@ def test_docs_references_point_at_sections_that_exist():
         # "## 6. Line-search …" and "**6.3 Line search**" both open a section
         headings[doc.name] = set(re.findall(r"^## (\d+)\.", text, re.M)) | set(re.findall(r"\*\*(\d+\.\d+) ", text))
     cited = []
-    for path in [*(ROOT / "src").rglob("*.py"), *(ROOT / "src").rglob("*.glsl"), *(ROOT / "tests").glob("*.py"),
-                 *(ROOT / "benchmarks").glob("*.py")]:
+    for path in [
+        *(ROOT / "src").rglob("*.py"),
+        *(ROOT / "src").rglob("*.glsl"),
+        *(ROOT / "tests").glob("*.py"),
+        *(ROOT / "benchmarks").glob("*.py"),
+    ]:
         for name, sections in re.findall(r"docs/(\w+\.md) (§[\d.,–§ ]+)", path.read_text()):
             cited.append((path.name, name))
             assert name in headings, f"{path.name} cites docs/{name}, which does not exist"

@@ -43,7 +43,7 @@ def test_structures_apart_on_screen_share_every_target():
     assert names(plan.hatch_groups) == [["a", "b", "c"]]
     assert names(plan.translucent_groups) == [["a", "b", "c"]]
     assert not plan.peeled and not plan.line_layer  # each one's lines lie in its own box, over its own fill
-    assert plan.own == {k: ("ink", 0) for k in ROW}  # single-sampled: the preparation pass saw the layer
+    assert plan.own == dict.fromkeys(ROW, ("ink", 0))  # single-sampled: the preparation pass saw the layer
     assert plan.deferred == {"a", "b", "c"}
     assert [e.box for e in plan.entries].count(None) == 0
     assert not any(overlap(x.box, y.box) for x in plan.entries for y in plan.entries if x is not y)
@@ -52,7 +52,7 @@ def test_structures_apart_on_screen_share_every_target():
 def test_multisampled_frames_draw_the_own_depth_in_groups():
     plan = plan_of(scene_of({k: (*v, 3.5) for k, v in ROW.items()}), samples=4)
     assert names(plan.own_groups) == [["a", "b", "c"]]
-    assert plan.own == {k: ("own", 0) for k in ROW}
+    assert plan.own == dict.fromkeys(ROW, ("own", 0))
     assert plan.deferred == frozenset()  # no peeling: the forward fill shades every sample's own surface
     nested = plan_of(scene_of({"outer": ((0, 0, 0), 1.5, 3.5), "inner": ((0, 0, 0), 0.5, 3.5)}), samples=4)
     assert nested.peeled and nested.deferred == {"outer", "inner"}  # saves a pass over each mesh per layer
@@ -78,8 +78,9 @@ def test_opaque_fills_go_front_to_back_and_draw_no_lines():
 def test_lines_of_a_structure_outside_the_one_translucent_group_go_through_the_line_layer():
     # a hatched structure and a translucent Phong one apart, and a lined one in front of both: one translucent
     # group, whose own depth must then lie in one texture to split the line layer by
-    scene = scene_of({"hatched": ((0, -1, 0), 0.4, 3.5), "phong": ((0, 1, 0), 0.4, 5.0, 0.5),
-                      "lined": ((3, 0, 0), 1.2, 1.5)})
+    scene = scene_of(
+        {"hatched": ((0, -1, 0), 0.4, 3.5), "phong": ((0, 1, 0), 0.4, 5.0, 0.5), "lined": ((3, 0, 0), 1.2, 1.5)}
+    )
     plan = plan_of(scene)
     assert names(plan.translucent_groups) == [["hatched", "phong"]] and plan.line_layer and not plan.peeled
     assert plan.own["hatched"] == plan.own["phong"] == ("own", 0)
@@ -164,10 +165,10 @@ def test_packed_boxes_never_overlap_and_stay_within_their_page():
         places = pack(rects, W, H)
         assert [p.rect for p in places] == rects
         moved = [(p.page, (x + p.shift[0], y + p.shift[1], w, h)) for p, (x, y, w, h) in zip(places, rects)]
-        for page, (x, y, w, h) in moved:
-            assert 0 <= x and 0 <= y and x + w <= W and y + h <= H
+        for _, (x, y, w, h) in moved:
+            assert x >= 0 and y >= 0 and x + w <= W and y + h <= H
         for i, (pa, a) in enumerate(moved):
-            for pb, b in moved[i + 1:]:
+            for pb, b in moved[i + 1 :]:
                 assert pa != pb or not overlap(a, b)
         # fewer pages than one per box, whenever boxes are small enough to share
         assert max(p.page for p in places) + 1 <= len(rects)

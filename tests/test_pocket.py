@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 import sline_widget as sw
+from conftest import DATA, needs_data
 from sline_widget.errors import LoadError
 from sline_widget.io import load
 from sline_widget.io.molecules import pocket_residues
-
-from conftest import DATA, needs_data
 
 HVR = sw.examples.data_path("1hvr.pdb")
 A28 = DATA / "proteins" / "1a28.pdb.gz"
@@ -32,8 +31,15 @@ def heavy_atoms(path):
             element = line[76:78].strip() or line[12:14].strip()
             if element in ("H", "D") or line[17:20] == "HOH":
                 continue
-            rows.append((line[21], line[22:27].strip(), line[17:20].strip(), line.startswith("HETATM"),
-                         (float(line[30:38]), float(line[38:46]), float(line[46:54]))))
+            rows.append(
+                (
+                    line[21],
+                    line[22:27].strip(),
+                    line[17:20].strip(),
+                    line.startswith("HETATM"),
+                    (float(line[30:38]), float(line[38:46]), float(line[46:54])),
+                )
+            )
     return rows
 
 
@@ -61,7 +67,7 @@ def test_pocket_of_one_of_two_copies_of_a_ligand():
         pocket_residues(A28, "STR")
     name = next(p.name for p in load(A28, spacing=1.0) if p.kind == "ligand" and "_B" in p.name)
     assert set(pocket_residues(A28, name, 4.0)) == brute_force_pocket(A28, "STR", "B", 4.0)
-    pocket, = load(A28, pocket=name, distance=4.0, spacing=1.0)
+    (pocket,) = load(A28, pocket=name, distance=4.0, spacing=1.0)
     assert pocket.name == f"{name}_pocket"  # each copy's pocket has its own name
 
 
@@ -69,8 +75,8 @@ def test_the_pocket_is_a_patch_of_the_protein_surface_around_the_ligand():
     from scipy.spatial import cKDTree
 
     protein = next(p for p in load(HVR, by="entity", spacing=1.0) if p.kind == "chain")
-    near, = load(HVR, pocket="XK2", distance=4.0, spacing=1.0)
-    far, = load(HVR, pocket="XK2", distance=8.0, spacing=1.0)
+    (near,) = load(HVR, pocket="XK2", distance=4.0, spacing=1.0)
+    (far,) = load(HVR, pocket="XK2", distance=8.0, spacing=1.0)
     assert near.kind == "pocket" and near.name == "1hvr_XK2_pocket"
     # the whole protein's surface (all chains at once), cut where it lies farther than the distance from
     # every ligand atom: all of it that is nearer, nothing that is farther — up to the cut being linear
@@ -89,22 +95,25 @@ def test_per_entity_parts_join_the_chains_of_one_sequence():
 
 
 def test_a_gemmi_selection_gives_one_part_of_those_atoms():
-    part, = load(HVR, select="/1/A/25-30", spacing=1.0)
+    (part,) = load(HVR, select="/1/A/25-30", spacing=1.0)
     assert part.kind == "selection" and part.name == "1hvr /1/A/25-30"
     chosen = np.array([a[4] for a in heavy_atoms(HVR) if a[0] == "A" and 25 <= int(a[1]) <= 30 and not a[3]])
     lo, hi = chosen.min(axis=0) - 1.9 - 1.0, chosen.max(axis=0) + 1.9 + 1.0
     assert np.all(part.mesh.vertices >= lo) and np.all(part.mesh.vertices <= hi)
 
 
-@pytest.mark.parametrize("options, message", [
-    (dict(select="/1/C"), r"selection '/1/C' matches no atoms"),
-    (dict(select="((("), r"selection '\(\(\(' is not valid gemmi selection syntax"),
-    (dict(pocket="ABC"), r"no ligand 'ABC'; its ligands are \['1hvr_XK2', 'XK2'\]"),
-    (dict(pocket="XK2", distance=-1), "distance must be > 0"),
-    (dict(by="residue"), "by must be 'chain' or 'entity'"),
-    (dict(by="entity", select="//*/25"), "give one of by='entity', select= and pocket="),
-    (dict(select="//*/25", spacing=0.01), r"spacing must be in \(0.05, 5\]"),
-])
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (dict(select="/1/C"), r"selection '/1/C' matches no atoms"),
+        (dict(select="((("), r"selection '\(\(\(' is not valid gemmi selection syntax"),
+        (dict(pocket="ABC"), r"no ligand 'ABC'; its ligands are \['1hvr_XK2', 'XK2'\]"),
+        (dict(pocket="XK2", distance=-1), "distance must be > 0"),
+        (dict(by="residue"), "by must be 'chain' or 'entity'"),
+        (dict(by="entity", select="//*/25"), "give one of by='entity', select= and pocket="),
+        (dict(select="//*/25", spacing=0.01), r"spacing must be in \(0.05, 5\]"),
+    ],
+)
 def test_bad_selections_and_ligands_are_load_errors_naming_them(options, message):
     with pytest.raises(LoadError, match=message):
         load(HVR, **{"spacing": 1.0, **options})

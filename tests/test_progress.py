@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import tqdm.auto
 
 from sline_widget import progress as progress_module
@@ -9,7 +11,7 @@ from sline_widget.progress import progress
 
 
 class Recorder:
-    made: list = []
+    made: ClassVar[list] = []
 
     def __init__(self, **kwargs):
         self.kwargs, self.n, self.closed = kwargs, kwargs.get("initial", 0), False

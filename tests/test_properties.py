@@ -17,15 +17,21 @@ from sline_widget.errors import LoadError
 FEW = settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 finite = st.floats(-1e3, 1e3, allow_nan=False)
-anything = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10), st.text(max_size=4),
-                     st.none(), st.booleans(), st.lists(st.floats(0, 1), max_size=4))
+anything = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-10, 10),
+    st.text(max_size=4),
+    st.none(),
+    st.booleans(),
+    st.lists(st.floats(0, 1), max_size=4),
+)
 
 
 @st.composite
 def bumpy_spheres(draw):
     """An icosphere with its vertices moved at random, scaled and placed anywhere a scene may lie."""
     base = trimesh.creation.icosphere(draw(st.integers(1, 2)))
-    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     noise = draw(st.floats(0, 0.3))
     scale = 10.0 ** draw(st.floats(-6, 6))
     offset = np.array([draw(finite) for _ in range(3)]) * 10.0 ** draw(st.floats(0, 6))
@@ -72,8 +78,12 @@ EDITS = ("gamma", "opacity", "color", "line_color", "visible", "hatching", "halo
 def edits(draw):
     kind = draw(st.sampled_from(("style", "camera", "light", "remove", "background")))
     if kind == "style":
-        return kind, draw(st.sampled_from(("a", "b", "g", "nobody"))), draw(st.sampled_from(EDITS)), draw(st.one_of(
-            anything, st.floats(0, 5), st.sampled_from(("lines", "stipple", "red", "#00ff00", "x/y"))))
+        return (
+            kind,
+            draw(st.sampled_from(("a", "b", "g", "nobody"))),
+            draw(st.sampled_from(EDITS)),
+            draw(st.one_of(anything, st.floats(0, 5), st.sampled_from(("lines", "stipple", "red", "#00ff00", "x/y")))),
+        )
     if kind == "camera":
         field = draw(st.sampled_from(("azimuth", "elevation", "distance", "fov", "orthographic", "target", "up")))
         return kind, None, field, draw(st.one_of(anything, st.floats(-400, 400), st.sampled_from(("y", "z"))))

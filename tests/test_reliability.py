@@ -19,8 +19,12 @@ def ball_file(tmp_path, name="good.obj", subdivisions=2):
 def glb_with_two_nodes(path):
     scene = trimesh.Scene()
     scene.add_geometry(trimesh.creation.icosphere(2), node_name="left", geom_name="left")
-    scene.add_geometry(trimesh.creation.box(), node_name="right", geom_name="right",
-                       transform=trimesh.transformations.translation_matrix([3, 0, 0]))
+    scene.add_geometry(
+        trimesh.creation.box(),
+        node_name="right",
+        geom_name="right",
+        transform=trimesh.transformations.translation_matrix([3, 0, 0]),
+    )
     scene.export(path)
     return path
 
@@ -57,29 +61,32 @@ def saved(tmp_path):
     return json.loads(scene.to_json())
 
 
-@pytest.mark.parametrize("edit, match", [
-    (lambda d: d["light"].update({"_fields": [], "shininess": -1e308}), r"light has no fields \['_fields'\]"),
-    (lambda d: d["light"].update(shininess=-1e308), "shininess"),
-    (lambda d: d.update(colour="red"), r"unknown fields \['colour'\]"),
-    (lambda d: d["structures"][0].update(mesh="x"), r"unknown fields \['mesh'\]"),
-    (lambda d: d["structures"][0]["source"].update(extra=1), r"unknown fields \['extra'\]"),
-    (lambda d: d["structures"][0].pop("gamma"), r"lacks the fields \['gamma'\]"),
-    (lambda d: d.pop("structures"), r"lacks the fields \['structures'\]"),
-    (lambda d: d["structures"][0].update(gamma=1e308), "gamma of 'ball' must be in"),
-    (lambda d: d["structures"][0].update(gamma=float("nan")), "gamma of 'ball' must be a finite number"),
-    (lambda d: d["structures"][0].update(gamma="2"), "gamma of 'ball' must be a number"),
-    (lambda d: d["structures"][0].update(visible="yes"), "visible of 'ball'"),
-    (lambda d: d["structures"][0].update(kind="blob"), "kind of 'ball'"),
-    (lambda d: d["structures"].append(dict(d["structures"][0])), "two structures are named 'ball'"),
-    (lambda d: d.update(structures={"ball": 1}), "'structures' must be a list"),
-    (lambda d: d["structures"].append(3), "a structure must be an object"),
-    (lambda d: d.update(camera=[1, 2]), "'camera' must be an object"),
-    (lambda d: d["camera"].update(orthographic="no"), "orthographic must be True or False"),
-    (lambda d: d["camera"].update(distance=1e308), "camera distance"),
-    (lambda d: d["camera"].update(target=[0, 0, None]), "camera target"),
-    (lambda d: d.update(background=[2, 0, 0]), "background"),
-    (lambda d: d.update(version=7), "version 7"),
-])
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda d: d["light"].update({"_fields": [], "shininess": -1e308}), r"light has no fields \['_fields'\]"),
+        (lambda d: d["light"].update(shininess=-1e308), "shininess"),
+        (lambda d: d.update(colour="red"), r"unknown fields \['colour'\]"),
+        (lambda d: d["structures"][0].update(mesh="x"), r"unknown fields \['mesh'\]"),
+        (lambda d: d["structures"][0]["source"].update(extra=1), r"unknown fields \['extra'\]"),
+        (lambda d: d["structures"][0].pop("gamma"), r"lacks the fields \['gamma'\]"),
+        (lambda d: d.pop("structures"), r"lacks the fields \['structures'\]"),
+        (lambda d: d["structures"][0].update(gamma=1e308), "gamma of 'ball' must be in"),
+        (lambda d: d["structures"][0].update(gamma=float("nan")), "gamma of 'ball' must be a finite number"),
+        (lambda d: d["structures"][0].update(gamma="2"), "gamma of 'ball' must be a number"),
+        (lambda d: d["structures"][0].update(visible="yes"), "visible of 'ball'"),
+        (lambda d: d["structures"][0].update(kind="blob"), "kind of 'ball'"),
+        (lambda d: d["structures"].append(dict(d["structures"][0])), "two structures are named 'ball'"),
+        (lambda d: d.update(structures={"ball": 1}), "'structures' must be a list"),
+        (lambda d: d["structures"].append(3), "a structure must be an object"),
+        (lambda d: d.update(camera=[1, 2]), "'camera' must be an object"),
+        (lambda d: d["camera"].update(orthographic="no"), "orthographic must be True or False"),
+        (lambda d: d["camera"].update(distance=1e308), "camera distance"),
+        (lambda d: d["camera"].update(target=[0, 0, None]), "camera target"),
+        (lambda d: d.update(background=[2, 0, 0]), "background"),
+        (lambda d: d.update(version=7), "version 7"),
+    ],
+)
 def test_a_bad_scene_file_is_a_load_error_naming_the_field(tmp_path, edit, match):
     data = saved(tmp_path)
     edit(data)
@@ -111,11 +118,14 @@ def test_broken_stl_files_say_what_is_wrong(tmp_path):
     good = ball_file(tmp_path, "good.stl")
     raw = good.read_bytes()
     (tmp_path / "cut.stl").write_bytes(raw[:-700])
-    with pytest.raises(LoadError, match=r"cut.stl: binary STL ends early: its header declares 320 triangles "
-                                        r"\(16084 bytes\) but the file has 15384 bytes, 306 triangles"):
+    with pytest.raises(
+        LoadError,
+        match=r"cut.stl: binary STL ends early: its header declares 320 triangles "
+        r"\(16084 bytes\) but the file has 15384 bytes, 306 triangles",
+    ):
         sw.Scene().add(tmp_path / "cut.stl")
     (tmp_path / "tiny.stl").write_bytes(b"\0" * 20)
-    with pytest.raises(LoadError, match="tiny.stl: not an STL file: 20 bytes"):
+    with pytest.raises(LoadError, match=r"tiny.stl: not an STL file: 20 bytes"):
         sw.Scene().add(tmp_path / "tiny.stl")
     text = trimesh.exchange.stl.export_stl_ascii(trimesh.creation.icosphere(1))
     (tmp_path / "cut_ascii.stl").write_text(text[: len(text) // 2])
@@ -164,15 +174,24 @@ def test_widget_save_png_refuses_a_zero_width(tmp_path):
 def cut_at_line(raw: bytes, fraction: float, partial: bool) -> bytes:
     """`raw` cut after the line break nearest `fraction` of it, or a few bytes into the next line."""
     end = raw.index(b"\n", int(len(raw) * fraction)) + 1
-    return raw[:end + 3] if partial else raw[:end]
+    return raw[: end + 3] if partial else raw[:end]
 
 
-@pytest.mark.parametrize("export, name, found", [
-    (lambda m, p: m.export(p, encoding="ascii"), "ball.ply", "ASCII PLY ends early: its header declares 162 "
-                                                             "vertices and 320 faces, but the file holds 162 vertices and"),
-    (lambda m, p: m.export(p), "ball.off", "OFF ends early: its header declares 162 vertices and 320 faces, "
-                                           "but the file holds 162 vertices and"),
-])
+@pytest.mark.parametrize(
+    "export, name, found",
+    [
+        (
+            lambda m, p: m.export(p, encoding="ascii"),
+            "ball.ply",
+            "ASCII PLY ends early: its header declares 162 vertices and 320 faces, but the file holds 162 vertices and",
+        ),
+        (
+            lambda m, p: m.export(p),
+            "ball.off",
+            "OFF ends early: its header declares 162 vertices and 320 faces, but the file holds 162 vertices and",
+        ),
+    ],
+)
 @pytest.mark.parametrize("partial", [False, True])
 def test_a_cut_ply_or_off_says_how_much_was_declared_and_found(tmp_path, export, name, found, partial):
     path = tmp_path / name
@@ -191,16 +210,21 @@ def test_a_cut_last_face_shows_even_at_the_very_end(tmp_path):
         sw.Scene().add(path)
 
 
-@pytest.mark.parametrize("name, old, new", [
-    ("claims.ply", b"element face 320", b"element face 1000000000"),
-    ("claims.off", b"162 320 0", b"162 1000000000 0"),
-])
+@pytest.mark.parametrize(
+    "name, old, new",
+    [
+        ("claims.ply", b"element face 320", b"element face 1000000000"),
+        ("claims.off", b"162 320 0", b"162 1000000000 0"),
+    ],
+)
 def test_a_header_claiming_more_faces_than_there_are_is_an_error(tmp_path, name, old, new):
     path = tmp_path / name
     trimesh.creation.icosphere(2).export(path, **({"encoding": "ascii"} if name.endswith("ply") else {}))
     path.write_bytes(path.read_bytes().replace(old, new))
-    with pytest.raises(LoadError, match=f"{name}: .* declares 162 vertices and 1000000000 faces, but the file "
-                                        "holds 162 vertices and 320 faces"):
+    with pytest.raises(
+        LoadError,
+        match=f"{name}: .* declares 162 vertices and 1000000000 faces, but the file holds 162 vertices and 320 faces",
+    ):
         sw.Scene().add(path)
 
 
@@ -208,7 +232,7 @@ def test_an_obj_whose_last_face_is_cut_is_an_error(tmp_path):
     path = ball_file(tmp_path, "ball.obj")
     raw = path.read_bytes().rstrip()
     path.write_bytes(raw[: raw.rindex(b" ")])  # "f 1 2 3" → "f 1 2"
-    with pytest.raises(LoadError, match="ball.obj: OBJ ends early: its last line, 'f' with 2 values, is cut short"):
+    with pytest.raises(LoadError, match=r"ball.obj: OBJ ends early: its last line, 'f' with 2 values, is cut short"):
         sw.Scene().add(path)
 
 
@@ -244,11 +268,23 @@ def front_end(w, type_, **content):
     w._handle_custom_msg({"type": type_, "id": 1, "view": "test", **content}, [])
 
 
-@pytest.mark.parametrize("trait, bad", [
-    ("max_unacked", 0), ("max_unacked", -3), ("pixel_ratio", float("nan")), ("pixel_ratio", 0.0),
-    ("pixel_ratio", 1e9), ("jpeg_quality", 0), ("jpeg_quality", 1000), ("interactive_scale", float("inf")),
-    ("interactive_scale", 0.0), ("settle_delay", -1.0), ("export_scale", 0.0), ("export_scale", 1e6),
-])
+@pytest.mark.parametrize(
+    "trait, bad",
+    [
+        ("max_unacked", 0),
+        ("max_unacked", -3),
+        ("pixel_ratio", float("nan")),
+        ("pixel_ratio", 0.0),
+        ("pixel_ratio", 1e9),
+        ("jpeg_quality", 0),
+        ("jpeg_quality", 1000),
+        ("interactive_scale", float("inf")),
+        ("interactive_scale", 0.0),
+        ("settle_delay", -1.0),
+        ("export_scale", 0.0),
+        ("export_scale", 1e6),
+    ],
+)
 def test_every_synced_setting_is_checked(trait, bad):
     import traitlets
 
@@ -325,7 +361,7 @@ def test_the_panels_export_names_files_only(tmp_path):
     w = small_widget()
     w.scene.add(ball_file(tmp_path), name="file ball")
     front_end(w, "export")
-    reply, (png,) = w.sent[-1]
+    _reply, (png,) = w.sent[-1]
     (tmp_path / "out.png").write_bytes(png)
     sources = [s["source"] for s in png_scene(tmp_path / "out.png")["structures"]]
     assert {"memory": "ball"} in sources and {"path": "good.obj", "part": "good", "options": {}} in sources
@@ -345,7 +381,7 @@ def test_scene_files_resolve_paths_from_their_own_folder(tmp_path, monkeypatch):
     again = sw.Scene.load(moved / "scene.json")
     assert again["ball"].gamma == 3 and again["ball"].source["path"] == str(moved / "meshes" / "good.obj")
     text = (moved / "scene.json").read_text()
-    with pytest.raises(LoadError, match="relative path 'meshes/good.obj'.*Scene.load"):
+    with pytest.raises(LoadError, match=r"relative path 'meshes/good.obj'.*Scene.load"):
         sw.Scene.from_json(text)
     assert sw.Scene.from_json(text, folder=moved).names == ["ball"]
 
@@ -364,11 +400,14 @@ def test_a_gzip_bomb_is_refused_before_it_inflates(tmp_path, monkeypatch):
             sw.Scene().add(path)
 
 
-@pytest.mark.parametrize("options, match", [
-    ({"probe": 20}, r"probe must be in \[0, 10\] Å"),
-    ({"probe": -1}, r"probe must be in \[0, 10\] Å"),
-    ({"probe": 10, "spacing": 0.25}, r"atom × voxel steps \(limit 6e\+08\); use a larger spacing"),
-])
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"probe": 20}, r"probe must be in \[0, 10\] Å"),
+        ({"probe": -1}, r"probe must be in \[0, 10\] Å"),
+        ({"probe": 10, "spacing": 0.25}, r"atom × voxel steps \(limit 6e\+08\); use a larger spacing"),
+    ],
+)
 def test_surfacing_options_are_bounded(options, match):
     scene = sw.Scene()
     with pytest.raises(LoadError, match=match):
@@ -410,7 +449,9 @@ def test_hatching_far_from_the_origin_draws_like_at_it():
 def test_what_cannot_be_drawn_is_refused():
     m = trimesh.creation.icosphere(1)
     scene = sw.Scene()
-    with pytest.raises(LoadError, match=r"speck.: the mesh is 3.46e-30 across; sline-widget draws meshes at least 1e-09"):
+    with pytest.raises(
+        LoadError, match=r"speck.: the mesh is 3.46e-30 across; sline-widget draws meshes at least 1e-09"
+    ):
         scene.add((m.vertices * 1e-30, m.faces), name="speck")
     with pytest.raises(LoadError, match="coordinates reach 1e\\+13"):
         scene.add((m.vertices + 1e13, m.faces), name="far")

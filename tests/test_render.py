@@ -19,7 +19,7 @@ def ball_scene(**style):
 
 def disc_radius(img, background=255):
     """Radius in pixels of the drawn disc, from its area."""
-    covered = (np.abs(img[..., :3].astype(int) - background).sum(axis=2) > 30)
+    covered = np.abs(img[..., :3].astype(int) - background).sum(axis=2) > 30
     return math.sqrt(covered.sum() / math.pi), covered
 
 
@@ -82,10 +82,10 @@ def test_translucent_structure_shows_what_is_behind(gl):
     scene.add(trimesh.creation.box((0.5, 0.5, 0.5)).apply_translation((0, 3, 0)), name="behind", color="blue")
     scene.camera.set(target=(0, 0, 0), distance=8)
     img = sw.render(scene, 200, 200).astype(int)
-    r, g, b = img[100, 100, :3]
+    r, _, b = img[100, 100, :3]
     assert b > r + 40, "the blue box behind the half-transparent ball shows through"
     scene["ball"].opacity = 1.0
-    r, g, b = sw.render(scene, 200, 200)[100, 100, :3].astype(int)
+    r, _g, b = sw.render(scene, 200, 200)[100, 100, :3].astype(int)
     assert abs(b - r) < 10, "an opaque ball hides it"
 
 
@@ -127,7 +127,7 @@ def test_export_8192_square_png(gl, tmp_path):
 
 @pytest.mark.parametrize("w, h", [(0, 10), (10, -1), (10.5, 10), (40000, 10), ("100", 10)])
 def test_bad_sizes(gl, w, h):
-    with pytest.raises(ValueError, match="width|height"):
+    with pytest.raises(ValueError, match=r"width|height"):
         sw.render(ball_scene(), w, h)
 
 
@@ -247,8 +247,7 @@ def test_a_frame_in_steps_is_the_frame_and_knows_when_another_came_between(gl):
 
     scene = sw.Scene()
     scene.add(trimesh.creation.torus(1.0, 0.45, 48, 24), name="torus", gamma=3.5, opacity=0.8)
-    scene.add(trimesh.creation.icosphere(3, radius=0.5).apply_translation((0.9, 0.0, 0.2)), name="inside",
-              gamma=3.5)
+    scene.add(trimesh.creation.icosphere(3, radius=0.5).apply_translation((0.9, 0.0, 0.2)), name="inside", gamma=3.5)
     renderer = get_renderer()
     steps = renderer.frame_steps(scene, 160, 120)
     pauses = 0
@@ -268,9 +267,15 @@ def test_a_frame_in_steps_is_the_frame_and_knows_when_another_came_between(gl):
         next(steps)
 
 
-SHARED_FILES = sorted(str(p.relative_to(DATA)) for p in DATA.glob("*/*")
-                      if p.name.endswith((".glb", ".vtk", ".gii.gz", ".pdb", ".pdb.gz", ".cif.gz"))
-                      and not p.name.startswith("sulc")) if DATA.exists() else []
+SHARED_FILES = (
+    sorted(
+        str(p.relative_to(DATA))
+        for p in DATA.glob("*/*")
+        if p.name.endswith((".glb", ".vtk", ".gii.gz", ".pdb", ".pdb.gz", ".cif.gz")) and not p.name.startswith("sulc")
+    )
+    if DATA.exists()
+    else []
+)
 
 
 @needs_data
@@ -375,8 +380,12 @@ def test_own_depth_groups_moved_in_their_pages_draw_as_unmoved(gl, monkeypatch):
 
     scene = sw.Scene()
     for i, r in enumerate((1.0, 0.75, 0.5, 0.3)):
-        scene.add(trimesh.creation.icosphere(3, radius=r).apply_translation((0.1 * i, 0, 0)), name=f"s{i}",
-                  gamma=3.5, opacity=0.6)
+        scene.add(
+            trimesh.creation.icosphere(3, radius=r).apply_translation((0.1 * i, 0, 0)),
+            name=f"s{i}",
+            gamma=3.5,
+            opacity=0.6,
+        )
     scene.camera.set(azimuth=30, elevation=20)
     scene.camera.set(distance=3 * scene.camera.distance)  # small on screen, so the groups fit beside each other
     renderer = get_renderer()
@@ -393,8 +402,7 @@ def test_own_depth_groups_moved_in_their_pages_draw_as_unmoved(gl, monkeypatch):
 def test_a_large_one_off_frame_leaves_no_targets_past_the_budget(gl, monkeypatch):
     # an export's targets (gigabytes for an atlas at print size) are released after it; a size drawn in
     # consecutive frames (a view) keeps its own, whatever its size
-    from sline_widget.rendering import get_renderer
-    from sline_widget.rendering import resources
+    from sline_widget.rendering import get_renderer, resources
 
     renderer = get_renderer()
     scene = sw.Scene()

@@ -10,8 +10,21 @@ from pathlib import Path
 import sline_widget
 
 PACKAGE = Path(sline_widget.__file__).parent
-FORBIDDEN_MODULES = {"pickle", "cPickle", "dill", "marshal", "shelve", "socket", "urllib", "http", "requests",
-                     "ftplib", "smtplib", "xmlrpc", "subprocess"}
+FORBIDDEN_MODULES = {
+    "pickle",
+    "cPickle",
+    "dill",
+    "marshal",
+    "shelve",
+    "socket",
+    "urllib",
+    "http",
+    "requests",
+    "ftplib",
+    "smtplib",
+    "xmlrpc",
+    "subprocess",
+}
 FORBIDDEN_CALLS = {"eval", "exec", "compile", "__import__"}
 
 
@@ -19,8 +32,13 @@ def test_no_pickle_eval_or_network_in_the_package():
     found = []
     for path in PACKAGE.rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
-                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+                if isinstance(node, ast.ImportFrom)
+                else []
+            )
             found += [f"{path.name}: import {n}" for n in names if n.split(".")[0] in FORBIDDEN_MODULES]
             if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in FORBIDDEN_CALLS:
                 found.append(f"{path.name}:{node.lineno}: {node.func.id}()")
@@ -41,8 +59,12 @@ print(hashlib.sha256(sw.render(scene, 96, 72).tobytes()).hexdigest())
 def test_frames_are_byte_identical_across_processes_and_thread_counts():
     digests = set()
     for threads in ("1", "2", "4"):
-        env = {**os.environ, "LP_NUM_THREADS": threads, "OMP_NUM_THREADS": threads,
-               "PYTHONPATH": os.pathsep.join([str(PACKAGE.parent), os.environ.get("PYTHONPATH", "")])}
+        env = {
+            **os.environ,
+            "LP_NUM_THREADS": threads,
+            "OMP_NUM_THREADS": threads,
+            "PYTHONPATH": os.pathsep.join([str(PACKAGE.parent), os.environ.get("PYTHONPATH", "")]),
+        }
         done = subprocess.run([sys.executable, "-c", RENDER], capture_output=True, text=True, env=env, timeout=300)
         assert done.returncode == 0, done.stderr[-2000:]
         digests.add(done.stdout.split()[-1])

@@ -36,9 +36,18 @@ def test_colour_forms(value, expected):
     assert scene["a"].color == pytest.approx(expected, abs=1e-3)
 
 
-@pytest.mark.parametrize("attr, value", [("color", "notacolour"), ("color", (2, 0, 0)), ("opacity", 1.5),
-                                         ("opacity", "x"), ("gamma", float("nan")), ("gamma", "high"),
-                                         ("visible", "yes")])
+@pytest.mark.parametrize(
+    "attr, value",
+    [
+        ("color", "notacolour"),
+        ("color", (2, 0, 0)),
+        ("opacity", 1.5),
+        ("opacity", "x"),
+        ("gamma", float("nan")),
+        ("gamma", "high"),
+        ("visible", "yes"),
+    ],
+)
 def test_bad_style_is_rejected_and_nothing_changes(attr, value):
     scene = two_spheres()
     before = scene["a"].style()
@@ -128,8 +137,9 @@ def test_camera_conventions():
     assert p[:3] == pytest.approx((0, 0, -5))
 
 
-@pytest.mark.parametrize("field, value", [("distance", -1), ("fov", 0), ("target", (1, 2)),
-                                          ("azimuth", float("nan")), ("up", "x")])
+@pytest.mark.parametrize(
+    "field, value", [("distance", -1), ("fov", 0), ("target", (1, 2)), ("azimuth", float("nan")), ("up", "x")]
+)
 def test_bad_camera_values(field, value):
     cam = sw.Camera()
     before = cam.state()
@@ -177,7 +187,7 @@ def test_from_json_errors_name_the_problem(tmp_path):
     scene.add(path)
     text = scene.to_json()
     path.unlink()
-    with pytest.raises(sw.LoadError, match="ball.stl"):
+    with pytest.raises(sw.LoadError, match=r"ball.stl"):
         sw.Scene.from_json(text)
 
 
@@ -199,8 +209,9 @@ def test_hatching_style_and_halo():
         scene["a"].hatching = "crosshatch"
     with pytest.raises(ValueError, match="halo"):
         scene["a"].halo = 2
-    again = sw.Scene.from_json(scene.to_json(), meshes={"a": trimesh.creation.icosphere(3),
-                                                         "b": trimesh.creation.icosphere(3)})
+    again = sw.Scene.from_json(
+        scene.to_json(), meshes={"a": trimesh.creation.icosphere(3), "b": trimesh.creation.icosphere(3)}
+    )
     assert again["a"].hatching == "stipple" and again["b"].halo == 0.3
 
 

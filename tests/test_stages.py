@@ -21,10 +21,10 @@ def test_eq7_below_four():
     for g in np.linspace(0, 4, 41):
         s = stages(g)
         assert s.T_S == 1 and s.fade == 0
-        assert s.T_C == pytest.approx(min(max(g, 0), 1))
-        assert s.T_SC == pytest.approx(min(max(g - 1, 0), 1))
-        assert s.T_H == pytest.approx(min(max(g - 2, 0), 1))
-        assert s.T_P == pytest.approx(min(max(g - 3, 0), 1))
+        assert pytest.approx(min(max(g, 0), 1)) == s.T_C
+        assert pytest.approx(min(max(g - 1, 0), 1)) == s.T_SC
+        assert pytest.approx(min(max(g - 2, 0), 1)) == s.T_H
+        assert pytest.approx(min(max(g - 3, 0), 1)) == s.T_P
 
 
 def test_no_suggestive_contours_up_to_gamma_one():
@@ -64,6 +64,17 @@ def test_gamma_is_clamped_and_checked():
 
 def test_stage_names_for_sliders():
     assert [stage_name(g) for g in (0, 1, 2, 3, 4, 5)] == [
-        "silhouette", "contours", "suggestive", "hatching", "shaded", "shaded"]
+        "silhouette",
+        "contours",
+        "suggestive",
+        "hatching",
+        "shaded",
+        "shaded",
+    ]
     assert [stage_name(g) for g in (0.01, 0.5, 1.5, 2.5, 3.5)] == [
-        "contours", "contours", "suggestive", "hatching", "shaded"]
+        "contours",
+        "contours",
+        "suggestive",
+        "hatching",
+        "shaded",
+    ]

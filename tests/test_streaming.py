@@ -74,10 +74,18 @@ class View:
         self.seq, self.format, self.steps, self.settle, self.max_unacked = 0, "png", steps, settle, max_unacked
         self.supersede = False
         self.fail = False
-        self.stream = Stream(draw=self.draw, draw_steps=self.draw_steps, publish=self.publish,
-                             last_seq=lambda: self.seq, lossy=lambda: self.format != "png",
-                             settings=lambda: (self.settle, self.max_unacked), waited=self.waited,
-                             failed=self.errors.append, loop=loop, superseded=Superseded)
+        self.stream = Stream(
+            draw=self.draw,
+            draw_steps=self.draw_steps,
+            publish=self.publish,
+            last_seq=lambda: self.seq,
+            lossy=lambda: self.format != "png",
+            settings=lambda: (self.settle, self.max_unacked),
+            waited=self.waited,
+            failed=self.errors.append,
+            loop=loop,
+            superseded=Superseded,
+        )
 
     def draw(self, lossless):
         self.drawn.append("png" if lossless else "jpeg")
@@ -99,6 +107,7 @@ class View:
                 return "image"
             finally:
                 view.closed += 1
+
         return steps()
 
     def publish(self, image, t0):

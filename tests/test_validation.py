@@ -8,11 +8,17 @@ import pytest
 from sline_widget.validation import MAX_FRAME_SIZE, number, pixels, unit
 
 
-@pytest.mark.parametrize("value, message", [
-    (None, "zoom must be a number, got None"), ("2", "zoom must be a number, got '2'"),
-    (True, "zoom must be a number, got True"), (math.nan, "zoom must be a finite number, got nan"),
-    (math.inf, "zoom must be a finite number, got inf"), (1e4, "zoom must be in [0.001, 1000], got 10000"),
-])
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        (None, "zoom must be a number, got None"),
+        ("2", "zoom must be a number, got '2'"),
+        (True, "zoom must be a number, got True"),
+        (math.nan, "zoom must be a finite number, got nan"),
+        (math.inf, "zoom must be a finite number, got inf"),
+        (1e4, "zoom must be in [0.001, 1000], got 10000"),
+    ],
+)
 def test_a_number_out_of_its_range_or_not_a_number_is_refused_with_its_name(value, message):
     with pytest.raises(ValueError) as e:
         number(value, "zoom", 1e-3, 1e3)

@@ -31,8 +31,12 @@ def frame_image(w):
 def make_scene():
     scene = sw.Scene()
     scene.add(trimesh.creation.icosphere(3), name="ball", color="red", group="demo")
-    scene.add(trimesh.creation.icosphere(2, radius=0.4).apply_translation((1.3, 0, 0)), name="moon",
-              color="steelblue", group="demo/sky")
+    scene.add(
+        trimesh.creation.icosphere(2, radius=0.4).apply_translation((1.3, 0, 0)),
+        name="moon",
+        color="steelblue",
+        group="demo/sky",
+    )
     return scene
 
 
@@ -258,6 +262,7 @@ def test_a_burst_of_input_gives_one_frame_of_the_newest_state():
         assert w.frame_info["input"]["id"] == last and w.frame_format == "jpeg"
         assert w.camera["azimuth"] == pytest.approx((az + 20) % 360)
         assert w.stats["inputs"] == 10 and w.stats["frames"] == 2
+
     in_loop(test)
 
 
@@ -267,9 +272,15 @@ def test_a_batch_applies_its_parts_in_order_and_rejects_what_is_malformed():
         az, seq = w.scene.camera.azimuth, w.frame_seq
         msg(w, "orbit", d_azimuth=5, interacting=True)
         await until(lambda: w.frame_seq > seq)
-        last = msg(w, "batch", parts=[{"type": "ack", "seq": w.frame_seq, "format": "jpeg", "latencies": [40.0]},
-                                      {"type": "orbit", "d_azimuth": 3, "interacting": True},
-                                      {"type": "zoom", "factor": 0.5, "interacting": True}])
+        last = msg(
+            w,
+            "batch",
+            parts=[
+                {"type": "ack", "seq": w.frame_seq, "format": "jpeg", "latencies": [40.0]},
+                {"type": "orbit", "d_azimuth": 3, "interacting": True},
+                {"type": "zoom", "factor": 0.5, "interacting": True},
+            ],
+        )
         await until(lambda: w.frame_info["input"]["id"] == last)
         assert w.camera["azimuth"] == pytest.approx((az + 8) % 360)
         st = w.stats
@@ -282,6 +293,7 @@ def test_a_batch_applies_its_parts_in_order_and_rejects_what_is_malformed():
             msg(w, "batch", parts=parts)
             assert "not a message the kernel takes" in w.error, parts
         assert w.camera["distance"] == pytest.approx(distance / 0.5)
+
     in_loop(test)
 
 
@@ -295,14 +307,22 @@ def test_a_message_updates_the_camera_trait_once_however_much_it_moves():
         msg(w, "orbit", d_azimuth=4, d_elevation=2)
         assert len(updates) == 1 and updates[0]["azimuth"] == pytest.approx(az + 4)
         assert updates[0]["elevation"] == pytest.approx(el + 2)
-        msg(w, "batch", parts=[{"type": "orbit", "d_azimuth": 1, "d_elevation": 1}, {"type": "zoom", "factor": 2},
-                               {"type": "pan", "dx": 0.1, "dy": 0}])
+        msg(
+            w,
+            "batch",
+            parts=[
+                {"type": "orbit", "d_azimuth": 1, "d_elevation": 1},
+                {"type": "zoom", "factor": 2},
+                {"type": "pan", "dx": 0.1, "dy": 0},
+            ],
+        )
         assert len(updates) == 2 and updates[1] == w.scene.camera.state()
         msg(w, "batch", parts=[{"type": "zoom", "factor": 2}, {"type": "orbit", "d_azimuth": "a lot"}])
         assert "a lot" in w.error and len(updates) == 3, "what was applied before the bad part is synced"
         assert updates[2] == w.scene.camera.state()
         w.scene.camera.azimuth = 10  # from Python: synced at once, as before
         assert len(updates) == 4 and w.camera["azimuth"] == pytest.approx(10)
+
     in_loop(test)
 
 
@@ -321,6 +341,7 @@ def test_at_most_two_frames_are_unacknowledged():
         await until(lambda: w.frame_seq == first + 3)
         assert w.frame_info["input"]["id"] == msg.id - 1  # the frame shows the newest input
         assert w.stats["acked"] == 1 and w.stats["latency_ms"] == 50.0
+
     in_loop(test)
 
 
@@ -335,6 +356,7 @@ def test_unacknowledged_frames_are_given_up_on(monkeypatch):
             msg(w, "orbit", d_azimuth=3, interacting=True)
             await asyncio.sleep(0.08)
         assert w.stats["frames"] >= 4
+
     in_loop(test)
 
 
@@ -351,6 +373,7 @@ def test_a_lossless_frame_follows_the_interaction():
         await until(lambda: w.frame_format == "png", timeout=2)
         assert frame_image(w).shape[:2] == (120, 160) and w.frame_info["format"] == "png"
         assert np.array_equal(frame_image(w), sw.render(w.scene, 160, 120)[..., :3])
+
     in_loop(test)
 
 
@@ -374,10 +397,11 @@ def test_frames_slower_than_the_settle_delay_keep_streaming(monkeypatch):
         for _ in range(4):
             seq = w.frame_seq
             msg(w, "orbit", d_azimuth=3, interacting=True)
-            await until(lambda: w.frame_seq > seq, timeout=5)
+            await until(lambda seq=seq: w.frame_seq > seq, timeout=5)
             msg(w, "ack", seq=w.frame_seq)  # the frame arrived: acknowledged with the next moves
         assert formats[-4:] == ["jpeg"] * 4
         await until(lambda: w.frame_format == "png", timeout=5)
+
     in_loop(test)
 
 
@@ -428,6 +452,7 @@ def test_a_drag_begun_while_the_lossless_frame_is_drawn_drops_it(monkeypatch):
         await until(lambda: w.frame_format == "png", timeout=5)
         assert formats == ["jpeg", "jpeg", "png"]
         assert np.array_equal(frame_image(w), sw.render(w.scene, 80, 60)[..., :3])
+
     in_loop(test)
 
 
@@ -445,6 +470,7 @@ def test_a_lossless_frame_whose_renderer_drew_another_in_a_pause_is_drawn_again(
         assert not np.array_equal(sw.render(other, 80, 60), sw.render(w.scene, 80, 60))
         await until(lambda: w.frame_format == "png", timeout=5)
         assert np.array_equal(frame_image(w), sw.render(w.scene, 80, 60)[..., :3])
+
     in_loop(test)
 
 
@@ -457,6 +483,7 @@ def test_panel_edits_stream_too():
         assert w.scene["ball"].gamma == 3.5
         msg(w, "ack", seq=w.frame_seq)
         await until(lambda: w.frame_format == "png")
+
     in_loop(test)
 
 
@@ -473,6 +500,7 @@ def test_messages_from_another_thread_are_handled_on_the_kernel_loop():
         t.join()
         await until(lambda: w.frame_seq > seq)
         assert threads == [threading.get_ident()]
+
     in_loop(test)
 
 
@@ -483,17 +511,29 @@ def test_frame_statistics():
         shown = 0.0
         for i in range(5):
             msg(w, "orbit", d_azimuth=2, interacting=True)
-            await until(lambda: w.stats["frames"] == i + 1)
+            await until(lambda i=i: w.stats["frames"] == i + 1)
             shown += 100.0  # the browser shows one every 100 ms
             # three pointer events merged into the move this frame answers, the oldest 100 ms before it showed
-            msg(w, "batch", parts=[{"type": "ack", "seq": w.frame_seq, "format": "jpeg",
-                                    "latencies": [100.0 + i, 80.0 + i, 60.0 + i], "oldest_latencies": [100.0 + i],
-                                    "shown_ms": shown}])
+            msg(
+                w,
+                "batch",
+                parts=[
+                    {
+                        "type": "ack",
+                        "seq": w.frame_seq,
+                        "format": "jpeg",
+                        "latencies": [100.0 + i, 80.0 + i, 60.0 + i],
+                        "oldest_latencies": [100.0 + i],
+                        "shown_ms": shown,
+                    }
+                ],
+            )
         st = w.stats
         assert st["frames"] == st["acked"] == 5 and st["in_flight"] == 0
         assert st["fps"] == pytest.approx(10.0) and st["latency_ms"] == 82.0 and st["oldest_latency_ms"] == 102.0
         assert st["latency_p90_ms"] == 102.0
         assert st["render_ms"] > 0 and st["frame_kb"] > 0
+
     in_loop(test)
 
 
@@ -515,7 +555,8 @@ def test_streamed_frames_use_the_level_of_detail_and_the_png_the_full_meshes():
             msg(w, "ack", seq=seq)
         msg(w, "orbit", d_azimuth=10, interacting=True)
         await until(lambda: any(f[0] == "jpeg" for f in frames[3:]))
-        assert [f for f in frames[3:] if f[0] == "jpeg"][0] == ("jpeg", 20480), frames
+        assert next(f for f in frames[3:] if f[0] == "jpeg") == ("jpeg", 20480), frames
+
     in_loop(test)
 
 
@@ -526,6 +567,7 @@ def test_the_copies_for_streaming_are_made_before_the_first_drag():
         assert not detail.ready(scene, 4321)
         sw.SlineWidget(scene, width=80, height=60, interactive_faces=4321)  # its first frame, no drag
         await until(lambda: detail.ready(scene, 4321), timeout=30)
+
     in_loop(test)
 
 
@@ -539,8 +581,7 @@ def test_frames_stream_from_the_full_meshes_until_the_copies_are_made(monkeypatc
         scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
         w = sw.SlineWidget(scene, width=80, height=60, settle_delay=5.0, interactive_faces=3210)
         streamed = []
-        w.observe(lambda c: streamed.append(c.new["faces"]) if c.new.get("format") == "jpeg" else None,
-                  "frame_info")
+        w.observe(lambda c: streamed.append(c.new["faces"]) if c.new.get("format") == "jpeg" else None, "frame_info")
         msg(w, "orbit", d_azimuth=5, interacting=True)
         await until(lambda: streamed)
         assert streamed == [20480], "the copy is still being made: the full mesh, not a wait"

@@ -20,5 +20,20 @@ def __getattr__(name):
     raise AttributeError(f"module 'sline_widget' has no attribute {name!r}")
 
 
-__all__ = ["Camera", "GLUnavailableError", "Group", "Light", "LoadError", "Mesh", "Scene", "SlineWidget",
-           "Structure", "examples", "geometry", "gl_info", "render", "render_many", "save_png"]
+__all__ = [
+    "Camera",
+    "GLUnavailableError",
+    "Group",
+    "Light",
+    "LoadError",
+    "Mesh",
+    "Scene",
+    "SlineWidget",
+    "Structure",
+    "examples",
+    "geometry",
+    "gl_info",
+    "render",
+    "render_many",
+    "save_png",
+]

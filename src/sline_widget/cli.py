@@ -60,37 +60,79 @@ def _assignment(text: str) -> tuple[str, str]:
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="sline-widget", description="Sline illustrative rendering of biomedical surfaces, to PNG.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        prog="sline-widget",
+        description="Sline illustrative rendering of biomedical surfaces, to PNG.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     def common(q):
         q.add_argument("-o", "--output", type=Path, default=None, help="PNG file to write")
         q.add_argument("--size", type=_size, default=(1600, 1200), metavar="WxH", help="pixels (default 1600x1200)")
-        q.add_argument("--view", type=_view, default=None, metavar="AZ,EL",
-                       help="camera azimuth and elevation in degrees (default: the scene's own)")
+        q.add_argument(
+            "--view",
+            type=_view,
+            default=None,
+            metavar="AZ,EL",
+            help="camera azimuth and elevation in degrees (default: the scene's own)",
+        )
         q.add_argument("--transparent", action="store_true", help="transparent background (RGBA PNG)")
         q.add_argument("--background", default=None, metavar="COLOR", help="background colour (CSS name or #rrggbb)")
 
-    d = sub.add_parser("demo", help="render the embedded HIV-1 protease + inhibitor scene (PDB 1HVR)",
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    d = sub.add_parser(
+        "demo",
+        help="render the embedded HIV-1 protease + inhibitor scene (PDB 1HVR)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     common(d)
-    r = sub.add_parser("render", help="render mesh or molecule files", epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    r.add_argument("inputs", nargs="+", metavar="INPUT",
-                   help="mesh files (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii) or molecules "
-                        "(.pdb .ent .cif .mmcif); all but .glb also as .gz or .bz2")
+    r = sub.add_parser(
+        "render",
+        help="render mesh or molecule files",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    r.add_argument(
+        "inputs",
+        nargs="+",
+        metavar="INPUT",
+        help="mesh files (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii) or molecules "
+        "(.pdb .ent .cif .mmcif); all but .glb also as .gz or .bz2",
+    )
     common(r)
-    r.add_argument("--gamma", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
-                   help="Γ of a structure or group, 0 (silhouette) … 5 (Phong); repeatable")
-    r.add_argument("--color", type=_assignment, action="append", default=[], metavar="NAME=COLOR",
-                   help="colour of a structure or group; repeatable")
-    r.add_argument("--opacity", type=_assignment, action="append", default=[], metavar="NAME=VALUE",
-                   help="opacity 0–1 of a structure or group; repeatable")
+    r.add_argument(
+        "--gamma",
+        type=_assignment,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="Γ of a structure or group, 0 (silhouette) … 5 (Phong); repeatable",
+    )
+    r.add_argument(
+        "--color",
+        type=_assignment,
+        action="append",
+        default=[],
+        metavar="NAME=COLOR",
+        help="colour of a structure or group; repeatable",
+    )
+    r.add_argument(
+        "--opacity",
+        type=_assignment,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="opacity 0–1 of a structure or group; repeatable",
+    )
     r.add_argument("--list", action="store_true", help="list the structures and groups, render nothing")
-    r.add_argument("--jobs", type=_jobs, default=None, metavar="N",
-                   help="render each INPUT as a scene of its own into the folder -o (as INPUT's stem.png), "
-                        "N at a time in worker processes")
+    r.add_argument(
+        "--jobs",
+        type=_jobs,
+        default=None,
+        metavar="N",
+        help="render each INPUT as a scene of its own into the folder -o (as INPUT's stem.png), "
+        "N at a time in worker processes",
+    )
     sub.add_parser("info", help="show the OpenGL renderer in use")
     return p
 
@@ -121,11 +163,17 @@ def _checked(args) -> dict:
             raise ValueError(f"{output}: with --jobs, -o is the folder the PNGs go into, and it does not exist")
     else:
         output = png_path(args.output) if args.output is not None else None
-    checked = {"output": output, "background": to_rgb(args.background, "--background") if args.background else None,
-               "view": args.view, "size": args.size, "transparent": args.transparent}
+    checked = {
+        "output": output,
+        "background": to_rgb(args.background, "--background") if args.background else None,
+        "view": args.view,
+        "size": args.size,
+        "transparent": args.transparent,
+    }
     if args.command == "render":
-        checked["gamma"] = [(n, number(_number("--gamma", n, v), f"--gamma {n}", GAMMA_MIN, GAMMA_MAX))
-                            for n, v in args.gamma]
+        checked["gamma"] = [
+            (n, number(_number("--gamma", n, v), f"--gamma {n}", GAMMA_MIN, GAMMA_MAX)) for n, v in args.gamma
+        ]
         checked["opacity"] = [(n, unit(_number("--opacity", n, v), f"--opacity {n}")) for n, v in args.opacity]
         checked["color"] = [(n, to_rgb(v, f"--color {n}")) for n, v in args.color]
     return checked
@@ -157,8 +205,7 @@ def _info() -> int:
     for k, v in (info or {}).items():
         print(f"{k:>22}: {v}")
     found = egl.devices()
-    listed = ", ".join(f"{d['index']}: {d['vendor']} ({d['kind']}{', ' + d['drm'] if d['drm'] else ''})"
-                       for d in found)
+    listed = ", ".join(f"{d['index']}: {d['vendor']} ({d['kind']}{', ' + d['drm'] if d['drm'] else ''})" for d in found)
     print(f"{'egl devices':>22}: {listed or 'none (no libEGL, or no device enumeration)'}")
     if found:  # moderngl's EGL backend makes its context on device 0 unless told otherwise
         print(f"{'egl device used':>22}: 0 ({found[0]['vendor']}, {found[0]['kind']})")

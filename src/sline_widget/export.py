@@ -10,8 +10,9 @@ from .rendering import render
 from .scene import Scene
 
 
-def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | None = None,
-               dpi: float | None = None, folder=None) -> bytes:
+def encode_png(
+    rgba, transparent: bool = False, level: int = 1, scene: Scene | None = None, dpi: float | None = None, folder=None
+) -> bytes:
     """PNG bytes of an (h, w, 4) uint8 image; `level` the zlib effort (1 for streaming, 6 for files); with
     `scene`, the software and the scene's JSON as text chunks, so a figure says how it was made; with `dpi`,
     the print resolution (PNG's pHYs chunk), so a layout program places it at its intended size. The scene's
@@ -26,8 +27,9 @@ def encode_png(rgba, transparent: bool = False, level: int = 1, scene: Scene | N
         meta.add_text("sline-widget-scene", scene.to_json(indent=None, relative_to=folder, names_only=folder is None))
     buf = io.BytesIO()
     extra = {} if dpi is None else {"dpi": (dpi, dpi)}
-    Image.fromarray(rgba if transparent else rgba[..., :3]).save(buf, format="PNG", pnginfo=meta,
-                                                                 compress_level=level, **extra)
+    Image.fromarray(rgba if transparent else rgba[..., :3]).save(
+        buf, format="PNG", pnginfo=meta, compress_level=level, **extra
+    )
     return buf.getvalue()
 
 
@@ -49,8 +51,9 @@ def png_path(path) -> Path:
     return path
 
 
-def save_png(scene: Scene, path, width: int = 1600, height: int = 1200, transparent: bool = False,
-             dpi: float | None = None) -> Path:
+def save_png(
+    scene: Scene, path, width: int = 1600, height: int = 1200, transparent: bool = False, dpi: float | None = None
+) -> Path:
     """Render `scene` at width × height (tiled past the GL limit, so up to 32768²) and write a PNG.
 
     transparent : an alpha channel with the background left clear, for figures laid over other material.

@@ -3,13 +3,26 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import statistics
 import time
 from collections import deque
 
-_SERIES = ("render_ms", "encode_ms", "bytes", "streamed_faces", "latency_ms", "oldest_latency_ms", "round_trip_ms",
-           "shown_ms", "kernel_ms", "transit_ms", "display_ms", "input_ms")
+_SERIES = (
+    "render_ms",
+    "encode_ms",
+    "bytes",
+    "streamed_faces",
+    "latency_ms",
+    "oldest_latency_ms",
+    "round_trip_ms",
+    "shown_ms",
+    "kernel_ms",
+    "transit_ms",
+    "display_ms",
+    "input_ms",
+)
 
 
 def _finite(x) -> bool:
@@ -29,8 +42,9 @@ class FrameStats:
         if _finite(sent_at):
             self.series["input_ms"].append(time.time() * 1e3 - sent_at)
 
-    def frame(self, render_ms: float, encode_ms: float, nbytes: int, streamed_faces: int | None,
-              kernel_ms: float | None) -> None:
+    def frame(
+        self, render_ms: float, encode_ms: float, nbytes: int, streamed_faces: int | None, kernel_ms: float | None
+    ) -> None:
         s = self.series
         self.frames += 1
         s["render_ms"].append(render_ms)
@@ -58,19 +72,29 @@ class FrameStats:
 
     def summary(self, in_flight: int) -> dict:
         s = self.series
-        med = (lambda xs: round(statistics.median(xs), 2) if xs else None)
+        med = lambda xs: round(statistics.median(xs), 2) if xs else None
         lat = sorted(s["latency_ms"])
         shown = list(s["shown_ms"])
         # frames per second within bursts: gaps over 1 s (between two drags) are not counted
-        gaps = [b - a for a, b in zip(shown, shown[1:]) if 0 < b - a < 1000]
-        return {"frames": self.frames, "acked": self.acked, "inputs": self.inputs, "waits": self.waits,
-                "messages": self.messages,
-                "in_flight": in_flight,
-                "latency_ms": med(lat), "latency_p90_ms": round(lat[int(0.9 * (len(lat) - 1))], 2) if lat else None,
-                "oldest_latency_ms": med(s["oldest_latency_ms"]),
-                "fps": round(1000 * len(gaps) / sum(gaps), 2) if gaps else None,
-                "render_ms": med(s["render_ms"]), "encode_ms": med(s["encode_ms"]),
-                "streamed_faces": med(s["streamed_faces"]),
-                "input_ms": med(s["input_ms"]), "kernel_ms": med(s["kernel_ms"]), "transit_ms": med(s["transit_ms"]),
-                "display_ms": med(s["display_ms"]), "round_trip_ms": med(s["round_trip_ms"]),
-                "frame_kb": round(statistics.median(s["bytes"]) / 1024, 1) if s["bytes"] else None}
+        gaps = [b - a for a, b in itertools.pairwise(shown) if 0 < b - a < 1000]
+        return {
+            "frames": self.frames,
+            "acked": self.acked,
+            "inputs": self.inputs,
+            "waits": self.waits,
+            "messages": self.messages,
+            "in_flight": in_flight,
+            "latency_ms": med(lat),
+            "latency_p90_ms": round(lat[int(0.9 * (len(lat) - 1))], 2) if lat else None,
+            "oldest_latency_ms": med(s["oldest_latency_ms"]),
+            "fps": round(1000 * len(gaps) / sum(gaps), 2) if gaps else None,
+            "render_ms": med(s["render_ms"]),
+            "encode_ms": med(s["encode_ms"]),
+            "streamed_faces": med(s["streamed_faces"]),
+            "input_ms": med(s["input_ms"]),
+            "kernel_ms": med(s["kernel_ms"]),
+            "transit_ms": med(s["transit_ms"]),
+            "display_ms": med(s["display_ms"]),
+            "round_trip_ms": med(s["round_trip_ms"]),
+            "frame_kb": round(statistics.median(s["bytes"]) / 1024, 1) if s["bytes"] else None,
+        }

@@ -32,7 +32,7 @@ class Mesh:
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
-    def from_arrays(cls, vertices, faces, where: str = "arrays", clean: bool = True) -> "Mesh":
+    def from_arrays(cls, vertices, faces, where: str = "arrays", clean: bool = True) -> Mesh:
         """Validate and clean; `where` names the source in error messages."""
         vertices, faces = _validated(vertices, faces, where)
         if clean:
@@ -126,7 +126,7 @@ class Mesh:
         """Whether `decimated(faces)` is ready without work."""
         return max(int(faces), 4) >= len(self.faces) or ("decimated", max(int(faces), 4)) in self._cache
 
-    def decimated(self, faces: int) -> "Mesh":
+    def decimated(self, faces: int) -> Mesh:
         """A copy with about `faces` faces (quadric decimation, vtkQuadricDecimation through PyVista, which
         keeps the shape's curvature where it matters most), cleaned like any other mesh; cached per count.
         Itself when it has no more faces than that."""
@@ -174,19 +174,26 @@ def _validated(vertices, faces, where: str) -> tuple[np.ndarray, np.ndarray]:
     f = f.astype(np.int64)
     bad = ~np.isfinite(v).all(axis=1)
     if bad.any():
-        raise LoadError(f"{where}: {int(bad.sum())} vertices have NaN or infinite coordinates "
-                        f"(first at index {int(np.flatnonzero(bad)[0])})")
+        raise LoadError(
+            f"{where}: {int(bad.sum())} vertices have NaN or infinite coordinates "
+            f"(first at index {int(np.flatnonzero(bad)[0])})"
+        )
     far = float(np.abs(v).max())
     if far > MAX_COORDINATE:
-        raise LoadError(f"{where}: coordinates reach {far:.3g}; sline-widget draws coordinates within "
-                        f"±{MAX_COORDINATE:g} (rescale the mesh, e.g. metres to kilometres)")
+        raise LoadError(
+            f"{where}: coordinates reach {far:.3g}; sline-widget draws coordinates within "
+            f"±{MAX_COORDINATE:g} (rescale the mesh, e.g. metres to kilometres)"
+        )
     if f.min() < 0 or f.max() >= len(v):
-        raise LoadError(f"{where}: face indices out of range: they span [{f.min()}, {f.max()}] "
-                        f"but there are {len(v)} vertices")
+        raise LoadError(
+            f"{where}: face indices out of range: they span [{f.min()}, {f.max()}] but there are {len(v)} vertices"
+        )
     extent = float(np.linalg.norm(np.ptp(v, axis=0)))
     if extent < MIN_EXTENT:
-        raise LoadError(f"{where}: the mesh is {extent:.3g} across; sline-widget draws meshes at least "
-                        f"{MIN_EXTENT:g} across (rescale it, e.g. metres to micrometres)")
+        raise LoadError(
+            f"{where}: the mesh is {extent:.3g} across; sline-widget draws meshes at least "
+            f"{MIN_EXTENT:g} across (rescale it, e.g. metres to micrometres)"
+        )
     return v, f
 
 
@@ -246,7 +253,8 @@ def orient_outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     fa, fb, same = fa[keep], fb[keep], same[keep]
 
     n_comp, comp = csgraph.connected_components(
-        sp.coo_matrix((np.ones(len(fa)), (fa, fb)), shape=(m, m)), directed=False)
+        sp.coo_matrix((np.ones(len(fa)), (fa, fb)), shape=(m, m)), directed=False
+    )
     flip = np.zeros(m, bool)
     if same.any():
         # super-root m links to one face per component, so one BFS covers everything

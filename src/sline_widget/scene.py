@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator
 
 import numpy as np
 
@@ -21,8 +21,7 @@ from .stages import HATCH_STYLES, check_gamma
 from .validation import MAX_COORDINATE, MIN_EXTENT, number, unit
 
 # A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
-PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb",
-           "#b3957f", "#bab0ac")
+PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb", "#b3957f", "#bab0ac")
 
 
 def to_rgb(value, what: str = "color") -> tuple[float, float, float]:
@@ -93,8 +92,21 @@ class Structure(_Observed):
 
     _checked_fields = ("gamma", "color", "line_color", "opacity", "visible", "group", "hatching", "halo")
 
-    def __init__(self, name: str, mesh: Mesh, gamma=5.0, color="#bab0ac", line_color="#1a1a1a", opacity=1.0,
-                 visible=True, group=None, kind="surface", source=None, hatching="lines", halo=0.6):
+    def __init__(
+        self,
+        name: str,
+        mesh: Mesh,
+        gamma=5.0,
+        color="#bab0ac",
+        line_color="#1a1a1a",
+        opacity=1.0,
+        visible=True,
+        group=None,
+        kind="surface",
+        source=None,
+        hatching="lines",
+        halo=0.6,
+    ):
         object.__setattr__(self, "_owner", None)
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "mesh", mesh)
@@ -149,13 +161,24 @@ class Structure(_Observed):
 
     def style(self) -> dict:
         """The JSON-ready style: what `to_json` and the widget's panel carry."""
-        return {"name": self.name, "gamma": self.gamma, "color": to_hex(self.color),
-                "line_color": to_hex(self.line_color), "opacity": self.opacity, "visible": self.visible,
-                "group": self.group, "kind": self.kind, "hatching": self.hatching, "halo": self.halo}
+        return {
+            "name": self.name,
+            "gamma": self.gamma,
+            "color": to_hex(self.color),
+            "line_color": to_hex(self.line_color),
+            "opacity": self.opacity,
+            "visible": self.visible,
+            "group": self.group,
+            "kind": self.kind,
+            "hatching": self.hatching,
+            "halo": self.halo,
+        }
 
     def __repr__(self) -> str:
-        return (f"Structure({self.name!r}, gamma={self.gamma:g}, color={to_hex(self.color)!r}, "
-                f"opacity={self.opacity:g}, visible={self.visible}, group={self.group!r}, {self.mesh!r})")
+        return (
+            f"Structure({self.name!r}, gamma={self.gamma:g}, color={to_hex(self.color)!r}, "
+            f"opacity={self.opacity:g}, visible={self.visible}, group={self.group!r}, {self.mesh!r})"
+        )
 
 
 class Group:
@@ -201,8 +224,9 @@ def group_paths(groups: dict, structures: list[Structure]) -> dict[Structure, st
     from fnmatch import fnmatchcase
 
     if not isinstance(groups, dict):
-        raise ValueError(f"groups must be a dict {{group: [structure names] or {{subgroup: ...}}}}, "
-                         f"got {type(groups).__name__}")
+        raise ValueError(
+            f"groups must be a dict {{group: [structure names] or {{subgroup: ...}}}}, got {type(groups).__name__}"
+        )
     by_name = {s.name: s for s in structures}
     paths: dict[Structure, str] = {}
 
@@ -226,8 +250,10 @@ def group_paths(groups: dict, structures: list[Structure]) -> dict[Structure, st
                     found = [s for s in structures if fnmatchcase(s.name, entry)]
                 if not found:
                     more = " …" if len(by_name) > 8 else ""
-                    raise ValueError(f"group {path!r}: no structure named {entry!r} "
-                                     f"(there are {len(by_name)}: {list(by_name)[:8]}{more})")
+                    raise ValueError(
+                        f"group {path!r}: no structure named {entry!r} "
+                        f"(there are {len(by_name)}: {list(by_name)[:8]}{more})"
+                    )
                 for s in found:
                     if s in paths and paths[s] != path:
                         raise ValueError(f"structure {s.name!r} is put in two groups, {paths[s]!r} and {path!r}")
@@ -256,8 +282,9 @@ class Camera(_Observed):
     orthographic: bool
     up: str
 
-    def __init__(self, target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=15.0, distance=1.0, fov=30.0,
-                 orthographic=False, up="z"):
+    def __init__(
+        self, target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=15.0, distance=1.0, fov=30.0, orthographic=False, up="z"
+    ):
         object.__setattr__(self, "_owner", None)
         for key, value in zip(self._checked_fields, (target, azimuth, elevation, distance, fov, orthographic, up)):
             object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
@@ -327,8 +354,11 @@ class Camera(_Observed):
         # at the poles the up axis is parallel to the view: use the azimuth's horizontal forward instead
         side = np.cross(up_axis, back)
         if np.linalg.norm(side) < 1e-9:
-            fwd = (np.array([math.sin(az), -math.cos(az), 0.0]) if self.up == "z"
-                   else np.array([math.sin(az), 0.0, math.cos(az)]))
+            fwd = (
+                np.array([math.sin(az), -math.cos(az), 0.0])
+                if self.up == "z"
+                else np.array([math.sin(az), 0.0, math.cos(az)])
+            )
             side = np.cross(fwd * -np.sign(self.elevation), back)
         right = side / np.linalg.norm(side)
         up = np.cross(back, right)
@@ -347,7 +377,12 @@ class Camera(_Observed):
         m = np.zeros((4, 4))
         if self.orthographic:
             m[0, 0], m[1, 1], m[2, 2] = 2 / (r - l), 2 / (tp - b), -2 / (far - near)
-            m[0, 3], m[1, 3], m[2, 3], m[3, 3] = -(r + l) / (r - l), -(tp + b) / (tp - b), -(far + near) / (far - near), 1
+            m[0, 3], m[1, 3], m[2, 3], m[3, 3] = (
+                -(r + l) / (r - l),
+                -(tp + b) / (tp - b),
+                -(far + near) / (far - near),
+                1,
+            )
         else:
             m[0, 0], m[1, 1] = 2 * near / (r - l), 2 * near / (tp - b)
             m[0, 2], m[1, 2] = (r + l) / (r - l), (tp + b) / (tp - b)
@@ -358,17 +393,18 @@ class Camera(_Observed):
         """(n, 2) pixel positions (x right, y down, row 0 at the top) of model-space `points` in a
         width × height view — for labels, picking and tests."""
         p = np.c_[np.asarray(points, np.float64).reshape(-1, 3), np.ones(len(np.asarray(points).reshape(-1, 3)))]
-        clip = (self.projection_matrix(width / height, 0.01 * self.distance, 100 * self.distance)
-                @ self.view_matrix() @ p.T).T
+        clip = (
+            self.projection_matrix(width / height, 0.01 * self.distance, 100 * self.distance) @ self.view_matrix() @ p.T
+        ).T
         ndc = clip[:, :2] / clip[:, 3:4]
         return np.c_[(ndc[:, 0] + 1) / 2 * width, (1 - ndc[:, 1]) / 2 * height]
 
-    def orbit(self, d_azimuth: float = 0.0, d_elevation: float = 0.0) -> "Camera":
+    def orbit(self, d_azimuth: float = 0.0, d_elevation: float = 0.0) -> Camera:
         self.azimuth = self.azimuth + d_azimuth
         self.elevation = self.elevation + d_elevation
         return self
 
-    def pan(self, dx: float, dy: float) -> "Camera":
+    def pan(self, dx: float, dy: float) -> Camera:
         """Slide the target in the view plane; dx, dy are fractions of the view's height (x right, y down),
         so the scene follows a pointer that moved by that much."""
         m = self.view_matrix()
@@ -377,7 +413,7 @@ class Camera(_Observed):
         self.target = tuple(np.asarray(self.target) + shift)
         return self
 
-    def zoom(self, factor: float) -> "Camera":
+    def zoom(self, factor: float) -> Camera:
         """factor > 1 moves closer."""
         factor = self._number(factor, "zoom factor")
         if factor <= 0:
@@ -385,7 +421,7 @@ class Camera(_Observed):
         self.distance = self.distance / factor
         return self
 
-    def fit(self, what, margin: float = 1.05) -> "Camera":
+    def fit(self, what, margin: float = 1.05) -> Camera:
         """Aim at and frame a Scene, a Structure, a Group, a Mesh or a (2, 3) box; keeps the view direction."""
         center, radius = bounding_sphere(what, tight=True)
         self.target = tuple(center)
@@ -396,7 +432,7 @@ class Camera(_Observed):
     def state(self) -> dict:
         return {k: (list(getattr(self, k)) if k == "target" else getattr(self, k)) for k in self._checked_fields}
 
-    def set(self, **state) -> "Camera":
+    def set(self, **state) -> Camera:
         """Set several fields at once, all-or-nothing."""
         unknown = set(state) - set(self._checked_fields)
         if unknown:
@@ -410,7 +446,7 @@ class Camera(_Observed):
         return self
 
     def __repr__(self):
-        return ("Camera(" + ", ".join(f"{k}={v!r}" for k, v in self.state().items()) + ")")
+        return "Camera(" + ", ".join(f"{k}={v!r}" for k, v in self.state().items()) + ")"
 
 
 def bounding_sphere(what, tight: bool = False) -> tuple[np.ndarray, float]:
@@ -473,7 +509,7 @@ class Light(_Observed):
     def state(self) -> dict:
         return {k: getattr(self, k) for k in self._checked_fields}
 
-    def set(self, **state) -> "Light":
+    def set(self, **state) -> Light:
         """Set several fields at once, all-or-nothing."""
         unknown = set(state) - set(self._checked_fields)
         if unknown:
@@ -507,7 +543,7 @@ class Scene:
         self._auto_camera = True  # fit on every add until someone moves the camera
 
     # -- observers ------------------------------------------------------------------------------------
-    def observe(self, callback: Callable[["Scene", object, str], None]) -> None:
+    def observe(self, callback: Callable[[Scene, object, str], None]) -> None:
         """`callback(scene, changed_object, what)` after every change."""
         self._observers.append(callback)
 
@@ -559,9 +595,21 @@ class Scene:
         self._changed(self, "background")
 
     # -- structures -----------------------------------------------------------------------------------
-    def add(self, source, name: str | None = None, gamma=5.0, color=None, opacity=1.0, group: str | None = None,
-            visible: bool = True, line_color="#1a1a1a", hatching="lines", halo=0.6, groups: dict | None = None,
-            **options) -> list[Structure]:
+    def add(
+        self,
+        source,
+        name: str | None = None,
+        gamma=5.0,
+        color=None,
+        opacity=1.0,
+        group: str | None = None,
+        visible: bool = True,
+        line_color="#1a1a1a",
+        hatching="lines",
+        halo=0.6,
+        groups: dict | None = None,
+        **options,
+    ) -> list[Structure]:
         """Add every part of `source`; returns the structures added.
 
         source : a file path (.obj .stl .ply .off .glb .gltf .vtk .vtp .gii, .pdb .ent .cif .mmcif; all but
@@ -602,16 +650,32 @@ class Scene:
             g = "/".join(x for x in (group, part.group) if x) or None
             if from_file:
                 # the part's name in the file, which `name` may have replaced: what from_json looks up
-                ref = {"path": str(Path(source).expanduser().resolve()), "part": file_names[i],
-                       "options": {k: str(v) if isinstance(v, Path) else v.item() if isinstance(v, np.generic) else v
-                                   for k, v in options.items()}}
+                ref = {
+                    "path": str(Path(source).expanduser().resolve()),
+                    "part": file_names[i],
+                    "options": {
+                        k: str(v) if isinstance(v, Path) else v.item() if isinstance(v, np.generic) else v
+                        for k, v in options.items()
+                    },
+                }
             else:
                 ref = {"memory": unique}
-            structures.append(Structure(
-                unique, part.mesh, gamma=gamma, line_color=line_color, opacity=opacity, visible=visible, group=g,
-                hatching=hatching, halo=halo,
-                color=color if color is not None else part.color or PALETTE[(self._added + i) % len(PALETTE)],
-                kind=part.kind, source=ref))
+            structures.append(
+                Structure(
+                    unique,
+                    part.mesh,
+                    gamma=gamma,
+                    line_color=line_color,
+                    opacity=opacity,
+                    visible=visible,
+                    group=g,
+                    hatching=hatching,
+                    halo=halo,
+                    color=color if color is not None else part.color or PALETTE[(self._added + i) % len(PALETTE)],
+                    kind=part.kind,
+                    source=ref,
+                )
+            )
         if groups is not None:
             for s, path in group_paths(groups, structures).items():
                 object.__setattr__(s, "group", s._check_group("/".join(x for x in (group, path) if x)))
@@ -632,8 +696,19 @@ class Scene:
         self._changed(self, "structures")
         return structures
 
-    def add_labels(self, volume, affine=None, spacing=None, names=None, table=None, labels=None, space="RAS",
-                   smoothing: float = 0.5, fill_cavities: bool = True, **style) -> list[Structure]:
+    def add_labels(
+        self,
+        volume,
+        affine=None,
+        spacing=None,
+        names=None,
+        table=None,
+        labels=None,
+        space="RAS",
+        smoothing: float = 0.5,
+        fill_cavities: bool = True,
+        **style,
+    ) -> list[Structure]:
         """Add one smooth closed surface per label of a label map (a segmentation or an atlas).
 
         volume : a NIfTI (.nii, .nii.gz) or FreeSurfer (.mgz) file, a NRRD file (3D Slicer's .nrrd /
@@ -684,22 +759,27 @@ class Scene:
             candidates = exact or [s for s in ligands if f"_{ligand}" in s.source["part"]] or ligands
             files = list(dict.fromkeys(s.source["path"] for s in candidates))
             if not files:
-                raise LoadError(f"no ligand {ligand!r} in the scene (its ligands: "
-                                f"{[s.name for s in self if s.kind == 'ligand'] or 'none'}); add the structure "
-                                "file first or pass add_pocket(..., source=path)")
+                raise LoadError(
+                    f"no ligand {ligand!r} in the scene (its ligands: "
+                    f"{[s.name for s in self if s.kind == 'ligand'] or 'none'}); add the structure "
+                    "file first or pass add_pocket(..., source=path)"
+                )
             if len(files) > 1:
                 raise LoadError(f"ligand {ligand!r} may be in several files {files}; pass source=path")
             source = files[0]
             if exact:
                 ligand = exact[0].source["part"]  # the reader's own name for it
-            options = {k: v for k, v in candidates[0].source.get("options", {}).items()
-                       if k in ("probe", "spacing", "waters", "hydrogens")}
+            options = {
+                k: v
+                for k, v in candidates[0].source.get("options", {}).items()
+                if k in ("probe", "spacing", "waters", "hydrogens")
+            }
         return self.add(source, pocket=str(ligand), distance=distance, **options, **style)[0]
 
     def remove(self, name: str) -> None:
         """Remove a structure, or every member of a group."""
         target = self[name]
-        for s in ([target] if isinstance(target, Structure) else target.members):
+        for s in [target] if isinstance(target, Structure) else target.members:
             del self._structures[s.name]
             object.__setattr__(s, "_owner", None)
         self._changed(self, "structures")
@@ -714,8 +794,9 @@ class Scene:
         members = [s for s in self if s.group and f"/{key}/" in f"/{s.group}/"]
         if members:
             return Group(key, members)
-        raise KeyError(f"no structure or group named {name!r}; structures: {self.names[:12]}"
-                       + (" …" if len(self) > 12 else ""))
+        raise KeyError(
+            f"no structure or group named {name!r}; structures: {self.names[:12]}" + (" …" if len(self) > 12 else "")
+        )
 
     def __contains__(self, name) -> bool:
         try:
@@ -745,7 +826,7 @@ class Scene:
                     seen.setdefault("/".join(parts[:i]), None)
         return list(seen)
 
-    def set_groups(self, groups: dict) -> "Scene":
+    def set_groups(self, groups: dict) -> Scene:
         """Regroup structures already in the scene by a group tree (as `add`'s ``groups=``), all or nothing:
         ``scene.set_groups({"organs": {"liver": ["VH_M_liver_*"]}, "bones": ["VH_F_*bone*", "VH_F_sacrum"]})``.
         Structures the tree does not name keep their group. Raises ValueError naming an entry that matches no
@@ -764,7 +845,7 @@ class Scene:
         tree: dict = {"structures": []}
         for s in self:
             node = tree
-            for part in (s.group.split("/") if s.group else []):
+            for part in s.group.split("/") if s.group else []:
                 node = node.setdefault(part, {"structures": []})
             node["structures"].append(s.name)
         return tree
@@ -785,12 +866,19 @@ class Scene:
         structures = []
         for s in self:
             d = s.style()
-            d["source"] = ({**s.source, "path": path_of(s.source["path"])} if "path" in (s.source or {})
-                           else s.source)
+            d["source"] = {**s.source, "path": path_of(s.source["path"])} if "path" in (s.source or {}) else s.source
             structures.append(d)
-        return json.dumps({"format": "sline-widget.scene", "version": 1, "background": to_hex(self.background),
-                           "camera": self.camera.state(), "light": self.light.state(),
-                           "structures": structures}, indent=indent)
+        return json.dumps(
+            {
+                "format": "sline-widget.scene",
+                "version": 1,
+                "background": to_hex(self.background),
+                "camera": self.camera.state(),
+                "light": self.light.state(),
+                "structures": structures,
+            },
+            indent=indent,
+        )
 
     def save(self, path) -> Path:
         """Write the scene as JSON, its files referenced relative to the scene file's folder."""
@@ -801,7 +889,7 @@ class Scene:
         return path
 
     @classmethod
-    def load(cls, path, meshes: dict | None = None) -> "Scene":
+    def load(cls, path, meshes: dict | None = None) -> Scene:
         """Read a scene written by `save`: relative file paths in it are taken from the scene file's folder."""
         path = Path(path).expanduser()
         try:
@@ -811,7 +899,7 @@ class Scene:
         return cls._from_text(text, meshes, path.resolve().parent, str(path))
 
     @classmethod
-    def from_json(cls, text: str, meshes: dict | None = None, folder=None) -> "Scene":
+    def from_json(cls, text: str, meshes: dict | None = None, folder=None) -> Scene:
         """Rebuild a scene saved by `to_json`, reloading each file once.
 
         meshes : sources for structures that were added from memory, by structure name.
@@ -820,11 +908,12 @@ class Scene:
         Only the fields `to_json` writes are taken, each checked as its setter checks it: anything else is a
         LoadError naming the field and the value, and no scene is made.
         """
-        return cls._from_text(text, meshes, None if folder is None else Path(folder).expanduser().resolve(),
-                              "scene JSON")
+        return cls._from_text(
+            text, meshes, None if folder is None else Path(folder).expanduser().resolve(), "scene JSON"
+        )
 
     @classmethod
-    def _from_text(cls, text, meshes, folder: Path | None, where: str) -> "Scene":
+    def _from_text(cls, text, meshes, folder: Path | None, where: str) -> Scene:
         try:
             data = json.loads(text)
         except (TypeError, json.JSONDecodeError) as e:
@@ -841,7 +930,7 @@ class Scene:
             raise LoadError(f"{where}: {_message(e)}") from None
 
     @classmethod
-    def _from_data(cls, data: dict, meshes: dict, folder: Path | None, where: str) -> "Scene":
+    def _from_data(cls, data: dict, meshes: dict, folder: Path | None, where: str) -> Scene:
         from . import io
 
         _known(data, "the scene", _SCENE_KEYS, required=("format", "structures"))
@@ -879,13 +968,16 @@ class Scene:
                     loaded[key] = {p.name: p for p in io.load(src["path"], **options)}
                 part = loaded[key].get(src["part"])
                 if part is None:
-                    raise LoadError(f"{src['path']}: has no part {src['part']!r} any more "
-                                    f"(it has {sorted(loaded[key])[:8]})")
+                    raise LoadError(
+                        f"{src['path']}: has no part {src['part']!r} any more (it has {sorted(loaded[key])[:8]})"
+                    )
             elif d["name"] in meshes:
                 part = io.load(meshes[d["name"]], name=d["name"])[0]
             else:
-                raise LoadError(f"{where}: structure {d['name']!r} was added from memory and its mesh is not "
-                                f"saved; pass it as from_json(text, meshes={{{d['name']!r}: ...}})")
+                raise LoadError(
+                    f"{where}: structure {d['name']!r} was added from memory and its mesh is not "
+                    f"saved; pass it as from_json(text, meshes={{{d['name']!r}: ...}})"
+                )
             built.append(Structure(d["name"], part.mesh, kind=d.get("kind", part.kind), source=src, **style))
         for s in built:
             object.__setattr__(s, "_owner", scene)
@@ -896,8 +988,19 @@ class Scene:
 
 
 _SCENE_KEYS = ("format", "version", "background", "camera", "light", "structures")
-_STRUCTURE_KEYS = ("name", "gamma", "color", "line_color", "opacity", "visible", "group", "kind", "hatching",
-                   "halo", "source")
+_STRUCTURE_KEYS = (
+    "name",
+    "gamma",
+    "color",
+    "line_color",
+    "opacity",
+    "visible",
+    "group",
+    "kind",
+    "hatching",
+    "halo",
+    "source",
+)
 _STRUCTURE_REQUIRED = ("name", "gamma", "color", "opacity", "visible")
 _KINDS = ("surface", "chain", "ligand", "pocket")
 
@@ -923,9 +1026,16 @@ def _style_of(d: dict) -> dict:
     name = d["name"]
     if d.get("kind", "surface") not in _KINDS:
         raise ValueError(f"kind of {name!r} must be one of {_KINDS}, got {d['kind']!r}")
-    style = {"gamma": number(d["gamma"], f"gamma of {name!r}", 0.0, 5.0), "color": d["color"],
-             "line_color": d.get("line_color", "#1a1a1a"), "opacity": d["opacity"], "visible": d["visible"],
-             "group": d.get("group"), "hatching": d.get("hatching", "lines"), "halo": d.get("halo", 0.6)}
+    style = {
+        "gamma": number(d["gamma"], f"gamma of {name!r}", 0.0, 5.0),
+        "color": d["color"],
+        "line_color": d.get("line_color", "#1a1a1a"),
+        "opacity": d["opacity"],
+        "visible": d["visible"],
+        "group": d.get("group"),
+        "hatching": d.get("hatching", "lines"),
+        "halo": d.get("halo", 0.6),
+    }
     if style["group"] is not None and not isinstance(style["group"], str):
         raise ValueError(f"group of {name!r} must be a string or null, got {style['group']!r}")
     Structure(name, None, **style)  # every setter's check
@@ -946,9 +1056,11 @@ def _source(d: dict, folder: Path | None) -> dict:
         path = Path(src["path"]).expanduser()
         if not path.is_absolute():
             if folder is None:
-                raise ValueError(f"the source of {name!r} is the relative path {src['path']!r}; read the scene "
-                                 f"with Scene.load(path), or pass from_json(text, folder=...) to say where it "
-                                 f"starts")
+                raise ValueError(
+                    f"the source of {name!r} is the relative path {src['path']!r}; read the scene "
+                    f"with Scene.load(path), or pass from_json(text, folder=...) to say where it "
+                    f"starts"
+                )
             path = folder / path
         return {"path": str(path), "part": src["part"], "options": options}
     _known(src, f"the source of {name!r}", ("memory",), required=("memory",))

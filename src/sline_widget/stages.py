@@ -27,7 +27,7 @@ HATCH_STYLES = ("lines", "stipple")
 
 def check_gamma(value, what: str = "gamma") -> float:
     """Γ as a float clamped to [0, 5]; NaN or something that is not a number is an error."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
+    if isinstance(value, bool) or (not isinstance(value, (int, float)) and not hasattr(value, "__float__")):
         raise ValueError(f"{what} must be a number in [0, 5], got {value!r}")
     try:
         value = float(value)
@@ -93,8 +93,7 @@ class Stages:
         return self.fade >= 1.0
 
 
-def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN,
-           t_d_max: float | None = None) -> Stages:
+def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN, t_d_max: float | None = None) -> Stages:
     """The stage values of Γ (clamped to [0, 5]).
 
     t_d_max : Eq. 9 as printed reads t_d = (1 − T_SC)·t_d,min + t_d,min, a lerp from 2·t_d,min down to
@@ -118,11 +117,18 @@ def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN,
     # 0.35 throughout on both and on into Γ > 4 without a kink. Γ = 3 and Γ = 4 stay as they were.
     T_P_eq11 = 1.0 if fade > 0 else math.sqrt(T_P)
     return Stages(
-        gamma=g, T_S=T_S, T_C=T_C, T_SC=T_SC, T_H=T_H, T_P=T_P, fade=fade,
+        gamma=g,
+        T_S=T_S,
+        T_C=T_C,
+        T_SC=T_SC,
+        T_H=T_H,
+        T_P=T_P,
+        fade=fade,
         theta_c_sc=half_pi - (half_pi - theta_c_min) * T_SC,
         t_d=(1 - T_SC) * t_d_max + T_SC * t_d_min,
         theta_c_h=half_pi * (1 - T_H),
-        theta_c_p=half_pi * (1 - T_P_eq11), T_P_eq11=T_P_eq11,
+        theta_c_p=half_pi * (1 - T_P_eq11),
+        T_P_eq11=T_P_eq11,
     )
 
 

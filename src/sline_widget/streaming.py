@@ -34,8 +34,9 @@ class Stream:
     superseded : the exception type of a frame in steps that another frame came between
     """
 
-    def __init__(self, *, draw, draw_steps, publish, last_seq, lossy, settings, waited, failed, loop,
-                 superseded: type[Exception]):
+    def __init__(
+        self, *, draw, draw_steps, publish, last_seq, lossy, settings, waited, failed, loop, superseded: type[Exception]
+    ):
         self._draw, self._draw_steps, self._publish = draw, draw_steps, publish
         self._last_seq, self._lossy, self._settings = last_seq, lossy, settings
         self._waited, self._failed = waited, failed

@@ -41,8 +41,14 @@ SOFTWARE_INTERACTIVE_FACES = 40_000
 
 
 # the accepted range of each numeric setting (max_unacked ≤ 0 would hold every frame back for good)
-SETTING_RANGES = {"pixel_ratio": (0.25, 8), "max_unacked": (1, 64), "jpeg_quality": (1, 100),
-                  "interactive_scale": (0.05, 1), "settle_delay": (0, 60), "export_scale": (0.1, 16)}
+SETTING_RANGES = {
+    "pixel_ratio": (0.25, 8),
+    "max_unacked": (1, 64),
+    "jpeg_quality": (1, 100),
+    "interactive_scale": (0.05, 1),
+    "settle_delay": (0, 60),
+    "export_scale": (0.1, 16),
+}
 
 
 def _message(e: Exception) -> str:
@@ -66,68 +72,91 @@ class SlineWidget(anywidget.AnyWidget):
     _esm = _STATIC / "widget.js"
     _css = _STATIC / "widget.css"
 
-    width = traitlets.Int(640, help=(
-        "int: width of the view in CSS pixels (default 640); the corner handle sets it. A narrower cell shows the "
-        "view narrower, and frames are rendered at the size shown times `pixel_ratio`."
-    )).tag(sync=True)
+    width = traitlets.Int(
+        640,
+        help=(
+            "int: width of the view in CSS pixels (default 640); the corner handle sets it. A narrower cell shows the "
+            "view narrower, and frames are rendered at the size shown times `pixel_ratio`."
+        ),
+    ).tag(sync=True)
     height = traitlets.Int(480, help="int: height of the view in CSS pixels (default 480).").tag(sync=True)
-    pixel_ratio = traitlets.Float(1.0, help=(
-        "float: the browser's devicePixelRatio, reported by the front end (default 1.0), in [0.25, 8]. Frames are "
-        "the size shown times this, but at most `MAX_STREAM_PIXELS` (4096² = 16.8 M pixels): a larger one is "
-        "drawn at that many pixels and the browser scales it up."
-    )).tag(sync=True)
-    structures = traitlets.List(help=(
-        "list of dict: {name, gamma, color, line_color, opacity, visible, group, kind} per structure, in scene "
-        "order; assigning a list with changed values sets them in the scene."
-    )).tag(sync=True)
-    camera = traitlets.Dict(help=(
-        "dict: the orbit camera, as `Camera.state()` (target, azimuth, elevation, distance, fov, orthographic, "
-        "up); assigning sets the scene's camera, all-or-nothing."
-    )).tag(sync=True)
-    stage_names = traitlets.Tuple(STAGE_NAMES, help=(
-        "tuple of str: the labels of the Γ slider at 0, 1, 2, 3 and 4 (constant)."
-    )).tag(sync=True)
+    pixel_ratio = traitlets.Float(
+        1.0,
+        help=(
+            "float: the browser's devicePixelRatio, reported by the front end (default 1.0), in [0.25, 8]. Frames are "
+            "the size shown times this, but at most `MAX_STREAM_PIXELS` (4096² = 16.8 M pixels): a larger one is "
+            "drawn at that many pixels and the browser scales it up."
+        ),
+    ).tag(sync=True)
+    structures = traitlets.List(
+        help=(
+            "list of dict: {name, gamma, color, line_color, opacity, visible, group, kind} per structure, in scene "
+            "order; assigning a list with changed values sets them in the scene."
+        )
+    ).tag(sync=True)
+    camera = traitlets.Dict(
+        help=(
+            "dict: the orbit camera, as `Camera.state()` (target, azimuth, elevation, distance, fov, orthographic, "
+            "up); assigning sets the scene's camera, all-or-nothing."
+        )
+    ).tag(sync=True)
+    stage_names = traitlets.Tuple(
+        STAGE_NAMES, help=("tuple of str: the labels of the Γ slider at 0, 1, 2, 3 and 4 (constant).")
+    ).tag(sync=True)
     panel = traitlets.Bool(True, help="bool: show the side panel of structures (default True).").tag(sync=True)
-    frame = traitlets.Bytes(b"", help=(
-        "bytes: the last frame (PNG or JPEG), kept so a reload or a second view shows it at once."
-    )).tag(sync=True)
-    frame_format = traitlets.Unicode("png", help=(
-        "str: the encoding of `frame`, 'png' (lossless) or 'jpeg' (while interacting)."
-    )).tag(sync=True)
-    frame_seq = traitlets.Int(0, help=(
-        "int: bumped with every frame (identical bytes are not re-sent by traitlets)."
-    )).tag(sync=True)
-    frame_info = traitlets.Dict(help=(
-        "dict: about `frame`: seq, width, height, format, render_ms, encode_ms, faces (drawn, after any level of "
-        "detail), sent_at (epoch ms), and `input` — the newest front-end input {view, id} the frame shows (the "
-        "front end measures latency from it)."
-    )).tag(sync=True)
-    error = traitlets.Unicode("", help=(
-        "str: the last problem (rejected input from the front end, a failed render), shown over the view; cleared "
-        "by the next frame. Empty when all is well."
-    )).tag(sync=True)
-    jpeg_quality = traitlets.Int(80, help=(
-        "int: JPEG quality of the frames streamed while interacting (default 80)."
-    )).tag(sync=True)
-    interactive_scale = traitlets.Float(0.5, help=(
-        "float: size of the frames streamed while interacting, relative to the full frame (default 0.5: on a CPU "
-        "renderer the smaller frames come faster and travel lighter; the PNG after the drag is full size)."
-    )).tag(sync=True)
-    interactive_faces = traitlets.Int(None, allow_none=True, help=(
-        "int or None: while interacting, draw from decimated copies of the meshes when the shown structures have "
-        "more faces than this in all (level of detail, as VTK's LOD actors do; the PNG after the drag uses the "
-        "full meshes). 0 never decimates; None (default) means 40,000 on a CPU renderer such as llvmpipe, whose "
-        "cost grows with the faces, and no limit on a GPU."
-    )).tag(sync=True)
-    settle_delay = traitlets.Float(0.3, help=(
-        "float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3)."
-    )).tag(sync=True)
-    max_unacked = traitlets.Int(2, help=(
-        "int: frames sent and not yet acknowledged by a view before the kernel waits (default 2)."
-    )).tag(sync=True)
-    export_scale = traitlets.Float(2.0, help=(
-        "float: the panel's Export PNG button renders the view's device-pixel size times this (default 2.0)."
-    )).tag(sync=True)
+    frame = traitlets.Bytes(
+        b"", help=("bytes: the last frame (PNG or JPEG), kept so a reload or a second view shows it at once.")
+    ).tag(sync=True)
+    frame_format = traitlets.Unicode(
+        "png", help=("str: the encoding of `frame`, 'png' (lossless) or 'jpeg' (while interacting).")
+    ).tag(sync=True)
+    frame_seq = traitlets.Int(
+        0, help=("int: bumped with every frame (identical bytes are not re-sent by traitlets).")
+    ).tag(sync=True)
+    frame_info = traitlets.Dict(
+        help=(
+            "dict: about `frame`: seq, width, height, format, render_ms, encode_ms, faces (drawn, after any level of "
+            "detail), sent_at (epoch ms), and `input` — the newest front-end input {view, id} the frame shows (the "
+            "front end measures latency from it)."
+        )
+    ).tag(sync=True)
+    error = traitlets.Unicode(
+        "",
+        help=(
+            "str: the last problem (rejected input from the front end, a failed render), shown over the view; cleared "
+            "by the next frame. Empty when all is well."
+        ),
+    ).tag(sync=True)
+    jpeg_quality = traitlets.Int(
+        80, help=("int: JPEG quality of the frames streamed while interacting (default 80).")
+    ).tag(sync=True)
+    interactive_scale = traitlets.Float(
+        0.5,
+        help=(
+            "float: size of the frames streamed while interacting, relative to the full frame (default 0.5: on a CPU "
+            "renderer the smaller frames come faster and travel lighter; the PNG after the drag is full size)."
+        ),
+    ).tag(sync=True)
+    interactive_faces = traitlets.Int(
+        None,
+        allow_none=True,
+        help=(
+            "int or None: while interacting, draw from decimated copies of the meshes when the shown structures have "
+            "more faces than this in all (level of detail, as VTK's LOD actors do; the PNG after the drag uses the "
+            "full meshes). 0 never decimates; None (default) means 40,000 on a CPU renderer such as llvmpipe, whose "
+            "cost grows with the faces, and no limit on a GPU."
+        ),
+    ).tag(sync=True)
+    settle_delay = traitlets.Float(
+        0.3, help=("float: seconds after the last interaction at which the lossless PNG is rendered (default 0.3).")
+    ).tag(sync=True)
+    max_unacked = traitlets.Int(
+        2, help=("int: frames sent and not yet acknowledged by a view before the kernel waits (default 2).")
+    ).tag(sync=True)
+    export_scale = traitlets.Float(
+        2.0,
+        help=("float: the panel's Export PNG button renders the view's device-pixel size times this (default 2.0)."),
+    ).tag(sync=True)
 
     def __init__(self, scene: Scene | None = None, **kwargs):
         if scene is not None and not isinstance(scene, Scene):
@@ -143,12 +172,16 @@ class SlineWidget(anywidget.AnyWidget):
         # made on the kernel's main thread and loop: the scene, the GL context and the comm sends belong there
         self._stream = Stream(
             draw=lambda lossless: self._render(lossless=lossless),
-            draw_steps=lambda: get_renderer().frame_steps(self._scene, *self._stream_size(self.pixel_ratio),
-                                                          samples=4),
+            draw_steps=lambda: get_renderer().frame_steps(self._scene, *self._stream_size(self.pixel_ratio), samples=4),
             publish=lambda image, t0: self._publish(image, True, t0, time.perf_counter()),
-            last_seq=lambda: self.frame_seq, lossy=lambda: self.frame_format != "png",
-            settings=lambda: (self.settle_delay, self.max_unacked), waited=self._waited, failed=self._failed,
-            loop=_running_loop(), superseded=Superseded)
+            last_seq=lambda: self.frame_seq,
+            lossy=lambda: self.frame_format != "png",
+            settings=lambda: (self.settle_delay, self.max_unacked),
+            waited=self._waited,
+            failed=self._failed,
+            loop=_running_loop(),
+            superseded=Superseded,
+        )
         self.reset_stats()
         self._scene.observe(self._on_scene_change)
         self.on_msg(self._on_msg)
@@ -216,8 +249,9 @@ class SlineWidget(anywidget.AnyWidget):
             self._scene.camera.set(**change["new"])
             self._sync_state()  # normalised values (azimuth mod 360, clamped elevation)
 
-    @traitlets.validate("pixel_ratio", "max_unacked", "jpeg_quality", "interactive_scale", "settle_delay",
-                        "export_scale")
+    @traitlets.validate(
+        "pixel_ratio", "max_unacked", "jpeg_quality", "interactive_scale", "settle_delay", "export_scale"
+    )
     def _valid_setting(self, proposal):
         # a front end may set any synced trait: a value the frames cannot be made with is refused here
         name = proposal["trait"].name
@@ -232,8 +266,9 @@ class SlineWidget(anywidget.AnyWidget):
     def _valid_interactive_faces(self, proposal):
         n = proposal["value"]
         if n is not None and n < 0:
-            raise traitlets.TraitError(f"interactive_faces must be None (automatic), 0 (never decimate) or a "
-                                       f"number of faces, got {n}")
+            raise traitlets.TraitError(
+                f"interactive_faces must be None (automatic), 0 (never decimate) or a number of faces, got {n}"
+            )
         return n
 
     @traitlets.validate("structures")
@@ -319,17 +354,23 @@ class SlineWidget(anywidget.AnyWidget):
         # what one animation frame of a view gathered (camera moves, acknowledgements), in order: each message
         # to the kernel makes it publish busy and idle, which JupyterLab answers on the browser's main thread
         parts = c.get("parts")
-        bad = [parts] if not isinstance(parts, list) else [
-            p for p in parts if not isinstance(p, dict) or p.get("type") == "batch"]
+        bad = (
+            [parts]
+            if not isinstance(parts, list)
+            else [p for p in parts if not isinstance(p, dict) or p.get("type") == "batch"]
+        )
         if bad:
-            raise ValueError(f"batch parts must be a list of messages; {bad[0]!r} is not a message the kernel "
-                             f"takes in a batch")
+            raise ValueError(
+                f"batch parts must be a list of messages; {bad[0]!r} is not a message the kernel takes in a batch"
+            )
         for part in parts:
             self._handle({**part, "id": c.get("id"), "view": c.get("view")})
 
     def _msg_orbit(self, c):
-        self._scene.camera.orbit(number(c.get("d_azimuth", 0), "orbit d_azimuth", -3600, 3600),
-                                 number(c.get("d_elevation", 0), "orbit d_elevation", -3600, 3600))
+        self._scene.camera.orbit(
+            number(c.get("d_azimuth", 0), "orbit d_azimuth", -3600, 3600),
+            number(c.get("d_elevation", 0), "orbit d_elevation", -3600, 3600),
+        )
 
     def _msg_zoom(self, c):
         self._scene.camera.zoom(number(c.get("factor"), "zoom factor", 1e-3, 1e3))
@@ -380,12 +421,17 @@ class SlineWidget(anywidget.AnyWidget):
         scale = number(c.get("scale", self.export_scale), "export scale", *SETTING_RANGES["export_scale"])
         w, h = self._render_size(scale * self.pixel_ratio)
         if w * h > MAX_EXPORT_PIXELS:
-            raise ValueError(f"an export of {w}×{h} pixels is past the panel's limit of "
-                             f"{MAX_EXPORT_PIXELS / 1e6:.0f} M pixels; lower export_scale or call "
-                             f"save_png(path, width, height) from Python")
+            raise ValueError(
+                f"an export of {w}×{h} pixels is past the panel's limit of "
+                f"{MAX_EXPORT_PIXELS / 1e6:.0f} M pixels; lower export_scale or call "
+                f"save_png(path, width, height) from Python"
+            )
         img = get_renderer().frame(self._scene, w, h)
-        self._reply(c, {"type": "export", "filename": "sline-widget.png", "width": w, "height": h},
-                    [encode_png(img, level=6, scene=self._scene)])
+        self._reply(
+            c,
+            {"type": "export", "filename": "sline-widget.png", "width": w, "height": h},
+            [encode_png(img, level=6, scene=self._scene)],
+        )
 
     # -- frames ----------------------------------------------------------------------------------------------
     def _interactive_max_faces(self) -> int | None:
@@ -413,8 +459,13 @@ class SlineWidget(anywidget.AnyWidget):
         w, h = self._stream_size(scale)
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
-            img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1,
-                                       max_faces=None if lossless else self._interactive_max_faces())
+            img = get_renderer().frame(
+                self._scene,
+                w,
+                h,
+                samples=4 if lossless else 1,
+                max_faces=None if lossless else self._interactive_max_faces(),
+            )
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
             self.error = f"render failed: {type(e).__name__}: {e}"
             return False
@@ -443,10 +494,17 @@ class SlineWidget(anywidget.AnyWidget):
             self.frame_format = fmt
             self.frame = data
             self.frame_seq += 1
-            self.frame_info = {"seq": self.frame_seq, "width": w, "height": h, "format": fmt,
-                               "render_ms": round((t1 - t0) * 1e3, 2), "encode_ms": round((t2 - t1) * 1e3, 2),
-                               "faces": faces,
-                               "input": self._input, "sent_at": time.time() * 1e3}
+            self.frame_info = {
+                "seq": self.frame_seq,
+                "width": w,
+                "height": h,
+                "format": fmt,
+                "render_ms": round((t1 - t0) * 1e3, 2),
+                "encode_ms": round((t2 - t1) * 1e3, 2),
+                "faces": faces,
+                "input": self._input,
+                "sent_at": time.time() * 1e3,
+            }
             self.error = ""
         return True
 
@@ -479,8 +537,9 @@ class SlineWidget(anywidget.AnyWidget):
         return self._stats.summary(len(self._stream.in_flight))
 
     # -- figures ---------------------------------------------------------------------------------------------
-    def save_png(self, path, width: int | None = None, height: int | None = None, scale: float = 1.0,
-                 transparent: bool = False) -> Path:
+    def save_png(
+        self, path, width: int | None = None, height: int | None = None, scale: float = 1.0, transparent: bool = False
+    ) -> Path:
         """Export what the view shows, at any size: by default the view's size times `scale`; with only
         `width` or `height` the other follows the view's aspect ratio. Returns the path written."""
         from .export import save_png

@@ -12,8 +12,9 @@ def data_path(name: str) -> Path:
     """Path of a bundled sample file (``1hvr.pdb``: HIV-1 protease with inhibitor XK2, PDB, CC0)."""
     path = Path(str(resources.files(__package__).joinpath("data", name)))
     if not path.exists():
-        raise FileNotFoundError(f"no bundled sample {name!r}; there is: "
-                                f"{sorted(p.name for p in path.parent.iterdir())}")
+        raise FileNotFoundError(
+            f"no bundled sample {name!r}; there is: {sorted(p.name for p in path.parent.iterdir())}"
+        )
     return path
 
 

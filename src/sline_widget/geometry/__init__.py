@@ -1,5 +1,5 @@
 """Surface fields of a triangle mesh: normals, Voronoi areas, curvature and its derivative, feature size, and
-the view-dependent fields of one camera, in the notation of ALGORITHMS §0–3. Everything works on arrays
+the view-dependent fields of one camera, in the notation of docs/algorithms.md §0–3. Everything works on arrays
 (float64 numpy without a Python loop over faces or vertices); `Mesh` calls it.
 
 * `fields` — `SurfaceFields`, the per-vertex fields of a mesh, and their memory and disk caches;
@@ -16,10 +16,22 @@ frame, so flipping e1 negates it.
 
 from .bounds import enclosing_sphere, feature_size
 from .curvature import corner_areas, vertex_normals
-from .fields import (CACHE_ENV, CACHE_VERSION, DEFAULT_SMOOTHING, RENDER_SMOOTHING, SurfaceFields,
-                     clear_cache)
+from .fields import CACHE_ENV, CACHE_VERSION, DEFAULT_SMOOTHING, RENDER_SMOOTHING, SurfaceFields, clear_cache
 from .view import ViewFields, line_faces, radial_derivative, view_fields
 
-__all__ = ["CACHE_ENV", "CACHE_VERSION", "DEFAULT_SMOOTHING", "RENDER_SMOOTHING", "SurfaceFields", "ViewFields",
-           "clear_cache", "corner_areas", "enclosing_sphere", "feature_size", "line_faces", "radial_derivative",
-           "vertex_normals", "view_fields"]
+__all__ = [
+    "CACHE_ENV",
+    "CACHE_VERSION",
+    "DEFAULT_SMOOTHING",
+    "RENDER_SMOOTHING",
+    "SurfaceFields",
+    "ViewFields",
+    "clear_cache",
+    "corner_areas",
+    "enclosing_sphere",
+    "feature_size",
+    "line_faces",
+    "radial_derivative",
+    "vertex_normals",
+    "view_fields",
+]

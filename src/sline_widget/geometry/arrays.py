@@ -4,6 +4,7 @@ GIL inside each array operation, so threads need no locking when blocks write di
 
 from __future__ import annotations
 
+import itertools
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -72,7 +73,7 @@ def row_blocks(work, indptr: np.ndarray, block: int = 1 << 15) -> None:
     """work(r0, r1) over ranges of whole rows holding about `block` pairs each, on all cores."""
     n = len(indptr) - 1
     cuts = np.unique(np.concatenate([[0], np.searchsorted(indptr, np.arange(block, indptr[-1], block)), [n]]))
-    spans = [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+    spans = [(int(a), int(b)) for a, b in itertools.pairwise(cuts) if b > a]
     if THREADS > 1 and len(spans) > 1:
         with ThreadPoolExecutor(THREADS) as pool:
             list(pool.map(lambda ab: work(*ab), spans))

@@ -35,9 +35,8 @@ class Topology:
         self.n, self.m = len(vertices), len(faces)
         self.vt = np.ascontiguousarray(vertices.T)
         self.rows = np.ascontiguousarray(faces.T, dtype=np.intp).ravel()  # the vertex of every corner
-        self.corner = [self.rows[j * self.m:(j + 1) * self.m] for j in range(3)]
-        self.G = sp.csr_matrix((np.ones(3 * self.m), (self.rows, np.arange(3 * self.m))),
-                               shape=(self.n, 3 * self.m))
+        self.corner = [self.rows[j * self.m : (j + 1) * self.m] for j in range(3)]
+        self.G = sp.csr_matrix((np.ones(3 * self.m), (self.rows, np.arange(3 * self.m))), shape=(self.n, 3 * self.m))
         diag = float(np.linalg.norm(np.ptp(vertices, axis=0))) if self.n else 1.0
         # edges below 1e-12 of the box diagonal count as zero length (Mesh.from_arrays welds at 1e-9)
         self.tiny_l2 = (1e-12 * diag) ** 2
@@ -53,6 +52,7 @@ class Topology:
         numpy drops the GIL inside each array operation, and blocks write disjoint columns of the
         per-corner buffers, so threads need no locking.
         """
+
         def run(s):
             corner = [c[s] for c in self.corner]
             work(s, _Block(self.vt, corner) if geometry else _Frame(self.frames[:, s], self.fit_ok[s], corner))
@@ -84,7 +84,7 @@ class _Block:
     """The geometry of a block of faces as (3, k) component arrays.
 
     Corner j sits at p_j; E_j = p_{j+2} − p_{j+1} is the edge opposite it. The face frame is t = E_0/|E_0|,
-    n_T = normalize(E_0 × E_1), b = n_T × t; u_j, v_j are E_j in that frame (ALGORITHMS §1.3).
+    n_T = normalize(E_0 × E_1), b = n_T × t; u_j, v_j are E_j in that frame (docs/algorithms.md §1.3).
     """
 
     def __init__(self, vt: np.ndarray, corner: list):
@@ -129,7 +129,7 @@ def _max_weights(g: _Block, tiny: float) -> list:
 
 
 def _block_corner_areas(g: _Block) -> list:
-    """Voronoi corner areas of a block, the cell clipped to the triangle at an obtuse corner (ALGORITHMS §1.2).
+    """Voronoi corner areas of a block, the cell clipped to the triangle at an obtuse corner (docs/algorithms.md §1.2).
 
     Acute: A_j = ½A_T(β_{j+1} + β_{j+2})/Σβ. With corner m obtuse (β_m ≤ 0), corner k ≠ m gets
     |p_k − p_m|²·tan∠_k/8 = |p_k − p_m|²·A_T/(4·dot_k), dot_k the product of the two edges at k, and m the rest.
@@ -175,13 +175,14 @@ def normals_and_areas(topo: Topology) -> dict:
     normals = normalized(np.stack([topo.G @ x for x in nbuf]), fallback=None)
     # every interior edge is counted by both its faces, so this is the mean over edges weighted alike
     mean_edge = sum(edge_sums) / (3 * m) if m else 1.0
-    return dict(normals=normals, corner_areas=abuf, point_areas=topo.G @ abuf,
-                mean_edge=mean_edge if mean_edge > 0 else 1.0)
+    return dict(
+        normals=normals, corner_areas=abuf, point_areas=topo.G @ abuf, mean_edge=mean_edge if mean_edge > 0 else 1.0
+    )
 
 
 def _rotation(g, ni, ei):
     """e^{iψ} of the rotation taking the face axes (t, b) to a vertex's (e1, e2) carried into the face
-    plane by the minimal rotation n_i → n_T (ALGORITHMS §1.3 step 3): ẽ1 = cos ψ·t + sin ψ·b, ẽ2 = n_T × ẽ1.
+    plane by the minimal rotation n_i → n_T (docs/algorithms.md §1.3 step 3): ẽ1 = cos ψ·t + sin ψ·b, ẽ2 = n_T × ẽ1.
 
     Because e1 ⊥ n_i and t, b ⊥ n_T, <ẽ1, t> = <e1, t> − <e1, n_T><n_i, t>/(1 + d) with d = <n_i, n_T>, so
     only dot products are needed, and the inverse rotation (face axes into the vertex plane) gives the same
@@ -224,9 +225,11 @@ def shape_operator(topo: Topology, normals, corner_areas) -> dict:
         u, v = g.u, g.v
         du = [r[(j + 2) % 3][1] - r[(j + 1) % 3][1] for j in range(3)]
         dv = [r[(j + 2) % 3][2] - r[(j + 1) % 3][2] for j in range(3)]
-        rhs = [u[0] * du[0] + u[1] * du[1] + u[2] * du[2],
-               v[0] * du[0] + v[1] * du[1] + v[2] * du[2] + u[0] * dv[0] + u[1] * dv[1] + u[2] * dv[2],
-               v[0] * dv[0] + v[1] * dv[1] + v[2] * dv[2]]
+        rhs = [
+            u[0] * du[0] + u[1] * du[1] + u[2] * du[2],
+            v[0] * du[0] + v[1] * du[1] + v[2] * du[2] + u[0] * dv[0] + u[1] * dv[1] + u[2] * dv[2],
+            v[0] * dv[0] + v[1] * dv[1] + v[2] * dv[2],
+        ]
         L, M, N = _tridiagonal([g.suu, g.suu + g.svv, g.svv], [g.suv, g.suv], rhs, g.fit_ok)
         tr = 0.5 * (L + N)
         z = np.empty(len(L), complex)
@@ -284,10 +287,12 @@ def curvature_derivative(topo: Topology, st: dict) -> np.ndarray:
         dL = [Lf[(j + 2) % 3] - Lf[(j + 1) % 3] for j in range(3)]
         dM = [Mf[(j + 2) % 3] - Mf[(j + 1) % 3] for j in range(3)]
         dN = [Nf[(j + 2) % 3] - Nf[(j + 1) % 3] for j in range(3)]
-        rhs = [u[0] * dL[0] + u[1] * dL[1] + u[2] * dL[2],
-               v[0] * dL[0] + v[1] * dL[1] + v[2] * dL[2] + 2 * (u[0] * dM[0] + u[1] * dM[1] + u[2] * dM[2]),
-               2 * (v[0] * dM[0] + v[1] * dM[1] + v[2] * dM[2]) + u[0] * dN[0] + u[1] * dN[1] + u[2] * dN[2],
-               v[0] * dN[0] + v[1] * dN[1] + v[2] * dN[2]]
+        rhs = [
+            u[0] * dL[0] + u[1] * dL[1] + u[2] * dL[2],
+            v[0] * dL[0] + v[1] * dL[1] + v[2] * dL[2] + 2 * (u[0] * dM[0] + u[1] * dM[1] + u[2] * dM[2]),
+            2 * (v[0] * dM[0] + v[1] * dM[1] + v[2] * dM[2]) + u[0] * dN[0] + u[1] * dN[1] + u[2] * dN[2],
+            v[0] * dN[0] + v[1] * dN[1] + v[2] * dN[2],
+        ]
         suu, suv, svv = g.suu, g.suv, g.svv
         a, b, c, d = _tridiagonal([suu, 2 * suu + svv, suu + 2 * svv, svv], [suv, 2 * suv, suv], rhs, g.fit_ok)
         alpha = np.empty(len(a), complex)
@@ -312,7 +317,8 @@ def _tridiagonal(diag, off, rhs, ok):
     pivoting, stable for SPD matrices); faces not `ok` get zeros."""
     dg = [np.where(ok, x, 1.0) for x in diag]
     k = len(dg)
-    cp, rp = [None] * k, [None] * k
+    cp: list = [None] * k
+    rp: list = [None] * k
     cp[0] = off[0] / dg[0]
     rp[0] = rhs[0] / dg[0]
     for i in range(1, k):
@@ -321,7 +327,7 @@ def _tridiagonal(diag, off, rhs, ok):
         if i < k - 1:
             cp[i] = off[i] / piv
         rp[i] = (rhs[i] - off[i - 1] * rp[i - 1]) / piv
-    x = [None] * k
+    x: list = [None] * k
     x[-1] = rp[-1]
     for i in range(k - 2, -1, -1):
         x[i] = rp[i] - cp[i] * x[i + 1]

@@ -68,8 +68,9 @@ class SurfaceFields:
                 a.setflags(write=False)
 
     @classmethod
-    def compute(cls, vertices, faces=None, smoothing: float = DEFAULT_SMOOTHING, cache_dir=None,
-                show_progress: bool = True) -> SurfaceFields:
+    def compute(
+        cls, vertices, faces=None, smoothing: float = DEFAULT_SMOOTHING, cache_dir=None, show_progress: bool = True
+    ) -> SurfaceFields:
         """The fields of a mesh, from the memory cache, the disk cache, or computed.
 
         vertices : (n, 3) float, or a mesh with `vertices` and `faces` (a `Mesh`, a trimesh) and no `faces`
@@ -82,15 +83,15 @@ class SurfaceFields:
             neither is set
         show_progress : draw a progress bar when the computation takes over a second
 
-        Why the renderer passes σ = 1 edge (`RENDER_SMOOTHING`): dcurv is a third derivative, and on every mesh in the shared data it is
-        dominated by mesh-scale roughness (median h·|C|/|k1| is 0.25–0.9 there, against 0.02 on a smooth
-        torus grid). On a marching-cubes torus (flying edges on its exact distance field, a/h = 4, 8, 16, the
-        setting of the molecular surfaces and label-map models) σ = 1 lowers the RMS error of k1 and k2 2–7×
-        and that of dcurv 12–19×; σ = 1.5–2 does better on the two finer grids but worse on the coarsest, and
-        the shared meshes are coarse next to their features. Larger σ erases real detail:
-        the median |k1|·F of the fsaverage5 pial surface falls by a third at σ = 1 and by two thirds at σ = 2,
-        and on a clean 240×96 torus grid the largest error grows from 4e-4 to 3e-3 in k1 and from 1.7e-3 to
-        1e-2 in k2. The default, 0, is the unsmoothed estimator, right for clean analytic meshes.
+        Why the renderer passes σ = 1 edge (`RENDER_SMOOTHING`): dcurv is a third derivative, and on every mesh in the
+        shared data it is dominated by mesh-scale roughness (median h·|C|/|k1| is 0.25–0.9 there, against 0.02 on a
+        smooth torus grid). On a marching-cubes torus (flying edges on its exact distance field, a/h = 4, 8, 16, the
+        setting of the molecular surfaces and label-map models) σ = 1 lowers the RMS error of k1 and k2 2–7× and that of
+        dcurv 12–19×; σ = 1.5–2 does better on the two finer grids but worse on the coarsest, and the shared meshes are
+        coarse next to their features. Larger σ erases real detail: the median |k1|·F of the fsaverage5 pial surface
+        falls by a third at σ = 1 and by two thirds at σ = 2, and on a clean 240×96 torus grid the largest error grows
+        from 4e-4 to 3e-3 in k1 and from 1.7e-3 to 1e-2 in k2. The default, 0, is the unsmoothed estimator, right for
+        clean analytic meshes.
         """
         if hasattr(vertices, "vertices") and hasattr(vertices, "faces"):  # a Mesh, or a trimesh.Trimesh
             if faces is not None:
@@ -149,8 +150,16 @@ def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bo
         n = len(vertices)
         normals = np.tile([0.0, 0.0, 1.0], (n, 1))
         e1, e2 = (np.ascontiguousarray(x.T) for x in tangent_frames(normals.T))
-        return dict(normals=normals, k1=np.zeros(n), k2=np.zeros(n), e1=e1, e2=e2, dcurv=np.zeros((n, 4)),
-                    point_areas=np.zeros(n), feature_size=feature_size(vertices))
+        return dict(
+            normals=normals,
+            k1=np.zeros(n),
+            k2=np.zeros(n),
+            e1=e1,
+            e2=e2,
+            dcurv=np.zeros((n, 4)),
+            point_areas=np.zeros(n),
+            feature_size=feature_size(vertices),
+        )
     # work at unit size, scaled by a power of two (exact), so squared lengths and the 1/l⁴ of Max's
     # weights neither overflow nor underflow whatever the units
     s = unit_scale(vertices)
@@ -190,10 +199,16 @@ def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bo
     steps = [prepare, find_normals, smooth_normals, find_curvature, smooth_curvature, find_derivative]
     for step in progress(steps, desc="surface fields", total=len(steps), show=show):
         step()
-    return dict(normals=np.ascontiguousarray(st["normals"].T), k1=st["k1"] * s, k2=st["k2"] * s,
-                e1=np.ascontiguousarray(st["e1"].T), e2=np.ascontiguousarray(st["e2"].T),
-                dcurv=np.ascontiguousarray(st["dcurv"].T) * (s * s), point_areas=st["point_areas"] / (s * s),
-                feature_size=feature_size(raw, faces))
+    return dict(
+        normals=np.ascontiguousarray(st["normals"].T),
+        k1=st["k1"] * s,
+        k2=st["k2"] * s,
+        e1=np.ascontiguousarray(st["e1"].T),
+        e2=np.ascontiguousarray(st["e2"].T),
+        dcurv=np.ascontiguousarray(st["dcurv"].T) * (s * s),
+        point_areas=st["point_areas"] / (s * s),
+        feature_size=feature_size(raw, faces),
+    )
 
 
 def _key(v, f, mesh_digest, smoothing) -> str:

@@ -22,8 +22,9 @@ class Diffusion:
     cost at ~7n per step whatever σ, and, unlike a Euclidean ball, never reaches across a sulcus.
     """
 
-    def __init__(self, topo: Topology, normals: np.ndarray, point_areas: np.ndarray, mean_edge: float,
-                 sigma_edges: float):
+    def __init__(
+        self, topo: Topology, normals: np.ndarray, point_areas: np.ndarray, mean_edge: float, sigma_edges: float
+    ):
         n, m = topo.n, topo.m
         # vertex × face incidence, from the corner matrix (corner j·m + T belongs to face T)
         vertex_face = sp.csr_matrix((topo.G.data, topo.G.indices % m, topo.G.indptr), shape=(n, m))
@@ -53,8 +54,10 @@ class Diffusion:
             nd = dot(np.take(normals, r, axis=1), np.take(normals, c, axis=1))
             w = np.take(point_areas, c) * np.maximum(nd, 0.0) * np.exp(-0.5 / h2 * d2)
             wu, wv = w * du, w * dv
-            S = row_sums(np.stack([w, wu, wv, wu * du, wu * dv, wv * dv, w * d2, wu * d2, wv * d2]),
-                          self.indptr[r0:r1 + 1] - p0)
+            S = row_sums(
+                np.stack([w, wu, wv, wu * du, wu * dv, wv * dv, w * d2, wu * d2, wv * d2]),
+                self.indptr[r0 : r1 + 1] - p0,
+            )
             area = point_areas[r0:r1]
             total = S[0] + area
             lonely = total <= 0  # no area around it: the vertex keeps its value
@@ -74,8 +77,9 @@ class Diffusion:
             t = np.where(q > 0.75, 0.75 / np.where(q > 0.75, q, 1.0), 1.0)  # keep at least a quarter
             scale = inv / (1.0 - t * q)
             local = r - r0
-            self.w[p0:p1] = w * (np.take(scale, local) + np.take(scale * t * gu, local) * du
-                                 + np.take(scale * t * gv, local) * dv)
+            self.w[p0:p1] = w * (
+                np.take(scale, local) + np.take(scale * t * gu, local) * du + np.take(scale * t * gv, local) * dv
+            )
             self.diag[r0:r1] = np.where(lonely, 1.0, area * scale)
             # per-axis variance of one (tilted) step in the tangent plane
             var = scale * (S[6] + t * (gu * S[7] + gv * S[8])) / 2

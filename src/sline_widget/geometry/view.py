@@ -1,4 +1,4 @@
-"""View-dependent fields (ALGORITHMS §2–3): <n, l>, κ_r·sin²θ, D_wκ and the light gradient for one camera,
+"""View-dependent fields (docs/algorithms.md §2–3): <n, l>, κ_r·sin²θ, D_wκ and the light gradient for one camera,
 after DeCarlo, Finkelstein, Rusinkiewicz & Santella, "Suggestive contours for conveying shape", SIGGRAPH 2003,
 and DeCarlo, Finkelstein & Rusinkiewicz, "Interactive rendering of suggestive contours with temporal
 coherence", NPAR 2004; the light gradient k = S·w of Lawonn et al. (LKEP14); and the CPU pre-selection of the
@@ -32,24 +32,24 @@ class ViewFields(NamedTuple):
     k: np.ndarray
 
 
-def view_fields(fields: SurfaceFields, vertices, camera_position=None, view_direction=None,
-                eps: float = 1e-6) -> ViewFields:
+def view_fields(
+    fields: SurfaceFields, vertices, camera_position=None, view_direction=None, eps: float = 1e-6
+) -> ViewFields:
     """The view-dependent fields for a perspective camera at `camera_position` or an orthographic view.
 
     vertices : (n, 3) the positions the fields belong to (a `Mesh` works too)
     camera_position : (3,) model-space camera centre c, so l_i = (c − p_i)/|c − p_i| (perspective)
     view_direction : (3,) the constant l of an orthographic view, pointing from the surface **toward** the
-        camera (ALGORITHMS §0; Sline's v is its negative); normalised here
+        camera (docs/algorithms.md §0; Sline's v is its negative); normalised here
     eps : floor of sin θ in dwkr_unit, where the head-on direction of w is undefined
 
     Dwκ = [x²(a x + 3b y) + y²(3c x + d y)]/(x² + y²) − 2 cos θ·τ², τ = (k2 − k1) x y/(x² + y²), exact for
-    both projections (ALGORITHMS §2); at sin θ = 0 exactly it is set to 0.
+    both projections (docs/algorithms.md §2); at sin θ = 0 exactly it is set to 0.
     """
     vertices = getattr(vertices, "vertices", vertices)
     p = np.asarray(vertices, np.float64)
     if p.shape != fields.normals.shape:
-        raise ValueError(f"vertices have shape {p.shape} but the fields belong to {fields.normals.shape[0]} "
-                         "vertices")
+        raise ValueError(f"vertices have shape {p.shape} but the fields belong to {fields.normals.shape[0]} vertices")
     if (camera_position is None) == (view_direction is None):
         raise ValueError("give exactly one of camera_position (perspective) or view_direction (orthographic)")
     if camera_position is not None:
@@ -83,8 +83,16 @@ def radial_derivative(fields: SurfaceFields, cos, x, y, head_on: float = 0.0) ->
     return np.where(s2 > head_on, dwkr, 0.0)
 
 
-def line_faces(fields: SurfaceFields, vertices, faces, eye, toward_eye, orthographic: bool,
-               suggestive: tuple[float, float] | None = None, corners: list | None = None) -> np.ndarray:
+def line_faces(
+    fields: SurfaceFields,
+    vertices,
+    faces,
+    eye,
+    toward_eye,
+    orthographic: bool,
+    suggestive: tuple[float, float] | None = None,
+    corners: list | None = None,
+) -> np.ndarray:
     """The faces a line pass must look at (a boolean mask over `faces`): those where <n,l> changes sign (the
     contours), and with `suggestive` = (cos θ_c, t_d / F²) also those where κ_r·sin²θ does and conditions 2–3 of
     Eq. 9 can hold. A generous pre-selection (each test with a margin for float32): the geometry shader
@@ -112,7 +120,7 @@ def line_faces(fields: SurfaceFields, vertices, faces, eye, toward_eye, orthogra
         # t_d·sin θ_c (θ > θ_c there). Two thirds of the faces the sign tests keep on a cortex fail it.
         dwkr = radial_derivative(fields, ndotl, x, y, head_on=1e-12)  # as fields.glsl computes it
         # the least t_d·sin θ over θ in [θ_c, 90°]
-        bound = t_d_F2 * (math.sqrt(max(1.0 - cos_theta_c ** 2, 0.0)) if t_d_F2 > 0 else 1.0)
+        bound = t_d_F2 * (math.sqrt(max(1.0 - cos_theta_c**2, 0.0)) if t_d_F2 > 0 else 1.0)
         code |= (dwkr >= bound - 1e-4 * max(float(np.abs(dwkr).max()), 1e-300)).view(np.uint8) << 5
     a, b, c = corners if corners is not None else [np.ascontiguousarray(faces[:, k]) for k in range(3)]
     faces_code = code[a] | code[b] | code[c]

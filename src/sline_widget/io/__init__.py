@@ -30,8 +30,14 @@ class Part:
 
 COMPRESSIONS = (".gz", ".bz2")
 # every format but GLB (a binary container) is also read gzip- or bzip2-compressed: `brain.vtk.gz`, `1hvr.pdb.bz2`
-MESH_SUFFIXES = (".glb", *(f"{s}{c}" for s in (".obj", ".stl", ".ply", ".off", ".gltf", ".vtk", ".vtp", ".gii")
-                           for c in ("", *COMPRESSIONS)))
+MESH_SUFFIXES = (
+    ".glb",
+    *(
+        f"{s}{c}"
+        for s in (".obj", ".stl", ".ply", ".off", ".gltf", ".vtk", ".vtp", ".gii")
+        for c in ("", *COMPRESSIONS)
+    ),
+)
 MOLECULE_SUFFIXES = tuple(f"{s}{c}" for s in (".pdb", ".ent", ".cif", ".mmcif") for c in ("", *COMPRESSIONS))
 LABEL_SUFFIXES = (".nii", ".nii.gz", ".mgz", ".mgh", ".seg.nrrd", ".nrrd", ".nhdr")
 
@@ -96,8 +102,9 @@ def read_bytes(path: Path) -> bytes:
     except (OSError, EOFError, ValueError, zlib.error) as e:  # bz2 says ValueError for a cut stream
         raise LoadError(f"{path}: cannot be read ({library_message(e)})") from None
     if len(data) > MAX_DECOMPRESSED_BYTES:
-        raise LoadError(f"{path}: inflates to more than {MAX_DECOMPRESSED_BYTES / 2 ** 20:g} MiB "
-                        "(MAX_DECOMPRESSED_BYTES); not read")
+        raise LoadError(
+            f"{path}: inflates to more than {MAX_DECOMPRESSED_BYTES / 2**20:g} MiB (MAX_DECOMPRESSED_BYTES); not read"
+        )
     return data
 
 
@@ -127,14 +134,15 @@ def load(source, name: str | None = None, **options) -> list[Part]:
                 parts = labels.named_by_table(path, parts, table)
         else:
             known = " ".join(s for s in MESH_SUFFIXES + MOLECULE_SUFFIXES if not s.endswith(COMPRESSIONS))
-            raise LoadError(f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known} "
-                            f"(all but .glb also as .gz or .bz2), and label maps: {' '.join(LABEL_SUFFIXES)}")
+            raise LoadError(
+                f"{path}: unknown file type {suffix or '(no extension)'!r}; supported: {known} "
+                f"(all but .glb also as .gz or .bz2), and label maps: {' '.join(LABEL_SUFFIXES)}"
+            )
     elif labels.is_label_source(source):
         parts = labels.read(source, **options)
     else:
         if options:
-            raise LoadError(f"options {sorted(options)} apply to molecule files only, not to a "
-                            f"{type(source).__name__}")
+            raise LoadError(f"options {sorted(options)} apply to molecule files only, not to a {type(source).__name__}")
         parts = meshes.from_object(source, name or "structure")
     if name is not None and len(parts) == 1:
         parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind, parts[0].color)]

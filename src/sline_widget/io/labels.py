@@ -24,6 +24,7 @@ import io as _io
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -33,9 +34,14 @@ from ..progress import progress
 from . import Part, stem_of
 
 # NRRD's anatomical spaces → the signs that take them to RAS
-_SPACES = {"right-anterior-superior": (1, 1, 1), "ras": (1, 1, 1),
-           "left-anterior-superior": (-1, 1, 1), "las": (-1, 1, 1),
-           "left-posterior-superior": (-1, -1, 1), "lps": (-1, -1, 1)}
+_SPACES = {
+    "right-anterior-superior": (1, 1, 1),
+    "ras": (1, 1, 1),
+    "left-anterior-superior": (-1, 1, 1),
+    "las": (-1, 1, 1),
+    "left-posterior-superior": (-1, -1, 1),
+    "lps": (-1, -1, 1),
+}
 _MAX_LABEL_FOR_BOXES = 1 << 20  # find_objects lists every value up to the largest; beyond this, np.unique
 _SMOOTHING_ITERATIONS = 20  # Slicer's
 
@@ -47,8 +53,19 @@ def is_label_source(source) -> bool:
     return hasattr(source, "affine") and hasattr(source, "dataobj")
 
 
-def read(source, affine=None, spacing=None, names=None, table=None, labels=None, space="RAS",
-         smoothing: float = 0.5, fill_cavities: bool = True, where: str | None = None, **unknown) -> list[Part]:
+def read(
+    source,
+    affine=None,
+    spacing=None,
+    names=None,
+    table=None,
+    labels=None,
+    space="RAS",
+    smoothing: float = 0.5,
+    fill_cavities: bool = True,
+    where: str | None = None,
+    **unknown,
+) -> list[Part]:
     """One part per label of a label map, named and coloured from `names` / `table`.
 
     affine : (4, 4) voxel (i, j, k, 1) → world mm, for an array (files carry their own)
@@ -62,8 +79,10 @@ def read(source, affine=None, spacing=None, names=None, table=None, labels=None,
         within a body label), so it is one outer shell; False keeps an inner shell around each cavity
     """
     if unknown:
-        raise LoadError(f"{_describe(source, where)}: unknown option(s) {sorted(unknown)}; label maps take "
-                        "affine, spacing, space, names, table, labels, smoothing, fill_cavities")
+        raise LoadError(
+            f"{_describe(source, where)}: unknown option(s) {sorted(unknown)}; label maps take "
+            "affine, spacing, space, names, table, labels, smoothing, fill_cavities"
+        )
     volume, matrix, header_table, stem, where = _volume(source, affine, spacing, space, where)
     ras = _checked_affine(matrix, where)
     try:
@@ -90,10 +109,17 @@ def read(source, affine=None, spacing=None, names=None, table=None, labels=None,
     chosen = _chosen(labels, boxes, entries, where)
     absent = [v for v in chosen if v not in entries] if named else []
     if absent:
-        origin = (f"the table {Path(table).name}" if table is not None
-                  else "the file's segment table" if header_table else "names")
-        raise LoadError(f"{where}: label value(s) {absent[:10]}{' …' if len(absent) > 10 else ''} are not in "
-                        f"{origin}; name them with names={{value: name}} or pick labels=[...]")
+        origin = (
+            f"the table {Path(table).name}"
+            if table is not None
+            else "the file's segment table"
+            if header_table
+            else "names"
+        )
+        raise LoadError(
+            f"{where}: label value(s) {absent[:10]}{' …' if len(absent) > 10 else ''} are not in "
+            f"{origin}; name them with names={{value: name}} or pick labels=[...]"
+        )
 
     pass_band = 10.0 ** (-4.0 * smoothing)
     parts, taken = [], set()
@@ -136,7 +162,7 @@ def _volume(source, affine, spacing, space, where):
             else:
                 import nibabel as nib
 
-                image = nib.load(str(path))
+                image: Any = nib.load(str(path))  # a spatial image, which nibabel's hints do not say
                 data, matrix = np.asanyarray(image.dataobj), np.asarray(image.affine, float)
         except LoadError:
             raise
@@ -152,8 +178,10 @@ def _volume(source, affine, spacing, space, where):
         data, stem = source, "labels"
         matrix = _array_affine(affine, spacing, space, where)
     else:
-        raise LoadError(f"cannot read a {type(source).__name__} as a label map: give a .nii/.nii.gz/.mgz/.nrrd "
-                        "path, a nibabel image or a 3D numpy array")
+        raise LoadError(
+            f"cannot read a {type(source).__name__} as a label map: give a .nii/.nii.gz/.mgz/.nrrd "
+            "path, a nibabel image or a 3D numpy array"
+        )
     data = np.asarray(data)
     if data.ndim > 3:  # trailing singleton axes (time, component) of a 3D map
         data = data.reshape(data.shape[:3] + (-1,))[..., 0] if math.prod(data.shape[3:]) == 1 else data
@@ -193,9 +221,11 @@ def _checked_affine(matrix: np.ndarray, where: str) -> np.ndarray:
         raise LoadError(f"{where}: the affine must be finite with a last row 0 0 0 1, got\n{matrix}")
     linear = matrix[:3, :3]
     scale = np.abs(linear).max()
-    if scale == 0 or abs(np.linalg.det(linear)) <= 1e-9 * scale ** 3:
-        raise LoadError(f"{where}: the affine is not invertible (determinant {np.linalg.det(linear):.3g}): "
-                        f"it maps the voxel grid onto a plane or a line\n{matrix}")
+    if scale == 0 or abs(np.linalg.det(linear)) <= 1e-9 * scale**3:
+        raise LoadError(
+            f"{where}: the affine is not invertible (determinant {np.linalg.det(linear):.3g}): "
+            f"it maps the voxel grid onto a plane or a line\n{matrix}"
+        )
     return matrix
 
 
@@ -210,8 +240,10 @@ def _integer_labels(data: np.ndarray, where: str) -> np.ndarray:
         raise LoadError(f"{where}: holds {data.dtype} values, not integer labels")
     bad = ~np.isfinite(data) | (data != np.round(data)) | (data < 0)
     if bad.any():
-        raise LoadError(f"{where}: holds value {data[bad].flat[0].item()!r}, not a label (labels are integers >= 0): "
-                        "is this an intensity image rather than a segmentation?")
+        raise LoadError(
+            f"{where}: holds value {data[bad].flat[0].item()!r}, not a label (labels are integers >= 0): "
+            "is this an intensity image rather than a segmentation?"
+        )
     top = data.max() if data.size else 0
     return data.astype(np.uint8 if top < 256 else np.uint16 if top < 65536 else np.uint32)
 
@@ -222,12 +254,15 @@ def _read_nrrd(path: Path, where: str):
     data, header = nrrd.read(str(path), index_order="F")
     if data.ndim == 4 and data.shape[0] == 1:
         data = data[0]
-    spatial = [i for i, k in enumerate(header.get("kinds", ["domain"] * data.ndim))
-               if str(k).lower() in ("domain", "space")]
+    spatial = [
+        i for i, k in enumerate(header.get("kinds", ["domain"] * data.ndim)) if str(k).lower() in ("domain", "space")
+    ]
     if data.ndim != 3 or len(spatial) != 3:
-        raise LoadError(f"{where}: a label map must have three spatial axes, got shape {data.shape} "
-                        f"(kinds {header.get('kinds')}); a layered Slicer segmentation must be exported "
-                        "as a label map first")
+        raise LoadError(
+            f"{where}: a label map must have three spatial axes, got shape {data.shape} "
+            f"(kinds {header.get('kinds')}); a layered Slicer segmentation must be exported "
+            "as a label map first"
+        )
     if "space directions" in header:
         directions = np.asarray(header["space directions"], float)
         directions = directions[[i for i in range(len(directions)) if np.all(np.isfinite(directions[i]))]]
@@ -237,16 +272,20 @@ def _read_nrrd(path: Path, where: str):
         s = np.asarray(header.get("spacings", [1.0, 1.0, 1.0]), float)
         linear, origin = np.diag(np.where(np.isfinite(s), s, 1.0)), np.zeros(3)
     if linear.shape != (3, 3) or origin.shape != (3,):
-        raise LoadError(f"{where}: space directions {header.get('space directions')} / origin "
-                        f"{header.get('space origin')} do not describe a 3D grid")
+        raise LoadError(
+            f"{where}: space directions {header.get('space directions')} / origin "
+            f"{header.get('space origin')} do not describe a 3D grid"
+        )
     matrix = np.eye(4)
     matrix[:3, :3], matrix[:3, 3] = linear, origin
     space = header.get("space")
     if space is not None:
         key = str(space).lower()
         if key not in _SPACES:
-            raise LoadError(f"{where}: space {space!r} is not an anatomical frame this reader knows "
-                            f"({', '.join(k for k in _SPACES if '-' in k)})")
+            raise LoadError(
+                f"{where}: space {space!r} is not an anatomical frame this reader knows "
+                f"({', '.join(k for k in _SPACES if '-' in k)})"
+            )
         matrix = np.diag([*_SPACES[key], 1.0]) @ matrix
     return data, matrix, _segment_table(header, where)
 
@@ -260,8 +299,10 @@ def _segment_table(header: dict, where: str) -> dict:
             continue
         n = m[1]
         if str(header.get(f"Segment{n}_Layer", "0")).strip() != "0":
-            raise LoadError(f"{where}: segment {header[key]!r} lies in layer {header[f'Segment{n}_Layer']}: "
-                            "overlapping segments; export the segmentation as a label map first")
+            raise LoadError(
+                f"{where}: segment {header[key]!r} lies in layer {header[f'Segment{n}_Layer']}: "
+                "overlapping segments; export the segmentation as a label map first"
+            )
         value = _label_value(header.get(f"Segment{n}_LabelValue", int(n) + 1), f"{where}: Segment{n}_LabelValue")
         try:
             rgb = tuple(float(c) for c in str(header.get(f"Segment{n}_Color", "")).split())
@@ -306,7 +347,7 @@ def _chosen(labels, boxes: dict, entries: dict, where: str) -> list[int]:
         return sorted(boxes)
     by_name = {name: v for v, (name, _) in entries.items() if name}
     values = []
-    for item in ([labels] if isinstance(labels, (int, str, np.integer)) else list(labels)):
+    for item in [labels] if isinstance(labels, (int, str, np.integer)) else list(labels):
         if isinstance(item, str) and item in by_name:
             values.append(by_name[item])
         elif isinstance(item, str) and not item.strip().isdigit():
@@ -315,8 +356,10 @@ def _chosen(labels, boxes: dict, entries: dict, where: str) -> list[int]:
             values.append(_label_value(item, f"{where}: labels entry"))
     missing = [v for v in values if v not in boxes]
     if missing:
-        raise LoadError(f"{where}: label value(s) {missing} do not occur in the volume "
-                        f"(it holds {sorted(boxes)[:20]}{' …' if len(boxes) > 20 else ''})")
+        raise LoadError(
+            f"{where}: label value(s) {missing} do not occur in the volume "
+            f"(it holds {sorted(boxes)[:20]}{' …' if len(boxes) > 20 else ''})"
+        )
     if not values:
         raise LoadError(f"{where}: labels=[] picks no labels")
     return list(dict.fromkeys(values))
@@ -337,8 +380,9 @@ def _surface(volume, value: int, box, smooth: bool, pass_band: float, fill_cavit
     grid.point_data["label"] = mask.ravel(order="F")  # VTK runs x fastest
     surf = grid.contour_labels(smoothing=False, output_mesh_type="triangles")
     if smooth:
-        surf = surf.smooth_taubin(n_iter=_SMOOTHING_ITERATIONS, pass_band=pass_band, non_manifold_smoothing=True,
-                                  normalize_coordinates=True)
+        surf = surf.smooth_taubin(
+            n_iter=_SMOOTHING_ITERATIONS, pass_band=pass_band, non_manifold_smoothing=True, normalize_coordinates=True
+        )
     return np.asarray(surf.points, float), surf.regular_faces.astype(np.int64)
 
 
@@ -351,8 +395,10 @@ def named_by_table(path: Path, parts: list[Part], table) -> list[Part]:
     the SPL atlases name them), named and coloured by that label's entry in a colour table."""
     m = _MODEL_VALUE.match(stem_of(path))
     if m is None or len(parts) != 1:
-        raise LoadError(f"{path}: a colour table names a mesh file by the label value in its name "
-                        "('Model_<value>_<name>.vtk'); this name has none")
+        raise LoadError(
+            f"{path}: a colour table names a mesh file by the label value in its name "
+            "('Model_<value>_<name>.vtk'); this name has none"
+        )
     entries = read_table(table)
     value = int(m[1])
     if value not in entries:
@@ -385,7 +431,7 @@ def read_table(table) -> dict[int, tuple[str, tuple | None]]:
 
 def _plain_table(path: Path, lines: list[str]) -> dict:
     entries = {}
-    for n, line in enumerate(lines, 1):
+    for line in lines:
         tokens = line.split()
         numbers = 0
         while numbers < min(4, len(tokens) - 2) and re.fullmatch(r"-?\d+(\.\d*)?", tokens[-1 - numbers]):
@@ -413,8 +459,10 @@ def _delimited_table(path: Path, lines: list[str]) -> dict:
     color_col = column("color", "colour", "rgb")
     channel_cols = [column(f"color_{c}", c) for c in "rgb"]
     if value_col is None or name_col is None or value_col == name_col:
-        raise LoadError(f"{path}: the colour table's header {list(fields.values())} has no value and name "
-                        "columns (e.g. 'LabelValue' and 'Name')")
+        raise LoadError(
+            f"{path}: the colour table's header {list(fields.values())} has no value and name "
+            "columns (e.g. 'LabelValue' and 'Name')"
+        )
     entries = {}
     for row in rows:
         raw = (row.get(value_col) or "").strip()
@@ -434,7 +482,8 @@ def _delimited_table(path: Path, lines: list[str]) -> dict:
 
 
 def _rgb255(tokens, path: Path, line: str) -> tuple[float, float, float]:
-    rgb = tuple(float(t) for t in tokens)
+    rgb = (float(tokens[0]), float(tokens[1]), float(tokens[2]))
     if not all(0 <= c <= 255 for c in rgb):
         raise LoadError(f"{path}: colour in {line.strip()!r} is not three numbers in 0–255")
-    return tuple(round(c / 255.0, 6) for c in rgb)
+    r, g, b = (round(c / 255.0, 6) for c in rgb)
+    return r, g, b

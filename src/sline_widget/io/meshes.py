@@ -49,22 +49,30 @@ def from_object(obj, name: str) -> list[Part]:
         return [Part(name, _polydata_mesh(obj, f"pyvista {name!r}"))]
     if isinstance(obj, (tuple, list)) and len(obj) == 2:
         return [Part(name, Mesh.from_arrays(obj[0], obj[1], f"arrays {name!r}"))]
-    raise LoadError(f"cannot add a {type(obj).__name__}: give a file path, a sline_widget.Mesh, "
-                    "a trimesh.Trimesh, a pyvista.PolyData, or a (vertices, faces) pair")
+    raise LoadError(
+        f"cannot add a {type(obj).__name__}: give a file path, a sline_widget.Mesh, "
+        "a trimesh.Trimesh, a pyvista.PolyData, or a (vertices, faces) pair"
+    )
 
 
 def _read_trimesh(path: Path) -> list[Part]:
     import trimesh
 
-    check = {".gltf": _check_gltf, ".stl": _check_stl, ".ply": _check_ply, ".off": _check_off,
-             ".obj": _check_obj}.get(format_of(path))
+    check = {".gltf": _check_gltf, ".stl": _check_stl, ".ply": _check_ply, ".off": _check_off, ".obj": _check_obj}.get(
+        format_of(path)
+    )
     data = read_bytes(path) if check is not None or compressed(path) else b""
     if check is not None:
         check(path, data)
     if compressed(path):
         # a glTF's buffers and textures are still found beside the file
-        loaded = trimesh.load(io.BytesIO(data), file_type=format_of(path)[1:], process=False, force=None,
-                              resolver=trimesh.resolvers.FilePathResolver(str(path)))
+        loaded = trimesh.load(
+            io.BytesIO(data),
+            file_type=format_of(path)[1:],
+            process=False,
+            force=None,
+            resolver=trimesh.resolvers.FilePathResolver(str(path)),
+        )
     else:
         loaded = trimesh.load(str(path), process=False, force=None)
     if isinstance(loaded, trimesh.Scene):
@@ -98,23 +106,29 @@ def _check_stl(path: Path, raw: bytes) -> None:
         facets = len(re.findall(rb"(?im)^\s*facet\s", raw))
         complete = len(re.findall(rb"(?im)^\s*endfacet\b", raw))
         if not raw.rstrip().split(b"\n")[-1].lstrip().lower().startswith(b"endsolid"):
-            raise LoadError(f"{path}: ASCII STL ends early: {complete} complete facets of {facets} begun, and no "
-                            "'endsolid' line")
+            raise LoadError(
+                f"{path}: ASCII STL ends early: {complete} complete facets of {facets} begun, and no 'endsolid' line"
+            )
         if complete != facets:
             raise LoadError(f"{path}: damaged ASCII STL: {facets} facets begun but {complete} ended")
         return
     if len(raw) < 84:
-        raise LoadError(f"{path}: not an STL file: {len(raw)} bytes, too short for a binary STL's 84-byte "
-                        "header, and no ASCII 'solid' line")
+        raise LoadError(
+            f"{path}: not an STL file: {len(raw)} bytes, too short for a binary STL's 84-byte "
+            "header, and no ASCII 'solid' line"
+        )
     if len(raw) > 84 + 50 * declared:
         return  # trailing bytes after the triangles: trimesh reads the declared ones
-    raise LoadError(f"{path}: binary STL ends early: its header declares {declared} triangles "
-                    f"({84 + 50 * declared} bytes) but the file has {len(raw)} bytes, "
-                    f"{max(len(raw) - 84, 0) // 50} triangles")
+    raise LoadError(
+        f"{path}: binary STL ends early: its header declares {declared} triangles "
+        f"({84 + 50 * declared} bytes) but the file has {len(raw)} bytes, "
+        f"{max(len(raw) - 84, 0) // 50} triangles"
+    )
 
 
 # Text formats that end early still parse: trimesh reads the records that are there. PLY and OFF declare their
 # counts in the header; OBJ declares none, so only a last record cut in the middle shows.
+
 
 def _records(body: bytes, comment: bytes | None = None) -> list[bytes]:
     lines = (line.strip() for line in body.split(b"\n"))
@@ -150,29 +164,31 @@ def _check_ply(path: Path, raw: bytes) -> None:
     header = raw[:end].decode("ascii", "replace").splitlines() if end >= 0 else []
     if not header or not any(line.split()[:2] == ["format", "ascii"] for line in header if line.strip()):
         return
-    declared, list_at, element, scalars = {}, {}, None, 0
+    declared: dict[str, int] = {}
+    list_at: dict[str, int] = {}
+    element, scalars = None, 0
     for line in header:
         words = line.split()
         if words[:1] == ["element"] and len(words) == 3 and words[2].isdigit():
-            element, scalars = ("vertices" if words[1] == "vertex" else "faces" if words[1] == "face"
-                                else words[1]), 0
+            element, scalars = ("vertices" if words[1] == "vertex" else "faces" if words[1] == "face" else words[1]), 0
             declared[element] = int(words[2])
         elif words[:1] == ["property"] and element is not None:
             if words[1:2] == ["list"]:
                 list_at.setdefault(element, scalars)
             scalars += 1
-    body = raw[raw.index(b"\n", end) + 1:] if b"\n" in raw[end:] else b""
+    body = raw[raw.index(b"\n", end) + 1 :] if b"\n" in raw[end:] else b""
     _counted(path, "ASCII PLY", declared, _records(body, b"comment"), list_at)
 
 
 def _check_off(path: Path, raw: bytes) -> None:
     """An OFF holds the vertices and faces its count line declares."""
     lines = _records(raw, b"#")
-    if not lines or not lines[0].upper().endswith(b"OFF") and not lines[0].upper().startswith(b"OFF"):
+    if not lines or (not lines[0].upper().endswith(b"OFF") and not lines[0].upper().startswith(b"OFF")):
         return  # trimesh reports a missing header
     words = lines[0].split()
-    counts, rest = (words[1:4], lines[1:]) if len(words) > 1 else (lines[1].split()[:3] if len(lines) > 1
-                                                                   else [], lines[2:])
+    counts, rest = (
+        (words[1:4], lines[1:]) if len(words) > 1 else (lines[1].split()[:3] if len(lines) > 1 else [], lines[2:])
+    )
     if len(counts) < 2 or not all(c.isdigit() for c in counts[:2]):
         return
     declared = {"vertices": int(counts[0]), "faces": int(counts[1])}
@@ -185,12 +201,15 @@ def _check_obj(path: Path, raw: bytes) -> None:
         return
     last = raw.rsplit(b"\n", 1)[-1].split()
     kind, values = (last[0], last[1:]) if last else (b"", [])
-    cut = (kind == b"v" and len(values) < 3
-           or kind == b"f" and (len(values) < 3 or values[-1].count(b"/") != values[0].count(b"/")
-                                or values[-1].endswith(b"/")))
+    cut = (kind == b"v" and len(values) < 3) or (
+        kind == b"f"
+        and (len(values) < 3 or values[-1].count(b"/") != values[0].count(b"/") or values[-1].endswith(b"/"))
+    )
     if cut:
-        raise LoadError(f"{path}: OBJ ends early: its last line, {kind.decode('ascii', 'replace')!r} with "
-                        f"{len(values)} values, is cut short")
+        raise LoadError(
+            f"{path}: OBJ ends early: its last line, {kind.decode('ascii', 'replace')!r} with "
+            f"{len(values)} values, is cut short"
+        )
 
 
 def _scene_parts(scene, stem: str, where: str) -> list[Part]:
@@ -262,7 +281,7 @@ def _check_legacy_cells(path: Path, raw: bytes) -> None:
             ints = np.frombuffer(raw, ">i4", count=min(size, (len(raw) - m.end()) // 4), offset=m.end())
         else:
             try:
-                ints = np.array(raw[m.end():].split(maxsplit=size)[:size]).astype(np.int64)
+                ints = np.array(raw[m.end() :].split(maxsplit=size)[:size]).astype(np.int64)
             except ValueError:
                 continue  # not numbers: VTK reports it
         first = int(ints[0]) if len(ints) else 0
@@ -274,8 +293,10 @@ def _check_legacy_cells(path: Path, raw: bytes) -> None:
             ok = ints[i] >= 0
             i, k = i + 1 + int(ints[i]), k + 1
         if not (ok and k == n and i == size):
-            raise LoadError(f"{path}: damaged VTK file: the {m[1].decode()} list does not match its "
-                            f"declared {n} cells and {size} numbers")
+            raise LoadError(
+                f"{path}: damaged VTK file: the {m[1].decode()} list does not match its "
+                f"declared {n} cells and {size} numbers"
+            )
 
 
 def _check_cells(data, where: str) -> None:
@@ -296,10 +317,15 @@ def _check_cells(data, where: str) -> None:
         conn = vtk_to_numpy(cells.GetConnectivityArray())
         if len(off) == 0:
             continue
-        if (off[0] != 0 or off[-1] != len(conn) or np.any(np.diff(off) < 0)
-                or (len(conn) and (conn.min() < 0 or conn.max() >= data.n_points))):
-            raise LoadError(f"{where}: damaged cell list: offsets or point indices out of range "
-                            f"({data.n_points} points)")
+        if (
+            off[0] != 0
+            or off[-1] != len(conn)
+            or np.any(np.diff(off) < 0)
+            or (len(conn) and (conn.min() < 0 or conn.max() >= data.n_points))
+        ):
+            raise LoadError(
+                f"{where}: damaged cell list: offsets or point indices out of range ({data.n_points} points)"
+            )
 
 
 def _polydata_mesh(data, where: str) -> Mesh:
@@ -327,6 +353,8 @@ def _read_gifti(path: Path) -> list[Part]:
     points = [d for d in image.darrays if d.intent == code["NIFTI_INTENT_POINTSET"]]
     triangles = [d for d in image.darrays if d.intent == code["NIFTI_INTENT_TRIANGLE"]]
     if not points or not triangles:
-        raise LoadError(f"{path}: holds no surface (no POINTSET and TRIANGLE arrays); "
-                        "a per-vertex data file such as sulcal depth is not a mesh")
+        raise LoadError(
+            f"{path}: holds no surface (no POINTSET and TRIANGLE arrays); "
+            "a per-vertex data file such as sulcal depth is not a mesh"
+        )
     return [Part(stem_of(path), Mesh.from_arrays(points[0].data, triangles[0].data, str(path)))]

@@ -25,6 +25,7 @@ import math
 import re
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -43,8 +44,9 @@ MAX_VOXELS = 200_000_000  # ~0.8 GB per float32 field; larger grids would exhaus
 _STENCIL_BATCH = 2_000_000  # atom × stencil entries per batch, bounding the temporaries to a few tens of MB
 
 
-def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = False,
-         hydrogens: bool = False, **unknown) -> list[Part]:
+def read(
+    path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = False, hydrogens: bool = False, **unknown
+) -> list[Part]:
     """Parts of a structure file: one per polymer chain, one per ligand (and one for all waters if asked).
 
     probe : solvent probe radius in Å (0 gives the van der Waals surface)
@@ -53,12 +55,15 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
     """
     path = Path(path)
     if unknown:
-        raise LoadError(f"{path}: unknown option(s) {sorted(unknown)}; "
-                        "molecules take probe, spacing, waters, hydrogens")
+        raise LoadError(
+            f"{path}: unknown option(s) {sorted(unknown)}; molecules take probe, spacing, waters, hydrogens"
+        )
     probe = _number(path, "probe", probe)
     if not 0 <= probe <= MAX_PROBE:
-        raise LoadError(f"{path}: probe must be in [0, {MAX_PROBE:g}] Å (0 gives the van der Waals surface, "
-                        f"1.4 a water's), got {probe!r}")
+        raise LoadError(
+            f"{path}: probe must be in [0, {MAX_PROBE:g}] Å (0 gives the van der Waals surface, "
+            f"1.4 a water's), got {probe!r}"
+        )
     spacing = _number(path, "spacing", spacing)
     if not 0.05 < spacing <= 5:
         raise LoadError(f"{path}: spacing must be in (0.05, 5] Å, got {spacing!r}")
@@ -67,25 +72,33 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
     stem = stem_of(path)
     groups = _atom_groups(st[0], stem, waters)
     if not groups:
-        raise LoadError(f"{path}: holds no atoms other than waters and hydrogens "
-                        "(pass waters=True or hydrogens=True to surface those)")
+        raise LoadError(
+            f"{path}: holds no atoms other than waters and hydrogens "
+            "(pass waters=True or hydrogens=True to surface those)"
+        )
 
     # size every grid before surfacing any, so a too-large request fails at once
     work = 0
     for name, _, xyz, radii in groups:
         bad = ~(np.isfinite(xyz).all(axis=1) & (np.abs(xyz).max(axis=1) <= MAX_COORDINATE))
         if bad.any():
-            raise LoadError(f"{path}: {name}: {int(bad.sum())} of its {len(xyz)} atoms have coordinates that are "
-                            f"NaN, infinite or beyond ±{MAX_COORDINATE:g} Å")
+            raise LoadError(
+                f"{path}: {name}: {int(bad.sum())} of its {len(xyz)} atoms have coordinates that are "
+                f"NaN, infinite or beyond ±{MAX_COORDINATE:g} Å"
+            )
         n = math.prod(_grid(xyz, radii, probe, spacing)[1])
         if n > MAX_VOXELS:
-            raise LoadError(f"{path}: {name} needs a grid of {n:.2g} voxels at spacing {spacing} Å "
-                            f"(limit {MAX_VOXELS:.0e}); use a larger spacing")
+            raise LoadError(
+                f"{path}: {name} needs a grid of {n:.2g} voxels at spacing {spacing} Å "
+                f"(limit {MAX_VOXELS:.0e}); use a larger spacing"
+            )
         work += len(xyz) * _stencil_size(radii.max() + probe, spacing)
     if work > MAX_STENCIL_ENTRIES:
-        raise LoadError(f"{path}: surfacing at probe {probe} Å and spacing {spacing} Å takes {work:.2g} atom × "
-                        f"voxel steps (limit {MAX_STENCIL_ENTRIES:.0e}); use a larger spacing "
-                        "or a smaller probe")
+        raise LoadError(
+            f"{path}: surfacing at probe {probe} Å and spacing {spacing} Å takes {work:.2g} atom × "
+            f"voxel steps (limit {MAX_STENCIL_ENTRIES:.0e}); use a larger spacing "
+            "or a smaller probe"
+        )
 
     parts = []
     for name, kind, xyz, radii in progress(groups, desc=f"surfacing {path.name}", total=len(groups)):
@@ -96,13 +109,16 @@ def read(path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = Fa
     return parts
 
 
-def outline(path: Path, waters: bool = False, hydrogens: bool = False,
-            **surfacing) -> list[tuple[str, str | None, str]]:
+def outline(
+    path: Path, waters: bool = False, hydrogens: bool = False, **surfacing
+) -> list[tuple[str, str | None, str]]:
     """(name, group, what) of each part `read` would surface, from the parsing alone: a listing in a second
     where surfacing every chain takes many."""
     st = _structure(Path(path), waters, hydrogens)
-    return [(name, stem_of(path), f"{kind}, {len(xyz)} atoms")
-            for name, kind, xyz, _ in _atom_groups(st[0], stem_of(path), waters)]
+    return [
+        (name, stem_of(path), f"{kind}, {len(xyz)} atoms")
+        for name, kind, xyz, _ in _atom_groups(st[0], stem_of(path), waters)
+    ]
 
 
 def _number(path: Path, what: str, value) -> float:
@@ -124,16 +140,19 @@ def _structure(path: Path, waters: bool, hydrogens: bool):
     try:
         st = gemmi.read_structure_string(data, format=fmt)
     except Exception as e:  # gemmi raises RuntimeError / ValueError quoting the offending line
-        raise LoadError(f"{path}: not a valid {'PDB' if fmt == gemmi.CoorFormat.Pdb else 'mmCIF'} "
-                        f"file ({library_message(e)})") from None
+        raise LoadError(
+            f"{path}: not a valid {'PDB' if fmt == gemmi.CoorFormat.Pdb else 'mmCIF'} file ({library_message(e)})"
+        ) from None
     if len(st) == 0 or st[0].count_atom_sites() == 0:
         records = "ATOM/HETATM records" if fmt == gemmi.CoorFormat.Pdb else "_atom_site rows"
         raise LoadError(f"{path}: holds no atoms (no {records})")
     if fmt == gemmi.CoorFormat.Pdb and not re.search(rb"(?m)^END *\r?$", data):
         # gemmi reads the records that are there; a file cut short would lose its later chains unsaid
-        records = len(re.findall(rb"(?m)^(?:ATOM  |HETATM)", data))
-        raise LoadError(f"{path}: PDB ends early: no END record after its {records} ATOM/HETATM records "
-                        "(a complete PDB file ends with END)")
+        count = len(re.findall(rb"(?m)^(?:ATOM  |HETATM)", data))
+        raise LoadError(
+            f"{path}: PDB ends early: no END record after its {count} ATOM/HETATM records "
+            "(a complete PDB file ends with END)"
+        )
     while len(st) > 1:
         del st[1]
     st.setup_entities()
@@ -244,8 +263,9 @@ def ses(xyz: np.ndarray, radii: np.ndarray, probe: float = 1.4, spacing: float =
     return _contour(field, origin, h)
 
 
-def _depth(near: np.ndarray, sas: np.ndarray, cavity: np.ndarray, origin: np.ndarray, h: float,
-           limit: float) -> np.ndarray:
+def _depth(
+    near: np.ndarray, sas: np.ndarray, cavity: np.ndarray, origin: np.ndarray, h: float, limit: float
+) -> np.ndarray:
     """Distance from the voxels `near` (flat indices, inside the SAS) to the SAS boundary.
 
     -sas is a lower bound on it, so a boundary point at that distance proves it exact: step from the voxel
@@ -305,8 +325,7 @@ def _contour(field: np.ndarray, origin: np.ndarray, h: float) -> tuple[np.ndarra
 
     grid = pv.ImageData(dimensions=field.shape, spacing=(h, h, h), origin=tuple(origin))
     grid.point_data["f"] = field.ravel(order="F")  # VTK runs x fastest
-    surf = grid.contour([0.0], scalars="f", compute_normals=False, compute_scalars=False,
-                        method="flying_edges")
+    surf = grid.contour([0.0], scalars="f", compute_normals=False, compute_scalars=False, method="flying_edges")
     if surf.n_cells == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
     return np.asarray(surf.points, float), surf.regular_faces.astype(np.int64)
@@ -316,9 +335,18 @@ def _contour(field: np.ndarray, origin: np.ndarray, h: float) -> tuple[np.ndarra
 SELECT_OPTIONS = ("by", "select", "pocket", "distance")
 
 
-def read_selected(path: Path, by: str = "chain", select: str | None = None, pocket: str | None = None,
-                  distance: float = 5.0, probe: float = 1.4, spacing: float = 0.5, waters: bool = False,
-                  hydrogens: bool = False, **unknown) -> list[Part]:
+def read_selected(
+    path: Path,
+    by: str = "chain",
+    select: str | None = None,
+    pocket: str | None = None,
+    distance: float = 5.0,
+    probe: float = 1.4,
+    spacing: float = 0.5,
+    waters: bool = False,
+    hydrogens: bool = False,
+    **unknown,
+) -> list[Part]:
     """Parts other than one per chain and ligand (`read`'s): per entity, a selection, or a binding pocket.
 
     by : "chain" (as `read`) or "entity": one part per polymer entity (all chains of one sequence together)
@@ -328,8 +356,10 @@ def read_selected(path: Path, by: str = "chain", select: str | None = None, pock
         `distance` Å of the ligand's atoms
     """
     if unknown:
-        raise LoadError(f"{path}: unknown option(s) {sorted(unknown)}; molecules take probe, spacing, waters, "
-                        "hydrogens, by, select, pocket, distance")
+        raise LoadError(
+            f"{path}: unknown option(s) {sorted(unknown)}; molecules take probe, spacing, waters, "
+            "hydrogens, by, select, pocket, distance"
+        )
     if by not in ("chain", "entity"):
         raise LoadError(f"{path}: by must be 'chain' or 'entity', got {by!r}")
     if sum(x is not None for x in (select, pocket)) + (by == "entity") > 1:
@@ -352,8 +382,9 @@ def read_selected(path: Path, by: str = "chain", select: str | None = None, pock
     return _surfaced(path, groups, probe, spacing)
 
 
-def pocket_residues(path, ligand: str, distance: float = 5.0, waters: bool = False,
-                    hydrogens: bool = False) -> list[tuple[str, str, str]]:
+def pocket_residues(
+    path, ligand: str, distance: float = 5.0, waters: bool = False, hydrogens: bool = False
+) -> list[tuple[str, str, str]]:
     """(chain, residue number with insertion code, residue name) of every polymer residue with an atom
     within `distance` Å of an atom of `ligand`, in file order."""
     path = Path(path)
@@ -383,8 +414,10 @@ def _surfaced(path: Path, groups, probe: float, spacing: float) -> list[Part]:
     for name, _, (xyz, radii) in groups:
         n = math.prod(_grid(xyz, radii, probe, spacing)[1])
         if n > MAX_VOXELS:
-            raise LoadError(f"{path}: {name} needs a grid of {n:.2g} voxels at spacing {spacing} Å "
-                            f"(limit {MAX_VOXELS:.0e}); use a larger spacing")
+            raise LoadError(
+                f"{path}: {name} needs a grid of {n:.2g} voxels at spacing {spacing} Å "
+                f"(limit {MAX_VOXELS:.0e}); use a larger spacing"
+            )
     parts = []
     stem = stem_of(path)
     for name, kind, (xyz, radii) in progress(groups, desc=f"surfacing {path.name}", total=len(groups)):
@@ -395,21 +428,27 @@ def _surfaced(path: Path, groups, probe: float, spacing: float) -> list[Part]:
     return parts
 
 
-def _polymer(st) -> list[tuple[str, object]]:
+def _polymer(st) -> list[tuple[str, Any]]:
     import gemmi
 
     return [(chain.name, r) for chain in st[0] for r in chain if r.entity_type == gemmi.EntityType.Polymer]
 
 
-def _ligands(st, stem: str) -> list[tuple[str, object]]:
+def _ligands(st, stem: str) -> list[tuple[str, Any]]:
     """(part name as `read` gives it, residue) per ligand."""
     import gemmi
 
-    found = [(chain.name, r) for chain in st[0] for r in chain
-             if r.entity_type not in (gemmi.EntityType.Polymer, gemmi.EntityType.Water) and len(r)]
+    found = [
+        (chain.name, r)
+        for chain in st[0]
+        for r in chain
+        if r.entity_type not in (gemmi.EntityType.Polymer, gemmi.EntityType.Water) and len(r)
+    ]
     count = Counter(r.name for _, r in found)
-    return [(f"{stem}_{r.name}" if count[r.name] == 1 else f"{stem}_{r.name}_{c}{r.seqid.num}{r.seqid.icode.strip()}",
-             r) for c, r in found]
+    return [
+        (f"{stem}_{r.name}" if count[r.name] == 1 else f"{stem}_{r.name}_{c}{r.seqid.num}{r.seqid.icode.strip()}", r)
+        for c, r in found
+    ]
 
 
 def _entity_groups(st, stem: str):
@@ -423,8 +462,10 @@ def _entity_groups(st, stem: str):
         key = entity.name if entity is not None else chain.name
         by_entity.setdefault(key, []).extend(polymer)
         chains.setdefault(key, []).append(chain.name)
-    return [(f"{stem}_entity_{key}" if len(by_entity) > 1 else f"{stem}_{''.join(chains[key])}", "chain", residues)
-            for key, residues in by_entity.items()]
+    return [
+        (f"{stem}_entity_{key}" if len(by_entity) > 1 else f"{stem}_{''.join(chains[key])}", "chain", residues)
+        for key, residues in by_entity.items()
+    ]
 
 
 def _selected_residues(path: Path, st, select: str):
@@ -438,12 +479,14 @@ def _selected_residues(path: Path, st, select: str):
     picked = selection.copy_model_selection(st[0])
     residues = [r for chain in picked for r in chain if len(r)]
     if not residues:
-        raise LoadError(f"{path}: selection {select!r} matches no atoms "
-                        f"(chains {[c.name for c in st[0]]}; waters and hydrogens are left out unless asked)")
+        raise LoadError(
+            f"{path}: selection {select!r} matches no atoms "
+            f"(chains {[c.name for c in st[0]]}; waters and hydrogens are left out unless asked)"
+        )
     return residues
 
 
-def _pocket(path: Path, st, stem: str, ligand: str, distance) -> tuple[str, object, list]:
+def _pocket(path: Path, st, stem: str, ligand: str, distance) -> tuple[str, Any, list]:
     """The ligand's part name and residue, and the polymer residues within `distance` Å of it
     (chain name, residue)."""
     from scipy.spatial import cKDTree
@@ -459,11 +502,14 @@ def _pocket(path: Path, st, stem: str, ligand: str, distance) -> tuple[str, obje
     elif len(by_residue) == 1:
         name, target = by_residue[0]
     elif by_residue:
-        raise LoadError(f"{path}: ligand {ligand!r} occurs {len(by_residue)} times; pass one of "
-                        f"{[n for n, _ in by_residue]}")
+        raise LoadError(
+            f"{path}: ligand {ligand!r} occurs {len(by_residue)} times; pass one of {[n for n, _ in by_residue]}"
+        )
     else:
-        raise LoadError(f"{path}: no ligand {ligand!r}; its ligands are "
-                        f"{sorted({r.name for _, r in ligands} | {n for n, _ in ligands}) or 'none'}")
+        raise LoadError(
+            f"{path}: no ligand {ligand!r}; its ligands are "
+            f"{sorted({r.name for _, r in ligands} | {n for n, _ in ligands}) or 'none'}"
+        )
     polymer = _polymer(st)
     if not polymer:
         raise LoadError(f"{path}: holds no polymer for a pocket around {ligand!r}")
@@ -487,15 +533,23 @@ def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float,
     xyz, radii = _coordinates([r for _, r in _polymer(st)])
     n = math.prod(_grid(xyz, radii, probe, spacing)[1])
     if n > MAX_VOXELS:
-        raise LoadError(f"{path}: the polymer needs a grid of {n:.2g} voxels at spacing {spacing} Å "
-                        f"(limit {MAX_VOXELS:.0e}); use a larger spacing")
+        raise LoadError(
+            f"{path}: the polymer needs a grid of {n:.2g} voxels at spacing {spacing} Å "
+            f"(limit {MAX_VOXELS:.0e}); use a larger spacing"
+        )
     vertices, faces = ses(xyz, radii, probe, spacing, cavities=True)  # a buried ligand sits in a cavity
     surface = pv.PolyData(vertices, np.c_[np.full(len(faces), 3), faces].ravel())
     surface.point_data["reach"] = cKDTree(np.array([a.pos.tolist() for a in target])).query(vertices)[0]
     patch = surface.clip_scalar(scalars="reach", value=d, invert=True).triangulate()
     name = f"{ligand_name}_pocket"
     if patch.n_cells == 0:
-        raise LoadError(f"{path}: the protein's surface comes nowhere within {d} Å of ligand {ligand!r} "
-                        "at this probe; use a larger distance")
-    return Part(name, Mesh.from_arrays(np.asarray(patch.points, float), patch.regular_faces,
-                                       where=f"{path}: {name}"), stem, "pocket")
+        raise LoadError(
+            f"{path}: the protein's surface comes nowhere within {d} Å of ligand {ligand!r} "
+            "at this probe; use a larger distance"
+        )
+    return Part(
+        name,
+        Mesh.from_arrays(np.asarray(patch.points, float), patch.regular_faces, where=f"{path}: {name}"),
+        stem,
+        "pocket",
+    )

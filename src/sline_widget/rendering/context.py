@@ -11,9 +11,11 @@ import threading
 _lock = threading.Lock()
 _context = None
 
-EGL_HINT = ("headless OpenGL through EGL is not available. On Debian/Ubuntu install the packages that provide it: "
-            "`apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri` (Mesa, CPU rendering), or the NVIDIA driver's "
-            "EGL library (libnvidia-egl / libEGL_nvidia.so) on a GPU machine")
+EGL_HINT = (
+    "headless OpenGL through EGL is not available. On Debian/Ubuntu install the packages that provide it: "
+    "`apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri` (Mesa, CPU rendering), or the NVIDIA driver's "
+    "EGL library (libnvidia-egl / libEGL_nvidia.so) on a GPU machine"
+)
 
 
 class GLUnavailableError(RuntimeError):
@@ -68,8 +70,12 @@ def _remember_handles(ctx) -> None:
     egl = _egl()
     if egl is not None and egl.eglGetCurrentContext():
         EGL_DRAW, EGL_READ = 0x3059, 0x305A
-        _handles[id(ctx)] = (egl.eglGetCurrentDisplay(), egl.eglGetCurrentSurface(EGL_DRAW),
-                             egl.eglGetCurrentSurface(EGL_READ), egl.eglGetCurrentContext())
+        _handles[id(ctx)] = (
+            egl.eglGetCurrentDisplay(),
+            egl.eglGetCurrentSurface(EGL_DRAW),
+            egl.eglGetCurrentSurface(EGL_READ),
+            egl.eglGetCurrentContext(),
+        )
 
 
 _libegl = None

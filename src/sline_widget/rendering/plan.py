@@ -100,11 +100,19 @@ def pack(rects, width: int, height: int) -> tuple[Placement, ...]:
     places: dict[int, Placement] = {}
     for i in sorted(range(len(rects)), key=lambda i: (-rects[i][3], i)):
         rect = rects[i]
-        spot = next(((p, rect[0], rect[1]) for p, used in enumerate(pages)
-                     if not any(overlap(rect, u) for u in used)), None)
+        spot = next(
+            ((p, rect[0], rect[1]) for p, used in enumerate(pages) if not any(overlap(rect, u) for u in used)), None
+        )
         if spot is None:
-            spot = next(((p, *xy) for p, used in enumerate(pages)
-                         for xy in [_free_spot(used, rect[2], rect[3], width, height)] if xy is not None), None)
+            spot = next(
+                (
+                    (p, *xy)
+                    for p, used in enumerate(pages)
+                    for xy in [_free_spot(used, rect[2], rect[3], width, height)]
+                    if xy is not None
+                ),
+                None,
+            )
         if spot is None:
             pages.append([])
             spot = (len(pages) - 1, rect[0], rect[1])
@@ -117,8 +125,10 @@ def pack(rects, width: int, height: int) -> tuple[Placement, ...]:
 def _free_spot(used: list, w: int, h: int, width: int, height: int) -> tuple[int, int] | None:
     """The lowest, then leftmost, corner beside or above a used box where a w × h box fits the page and
     overlaps none."""
-    corners = sorted({(0, 0), *((x + bw, y) for x, y, bw, _ in used), *((x, y + bh) for x, y, _, bh in used)},
-                     key=lambda c: (c[1], c[0]))
+    corners = sorted(
+        {(0, 0), *((x + bw, y) for x, y, bw, _ in used), *((x, y + bh) for x, y, _, bh in used)},
+        key=lambda c: (c[1], c[0]),
+    )
     for x, y in corners:
         if x + w <= width and y + h <= height and not any(overlap((x, y, w, h), u) for u in used):
             return x, y
@@ -209,11 +219,21 @@ def line_margin(mesh, distance: float, near: float, camera, full_height: int) ->
     F = mesh.feature_size  # the structure's own: its lines are as wide drawn from a decimated copy
     d = camera.distance if camera.orthographic else max(distance - F * 1.01, near)
     px_per_unit = full_height / (2 * d * math.tan(math.radians(camera.fov) / 2))
-    return int(math.ceil(LINE_WIDTH * F * px_per_unit)) + 3
+    return math.ceil(LINE_WIDTH * F * px_per_unit) + 3
 
 
-def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full_height: int, near: float,
-               samples: int, layer: str | None = None, deferred: bool = True, max_sources: int = 16) -> Plan:
+def plan_frame(
+    scene,
+    meshes: dict,
+    view_projection,
+    size: tuple[int, int],
+    full_height: int,
+    near: float,
+    samples: int,
+    layer: str | None = None,
+    deferred: bool = True,
+    max_sources: int = 16,
+) -> Plan:
     """The plan of one frame (or tile) of `scene`.
 
     meshes : structure name → the mesh it is drawn from (its own, or a decimated copy).
@@ -232,12 +252,15 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
             mesh = meshes.get(s.name, s.mesh)
             distance = float(np.linalg.norm(eye - bounding_sphere(s)[0]))
             margin = line_margin(s.mesh, distance, near, camera, full_height)
-            entries.append(Entry(s, mesh, stages(s.gamma), distance,
-                                 screen_rect(mesh.bounds, view_projection, w, h, margin)))
-    opaque = tuple(sorted((e for e in entries if e.stages.plain_phong and e.structure.opacity >= 1),
-                          key=lambda e: e.distance))
-    translucent = tuple(e for e in entries
-                        if e.stages.fills and not (e.stages.plain_phong and e.structure.opacity >= 1))
+            entries.append(
+                Entry(s, mesh, stages(s.gamma), distance, screen_rect(mesh.bounds, view_projection, w, h, margin))
+            )
+    opaque = tuple(
+        sorted((e for e in entries if e.stages.plain_phong and e.structure.opacity >= 1), key=lambda e: e.distance)
+    )
+    translucent = tuple(
+        e for e in entries if e.stages.fills and not (e.stages.plain_phong and e.structure.opacity >= 1)
+    )
     lined = [e for e in entries if e.stages.silhouettes or e.stages.contours or e.stages.suggestive]
     lines = tuple(lined) if layer in (None, "silhouette", "contours", "suggestive") else ()
     hatched = [e for e in entries if e.stages.hatching] if layer != "shading" else []
@@ -250,8 +273,11 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     # each structure shows its nearest layer (within a tolerance, so a fold's edge may add one), hence as many
     # layers as structures at most; the peeling stops at the first empty one
     peel_layers = min(len(translucent), MAX_PEELS) if peel else 0
-    defer = frozenset(e.name for e in translucent if e.stages.hatching) \
-        if deferred and layer is None and (single or peel) else frozenset()
+    defer = (
+        frozenset(e.name for e in translucent if e.stages.hatching)
+        if deferred and layer is None and (single or peel)
+        else frozenset()
+    )
     # Lines go over the fill they lie on and under the translucent fills in front of them. Drawn before a
     # translucent fill, the depth of a line's faint part (its edges, its fade above Γ = 4) would keep the fill
     # from the pixels under it; so where a line can lie behind another structure's translucent fill (several
@@ -259,14 +285,16 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     # own, composited into the fills. Otherwise each structure's lines lie in its own box only, where no other
     # fill is drawn, and go straight over the fills.
     fillers = {e.name for e in translucent}
-    line_layer = bool(lines) and (len(translucent_groups) > 1
-                                  or bool(translucent) and any(e.name not in fillers for e in lines))
+    line_layer = bool(lines) and (
+        len(translucent_groups) > 1 or (bool(translucent) and any(e.name not in fillers for e in lines))
+    )
     # the own nearest surface of every structure whose lines or translucent fill need it: in a single-sampled
     # frame the preparation pass of its hatching saw it; the others are drawn in groups, the translucent
     # structures apart from the others (their textures tell how deep the translucent layers stack), so that one
     # translucent group lies in one texture (the line layer is split by it)
-    ink_ok = single and not (line_layer and len(translucent_groups) == 1
-                             and not all(e.stages.hatching for e in translucent))
+    ink_ok = single and not (
+        line_layer and len(translucent_groups) == 1 and not all(e.stages.hatching for e in translucent)
+    )
     in_hatch = {e.name: i for i, g in enumerate(hatch_groups) for e in g}
     own = {e.name: ("ink", in_hatch[e.name]) for e in translucent if ink_ok and e.name in in_hatch}
     fills_own = [e for e in translucent if e.name not in own]
@@ -274,11 +302,23 @@ def plan_frame(scene, meshes: dict, view_projection, size: tuple[int, int], full
     own_groups = groups_apart(fills_own) + groups_apart(lines_own)
     own.update({e.name: ("own", i) for i, g in enumerate(own_groups) for e in g})
     full = (0, 0, w, h)
-    own_places = pack([full if any(e.box is None for e in g) else union([e.box for e in g]) for g in own_groups],
-                      w, h)
-    return Plan(entries=tuple(entries), hatch_groups=hatch_groups, own=own, own_groups=own_groups,
-                own_places=own_places, opaque=opaque,
-                translucent_groups=translucent_groups, translucent=translucent, peel_layers=peel_layers, lines=lines, line_layer=line_layer, deferred=defer,
-                layer=layer, fill_scale=1.0 if layer in (None, "shading", "hatching") else 0.0,
-                opaque_scale=1.0 if layer in (None, "shading") else 0.0,
-                fill_mode={"shading": 1, "hatching": 2}.get(layer, 0), max_sources=max_sources)
+    own_places = pack([full if any(e.box is None for e in g) else union([e.box for e in g]) for g in own_groups], w, h)
+    return Plan(
+        entries=tuple(entries),
+        hatch_groups=hatch_groups,
+        own=own,
+        own_groups=own_groups,
+        own_places=own_places,
+        opaque=opaque,
+        translucent_groups=translucent_groups,
+        translucent=translucent,
+        peel_layers=peel_layers,
+        lines=lines,
+        line_layer=line_layer,
+        deferred=defer,
+        layer=layer,
+        fill_scale=1.0 if layer in (None, "shading", "hatching") else 0.0,
+        opaque_scale=1.0 if layer in (None, "shading") else 0.0,
+        fill_mode={"shading": 1, "hatching": 2}.get(layer, 0),
+        max_sources=max_sources,
+    )

@@ -8,15 +8,14 @@ with a source-string number per file, so compiler messages point at the right fi
 from __future__ import annotations
 
 import re
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 
-STAGES = {"vertex_shader": "VERTEX_SHADER", "geometry_shader": "GEOMETRY_SHADER",
-          "fragment_shader": "FRAGMENT_SHADER"}
+STAGES = {"vertex_shader": "VERTEX_SHADER", "geometry_shader": "GEOMETRY_SHADER", "fragment_shader": "FRAGMENT_SHADER"}
 _INCLUDE = re.compile(r'^\s*#include\s+"([\w.]+)"\s*$', re.M)
 
 
-@lru_cache(maxsize=None)
+@cache
 def source(name: str) -> str:
     return resources.files(__package__).joinpath("shaders", name).read_text()
 
@@ -30,7 +29,7 @@ def expand(name: str, files: list[str] | None = None) -> str:
     out, last = [], 0
     text = source(name)
     for m in _INCLUDE.finditer(text):
-        out.append(text[last:m.start()])
+        out.append(text[last : m.start()])
         line = text.count("\n", 0, m.end()) + 2
         out.append(expand(m[1], files) + f"\n#line {line} {number}\n")
         last = m.end() + 1
@@ -45,8 +44,11 @@ def program(ctx, name: str, defines: tuple[tuple[str, str], ...] = (), varyings:
     """
     text = expand(f"{name}.glsl")
     head = "#version 450 core\n" + "".join(f"#define {k} {v}\n" for k, v in defines)
-    stages = {arg: f"{head}#define {define}\n{text}"
-              for arg, define in STAGES.items() if f"defined {define}" in text or f"ifdef {define}" in text}
+    stages = {
+        arg: f"{head}#define {define}\n{text}"
+        for arg, define in STAGES.items()
+        if f"defined {define}" in text or f"ifdef {define}" in text
+    }
     if varyings:
         return ctx.program(**stages, varyings=list(varyings))
     return ctx.program(**stages)

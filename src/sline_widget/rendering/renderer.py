@@ -1,6 +1,6 @@
 """Frames of a scene: the frame's plan (plan.py) carried out pass by pass (passes/), tile by tile.
 
-Per frame, into one multisampled framebuffer (DESIGN.md, Rendering):
+Per frame, into one multisampled framebuffer (docs/design.md, One frame):
 
 0. hatching — per group of hatched structures apart on screen: smart seeds and the line search into one ink;
 1. own depth — per group: the nearest surface of each structure whose lines or translucent fill need it;
@@ -72,8 +72,16 @@ class Renderer:
         return self.gpu.pass_times()
 
     # -- frames --------------------------------------------------------------------------------------
-    def frame(self, scene: Scene, width: int, height: int, transparent: bool = False, samples: int = 4,
-              layers: bool = False, max_faces: int | None = None):
+    def frame(
+        self,
+        scene: Scene,
+        width: int,
+        height: int,
+        transparent: bool = False,
+        samples: int = 4,
+        layers: bool = False,
+        max_faces: int | None = None,
+    ):
         """(height, width, 4) uint8 RGBA, row 0 at the top; alpha 0 where nothing is drawn if `transparent`.
 
         layers : also return {name: (height, width) uint8 coverage} for silhouette, contours, suggestive,
@@ -92,8 +100,16 @@ class Renderer:
                 except StopIteration as done:
                     return done.value
 
-    def frame_steps(self, scene: Scene, width: int, height: int, transparent: bool = False, samples: int = 4,
-                    layers: bool = False, max_faces: int | None = None):
+    def frame_steps(
+        self,
+        scene: Scene,
+        width: int,
+        height: int,
+        transparent: bool = False,
+        samples: int = 4,
+        layers: bool = False,
+        max_faces: int | None = None,
+    ):
         """`frame` in steps: a generator that pauses after each hatching group and each layer of depth
         peeling and returns the frame, so a kernel can take its messages while a large one is drawn (and drop
         it for a newer state). Resumed after another frame was drawn, it raises `Superseded`."""
@@ -139,9 +155,10 @@ class Renderer:
                 x0, y0 = max(x - margin, 0), max(y - margin, 0)
                 x1, y1 = min(x + w + margin, width), min(y + h + margin, height)
                 window = (-1 + 2 * x0 / width, -1 + 2 * x1 / width, 1 - 2 * y1 / height, 1 - 2 * y0 / height)
-                tile = yield from self._draw(scene, width / height, height, x1 - x0, y1 - y0, window,
-                                             transparent, samples, layer)
-                out[y:y + h, x:x + w] = tile[y - y0:y - y0 + h, x - x0:x - x0 + w]
+                tile = yield from self._draw(
+                    scene, width / height, height, x1 - x0, y1 - y0, window, transparent, samples, layer
+                )
+                out[y : y + h, x : x + w] = tile[y - y0 : y - y0 + h, x - x0 : x - x0 + w]
         return out
 
     def _draw(self, scene, aspect, full_height, w, h, window, transparent, samples, layer):
@@ -170,12 +187,25 @@ class Renderer:
             "projection": projection.T.astype("f4").tobytes(),
             # one product per frame: a shader compiler does not hoist it out of the per-fragment code
             "view_projection": (projection @ local_view).T.astype("f4").tobytes(),
-            "viewport": (w, h), "eye_model": tuple(eye - gpu.origin), "toward_eye": tuple(camera.direction),
-            "orthographic": camera.orthographic, "orthographic_view": camera.orthographic,
+            "viewport": (w, h),
+            "eye_model": tuple(eye - gpu.origin),
+            "toward_eye": tuple(camera.direction),
+            "orthographic": camera.orthographic,
+            "orthographic_view": camera.orthographic,
             "light": (light.ambient, light.diffuse, light.specular, light.shininess),
         }
-        plan = plan_frame(scene, self._detail, view_projection, (w, h), full_height, near, max(target.samples, 1),
-                          layer, self.deferred, self.max_sources)
+        plan = plan_frame(
+            scene,
+            self._detail,
+            view_projection,
+            (w, h),
+            full_height,
+            near,
+            max(target.samples, 1),
+            layer,
+            self.deferred,
+            self.max_sources,
+        )
         self.last_plan = plan
         tile = Tile(gpu, target, plan, common, camera, full_height)
 
@@ -199,8 +229,11 @@ class Renderer:
             yield from peel(tile, lines, deepest)
         elif plan.translucent_groups:
             # one group, or several whose structures only touch: the nearest of them splits the line layer
-            split = Own(target.front()[0], "r", (0, 0), (0, 0, w, h)) if deepest is not None \
+            split = (
+                Own(target.front()[0], "r", (0, 0), (0, 0, w, h))
+                if deepest is not None
                 else tile.owns[plan.translucent[0].name]
+            )
             translucent_apart(tile, lines, split)
         else:
             draw_lines(tile, target.draw)
@@ -221,13 +254,20 @@ class Renderer:
         with self._lock:
             make_current(self.ctx)
             if not hasattr(self, "_capture"):
-                self._capture = program(self.ctx, "capture_fields",
-                                        varyings=("out_ndotl", "out_kr_s", "out_dwkr", "out_k"))
+                self._capture = program(
+                    self.ctx, "capture_fields", varyings=("out_ndotl", "out_kr_s", "out_dwkr", "out_k")
+                )
             self.gpu.origin = (0.0, 0.0, 0.0)
             b = self.gpu.mesh(mesh)
             prog = self._capture
-            self.gpu.set(prog, {"eye_model": tuple(camera.eye), "toward_eye": tuple(camera.direction),
-                                "orthographic": camera.orthographic})
+            self.gpu.set(
+                prog,
+                {
+                    "eye_model": tuple(camera.eye),
+                    "toward_eye": tuple(camera.direction),
+                    "orthographic": camera.orthographic,
+                },
+            )
             vao = self.ctx.vertex_array(prog, b._attributes(True), skip_errors=True)
             n = len(mesh.vertices)
             self.gpu.target(1, 1, 1).draw.use()  # Mesa wants a complete framebuffer even for transform feedback

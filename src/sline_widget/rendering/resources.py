@@ -105,8 +105,16 @@ class MeshBuffers:
         mesh = self.mesh
         if self._corners is None:
             self._corners = [np.ascontiguousarray(mesh.faces[:, k]) for k in range(3)]
-        keep = line_faces(mesh.render_fields(), mesh.vertices, mesh.faces, camera.eye, camera.direction,
-                          camera.orthographic, suggestive, self._corners)
+        keep = line_faces(
+            mesh.render_fields(),
+            mesh.vertices,
+            mesh.faces,
+            camera.eye,
+            camera.direction,
+            camera.orthographic,
+            suggestive,
+            self._corners,
+        )
         faces = mesh.faces[keep]
         if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
             if self.candidates is not None:
@@ -174,8 +182,9 @@ class Ink:
         if self.shading is None:
             self.shading = self.ctx.texture(self.size, 4, dtype="f2")
         if fade not in self._deferred_fbos:
-            self._deferred_fbos[fade] = self.ctx.framebuffer(preparation.targets(fade) + [self.shading],
-                                                             preparation.depth)
+            self._deferred_fbos[fade] = self.ctx.framebuffer(
+                preparation.targets(fade) + [self.shading], preparation.depth
+            )
         return self._deferred_fbos[fade]
 
     def release(self):
@@ -240,9 +249,13 @@ class Target:
             colour = ctx.texture(size, 4, dtype="f2", samples=n)
             depths = [ctx.depth_texture(size, samples=n) for _ in range(2)]
             accum = ctx.texture(size, 4, dtype="f2", samples=n)
-            self.peels = {"colour": colour, "depths": depths, "accum": accum,
-                          "fbos": [ctx.framebuffer(colour, d) for d in depths],
-                          "accum_fbo": ctx.framebuffer(accum)}
+            self.peels = {
+                "colour": colour,
+                "depths": depths,
+                "accum": accum,
+                "fbos": [ctx.framebuffer(colour, d) for d in depths],
+                "accum_fbo": ctx.framebuffer(accum),
+            }
         return self.peels
 
     def hatch(self, i: int) -> tuple[Preparation, Ink]:
@@ -282,9 +295,14 @@ class Target:
     def release(self):
         for h in ([self.preparation] if self.preparation else []) + self.inks:
             h.release()
-        release(self.draw, self.resolve, *(fbo for _, fbo in self.own_pages),
-                *((*self.peels["fbos"], self.peels["accum_fbo"]) if self.peels else ()),
-                *((self.lines[2],) if self.lines else ()), *((self.front_layer[1],) if self.front_layer else ()))
+        release(
+            self.draw,
+            self.resolve,
+            *(fbo for _, fbo in self.own_pages),
+            *((*self.peels["fbos"], self.peels["accum_fbo"]) if self.peels else ()),
+            *((self.lines[2],) if self.lines else ()),
+            *((self.front_layer[1],) if self.front_layer else ()),
+        )
 
 
 class Gpu:

@@ -1,4 +1,4 @@
-"""The passes of a frame, each a function of the `Tile` it draws into (DESIGN.md, Rendering).
+"""The passes of a frame, each a function of the `Tile` it draws into (docs/design.md, One frame).
 
 hatching.py: the preparation pass (smart seeds) and line search of each hatching group; lines.py: the own depth
 of each group and the contour, silhouette and suggestive-contour quads; fills.py: the Phong fills with their ink,

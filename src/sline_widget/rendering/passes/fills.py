@@ -9,8 +9,13 @@ from .lines import composite_lines, draw_lines
 
 
 def shading_uniforms(s, st) -> dict:
-    return {"color": s.color, "fade": st.fade, "T_P": st.T_P_eq11, "theta_c_p": st.theta_c_p,
-            "feature_size": s.mesh.feature_size}
+    return {
+        "color": s.color,
+        "fade": st.fade,
+        "T_P": st.T_P_eq11,
+        "theta_c_p": st.theta_c_p,
+        "feature_size": s.mesh.feature_size,
+    }
 
 
 def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None = None, own: Own | None = None):
@@ -40,8 +45,9 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
     if own is not None:
         own.texture.use(location=7)
         gpu.set(prog, {"own_depth": 7, "own_tolerance": 1e-4 * F, **own.uniforms()})
-    gpu.set(prog, {"line_color": s.line_color, "opacity": s.opacity * scale, "layer_mode": mode,
-                   **shading_uniforms(s, st)})
+    gpu.set(
+        prog, {"line_color": s.line_color, "opacity": s.opacity * scale, "layer_mode": mode, **shading_uniforms(s, st)}
+    )
     if ink is not None:
         ink.texture.use(location=2)
         gpu.set(prog, {"ink_tex": 2, "ink_depth_tolerance": 0.02 * F})
@@ -55,18 +61,28 @@ def deferred_fill(tile: Tile, e, ink, own: Own, peel: dict | None = None, within
     `own`: its own nearest surface, which gives a multisampled frame the samples."""
     gpu, ctx, s = tile.gpu, tile.ctx, e.structure
     ms = own.texture.samples > 1
-    defines = {**({"PEEL": 1} if peel is not None else {}),
-               **({"MULTISAMPLE": 1, "OWN_CHANNEL": own.channel} if ms else {})}
+    defines = {
+        **({"PEEL": 1} if peel is not None else {}),
+        **({"MULTISAMPLE": 1, "OWN_CHANNEL": own.channel} if ms else {}),
+    }
     prog = gpu.program("deferred_fill", **defines)
     ink.shading.use(location=2)
     ink.texture.use(location=3)
-    gpu.set(prog, {"projection": tile.common["projection"], "shading_tex": 2, "ink_tex": 3,
-                   "line_color": s.line_color, "opacity": s.opacity})
+    gpu.set(
+        prog,
+        {
+            "projection": tile.common["projection"],
+            "shading_tex": 2,
+            "ink_tex": 3,
+            "line_color": s.line_color,
+            "opacity": s.opacity,
+        },
+    )
     if ms:
         own.texture.use(location=7)
         gpu.set(prog, {"own_depth": 7, "same_layer": 0.02 * s.mesh.feature_size, **own.uniforms()})
     if peel is not None:
-        gpu.set(prog, {**peel, "tie_offset": peel["structure_index"] * 2.0 ** -20})
+        gpu.set(prog, {**peel, "tie_offset": peel["structure_index"] * 2.0**-20})
     ctx.disable(ctx.CULL_FACE)
     ctx.scissor = intersection(e.box, within)
     gpu.fullscreen(prog)
@@ -79,8 +95,10 @@ def translucent_apart(tile: Tile, line_layer: tuple | None, split_depth: Own) ->
     what lies behind it goes in before the fills, the rest after them. Without a line
     layer each structure's lines lie in its own box only and go over its fill, like over an opaque one."""
     gpu, plan, target = tile.gpu, tile.plan, tile.target
-    split = {"split_tolerance": 1e-4 * max(e.structure.mesh.feature_size for e in plan.translucent),
-             "projection": tile.common["projection"]}
+    split = {
+        "split_tolerance": 1e-4 * max(e.structure.mesh.feature_size for e in plan.translucent),
+        "projection": tile.common["projection"],
+    }
     if line_layer:
         with gpu.timed("lines"):
             composite_lines(tile, line_layer, target.draw, split=(split_depth, True, split))

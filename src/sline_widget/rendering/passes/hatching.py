@@ -69,8 +69,9 @@ def grid_level(tile: Tile, e) -> tuple[float, float, int, int]:
     # switches the pattern at once
     blend = level_blend(x)
     cell = HATCH["cell"] * F * level
-    px_per_unit = tile.full_height / (2 * (camera.distance if camera.orthographic else dist)
-                                      * math.tan(math.radians(camera.fov) / 2))
+    px_per_unit = tile.full_height / (
+        2 * (camera.distance if camera.orthographic else dist) * math.tan(math.radians(camera.fov) / 2)
+    )
     reach = HATCH["reach"] * cell * px_per_unit
     steps = 1 if s.hatching == "stipple" else int(min(max(round(reach), 2), TILE_MARGIN))
     coarse_steps = 2 if s.hatching == "stipple" else int(min(max(round(2 * reach), 2), TILE_MARGIN))
@@ -87,8 +88,17 @@ def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
     ctx.enable_only(ctx.DEPTH_TEST)
     prog = gpu.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if blend > 0 else {}))
     gpu.set(prog, tile.common)
-    gpu.set(prog, {"bounds_lo": tuple(s.mesh.bounds[0] - np.asarray(gpu.origin)), "cell": cell, "halo": s.halo, "beta": HATCH["beta"],
-                   "theta_c_h": st.theta_c_h, **shading_uniforms(s, st)})
+    gpu.set(
+        prog,
+        {
+            "bounds_lo": tuple(s.mesh.bounds[0] - np.asarray(gpu.origin)),
+            "cell": cell,
+            "halo": s.halo,
+            "beta": HATCH["beta"],
+            "theta_c_h": st.theta_c_h,
+            **shading_uniforms(s, st),
+        },
+    )
     gpu.cull(buffers)
     buffers.vao(prog, True).render()
     ctx.disable(ctx.CULL_FACE)
@@ -103,9 +113,20 @@ def line_search(tile: Tile, e, preparation, ink, level: tuple) -> None:
     preparation.flow.use(location=1)
     preparation.coarse.use(location=2)
     prog = gpu.program("line_search", **({"COARSE": 1} if blend > 0 else {}))
-    gpu.set(prog, {"prep": 0, "flow": 1, "coarse": 2, "coarse_blend": blend, "max_steps": steps,
-                   "coarse_steps": coarse_steps, "step_length": 1.0, "tau_w": HATCH["tau_w"],
-                   "depth_jump": 0.1 * e.structure.mesh.feature_size})
+    gpu.set(
+        prog,
+        {
+            "prep": 0,
+            "flow": 1,
+            "coarse": 2,
+            "coarse_blend": blend,
+            "max_steps": steps,
+            "coarse_steps": coarse_steps,
+            "step_length": 1.0,
+            "tau_w": HATCH["tau_w"],
+            "depth_jump": 0.1 * e.structure.mesh.feature_size,
+        },
+    )
     # a full-screen pass per structure, but only its box on screen can get ink: on the 26 structures of the
     # HuBMAP liver at Γ 3.5 the line searches took 73–79 ms a frame at 256² and 245–253 at 512², scissored
     # 30–32 and 55–57

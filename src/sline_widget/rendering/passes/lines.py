@@ -60,23 +60,39 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
     ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)  # quads face either way: no culling
     own = tile.owns[e.name]
     own.texture.use(location=0)
-    defines = {"OWN_CHANNEL": own.channel, **({"MULTISAMPLE": 1} if tile.multisampled else {}),
-               **({"OPAQUE_TEST": 1} if opaque_depth is not None else {})}
+    defines = {
+        "OWN_CHANNEL": own.channel,
+        **({"MULTISAMPLE": 1} if tile.multisampled else {}),
+        **({"OPAQUE_TEST": 1} if opaque_depth is not None else {}),
+    }
     prog = gpu.program("lines", **defines)
     gpu.set(prog, tile.common)
     if opaque_depth is not None:
         gpu.set(prog, {"opaque_depth": opaque_depth})
-    gpu.set(prog, {
-        "own_depth": 0, **own.uniforms(), "width_F": width_F, "T_contour": max(st.T_S, st.T_C), "T_S": st.T_S, "T_C": st.T_C,
-        "T_SC": st.T_SC if st.suggestive else 0.0, "t_d_F2": st.t_d / F ** 2,
-        "cos_theta_c": math.cos(st.theta_c_sc), "depth_bias": 0.5 * width_F,
-        "depth_tolerance": 1e-4 * F, "hidden_margin": HIDDEN_MARGIN * F, "layer": LAYER_CODE.get(plan.layer, 0),
-        "line_color": (1.0, 1.0, 1.0) if coverage else s.line_color,
-        "opacity": 1.0 if coverage else s.opacity,
-    })
+    gpu.set(
+        prog,
+        {
+            "own_depth": 0,
+            **own.uniforms(),
+            "width_F": width_F,
+            "T_contour": max(st.T_S, st.T_C),
+            "T_S": st.T_S,
+            "T_C": st.T_C,
+            "T_SC": st.T_SC if st.suggestive else 0.0,
+            "t_d_F2": st.t_d / F**2,
+            "cos_theta_c": math.cos(st.theta_c_sc),
+            "depth_bias": 0.5 * width_F,
+            "depth_tolerance": 1e-4 * F,
+            "hidden_margin": HIDDEN_MARGIN * F,
+            "layer": LAYER_CODE.get(plan.layer, 0),
+            "line_color": (1.0, 1.0, 1.0) if coverage else s.line_color,
+            "opacity": 1.0 if coverage else s.opacity,
+        },
+    )
     buffers.curvature()
-    vao, count = buffers.line_faces(prog, tile.camera,
-                                    (math.cos(st.theta_c_sc), st.t_d / F ** 2) if st.suggestive else None)
+    vao, count = buffers.line_faces(
+        prog, tile.camera, (math.cos(st.theta_c_sc), st.t_d / F**2) if st.suggestive else None
+    )
     if count:
         vao.render(vertices=count)
 

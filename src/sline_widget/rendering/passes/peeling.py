@@ -32,9 +32,15 @@ def count_layers(tile: Tile) -> dict:
         deepest.write(np.ones(n, np.uint32).tobytes())
         prog = gpu.program("layer_count", SOURCES=n, **({"MULTISAMPLE": 1} if tile.multisampled else {}))
         prog["Deepest"].binding = 1  # moderngl links every block at binding 0
-        gpu.set(prog, {"sources": tuple(range(n)), "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources),
-                       "shifts": tuple(texture_of[s].shift for s in sources),
-                       "rects": tuple(texture_of[s].bounds for s in sources)})
+        gpu.set(
+            prog,
+            {
+                "sources": tuple(range(n)),
+                "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources),
+                "shifts": tuple(texture_of[s].shift for s in sources),
+                "rects": tuple(texture_of[s].bounds for s in sources),
+            },
+        )
         _, fbo = target.front()
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0)
@@ -63,7 +69,6 @@ def peel(tile: Tile, line_layer: tuple | None, deepest: dict | None):
     gpu, ctx, plan, target = tile.gpu, tile.ctx, tile.plan, tile.target
     translucent = plan.translucent
     peels = target.peel_buffers()
-    ms = tile.multisampled  # the peel layers, like the frame
     peels["accum_fbo"].use()
     peels["accum_fbo"].clear(0.0, 0.0, 0.0, 0.0)
     target.depth.use(location=4)
@@ -98,8 +103,15 @@ def peel(tile: Tile, line_layer: tuple | None, deepest: dict | None):
                     continue
                 visible = not (plan.layer == "hatching" and ink is None)
                 ctx.scissor = box
-                fill(tile, e, plan.fill_scale if visible else 0.0, ink=ink, mode=plan.fill_mode, peel=its,
-                     own=tile.owns[e.name])
+                fill(
+                    tile,
+                    e,
+                    plan.fill_scale if visible else 0.0,
+                    ink=ink,
+                    mode=plan.fill_mode,
+                    peel=its,
+                    own=tile.owns[e.name],
+                )
                 ctx.scissor = None
             fbo.scissor = peels["accum_fbo"].scissor = region  # applied by use()
             if line_layer is not None:
@@ -135,5 +147,9 @@ def composite(tile: Tile, texture) -> None:
 def still_to_peel(left: list, marks: np.ndarray) -> list:
     """Of the structures (index, entry, box) drawn in a layer of depth peeling, those that marked samples
     still to peel (unpeeled.glsl: marks[index] = left, x0, y0, x1, y1), each with the box of those samples."""
-    return [(i, item, (int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1)))
-            for i, item, _ in left for marked, x0, y0, x1, y1 in [marks[i]] if marked]
+    return [
+        (i, item, (int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1)))
+        for i, item, _ in left
+        for marked, x0, y0, x1, y1 in [marks[i]]
+        if marked
+    ]

@@ -1,6 +1,6 @@
-// The view-dependent fields of ALGORITHMS §2–3 at a vertex, from the per-vertex curvature of SurfaceFields.
+// The view-dependent fields of docs/algorithms.md §2–3 at a vertex, from the per-vertex curvature of SurfaceFields.
 // l points from the surface to the eye (DeCarlo's and rtsc's view vector; Sline's v = −l), so D_wκ is taken
-// toward the camera as condition 2 of the suggestive contours needs (ALGORITHMS §7).
+// toward the camera as condition 2 of the suggestive contours needs (docs/algorithms.md §7).
 
 uniform vec3 eye_model;   // the camera position in model space
 uniform vec3 toward_eye;  // orthographic: the constant l

@@ -1,4 +1,4 @@
-// Line search (paper §3.4.3, Algorithm 1 in both directions, Eq. 5; ALGORITHMS §6.3): from each pixel,
+// Line search (paper §3.4.3, Algorithm 1 in both directions, Eq. 5; docs/algorithms.md §6.3): from each pixel,
 // follow the screen-space light gradient forward and back until a seed's core or halo is hit; the stroke
 // value there, lightened by the contact regions passed through, and the distances walked give the ink.
 // Output: R hatch ink O_h·(1 − R), G the eye distance of the layer it was found on (for the fill's check).

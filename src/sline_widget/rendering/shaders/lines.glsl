@@ -1,4 +1,4 @@
-// Object-space contours, silhouettes and suggestive contours (paper §3.2–3.3, Eqs. 1, 8, 9; ALGORITHMS §2,
+// Object-space contours, silhouettes and suggestive contours (paper §3.2–3.3, Eqs. 1, 8, 9; docs/algorithms.md §2,
 // §4, §5). The geometry shader finds the zero crossings of <n,l> and of κ_r·sin²θ in each triangle and emits
 // a quad p̂ → p̂ + a·F·n̂ sticking out of the surface. The fragment shader tells silhouette from contour by
 // the structure's own footprint: outside it the quad is the outline against everything that is not itself.

@@ -1,4 +1,4 @@
-// Smart seeds (paper §3.4.1–3.4.2, Eqs. 2–4, 6; ALGORITHMS §6.1–6.2, 6.4): the preparation textures of one
+// Smart seeds (paper §3.4.1–3.4.2, Eqs. 2–4, 6; docs/algorithms.md §6.1–6.2, 6.4): the preparation textures of one
 // structure's line-search hatching. Each fragment is projected along its normal onto a face of a model-space
 // grid (polycube style, so no texture coordinates are needed), classified against the seed of that cell face
 // as core, halo, contact or outside, and trimmed across the projected light gradient k'.
@@ -125,7 +125,7 @@ void main() {
     coarse = seed_at(p, n, ndotl, 2.0 * cell);
 #endif
 
-    // k on screen: the derivative of the projected point along k (ALGORITHMS §6.2)
+    // k on screen: the derivative of the projected point along k (docs/algorithms.md §6.2)
     vec4 h = view_projection * vec4(p, 1.0);
     vec4 dh = view_projection * vec4(v_k, 0.0);
     vec2 d = (dh.xy * h.w - h.xy * dh.w) / (h.w * h.w) * 0.5 * viewport;
@@ -135,7 +135,7 @@ void main() {
     float o_h = 0.0;
     if (theta_c_h < HALF_PI - 1e-4) {
         float w_a = clamp((acos(ndotl) - theta_c_h) / (HALF_PI - theta_c_h), 0.0, 1.0);
-        // clamped to 1 as well as below (ALGORITHMS §6.4); the hatched area still grows from the contours
+        // clamped to 1 as well as below (docs/algorithms.md §6.4); the hatched area still grows from the contours
         // continuously as θ_c falls, which is what keeps the transition seamless
         o_h = clamp(-dot(v_k, l) * feature_size * w_a, 0.0, 1.0);
     }

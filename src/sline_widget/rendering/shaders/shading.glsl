@@ -1,4 +1,4 @@
-// Two-sided Phong under a headlight with Sline's Phong opacity O_pm (Eqs. 11–12, ALGORITHMS §6.5), and the
+// Two-sided Phong under a headlight with Sline's Phong opacity O_pm (Eqs. 11–12, docs/algorithms.md §6.5), and the
 // black-on-Phong compositing of hatching ink over it: shared by the forward fill (surface.glsl) and the
 // deferred one (seeds.glsl writes the shading, deferred_fill.glsl adds the ink).
 
@@ -22,7 +22,7 @@ vec4 shade(vec3 p, vec3 n, bool front_facing, float kl, bool curved) {
     float o_p = 0.0;
     if (curved && theta_c_p < HALF_PI - 1e-4) {
         float w_a = clamp((acos(ndotl) - theta_c_p) / (HALF_PI - theta_c_p), 0.0, 1.0);
-        // Eq. 11 read with +T_P (ALGORITHMS §7); <k,l> = −<k,v> is made dimensionless by F and saturated,
+        // Eq. 11 read with +T_P (docs/algorithms.md §7); <k,l> = −<k,v> is made dimensionless by F and saturated,
         // since F·κ reaches 50 on small folds and would switch Phong on at once as T_P leaves 0
         float w_k = (1.0 - exp(-max(kl * feature_size, 0.0))) * (1.0 - T_P) + T_P;
         // [choice] times T_P (√(Γ − 3) here, stages.py; 1 above Γ = 4): as T_P leaves 0, Eq. 6's rescaled

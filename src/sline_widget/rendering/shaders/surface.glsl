@@ -1,5 +1,5 @@
 // The filled surface: two-sided Phong under a headlight with Sline's Phong opacity O_pm (Eqs. 11–12,
-// ALGORITHMS §6.5) and the hatching ink, premultiplied by alpha. With OWN_DEPTH it writes the eye distance
+// docs/algorithms.md §6.5) and the hatching ink, premultiplied by alpha. With OWN_DEPTH it writes the eye distance
 // instead (a structure's own-depth and footprint texture). With OWN_TEST it draws only the structure's own
 // nearest layer; with PEEL as well one layer of depth peeling: only what lies behind the previous layer and in
 // front of the opaque surfaces and lines.
