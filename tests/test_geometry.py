@@ -545,3 +545,19 @@ def test_every_shared_mesh_gives_finite_fields():
 def _area(m: Mesh) -> float:
     p = m.vertices[m.faces]
     return 0.5 * float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum())
+
+
+def test_the_memory_cache_is_bounded_by_bytes(monkeypatch):
+    # by bytes, not entries: fields of small meshes stay many, those of large ones few; the newest always stays
+    v, f, _, _ = torus_mesh(40, 16)
+    geo.clear_cache()
+    one = SurfaceFields.compute(v, f)
+    monkeypatch.setattr(fields_module, "MEMORY_CACHE_BYTES", 3 * one.nbytes)
+    kept = [SurfaceFields.compute(v * (1 + 0.01 * k), f) for k in range(6)]
+    cached = list(fields_module._MEMORY_CACHE.values())
+    assert len(cached) == 3 and cached[-1] is kept[-1]
+    assert sum(x.nbytes for x in cached) <= 3 * one.nbytes
+    monkeypatch.setattr(fields_module, "MEMORY_CACHE_BYTES", 1)
+    big = SurfaceFields.compute(v * 2.5, f)
+    assert list(fields_module._MEMORY_CACHE.values()) == [big]
+    geo.clear_cache()

@@ -30,7 +30,9 @@ RENDER_SMOOTHING = 1.0
 #: smoothing is optional (as in rtsc): by default `compute` gives the plain, exact estimator
 DEFAULT_SMOOTHING = 0.0
 _MEMORY_CACHE: OrderedDict[str, SurfaceFields] = OrderedDict()
-_MEMORY_CACHE_SIZE = 8
+# by bytes, not entries: eight fields of a small mesh are a few MB, eight of a 1M-vertex cortex a gigabyte; the
+# newest is kept whatever its size (a `Mesh` keeps its own fields as long as it lives, `Mesh.surface_fields`)
+MEMORY_CACHE_BYTES = 128 << 20
 _MEMORY_LOCK = threading.Lock()
 
 
@@ -125,9 +127,14 @@ class SurfaceFields:
                 _save(path, result)
         with _MEMORY_LOCK:
             _MEMORY_CACHE[key] = result
-            while len(_MEMORY_CACHE) > _MEMORY_CACHE_SIZE:
+            while len(_MEMORY_CACHE) > 1 and sum(x.nbytes for x in _MEMORY_CACHE.values()) > MEMORY_CACHE_BYTES:
                 _MEMORY_CACHE.popitem(last=False)
         return result
+
+    @property
+    def nbytes(self) -> int:
+        """The memory of its arrays."""
+        return sum(a.nbytes for a in (self.normals, self.k1, self.k2, self.e1, self.e2, self.dcurv, self.point_areas))
 
     @property
     def gaussian_curvature(self) -> np.ndarray:
