@@ -1,10 +1,12 @@
 """What `sline-widget info` says about EGL: the devices, the vendor files, and why software GL when it is."""
 
 import json
+import os
 import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from sline_widget import egl
 
@@ -80,3 +82,26 @@ def test_info_without_a_context_still_says_what_egl_offers(monkeypatch, capsys):
     out, err = capsys.readouterr()
     assert "egl devices" in out and "egl vendor files" in out and "nvidia driver" in out
     assert "EGL is not available" in err and "Traceback" not in err
+
+
+def test_the_context_goes_on_the_device_egl_prefers_or_the_one_named(monkeypatch):
+    from sline_widget import egl
+    from sline_widget.rendering import context
+
+    monkeypatch.delenv(context.DEVICE_ENV, raising=False)
+    monkeypatch.setattr(egl, "preferred_device", lambda found=None: 2)
+    assert context.chosen_device() == 2
+    monkeypatch.setenv(context.DEVICE_ENV, "1")
+    assert context.chosen_device() == 1
+    monkeypatch.setenv(context.DEVICE_ENV, "gpu0")
+    with pytest.raises(context.GLUnavailableError, match="SLINE_WIDGET_EGL_DEVICE='gpu0'"):
+        context.chosen_device()
+
+
+def test_a_device_that_is_not_there_is_named_in_the_error():
+    env = dict(os.environ, SLINE_WIDGET_EGL_DEVICE="7")
+    out = subprocess.run(
+        [sys.executable, "-c", "import sline_widget as sw; sw.gl_info()"], env=env, capture_output=True, text=True
+    )
+    assert out.returncode != 0
+    assert "SLINE_WIDGET_EGL_DEVICE=7: no context on that EGL device" in out.stderr

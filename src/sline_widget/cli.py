@@ -197,6 +197,7 @@ def _info() -> int:
     """The OpenGL renderer in use, then what EGL offers here and, for software GL, why."""
     from . import egl
     from .rendering import GLUnavailableError, gl_info
+    from .rendering.context import device_index
 
     try:
         info = gl_info()  # first: the context is made as rendering makes it, before anything else touches EGL
@@ -207,8 +208,9 @@ def _info() -> int:
     found = egl.devices()
     listed = ", ".join(f"{d['index']}: {d['vendor']} ({d['kind']}{', ' + d['drm'] if d['drm'] else ''})" for d in found)
     print(f"{'egl devices':>22}: {listed or 'none (no libEGL, or no device enumeration)'}")
-    if found:  # moderngl's EGL backend makes its context on device 0 unless told otherwise
-        print(f"{'egl device used':>22}: 0 ({found[0]['vendor']}, {found[0]['kind']})")
+    used = device_index()
+    if found and used is not None and used < len(found):
+        print(f"{'egl device used':>22}: {used} ({found[used]['vendor']}, {found[used]['kind']})")
     vendors = ", ".join(f"{f} → {library}" for f, library in egl.vendor_files())
     print(f"{'egl vendor files':>22}: {vendors or 'none'}")
     print(f"{'nvidia driver':>22}: {egl.nvidia_driver() or 'none'}")

@@ -6,10 +6,13 @@ NVIDIA GPU's EGL driver. moderngl's default backend would look for an X display 
 
 from __future__ import annotations
 
+import os
 import threading
 
 _lock = threading.Lock()
 _context = None
+_device: int | None = None
+DEVICE_ENV = "SLINE_WIDGET_EGL_DEVICE"
 
 EGL_HINT = (
     "headless OpenGL through EGL is not available. On Debian/Ubuntu install the packages that provide it: "
@@ -24,17 +27,44 @@ class GLUnavailableError(RuntimeError):
 
 def get_context():
     """The process's moderngl context (OpenGL 4.5 core), made on first use."""
-    global _context
+    global _context, _device
     with _lock:
         if _context is None:
             import moderngl
 
+            _device = chosen_device()
             try:
-                _context = moderngl.create_standalone_context(backend="egl", require=450)
+                _context = moderngl.create_standalone_context(backend="egl", require=450, device_index=_device)
                 _remember_handles(_context)
             except Exception as e:  # moderngl/glcontext raise bare Exceptions naming the missing library
+                if DEVICE_ENV in os.environ:
+                    raise GLUnavailableError(
+                        f"{DEVICE_ENV}={os.environ[DEVICE_ENV]}: no context on that EGL "
+                        f"device ({e}); `sline-widget info` lists the devices"
+                    ) from None
                 raise GLUnavailableError(f"{EGL_HINT}. ({type(e).__name__}: {e})") from None
         return _context
+
+
+def chosen_device() -> int:
+    """The EGL device to render on: $SLINE_WIDGET_EGL_DEVICE if set (as VTK's VTK_DEFAULT_EGL_DEVICE_INDEX picks
+    one of several GPUs), else the first NVIDIA device, else the first other GPU, else 0 (`egl.preferred_device`)."""
+    from .. import egl
+
+    given = os.environ.get(DEVICE_ENV)
+    if given is not None:
+        if not given.strip().isdigit():
+            raise GLUnavailableError(f"{DEVICE_ENV}={given!r}: must be an EGL device index, 0 or more")
+        return int(given)
+    try:
+        return egl.preferred_device()
+    except Exception:  # a driver whose enumeration fails: moderngl's own default
+        return 0
+
+
+def device_index() -> int | None:
+    """The EGL device the context was made on (None before it is made)."""
+    return _device
 
 
 def make_current(ctx) -> bool:
