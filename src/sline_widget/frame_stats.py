@@ -34,7 +34,7 @@ class FrameStats:
 
     def __init__(self, keep: int = 10000):
         self.frames = self.acked = self.inputs = self.waits = self.messages = 0
-        self.series = {k: deque(maxlen=keep) for k in _SERIES}
+        self.series: dict[str, deque] = {k: deque(maxlen=keep) for k in _SERIES}
 
     def input(self, sent_at) -> None:
         """A front-end input applied; `sent_at` is the browser's clock (meaningful on this machine)."""

@@ -30,17 +30,17 @@ def to_rgb(value, what: str = "color") -> tuple[float, float, float]:
         from PIL import ImageColor
 
         try:
-            rgb = ImageColor.getrgb(value)[:3]
+            r, g, b = ImageColor.getrgb(value)[:3]
         except ValueError:
             raise ValueError(f"{what} {value!r} is not a CSS colour name or #rrggbb") from None
-        return tuple(round(c / 255.0, 6) for c in rgb)
+        return round(r / 255.0, 6), round(g / 255.0, 6), round(b / 255.0, 6)
     try:
         rgb = tuple(float(c) for c in value)
     except (TypeError, ValueError):
         raise ValueError(f"{what} {value!r} is not a colour: give a CSS name, '#rrggbb' or (r, g, b) in 0–1") from None
     if len(rgb) != 3 or not all(math.isfinite(c) and 0.0 <= c <= 1.0 for c in rgb):
         raise ValueError(f"{what} {value!r} must be three numbers in [0, 1]")
-    return rgb
+    return rgb[0], rgb[1], rgb[2]
 
 
 def to_hex(rgb) -> str:
@@ -532,6 +532,9 @@ class Scene:
     >>> scene["VH_M_Liver"].opacity = 0.5               # a group: all its members
     """
 
+    _camera: Camera  # set through the properties, which attach them (`_attach`)
+    _light: Light
+
     def __init__(self, background="white"):
         self._structures: dict[str, Structure] = {}
         self._observers: list[Callable] = []
@@ -754,10 +757,11 @@ class Scene:
         """
         options = {}
         if source is None:
-            ligands = [s for s in self if s.kind == "ligand" and s.source and "path" in s.source]
-            exact = [s for s in ligands if ligand in (s.name, s.source["part"])]
-            candidates = exact or [s for s in ligands if f"_{ligand}" in s.source["part"]] or ligands
-            files = list(dict.fromkeys(s.source["path"] for s in candidates))
+            # (structure, its file source) of the ligands read from files
+            ligands = [(s, s.source) for s in self if s.kind == "ligand" and s.source and "path" in s.source]
+            exact = [(s, src) for s, src in ligands if ligand in (s.name, src["part"])]
+            candidates = exact or [(s, src) for s, src in ligands if f"_{ligand}" in src["part"]] or ligands
+            files = list(dict.fromkeys(src["path"] for _, src in candidates))
             if not files:
                 raise LoadError(
                     f"no ligand {ligand!r} in the scene (its ligands: "
@@ -768,10 +772,10 @@ class Scene:
                 raise LoadError(f"ligand {ligand!r} may be in several files {files}; pass source=path")
             source = files[0]
             if exact:
-                ligand = exact[0].source["part"]  # the reader's own name for it
+                ligand = exact[0][1]["part"]  # the reader's own name for it
             options = {
                 k: v
-                for k, v in candidates[0].source.get("options", {}).items()
+                for k, v in candidates[0][1].get("options", {}).items()
                 if k in ("probe", "spacing", "waters", "hydrogens")
             }
         return self.add(source, pocket=str(ligand), distance=distance, **options, **style)[0]
@@ -818,7 +822,7 @@ class Scene:
     @property
     def groups(self) -> list[str]:
         """Every group path and its ancestors, in the order first seen."""
-        seen = {}
+        seen: dict[str, None] = {}
         for s in self:
             if s.group:
                 parts = s.group.split("/")
@@ -866,7 +870,8 @@ class Scene:
         structures = []
         for s in self:
             d = s.style()
-            d["source"] = {**s.source, "path": path_of(s.source["path"])} if "path" in (s.source or {}) else s.source
+            src = s.source
+            d["source"] = {**src, "path": path_of(src["path"])} if src is not None and "path" in src else src
             structures.append(d)
         return json.dumps(
             {
@@ -1038,7 +1043,7 @@ def _style_of(d: dict) -> dict:
     }
     if style["group"] is not None and not isinstance(style["group"], str):
         raise ValueError(f"group of {name!r} must be a string or null, got {style['group']!r}")
-    Structure(name, None, **style)  # every setter's check
+    Structure(name, None, **style)  # type: ignore[arg-type]  # every setter's check, without a mesh
     return style
 
 

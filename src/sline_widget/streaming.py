@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from typing import Any
 
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
 
@@ -46,7 +47,7 @@ class Stream:
         self.dirty = True  # the state changed since the last frame
         self.interactive_until = 0.0  # on the loop's clock: until then frames are streamed lossy
         self.in_flight: dict[int, float] = {}  # frame seq → when it was sent
-        self.still = None  # the lossless frame being drawn in steps: (steps, perf_counter at its start)
+        self.still: tuple[Any, float] | None = None  # the lossless frame being drawn in steps, and when it began
         self._timer = None
         self._timer_due = math.inf
 
@@ -163,7 +164,7 @@ class Stream:
             self.still[0].close()
             self.still = None
 
-    def _step_still(self, still) -> None:
+    def _step_still(self, still: tuple[Any, float]) -> None:
         if self.still is not still:  # dropped for a newer state
             return
         steps, t0 = still

@@ -38,6 +38,6 @@ def unit(value, what: str) -> float:
 
 def pixels(value, what: str, limit: int = MAX_FRAME_SIZE) -> int:
     """A whole number of pixels in [1, limit]."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 1 <= value <= limit:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 1 <= int(value) <= limit:
         raise ValueError(f"{what} must be a whole number of pixels in [1, {limit}], got {value!r}")
     return int(value)

@@ -88,7 +88,7 @@ class SlineWidget(anywidget.AnyWidget):
             "drawn at that many pixels and the browser scales it up."
         ),
     ).tag(sync=True)
-    structures = traitlets.List(
+    structures: traitlets.List = traitlets.List(
         help=(
             "list of dict: {name, gamma, color, line_color, opacity, visible, group, kind} per structure, in scene "
             "order; assigning a list with changed values sets them in the scene."
@@ -288,7 +288,12 @@ class SlineWidget(anywidget.AnyWidget):
     @traitlets.observe("structures")
     def _structures_set(self, change):
         if not self._syncing:
-            self._batch(lambda: [setattr(self._scene[n], f, v) for n, f, v in self._style_changes(change["new"])])
+
+            def apply():
+                for n, f, v in self._style_changes(change["new"]):
+                    setattr(self._scene[n], f, v)
+
+            self._batch(apply)
 
     def _style_changes(self, styles):
         if not isinstance(styles, list) or not all(isinstance(d, dict) and "name" in d for d in styles):

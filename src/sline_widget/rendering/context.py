@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import threading
+from typing import Any
 
 _lock = threading.Lock()
 _context = None
@@ -34,7 +35,9 @@ def get_context():
 
             _device = chosen_device()
             try:
-                _context = moderngl.create_standalone_context(backend="egl", require=450, device_index=_device)
+                # moderngl's hints type **settings as dicts
+                settings: dict = {"backend": "egl", "require": 450, "device_index": _device}
+                _context = moderngl.create_standalone_context(**settings)
                 _remember_handles(_context)
             except Exception as e:  # moderngl/glcontext raise bare Exceptions naming the missing library
                 if DEVICE_ENV in os.environ:
@@ -108,7 +111,7 @@ def _remember_handles(ctx) -> None:
         )
 
 
-_libegl = None
+_libegl: Any = None  # ctypes.CDLL, False where there is none, None before the first look
 _handles: dict = {}
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -140,8 +141,8 @@ class Entry:
     """One structure in a frame: its stages, its eye distance (the opaque fills go front to back) and its box
     on screen, widened by its line width so its lines stay inside (None: all of the target)."""
 
-    structure: object
-    mesh: object  # the mesh it is drawn from in this frame (a decimated copy while streaming)
+    structure: Any
+    mesh: Any  # the mesh it is drawn from in this frame (a decimated copy while streaming)
     stages: Stages
     distance: float
     box: Box | None
@@ -319,6 +320,6 @@ def plan_frame(
         layer=layer,
         fill_scale=1.0 if layer in (None, "shading", "hatching") else 0.0,
         opaque_scale=1.0 if layer in (None, "shading") else 0.0,
-        fill_mode={"shading": 1, "hatching": 2}.get(layer, 0),
+        fill_mode={"shading": 1, "hatching": 2}.get(layer or "", 0),
         max_sources=max_sources,
     )

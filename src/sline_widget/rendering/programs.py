@@ -17,7 +17,7 @@ _INCLUDE = re.compile(r'^\s*#include\s+"([\w.]+)"\s*$', re.M)
 
 @cache
 def source(name: str) -> str:
-    return resources.files(__package__).joinpath("shaders", name).read_text()
+    return resources.files(__package__).joinpath("shaders").joinpath(name).read_text()
 
 
 def expand(name: str, files: list[str] | None = None) -> str:

@@ -32,7 +32,7 @@ from .passes.fills import fill, translucent_apart
 from .passes.hatching import TILE_MARGIN, hatch_group
 from .passes.lines import draw_lines, line_layer, own_depth
 from .passes.peeling import count_layers, peel
-from .plan import plan_frame
+from .plan import Plan, plan_frame
 from .programs import program
 from .resources import Gpu
 
@@ -58,7 +58,7 @@ class Renderer:
         self._frames_begun = 0  # tells a frame drawn in steps whether another one was drawn in its pauses
         self.deferred = True  # the deferred fill (False: always the forward one, for comparison)
         self._detail: dict = {}  # structure name → the decimated mesh it is drawn from this frame
-        self.last_plan = None  # the plan of the last frame (or tile) drawn
+        self.last_plan: Plan | None = None  # the plan of the last frame (or tile) drawn
 
     @property
     def detail(self) -> dict:
@@ -287,7 +287,8 @@ def render_origin(centre, radius: float) -> tuple[float, float, float]:
     if float(np.abs(centre).max()) <= 1000 * radius:
         return (0.0, 0.0, 0.0)
     grid = 2.0 ** math.ceil(math.log2(radius))
-    return tuple(float(c) for c in np.round(centre / grid) * grid)
+    x, y, z = (float(c) for c in np.round(centre / grid) * grid)
+    return x, y, z
 
 
 def _unpremultiply(img: np.ndarray) -> None:

@@ -10,6 +10,7 @@ import contextlib
 import time
 import weakref
 from collections import OrderedDict, defaultdict
+from typing import Any
 
 import numpy as np
 
@@ -44,10 +45,11 @@ class MeshBuffers:
         self.origin = tuple(origin)
         self.basic = ctx.buffer(self._basic_data(mesh))
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
-        self.fields = None
-        self.candidates = None  # the faces the line pass looks at this frame, and their VAOs
-        self._candidates_for = None  # the view they were selected for (tiles and layers of a frame share it)
-        self._corners = None
+        self.fields: Any = None
+        self.candidates: tuple[Any, dict] | None = None  # the faces the line pass looks at this frame, their VAOs
+        self._candidates_for: tuple | None = None  # the view they were selected for (tiles and layers share it)
+        self._corners: list | None = None
+        self._candidate_count = 0
         self.closed = mesh.is_closed
         self._vaos: dict = {}
 
@@ -73,7 +75,7 @@ class MeshBuffers:
         return self.basic.size + self.index.size + extra
 
     def _attributes(self, curvature: bool) -> list:
-        content = [(self.basic, "3f 3f", "in_position", "in_normal")]
+        content: list[tuple] = [(self.basic, "3f 3f", "in_position", "in_normal")]
         if curvature:
             content.append((self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1", "in_dcurv"))
         return content
@@ -100,7 +102,7 @@ class MeshBuffers:
     def line_faces(self, prog, camera, suggestive: tuple[float, float] | None):
         """A VAO over only the faces `geometry.line_faces` keeps for this view, and its vertex count."""
         view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
-        if view == self._candidates_for and prog.glo in self.candidates[1]:
+        if view == self._candidates_for and self.candidates is not None and prog.glo in self.candidates[1]:
             return self.candidates[1][prog.glo], self._candidate_count
         mesh = self.mesh
         if self._corners is None:
@@ -213,9 +215,9 @@ class Target:
         self.resolve = ctx.framebuffer(ctx.renderbuffer(size, 4)) if samples > 1 else self.draw
         self.own_pages: list = []  # own-depth textures; the own-depth groups lie side by side in them
         self.own_depth_buffer = None
-        self.peels = None
-        self.lines = None
-        self.front_layer = None
+        self.peels: dict | None = None
+        self.lines: tuple | None = None
+        self.front_layer: tuple | None = None
 
     def own_page(self, i: int):
         """The i-th own-depth page: (texture, framebuffer). The pages share one depth buffer (each group's pass

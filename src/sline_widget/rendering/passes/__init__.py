@@ -9,6 +9,7 @@ calls them in the order of the frame's plan.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from ..plan import Plan
 from ..resources import Gpu, Target
@@ -20,7 +21,7 @@ class Own:
     off its footprint), and where its group lies there (`plan.Placement`): a texel is a target pixel plus
     `shift`, and only pixels within `bounds` (x0, y0, x1, y1) belong to the group."""
 
-    texture: object
+    texture: Any
     channel: str
     shift: tuple[int, int]
     bounds: tuple[int, int, int, int]
@@ -40,7 +41,7 @@ class Tile:
     target: Target
     plan: Plan
     common: dict
-    camera: object
+    camera: Any
     full_height: int
     inks: dict = field(default_factory=dict)
     owns: dict = field(default_factory=dict)

@@ -3,6 +3,8 @@ or, for a translucent hatched structure, from what its preparation pass shaded (
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..plan import intersection
 from . import Own, Tile
 from .lines import composite_lines, draw_lines
@@ -28,7 +30,7 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
     buffers = tile.draw_buffers(e)
     F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
     curved = not st.plain_phong
-    defines = {"CURVATURE": 1} if curved else {}
+    defines: dict[str, Any] = {"CURVATURE": 1} if curved else {}
     if ink is not None:
         defines["HATCH"] = 1
     if own is not None:

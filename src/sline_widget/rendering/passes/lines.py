@@ -84,7 +84,7 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
             "depth_bias": 0.5 * width_F,
             "depth_tolerance": 1e-4 * F,
             "hidden_margin": HIDDEN_MARGIN * F,
-            "layer": LAYER_CODE.get(plan.layer, 0),
+            "layer": LAYER_CODE.get(plan.layer or "", 0),
             "line_color": (1.0, 1.0, 1.0) if coverage else s.line_color,
             "opacity": 1.0 if coverage else s.opacity,
         },

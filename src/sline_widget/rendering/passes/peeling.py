@@ -23,7 +23,7 @@ def count_layers(tile: Tile) -> dict:
     with gpu.timed("count_layers"):
         sources = plan.sources
         n = len(sources)
-        texture_of = {}
+        texture_of: dict = {}
         for e in plan.translucent:
             texture_of.setdefault(plan.own[e.name], tile.owns[e.name])
         for i, source in enumerate(sources):
