@@ -88,6 +88,20 @@ def table(rows: list[dict], columns: list[tuple[str, str]]) -> str:
     return "\n".join(lines)
 
 
+def mesh_summary(meshes: dict) -> dict:
+    """{label: n, faces, vertices, closed, build_s} of the benchmark meshes ({label: {"n", "mesh", "build_s"}})."""
+    return {
+        k: {
+            "n": v["n"],
+            "faces": len(v["mesh"].faces),
+            "vertices": len(v["mesh"].vertices),
+            "closed": v["mesh"].is_closed,
+            "build_s": v["build_s"],
+        }
+        for k, v in meshes.items()
+    }
+
+
 def write_json(name: str, payload: dict) -> Path:
     RESULTS.mkdir(parents=True, exist_ok=True)
     path = RESULTS / f"{name}.json"

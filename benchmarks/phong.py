@@ -34,7 +34,7 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np
-from _common import DATA, RESULTS, median, metadata, table, write_json
+from _common import DATA, RESULTS, median, mesh_summary, metadata, table, write_json
 
 PIAL = DATA / "brain_cortex_fsaverage5" / "pial_left.gii.gz"
 SPLITS = {"20k": 1, "100k": 2, "300k": 4, "800k": 6}  # label → n (faces = 20480·n²)
@@ -634,16 +634,7 @@ def main(argv=None) -> int:
             **meta,
             "pyvista": {k: v for k, v in pv.items() if k != "results"},
             "mesh_source": source,
-            "meshes": {
-                k: {
-                    "n": v["n"],
-                    "faces": len(v["mesh"].faces),
-                    "vertices": len(v["mesh"].vertices),
-                    "closed": v["mesh"].is_closed,
-                    "build_s": v["build_s"],
-                }
-                for k, v in meshes.items()
-            },
+            "meshes": mesh_summary(meshes),
             "material": {"color": color, **light},
             "results": rows,
             "breakdown": bd,

@@ -41,7 +41,7 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np
-from _common import median, metadata, table, write_json
+from _common import median, mesh_summary, metadata, table, write_json
 from phong import (
     SINGLE_SAMPLE,
     camera_of,
@@ -446,16 +446,7 @@ def main(argv=None) -> int:
             "load_average_end": load_end,
             "load_average_per_group": loads,
             "mesh_source": source,
-            "meshes": {
-                k: {
-                    "n": v["n"],
-                    "faces": len(v["mesh"].faces),
-                    "vertices": len(v["mesh"].vertices),
-                    "closed": v["mesh"].is_closed,
-                    "build_s": v["build_s"],
-                }
-                for k, v in meshes.items()
-            },
+            "meshes": mesh_summary(meshes),
             "gammas": GAMMAS,
             "pass_names": PASSES,
             "results": results,
