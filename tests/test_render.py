@@ -419,3 +419,19 @@ def test_a_large_one_off_frame_leaves_no_targets_past_the_budget(gl, monkeypatch
     assert (400, 300, 4) in renderer.gpu._targets, "a size drawn frame after frame keeps its target"
     renderer.frame(scene, 96, 64)
     assert (400, 300, 4) not in renderer.gpu._targets
+
+
+def test_the_layer_count_is_one_shader_for_any_number_of_sources(gl):
+    # the number of own-depth groups changes as the view turns; a shader variant per number would be compiled
+    # anew (by llvmpipe at its first draw) in the middle of a drag
+    from sline_widget.rendering import get_renderer
+
+    renderer = get_renderer()
+    for n in (2, 3, 5):
+        scene = sw.Scene()
+        for i in range(n):
+            scene.add(trimesh.creation.icosphere(2, radius=0.4 + 0.3 * i), name=f"shell{i}", gamma=3.5, opacity=0.5)
+        renderer.frame(scene, 64, 48, samples=1)
+        assert renderer.last_plan.counts_layers and len(renderer.last_plan.sources) == n
+    variants = [k for k in renderer.gpu._programs if k[0] == "layer_count" and "MULTISAMPLE" not in dict(k[1])]
+    assert len(variants) == 1

@@ -30,15 +30,19 @@ def count_layers(tile: Tile) -> dict:
             texture_of[source].texture.use(location=i)
         deepest = gpu.storage("deepest", 4 * n, binding=1)
         deepest.write(np.ones(n, np.uint32).tobytes())
-        prog = gpu.program("layer_count", SOURCES=n, **({"MULTISAMPLE": 1} if tile.multisampled else {}))
+        # one variant for any number of sources, padded with empty ones: the number of groups changes as the
+        # view turns, and llvmpipe compiles each new variant at its first draw (≈ 150 ms of a 256² frame)
+        size, pad = plan.max_sources, plan.max_sources - n
+        prog = gpu.program("layer_count", SOURCES=size, **({"MULTISAMPLE": 1} if tile.multisampled else {}))
         prog["Deepest"].binding = 1  # moderngl links every block at binding 0
         gpu.set(
             prog,
             {
-                "sources": tuple(range(n)),
-                "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources),
-                "shifts": tuple(texture_of[s].shift for s in sources),
-                "rects": tuple(texture_of[s].bounds for s in sources),
+                "count": n,
+                "sources": tuple(range(size)),
+                "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources) + ((0.0,) * 4,) * pad,
+                "shifts": tuple(texture_of[s].shift for s in sources) + ((0, 0),) * pad,
+                "rects": tuple(texture_of[s].bounds for s in sources) + ((0, 0, 0, 0),) * pad,
             },
         )
         _, fbo = target.front()
