@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +88,8 @@ class Structure(_Observed):
     group : "a/b/c" path or None — set all members at once with ``scene["a"]``
     hatching : "lines" (line-search strokes) or "stipple" (dots: one search step, paper Fig. 10)
     halo : stroke value of a seed's halo in [0, 1] (0.6 in the paper): lower gives darker, fuller strokes
+    vertex_colors : (n, 3) colours in 0–1, one per vertex of `mesh`, shading it instead of `color` (a molecule
+        added with ``color_by="bfactor"``); None for the single colour. `color_scale` says what they show.
     """
 
     _checked_fields = ("gamma", "color", "line_color", "opacity", "visible", "group", "hatching", "halo")
@@ -106,6 +108,8 @@ class Structure(_Observed):
         source=None,
         hatching="lines",
         halo=0.6,
+        vertex_colors=None,
+        color_scale=None,
     ):
         object.__setattr__(self, "_owner", None)
         object.__setattr__(self, "name", str(name))
@@ -115,6 +119,7 @@ class Structure(_Observed):
         values = (gamma, color, line_color, opacity, visible, group, hatching, halo)
         for key, value in zip(self._checked_fields, values):
             object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
+        self._set_vertex_colors(self._check_vertex_colors(vertex_colors), color_scale)
 
     name: str
     mesh: Mesh
@@ -158,6 +163,70 @@ class Structure(_Observed):
             return None
         v = "/".join(p for p in str(v).split("/") if p)
         return v or None
+
+    @property
+    def vertex_colors(self) -> np.ndarray | None:
+        """(n, 3) float32 colours in 0–1, one per vertex of `mesh` (read-only), or None: the single `color`.
+
+        Set an array to colour the surface per vertex, None to go back to `color`. Colours a molecule's reader
+        made (``color_by=``) are saved in scene JSON as that option; colours set here are not saved."""
+        return self._vertex_colors
+
+    @vertex_colors.setter
+    def vertex_colors(self, value):
+        colors = self._check_vertex_colors(value)
+        old = self._vertex_colors
+        if (colors is None and old is None) or (colors is not None and old is not None and np.array_equal(colors, old)):
+            return
+        self._set_vertex_colors(colors, None)
+        # the reader's colouring no longer applies: a saved scene must not recompute it
+        if self.source and "color_by" in self.source.get("options", {}):
+            options = {k: v for k, v in self.source["options"].items() if k != "color_by"}
+            object.__setattr__(self, "source", {**self.source, "options": options})
+        self._notify("vertex_colors")
+
+    @property
+    def color_scale(self):
+        """What `vertex_colors` show (`colormaps.ColorScale`: the quantity, the values at the ramp's ends, the
+        ramp) where a reader made them; None for colours set by hand or none."""
+        return self._color_scale
+
+    @property
+    def colors_key(self) -> str | None:
+        """A hash of `vertex_colors` (the renderer keeps a GPU buffer per colouring)."""
+        return self._colors_key
+
+    def _check_vertex_colors(self, v):
+        if v is None:
+            return None
+        what = f"vertex_colors of {self.name!r}"
+        try:
+            a = np.array(v, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"{what} must be an (n, 3) array of numbers in 0–1, got {type(v).__name__}") from None
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise ValueError(f"{what} must be an (n, 3) array of RGB in 0–1, got shape {a.shape}")
+        n = len(self.mesh.vertices) if self.mesh is not None else len(a)
+        if len(a) != n:
+            raise ValueError(f"{what}: {len(a)} colours given for a mesh of {n} vertices")
+        bad = ~(np.isfinite(a) & (a >= 0.0) & (a <= 1.0))
+        if bad.any():
+            i = int(np.flatnonzero(bad.any(axis=1))[0])
+            raise ValueError(
+                f"{what} must lie in 0–1 (RGB): {int(bad.any(axis=1).sum())} vertices are not, "
+                f"the first, vertex {i}, is {a[i].tolist()}"
+            )
+        a = a.astype(np.float32)
+        a.setflags(write=False)
+        return a
+
+    def _set_vertex_colors(self, colors, scale) -> None:
+        import hashlib
+
+        key = None if colors is None else hashlib.blake2b(colors.tobytes(), digest_size=16).hexdigest()
+        object.__setattr__(self, "_vertex_colors", colors)
+        object.__setattr__(self, "_colors_key", key)
+        object.__setattr__(self, "_color_scale", None if colors is None else scale)
 
     def style(self) -> dict:
         """The JSON-ready style: what `to_json` and the widget's panel carry."""
@@ -622,7 +691,8 @@ class Scene:
             key a group, each value the names (or fnmatch patterns) of its members or a dict of subgroups;
             these parts go under `group` / their path instead of the file's own group (see `set_groups`).
         hatching, halo : the hatching style and the halo's stroke value (see `Structure`).
-        options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``; for label maps
+        options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``, ``color_by``
+            (``"bfactor"`` or ``"hydrophobicity"``: per-vertex colours, see `Structure.vertex_colors`); for label maps
             (.nii .nii.gz .mgz .nrrd, or a 3D array) those of `add_labels`.
 
         Raises LoadError (a ValueError) naming the file and the problem; the scene is then unchanged.
@@ -640,7 +710,7 @@ class Scene:
         parts = io.load(source, name=None if from_file else name, **options)
         file_names = [p.name for p in parts]
         if name is not None and len(parts) == 1:
-            parts = [io.Part(str(name), parts[0].mesh, parts[0].group, parts[0].kind, parts[0].color)]
+            parts = [replace(parts[0], name=str(name))]
         structures, taken = [], set(self._structures)
         for i, part in enumerate(parts):
             unique, k = part.name, 2
@@ -674,6 +744,8 @@ class Scene:
                     color=color if color is not None else part.color or PALETTE[(self._added + i) % len(PALETTE)],
                     kind=part.kind,
                     source=ref,
+                    vertex_colors=part.vertex_colors,
+                    color_scale=part.color_scale,
                 )
             )
         if groups is not None:
@@ -978,7 +1050,17 @@ class Scene:
                     f"{where}: structure {d['name']!r} was added from memory and its mesh is not "
                     f"saved; pass it as from_json(text, meshes={{{d['name']!r}: ...}})"
                 )
-            built.append(Structure(d["name"], part.mesh, kind=d.get("kind", part.kind), source=src, **style))
+            built.append(
+                Structure(
+                    d["name"],
+                    part.mesh,
+                    kind=d.get("kind", part.kind),
+                    source=src,
+                    vertex_colors=part.vertex_colors,
+                    color_scale=part.color_scale,
+                    **style,
+                )
+            )
         for s in built:
             object.__setattr__(s, "_owner", scene)
             scene._structures[s.name] = s

@@ -10,9 +10,12 @@ import bz2
 import gzip
 import re
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
+from ..colormaps import ColorScale
 from ..errors import LoadError
 from ..mesh import Mesh
 
@@ -26,6 +29,9 @@ class Part:
     group: str | None = None
     kind: str = "surface"  # "surface", "chain", "ligand" or "pocket"
     color: tuple | None = None  # (r, g, b) in 0–1 where the source names one (a label map's colour table)
+    # (n, 3) colours in 0–1, one per vertex of `mesh` (a molecule read with color_by=), and what they show
+    vertex_colors: np.ndarray | None = field(default=None, compare=False)
+    color_scale: ColorScale | None = None
 
 
 COMPRESSIONS = (".gz", ".bz2")
@@ -145,7 +151,7 @@ def load(source, name: str | None = None, **options) -> list[Part]:
             raise LoadError(f"options {sorted(options)} apply to molecule files only, not to a {type(source).__name__}")
         parts = meshes.from_object(source, name or "structure")
     if name is not None and len(parts) == 1:
-        parts = [Part(name, parts[0].mesh, parts[0].group, parts[0].kind, parts[0].color)]
+        parts = [replace(parts[0], name=name)]
     return parts
 
 

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ..colormaps import ColorScale
 from ..errors import LoadError
 from ..mesh import Mesh
 from ..progress import progress
@@ -45,19 +46,27 @@ _STENCIL_BATCH = 2_000_000  # atom × stencil entries per batch, bounding the te
 
 
 def read(
-    path: Path, probe: float = 1.4, spacing: float = 0.5, waters: bool = False, hydrogens: bool = False, **unknown
+    path: Path,
+    probe: float = 1.4,
+    spacing: float = 0.5,
+    waters: bool = False,
+    hydrogens: bool = False,
+    color_by: str | None = None,
+    **unknown,
 ) -> list[Part]:
     """Parts of a structure file: one per polymer chain, one per ligand (and one for all waters if asked).
 
     probe : solvent probe radius in Å (0 gives the van der Waals surface)
     spacing : grid spacing in Å; smaller is finer and slower (time grows with 1 / spacing³)
     waters, hydrogens : keep water molecules (as one part) and hydrogen/deuterium atoms
+    color_by : "bfactor" or "hydrophobicity": per-vertex colours from each vertex's nearest atom (`COLOR_BY`)
     """
     path = Path(path)
     if unknown:
         raise LoadError(
-            f"{path}: unknown option(s) {sorted(unknown)}; molecules take probe, spacing, waters, hydrogens"
+            f"{path}: unknown option(s) {sorted(unknown)}; molecules take probe, spacing, waters, hydrogens, color_by"
         )
+    _check_color_by(path, color_by)
     probe = _number(path, "probe", probe)
     if not 0 <= probe <= MAX_PROBE:
         raise LoadError(
@@ -71,6 +80,7 @@ def read(
     st = _structure(path, waters, hydrogens)
     stem = stem_of(path)
     groups = _atom_groups(st[0], stem, waters)
+    scale = None if color_by is None else _color_scale(st[0], color_by)
     if not groups:
         raise LoadError(
             f"{path}: holds no atoms other than waters and hydrogens "
@@ -79,7 +89,7 @@ def read(
 
     # size every grid before surfacing any, so a too-large request fails at once
     work = 0
-    for name, _, xyz, radii in groups:
+    for name, _, xyz, radii, _ in groups:
         bad = ~(np.isfinite(xyz).all(axis=1) & (np.abs(xyz).max(axis=1) <= MAX_COORDINATE))
         if bad.any():
             raise LoadError(
@@ -101,11 +111,12 @@ def read(
         )
 
     parts = []
-    for name, kind, xyz, radii in progress(groups, desc=f"surfacing {path.name}", total=len(groups)):
+    for name, kind, xyz, radii, residues in progress(groups, desc=f"surfacing {path.name}", total=len(groups)):
         vertices, faces = ses(xyz, radii, probe, spacing)
         if len(faces) == 0:
             raise LoadError(f"{path}: {name} gives no surface at spacing {spacing} Å; use a smaller spacing")
-        parts.append(Part(name, Mesh.from_arrays(vertices, faces, where=f"{path}: {name}"), stem, kind))
+        mesh = Mesh.from_arrays(vertices, faces, where=f"{path}: {name}")
+        parts.append(_part(name, mesh, stem, kind, xyz, residues, scale))
     return parts
 
 
@@ -117,7 +128,7 @@ def outline(
     st = _structure(Path(path), waters, hydrogens)
     return [
         (name, stem_of(path), f"{kind}, {len(xyz)} atoms")
-        for name, kind, xyz, _ in _atom_groups(st[0], stem_of(path), waters)
+        for name, kind, xyz, _, _ in _atom_groups(st[0], stem_of(path), waters)
     ]
 
 
@@ -165,8 +176,8 @@ def _structure(path: Path, waters: bool, hydrogens: bool):
     return st
 
 
-def _atom_groups(model, stem: str, waters: bool) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
-    """(name, kind, coordinates (n, 3), van der Waals radii (n,)) per chain, ligand and the waters."""
+def _atom_groups(model, stem: str, waters: bool) -> list[tuple[str, str, np.ndarray, np.ndarray, list]]:
+    """(name, kind, coordinates (n, 3), van der Waals radii (n,), residues) per chain, ligand and the waters."""
     import gemmi
 
     radius_of: dict[str, float] = {}
@@ -205,14 +216,14 @@ def _atom_groups(model, stem: str, waters: bool) -> list[tuple[str, str, np.ndar
 
     groups = []
     for chain_name, residues in polymer:
-        groups.append((unique(f"{stem}_{chain_name}"), "chain", *atoms(residues)))
+        groups.append((unique(f"{stem}_{chain_name}"), "chain", *atoms(residues), residues))
     count = Counter(r.name for _, r in ligands)
     for chain_name, r in ligands:
         seq = f"{r.seqid.num}{r.seqid.icode.strip()}"
         name = f"{stem}_{r.name}" if count[r.name] == 1 else f"{stem}_{r.name}_{chain_name}{seq}"
-        groups.append((unique(name), "ligand", *atoms([r])))
+        groups.append((unique(name), "ligand", *atoms([r]), [r]))
     if waters and water:
-        groups.append((unique(f"{stem}_waters"), "ligand", *atoms(water)))
+        groups.append((unique(f"{stem}_waters"), "ligand", *atoms(water), water))
     return [g for g in groups if len(g[2])]
 
 
@@ -345,6 +356,7 @@ def read_selected(
     spacing: float = 0.5,
     waters: bool = False,
     hydrogens: bool = False,
+    color_by: str | None = None,
     **unknown,
 ) -> list[Part]:
     """Parts other than one per chain and ligand (`read`'s): per entity, a selection, or a binding pocket.
@@ -358,14 +370,15 @@ def read_selected(
     if unknown:
         raise LoadError(
             f"{path}: unknown option(s) {sorted(unknown)}; molecules take probe, spacing, waters, "
-            "hydrogens, by, select, pocket, distance"
+            "hydrogens, color_by, by, select, pocket, distance"
         )
+    _check_color_by(path, color_by)
     if by not in ("chain", "entity"):
         raise LoadError(f"{path}: by must be 'chain' or 'entity', got {by!r}")
     if sum(x is not None for x in (select, pocket)) + (by == "entity") > 1:
         raise LoadError(f"{path}: give one of by='entity', select= and pocket=")
     if select is None and pocket is None and by == "chain":
-        return read(path, probe=probe, spacing=spacing, waters=waters, hydrogens=hydrogens)
+        return read(path, probe=probe, spacing=spacing, waters=waters, hydrogens=hydrogens, color_by=color_by)
     probe, spacing = _number(path, "probe", probe), _number(path, "spacing", spacing)
     if probe < 0:
         raise LoadError(f"{path}: probe must be >= 0 Å (0 gives the van der Waals surface), got {probe!r}")
@@ -373,13 +386,14 @@ def read_selected(
         raise LoadError(f"{path}: spacing must be in (0.05, 5] Å, got {spacing!r}")
     st = _structure(path, waters, hydrogens)
     stem = stem_of(path)
+    scale = None if color_by is None else _color_scale(st[0], color_by)
     if pocket is not None:
-        return [_pocket_part(path, st, stem, pocket, distance, probe, spacing)]
+        return [_pocket_part(path, st, stem, pocket, distance, probe, spacing, scale)]
     if select is not None:
         groups = [(f"{stem} {select}", "selection", _selected_residues(path, st, select))]
     else:
         groups = _entity_groups(st, stem) + [(n, "ligand", [r]) for n, r in _ligands(st, stem)]
-    return _surfaced(path, groups, probe, spacing)
+    return _surfaced(path, groups, probe, spacing, scale)
 
 
 def pocket_residues(
@@ -408,10 +422,10 @@ def _coordinates(residues) -> tuple[np.ndarray, np.ndarray]:
     return np.array(xyz, float).reshape(-1, 3), _radii([a.element.name for r in residues for a in r])
 
 
-def _surfaced(path: Path, groups, probe: float, spacing: float) -> list[Part]:
+def _surfaced(path: Path, groups, probe: float, spacing: float, scale: ColorScale | None = None) -> list[Part]:
     """Size every grid first (a too-large request fails at once), then one SES part per group."""
-    groups = [(name, kind, _coordinates(residues)) for name, kind, residues in groups]
-    for name, _, (xyz, radii) in groups:
+    groups = [(name, kind, _coordinates(residues), residues) for name, kind, residues in groups]
+    for name, _, (xyz, radii), _ in groups:
         n = math.prod(_grid(xyz, radii, probe, spacing)[1])
         if n > MAX_VOXELS:
             raise LoadError(
@@ -420,11 +434,12 @@ def _surfaced(path: Path, groups, probe: float, spacing: float) -> list[Part]:
             )
     parts = []
     stem = stem_of(path)
-    for name, kind, (xyz, radii) in progress(groups, desc=f"surfacing {path.name}", total=len(groups)):
+    for name, kind, (xyz, radii), residues in progress(groups, desc=f"surfacing {path.name}", total=len(groups)):
         vertices, faces = ses(xyz, radii, probe, spacing)
         if len(faces) == 0:
             raise LoadError(f"{path}: {name} gives no surface at spacing {spacing} Å; use a smaller spacing")
-        parts.append(Part(name, Mesh.from_arrays(vertices, faces, where=f"{path}: {name}"), stem, kind))
+        mesh = Mesh.from_arrays(vertices, faces, where=f"{path}: {name}")
+        parts.append(_part(name, mesh, stem, kind, xyz, residues, scale))
     return parts
 
 
@@ -520,7 +535,9 @@ def _pocket(path: Path, st, stem: str, ligand: str, distance) -> tuple[str, Any,
     return name, target, [polymer[i] for i in np.unique(owner[near])]
 
 
-def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float, spacing: float) -> Part:
+def _pocket_part(
+    path: Path, st, stem: str, ligand: str, distance, probe: float, spacing: float, scale: ColorScale | None = None
+) -> Part:
     """The polymer's SES (all chains at once: pockets often lie between chains) cut to where it lies within
     `distance` Å of the ligand's atoms — cut exactly at that distance (VTK's scalar clip), not face by face."""
     import pyvista as pv
@@ -530,7 +547,8 @@ def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float,
     d = float(distance)
     if not lining:
         raise LoadError(f"{path}: no polymer atom lies within {d} Å of ligand {ligand!r}")
-    xyz, radii = _coordinates([r for _, r in _polymer(st)])
+    polymer = [r for _, r in _polymer(st)]
+    xyz, radii = _coordinates(polymer)
     n = math.prod(_grid(xyz, radii, probe, spacing)[1])
     if n > MAX_VOXELS:
         raise LoadError(
@@ -547,9 +565,59 @@ def _pocket_part(path: Path, st, stem: str, ligand: str, distance, probe: float,
             f"{path}: the protein's surface comes nowhere within {d} Å of ligand {ligand!r} "
             "at this probe; use a larger distance"
         )
-    return Part(
-        name,
-        Mesh.from_arrays(np.asarray(patch.points, float), patch.regular_faces, where=f"{path}: {name}"),
-        stem,
-        "pocket",
-    )
+    mesh = Mesh.from_arrays(np.asarray(patch.points, float), patch.regular_faces, where=f"{path}: {name}")
+    return _part(name, mesh, stem, "pocket", xyz, polymer, scale)
+
+
+# -- per-vertex colours ------------------------------------------------------------------------------------
+COLOR_BY = ("bfactor", "hydrophobicity")
+# Kyte & Doolittle (1982), J. Mol. Biol. 157, 105–132: the hydropathy index per amino acid, positive where
+# hydrophobic; ChimeraX's kdHydrophobicity, coloured over the scale's own range −4.5 … 4.5 as ChimeraX does
+KYTE_DOOLITTLE = {
+    "I": 4.5, "V": 4.2, "L": 3.8, "F": 2.8, "C": 2.5, "M": 1.9, "A": 1.8, "G": -0.4, "T": -0.7, "S": -0.8,
+    "W": -0.9, "Y": -1.3, "P": -1.6, "H": -3.2, "E": -3.5, "Q": -3.5, "D": -3.5, "N": -3.5, "K": -3.9, "R": -4.5,
+}  # fmt: skip
+
+
+def _check_color_by(path: Path, color_by) -> None:
+    if color_by is not None and color_by not in COLOR_BY:
+        raise LoadError(f"{path}: color_by must be one of {COLOR_BY} or None, got {color_by!r}")
+
+
+def _color_scale(model, by: str) -> ColorScale:
+    """The value range of a colouring: B-factors from the lowest to the highest of the model's atoms (every
+    part of a file on one scale, so chains, selections and pockets compare), hydrophobicity on Kyte–Doolittle's
+    fixed range."""
+    if by == "hydrophobicity":
+        return ColorScale(by, -4.5, 4.5)
+    b = [a.b_iso for chain in model for r in chain for a in r]
+    return ColorScale(by, float(min(b)), float(max(b)))
+
+
+def atom_values(residues, by: str) -> np.ndarray:
+    """Per atom, in the order of `residues` and their atoms: the B-factor (Å²), or the Kyte–Doolittle index
+    of its residue (a modified amino acid, MSE, takes its parent's; other residues NaN, no value)."""
+    import gemmi
+
+    if by == "bfactor":
+        return np.array([a.b_iso for r in residues for a in r], float)
+    per_residue = []
+    for r in residues:
+        info = gemmi.find_tabulated_residue(r.name)
+        code = info.one_letter_code.upper() if info is not None and info.is_amino_acid() else ""
+        per_residue.append(KYTE_DOOLITTLE.get(code, math.nan))
+    return np.repeat(np.array(per_residue, float), [len(r) for r in residues])
+
+
+def _part(name: str, mesh: Mesh, stem: str, kind: str, xyz, residues, scale: ColorScale | None) -> Part:
+    """The part, with per-vertex colours from the value of each vertex's nearest atom where `scale` asks for
+    them and some atom has a value (a ligand has no hydrophobicity: it keeps one colour)."""
+    from scipy.spatial import cKDTree
+
+    values = None if scale is None else atom_values(residues, scale.by)
+    if values is None or not np.isfinite(values).any():
+        return Part(name, mesh, stem, kind)
+    nearest = cKDTree(xyz).query(mesh.vertices, workers=-1)[1]
+    colors = scale.colors(values[nearest])
+    colors.setflags(write=False)
+    return Part(name, mesh, stem, kind, vertex_colors=colors, color_scale=scale)

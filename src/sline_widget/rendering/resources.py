@@ -10,6 +10,8 @@ import contextlib
 import time
 import weakref
 from collections import OrderedDict, defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,6 +26,15 @@ GPU_CACHE_BYTES = 1 << 30
 TARGET_BYTES = 1 << 30
 
 
+@dataclass(frozen=True)
+class Colors:
+    """A per-vertex colouring of the mesh a structure is drawn from: `key` names its content (the GPU keeps a
+    buffer per key), `values()` gives the (n, 3) colours in 0–1 when a buffer is first made."""
+
+    key: str
+    values: Callable[[], np.ndarray]
+
+
 def release(*fbos) -> None:
     """Release framebuffers and their attachments (each once, however many framebuffers share it)."""
     done = set()
@@ -35,9 +46,13 @@ def release(*fbos) -> None:
         fbo.release()
 
 
+COLOR_BUFFERS = 4  # per-vertex colourings kept per mesh (structures sharing a mesh may colour it apart)
+
+
 class MeshBuffers:
-    """A mesh on the GPU: positions and normals always, the curvature fields when first needed. It holds the
-    meshes of its content only weakly (`users`), so a mesh that nothing else holds frees its buffers."""
+    """A mesh on the GPU: positions and normals always, the curvature fields when first needed, and a buffer
+    per per-vertex colouring drawn with it (`Colors`). It holds the meshes of its content only weakly
+    (`users`), so a mesh that nothing else holds frees its buffers."""
 
     def __init__(self, ctx, mesh, users: weakref.WeakSet, origin=(0.0, 0.0, 0.0)):
         self.ctx, self._users = ctx, users
@@ -45,6 +60,7 @@ class MeshBuffers:
         self.basic = ctx.buffer(self._basic_data(mesh))
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
         self.fields = None
+        self.colors: OrderedDict[str, object] = OrderedDict()  # Colors.key → its buffer, newest last
         self.candidates = None  # the faces the line pass looks at this frame, and their VAOs
         self._candidates_for = None  # the view they were selected for (tiles and layers of a frame share it)
         self._corners = None
@@ -70,20 +86,44 @@ class MeshBuffers:
     @property
     def nbytes(self) -> int:
         extra = (self.fields.size if self.fields else 0) + (self.candidates[0].size if self.candidates else 0)
+        extra += sum(b.size for b in self.colors.values())
         return self.basic.size + self.index.size + extra
 
-    def _attributes(self, curvature: bool) -> list:
+    def _attributes(self, curvature: bool, colors: Colors | None = None) -> list:
         content = [(self.basic, "3f 3f", "in_position", "in_normal")]
         if curvature:
             content.append((self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1", "in_dcurv"))
+        if colors is not None:
+            content.append((self.color_buffer(colors), "3f", "in_color"))
         return content
 
-    def vao(self, prog, curvature: bool):
-        key = (prog.glo, curvature)
+    def vao(self, prog, curvature: bool, colors: Colors | None = None):
+        """The VAO of `prog` over the mesh; with `colors`, its per-vertex colours as in_color (the programs
+        compiled with VERTEX_COLOR)."""
+        key = (prog.glo, curvature, None if colors is None else colors.key)
         if key not in self._vaos:
             # skip_errors: a variant may not use every attribute (the own-depth pass needs no normal)
-            self._vaos[key] = self.ctx.vertex_array(prog, self._attributes(curvature), self.index, skip_errors=True)
+            self._vaos[key] = self.ctx.vertex_array(
+                prog, self._attributes(curvature, colors), self.index, skip_errors=True
+            )
         return self._vaos[key]
+
+    def color_buffer(self, colors: Colors):
+        """The buffer of a per-vertex colouring, uploaded on first use; the oldest past `COLOR_BUFFERS` goes,
+        with its VAOs."""
+        if colors.key in self.colors:
+            self.colors.move_to_end(colors.key)
+            return self.colors[colors.key]
+        data = np.ascontiguousarray(colors.values(), dtype="f4")
+        if data.shape != (len(self.mesh.vertices), 3):
+            raise ValueError(f"{data.shape[0]} vertex colours for a mesh of {len(self.mesh.vertices)} vertices")
+        self.colors[colors.key] = self.ctx.buffer(data.tobytes())
+        while len(self.colors) > COLOR_BUFFERS:
+            old, buffer = self.colors.popitem(last=False)
+            for key in [k for k in self._vaos if k[2] == old]:
+                self._vaos.pop(key).release()
+            buffer.release()
+        return self.colors[colors.key]
 
     def curvature(self):
         """The buffer of the fields' normal, k1, k2, e1 and the derivative tensor, made on first use.
@@ -135,7 +175,7 @@ class MeshBuffers:
         if self.candidates is not None:
             for obj in (*self.candidates[1].values(), self.candidates[0]):
                 obj.release()
-        for b in (self.basic, self.index, self.fields):
+        for b in (self.basic, self.index, self.fields, *self.colors.values()):
             if b is not None:
                 b.release()
 

@@ -10,8 +10,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..plan import Plan
-from ..resources import Gpu, Target
+from ..resources import Colors, Gpu, Target
+
+
+def nearest_vertices(original, copy) -> np.ndarray:
+    """For each vertex of `copy` (a decimated copy of `original`), its nearest vertex of `original` (kept on the
+    copy)."""
+    key = ("nearest_in", original.digest)
+    if key not in copy._cache:
+        from scipy.spatial import cKDTree
+
+        copy._cache[key] = cKDTree(original.vertices).query(copy.vertices, workers=-1)[1]
+    return copy._cache[key]
 
 
 @dataclass(frozen=True)
@@ -56,3 +69,13 @@ class Tile:
     def draw_buffers(self, e):
         """The GPU buffers of the mesh a structure is drawn from in this frame."""
         return self.gpu.mesh(e.mesh)
+
+    def colors(self, e) -> Colors | None:
+        """The structure's per-vertex colours on the mesh it is drawn from (a decimated copy takes those of
+        its nearest original vertices), or None where it has one colour."""
+        s = e.structure
+        if s.vertex_colors is None:
+            return None
+        if e.mesh is s.mesh:
+            return Colors(s.colors_key, lambda: s.vertex_colors)
+        return Colors(s.colors_key, lambda: s.vertex_colors[nearest_vertices(s.mesh, e.mesh)])

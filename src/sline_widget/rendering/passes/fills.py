@@ -38,6 +38,9 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
             defines["MULTISAMPLE"] = 1
     if peel is not None:
         defines["PEEL"] = 1
+    colors = tile.colors(e)
+    if colors is not None:
+        defines["VERTEX_COLOR"] = 1
     prog = gpu.program("surface", **defines)
     gpu.set(prog, tile.common)
     if peel is not None:
@@ -52,7 +55,7 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
         ink.texture.use(location=2)
         gpu.set(prog, {"ink_tex": 2, "ink_depth_tolerance": 0.02 * F})
     gpu.cull(buffers)
-    buffers.vao(prog, curved).render()
+    buffers.vao(prog, curved, colors).render()
 
 
 def deferred_fill(tile: Tile, e, ink, own: Own, peel: dict | None = None, within: tuple | None = None):

@@ -86,7 +86,11 @@ def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
     buffers = tile.draw_buffers(e)
     cell, blend = level[:2]
     ctx.enable_only(ctx.DEPTH_TEST)
-    prog = gpu.program("seeds", **({"DEFERRED": 1} if deferred else {}), **({"FADE": 1} if blend > 0 else {}))
+    colors = tile.colors(e) if deferred else None  # only the deferred variant shades
+    defines = {"DEFERRED": 1} if deferred else {}
+    if colors is not None:
+        defines["VERTEX_COLOR"] = 1
+    prog = gpu.program("seeds", **defines, **({"FADE": 1} if blend > 0 else {}))
     gpu.set(prog, tile.common)
     gpu.set(
         prog,
@@ -100,7 +104,7 @@ def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
         },
     )
     gpu.cull(buffers)
-    buffers.vao(prog, True).render()
+    buffers.vao(prog, True, colors).render()
     ctx.disable(ctx.CULL_FACE)
 
 

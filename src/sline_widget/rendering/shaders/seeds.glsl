@@ -10,6 +10,7 @@
 // With DEFERRED it shades the same nearest layer as well (deferred_fill.glsl adds the ink), so a single-sampled
 // frame rasterises the mesh once for hatching and fill together:
 //   shading: RGB Phong colour, A Phong opacity O_pm
+// (with VERTEX_COLOR as well, shaded with the per-vertex colour in_color)
 
 #if defined VERTEX_SHADER
 #include "fields.glsl"
@@ -25,6 +26,10 @@ in vec3 in_normal;
 out vec3 v_position;  // eye space
 out vec3 v_shading_normal;  // the mesh's own normal, eye space, as the forward fill shades with
 out float v_kl;
+#if defined VERTEX_COLOR
+in vec3 in_color;
+out vec3 v_color;
+#endif
 #endif
 void main() {
     ViewFields f = view_fields(in_position, in_field_normal, in_curvature, in_e1, in_dcurv);
@@ -37,6 +42,9 @@ void main() {
     v_position = e.xyz;
     v_shading_normal = mat3(view) * in_normal;
     v_kl = dot(f.k, to_eye(in_position));
+#if defined VERTEX_COLOR
+    v_color = in_color;
+#endif
 #endif
     gl_Position = projection * e;
 }

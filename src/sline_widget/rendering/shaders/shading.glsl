@@ -1,8 +1,15 @@
 // Two-sided Phong under a headlight with Sline's Phong opacity O_pm (Eqs. 11–12, docs/algorithms.md §6.5), and the
 // black-on-Phong compositing of hatching ink over it: shared by the forward fill (surface.glsl) and the
-// deferred one (seeds.glsl writes the shading, deferred_fill.glsl adds the ink).
+// deferred one (seeds.glsl writes the shading, deferred_fill.glsl adds the ink). With VERTEX_COLOR the colour is
+// the structure's per-vertex one (v_color, interpolated) instead of its single `color`.
 
 uniform vec3 color;
+#if defined VERTEX_COLOR
+in vec3 v_color;
+#define BASE_COLOR v_color
+#else
+#define BASE_COLOR color
+#endif
 uniform float fade;  // Γ > 4: O_pm = (1 − fade)·O_p + fade
 uniform float T_P;        // Eq. 11's (Stages.T_P_eq11: 1 above Γ = 4, where Eq. 12 weights O_p)
 uniform float theta_c_p;
@@ -31,7 +38,7 @@ vec4 shade(vec3 p, vec3 n, bool front_facing, float kl, bool curved) {
         o_p = clamp(T_P * w_a * w_k, 0.0, 1.0);
     }
     float specular = pow(max(dot(reflect(-v, n), v), 0.0), light.w);
-    vec3 c = min(color * (light.x + light.y * ndotl) + light.z * specular, vec3(1.0));
+    vec3 c = min(BASE_COLOR * (light.x + light.y * ndotl) + light.z * specular, vec3(1.0));
     return vec4(c, (1.0 - fade) * o_p + fade);
 }
 

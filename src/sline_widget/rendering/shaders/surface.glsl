@@ -2,7 +2,7 @@
 // docs/algorithms.md §6.5) and the hatching ink, premultiplied by alpha. With OWN_DEPTH it writes the eye distance
 // instead (a structure's own-depth and footprint texture). With OWN_TEST it draws only the structure's own
 // nearest layer; with PEEL as well one layer of depth peeling: only what lies behind the previous layer and in
-// front of the opaque surfaces and lines.
+// front of the opaque surfaces and lines. With VERTEX_COLOR it shades with the per-vertex colour (in_color).
 
 #if defined VERTEX_SHADER
 #if defined CURVATURE
@@ -19,10 +19,17 @@ in vec3 in_position;
 in vec3 in_normal;
 out vec3 v_position;  // eye space
 out vec3 v_normal;    // eye space
+#if defined VERTEX_COLOR
+in vec3 in_color;
+out vec3 v_color;
+#endif
 void main() {
     vec4 p = view * vec4(in_position, 1.0);
     v_position = p.xyz;
     v_normal = mat3(view) * in_normal;
+#if defined VERTEX_COLOR
+    v_color = in_color;
+#endif
 #if defined CURVATURE
     ViewFields f = view_fields(in_position, in_field_normal, in_curvature, in_e1, in_dcurv);
     v_kl = dot(f.k, to_eye(in_position));
