@@ -213,8 +213,8 @@ class Structure(_Observed):
         if bad.any():
             i = int(np.flatnonzero(bad.any(axis=1))[0])
             raise ValueError(
-                f"{what} must lie in 0–1 (RGB): {int(bad.any(axis=1).sum())} vertices are not, "
-                f"the first, vertex {i}, is {a[i].tolist()}"
+                f"{what} must be RGB in 0–1: {int(bad.any(axis=1).sum())} of the {n} are not "
+                f"(vertex {i}: {a[i].tolist()})"
             )
         a = a.astype(np.float32)
         a.setflags(write=False)
