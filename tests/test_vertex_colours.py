@@ -68,6 +68,24 @@ def test_the_translucent_hatched_fill_is_coloured_in_its_preparation_pass(gl):
     assert left > 15 and right < -15
 
 
+@pytest.mark.parametrize("samples", [1, 4])
+def test_depth_peeling_takes_the_colours_from_the_preparation_pass(gl, samples):
+    # two translucent hatched structures, one behind the other: their layers are peeled, each structure's
+    # shading taken from its preparation pass (per sample with 4× MSAA)
+    scene = two_colour_scene(3.5, opacity=0.8)
+    scene.add(trimesh.creation.icosphere(3, radius=0.6).apply_translation((0, 1.5, 0)), name="behind", gamma=3.5)
+    img = frame(scene, samples)
+    plan = get_renderer().last_plan
+    assert plan.peeled and "ball" in plan.deferred
+    left, right = red_minus_blue(img)
+    assert left > 15 and right < -15, (left, right)
+    difference = np.abs(frame(scene, samples, deferred=False).astype(int) - img)
+    if samples == 1:
+        assert difference.max() <= 1
+    else:  # an edge sample takes the colour of the pixel next to it (deferred_fill.glsl), as with one colour
+        assert difference.mean() < 0.2
+
+
 @pytest.mark.parametrize("gamma, samples", [(5.0, 1), (3.5, 1), (3.5, 4)])
 def test_one_colour_per_vertex_draws_as_the_single_colour(gl, gamma, samples):
     single = two_colour_scene(gamma)
