@@ -614,8 +614,10 @@ def _part(name: str, mesh: Mesh, stem: str, kind: str, xyz, residues, scale: Col
     them and some atom has a value (a ligand has no hydrophobicity: it keeps one colour)."""
     from scipy.spatial import cKDTree
 
-    values = None if scale is None else atom_values(residues, scale.by)
-    if values is None or not np.isfinite(values).any():
+    if scale is None:
+        return Part(name, mesh, stem, kind)
+    values = atom_values(residues, scale.by)
+    if not np.isfinite(values).any():
         return Part(name, mesh, stem, kind)
     nearest = cKDTree(xyz).query(mesh.vertices, workers=-1)[1]
     colors = scale.colors(values[nearest])
