@@ -170,12 +170,12 @@ class Structure(_Observed):
 
         Set an array to colour the surface per vertex, None to go back to `color`. Colours a molecule's reader
         made (``color_by=``) are saved in scene JSON as that option; colours set here are not saved."""
-        return self._vertex_colors
+        return self._colouring[0]
 
     @vertex_colors.setter
     def vertex_colors(self, value):
         colors = self._check_vertex_colors(value)
-        old = self._vertex_colors
+        old = self.vertex_colors
         if (colors is None and old is None) or (colors is not None and old is not None and np.array_equal(colors, old)):
             return
         self._set_vertex_colors(colors, None)
@@ -189,12 +189,14 @@ class Structure(_Observed):
     def color_scale(self):
         """What `vertex_colors` show (`colormaps.ColorScale`: the quantity, the values at the ramp's ends, the
         ramp) where a reader made them; None for colours set by hand or none."""
-        return self._color_scale
+        return self._colouring[2]
 
     @property
-    def colors_key(self) -> str | None:
-        """A hash of `vertex_colors` (the renderer keeps a GPU buffer per colouring)."""
-        return self._colors_key
+    def keyed_vertex_colors(self) -> tuple[str, np.ndarray] | None:
+        """(a hash of `vertex_colors`, `vertex_colors`), read together (a frame drawn on another thread while
+        they are set gets one colouring or the other), or None; the renderer keeps a GPU buffer per hash."""
+        colors, key, _ = self._colouring
+        return None if colors is None else (key, colors)
 
     def _check_vertex_colors(self, v):
         if v is None:
@@ -224,9 +226,7 @@ class Structure(_Observed):
         import hashlib
 
         key = None if colors is None else hashlib.blake2b(colors.tobytes(), digest_size=16).hexdigest()
-        object.__setattr__(self, "_vertex_colors", colors)
-        object.__setattr__(self, "_colors_key", key)
-        object.__setattr__(self, "_color_scale", None if colors is None else scale)
+        object.__setattr__(self, "_colouring", (colors, key, None if colors is None else scale))
 
     def style(self) -> dict:
         """The JSON-ready style: what `to_json` and the widget's panel carry."""

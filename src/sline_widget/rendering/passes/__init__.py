@@ -74,8 +74,10 @@ class Tile:
         """The structure's per-vertex colours on the mesh it is drawn from (a decimated copy takes those of
         its nearest original vertices), or None where it has one colour."""
         s = e.structure
-        if s.vertex_colors is None:
+        keyed = s.keyed_vertex_colors
+        if keyed is None:
             return None
+        key, colors = keyed
         if e.mesh is s.mesh:
-            return Colors(s.colors_key, lambda: s.vertex_colors)
-        return Colors(s.colors_key, lambda: s.vertex_colors[nearest_vertices(s.mesh, e.mesh)])
+            return Colors(key, lambda: colors)
+        return Colors(key, lambda: colors[nearest_vertices(s.mesh, e.mesh)])
