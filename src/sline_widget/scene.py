@@ -134,6 +134,7 @@ class Structure(_Observed):
     group: str | None
     hatching: str
     halo: float
+    _colouring: tuple  # (vertex colours or None, their hash, their ColorScale): set together, read together
 
     def _check_gamma(self, v):
         return check_gamma(v, f"gamma of {self.name!r}")

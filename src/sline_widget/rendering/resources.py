@@ -12,6 +12,7 @@ import weakref
 from collections import OrderedDict, defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ class MeshBuffers:
         self.basic = ctx.buffer(self._basic_data(mesh))
         self.index = ctx.buffer(mesh.faces.astype("i4").tobytes())
         self.fields = None
-        self.colors: OrderedDict[str, object] = OrderedDict()  # Colors.key → its buffer, newest last
+        self.colors: OrderedDict[str, Any] = OrderedDict()  # Colors.key → its buffer, newest last
         self.candidates = None  # the faces the line pass looks at this frame, and their VAOs
         self._candidates_for = None  # the view they were selected for (tiles and layers of a frame share it)
         self._corners = None
@@ -90,7 +91,7 @@ class MeshBuffers:
         return self.basic.size + self.index.size + extra
 
     def _attributes(self, curvature: bool, colors: Colors | None = None) -> list:
-        content = [(self.basic, "3f 3f", "in_position", "in_normal")]
+        content: list[tuple] = [(self.basic, "3f 3f", "in_position", "in_normal")]
         if curvature:
             content.append((self.curvature(), "3f 2f 3f 4f", "in_field_normal", "in_curvature", "in_e1", "in_dcurv"))
         if colors is not None:
