@@ -3,9 +3,12 @@ saved as the option that makes them, and refused when they do not fit."""
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 import pytest
 import trimesh
+from PIL import Image
 
 import sline_widget as sw
 from sline_widget.errors import LoadError
@@ -261,3 +264,16 @@ def test_a_bad_colour_by_names_the_value_and_the_choices_and_adds_nothing(tmp_pa
     with pytest.raises(LoadError, match="apply to molecules"):
         scene.add(path, color_by="bfactor")
     assert len(scene) == 0
+
+
+def test_the_widget_redraws_when_vertex_colours_are_set(gl):
+    scene = two_colour_scene(5.0)
+    w = sw.SlineWidget(scene, width=120, height=90)
+    w.send = lambda content, buffers=None: None
+    seq = w.frame_seq
+    before = np.asarray(Image.open(io.BytesIO(w.frame)))
+    scene["ball"].vertex_colors = None  # back to its single colour
+    assert w.frame_seq == seq + 1
+    after = np.asarray(Image.open(io.BytesIO(w.frame)))
+    assert np.array_equal(after, sw.render(scene, 120, 90)[..., :3])
+    assert not np.array_equal(after, before)
