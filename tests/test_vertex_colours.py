@@ -277,3 +277,16 @@ def test_the_widget_redraws_when_vertex_colours_are_set(gl):
     after = np.asarray(Image.open(io.BytesIO(w.frame)))
     assert np.array_equal(after, sw.render(scene, 120, 90)[..., :3])
     assert not np.array_equal(after, before)
+
+
+def test_the_gpu_keeps_a_few_colourings_of_a_mesh(gl):
+    from sline_widget.rendering.resources import COLOR_BUFFERS
+
+    scene = two_colour_scene(5.0)
+    s = scene["ball"]
+    centre = []
+    for level in np.linspace(0.1, 0.9, COLOR_BUFFERS + 2):
+        s.vertex_colors = np.full((len(s.mesh.vertices), 3), level)
+        centre.append(int(frame(scene)[90, 90, 0]))
+    assert centre == sorted(centre) and len(set(centre)) == len(centre), centre
+    assert len(get_renderer().gpu.mesh(s.mesh).colors) == COLOR_BUFFERS

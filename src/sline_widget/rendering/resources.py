@@ -102,6 +102,8 @@ class MeshBuffers:
         """The VAO of `prog` over the mesh; with `colors`, its per-vertex colours as in_color (the programs
         compiled with VERTEX_COLOR)."""
         key = (prog.glo, curvature, None if colors is None else colors.key)
+        if colors is not None and colors.key in self.colors:
+            self.colors.move_to_end(colors.key)  # in use: the last to go
         if key not in self._vaos:
             # skip_errors: a variant may not use every attribute (the own-depth pass needs no normal)
             self._vaos[key] = self.ctx.vertex_array(
