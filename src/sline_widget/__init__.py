@@ -7,6 +7,7 @@ from .export import save_png
 from .mesh import Mesh
 from .rendering import GLUnavailableError, gl_info, render
 from .scene import Camera, Group, Light, Scene, Structure
+from .vector import save_svg
 
 __version__ = "0.1.0"
 
@@ -36,4 +37,5 @@ __all__ = [
     "render",
     "render_many",
     "save_png",
+    "save_svg",
 ]

@@ -128,3 +128,108 @@ def line_faces(
     if suggestive is not None:
         keep |= (faces_code & 0b111101) == 0b111101
     return keep
+
+
+class Segments(NamedTuple):
+    """Line segments on a mesh, one per face, as the line pass's geometry shader finds them (lines.glsl): the
+    zero crossing of a per-vertex field interpolated along the two edges of the face's lone vertex.
+
+    faces : (s,) the face of each segment
+    edges : (s, 2, 2) the mesh edges (vertex pairs, lone vertex first) that its start and end lie on
+    t : (s, 2) where along those edges
+    start, end : (s, 3) the points, oriented so that the field is positive on the left seen from outside:
+        a segment ends on the edge where the next one starts, so `chains` can join them
+    """
+
+    faces: np.ndarray
+    edges: np.ndarray
+    t: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+
+
+def lone_vertex(values: np.ndarray) -> np.ndarray:
+    """Per face of (m, 3) corner values, the corner whose sign differs from the other two (a zero counts with
+    the pair), or −1; the first such corner, as lines.glsl's `lone`."""
+    neg, pos = values < 0, values > 0
+    lone = np.full(len(values), -1, np.int64)
+    for i in (2, 1, 0):  # the first corner wins: written last
+        j, k = (i + 1) % 3, (i + 2) % 3
+        lone[(neg[:, i] & ~neg[:, j] & ~neg[:, k]) | (pos[:, i] & ~pos[:, j] & ~pos[:, k])] = i
+    return lone
+
+
+def zero_segments(field: np.ndarray, vertices, faces, keep: np.ndarray | None = None) -> Segments:
+    """The segments of the zero set of a per-vertex `field` over the faces (docs/algorithms.md §4: t =
+    g_i/(g_i − g_j) on the lone vertex's edges), where `keep` (a mask over the faces) allows."""
+    p = np.asarray(getattr(vertices, "vertices", vertices), np.float64)
+    faces = np.asarray(faces)
+    values = field[faces]
+    lone = lone_vertex(values)
+    rows = np.nonzero((lone >= 0) if keep is None else (lone >= 0) & keep)[0]
+    i = lone[rows]
+    corner = np.stack([i, (i + 1) % 3, (i + 2) % 3], axis=1)
+    v = np.take_along_axis(faces[rows], corner, axis=1)
+    g = np.take_along_axis(values[rows], corner, axis=1)
+    t = np.stack([g[:, 0] / (g[:, 0] - g[:, 1]), g[:, 0] / (g[:, 0] - g[:, 2])], axis=1)
+    a = p[v[:, 0]] + t[:, :1] * (p[v[:, 1]] - p[v[:, 0]])
+    b = p[v[:, 0]] + t[:, 1:] * (p[v[:, 2]] - p[v[:, 0]])
+    edges = np.stack([v[:, [0, 1]], v[:, [0, 2]]], axis=1)
+    # counter-clockwise (i, j, k) with i positive has i on the left of a → b; with i negative, of b → a
+    flip = g[:, 0] < 0
+    edges[flip] = edges[flip][:, ::-1]
+    t[flip] = t[flip][:, ::-1]
+    start, end = np.where(flip[:, None], b, a), np.where(flip[:, None], a, b)
+    return Segments(rows, edges, t, start, end)
+
+
+def chains(segments: Segments, n_vertices: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Join segments that meet on a mesh edge into chains, without a Python loop over segments (pointer
+    jumping: each round doubles how far every segment sees along its chain).
+
+    Returns (order, chain, closed): the segment indices in chain order, the chain of each of them (0, 1, …
+    in `order`'s order), and per chain whether it closes on itself. A chain's points are the starts of its
+    segments and the end of its last (the start again where it is closed).
+    """
+    n = len(segments.faces)
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, bool)
+    lo, hi = np.sort(segments.edges, axis=2).transpose(2, 0, 1)
+    key = lo * np.int64(n_vertices) + hi  # (s, 2): the start and end edge of each segment
+    by_start = np.argsort(key[:, 0], kind="stable")
+    starts = key[by_start, 0]
+    at = np.minimum(np.searchsorted(starts, key[:, 1]), n - 1)
+    nxt = np.where(starts[at] == key[:, 1], by_start[at], -1)
+    nxt[nxt == np.arange(n)] = -1
+    # a segment is the next of one segment at most (a non-manifold edge or an exact zero can offer two)
+    taken = np.zeros(n, bool)
+    first = np.unique(nxt[nxt >= 0], return_index=True)[1]
+    taken[np.nonzero(nxt >= 0)[0][first]] = True
+    nxt[~taken] = -1
+    rounds = max(int(np.ceil(np.log2(n + 1))) + 1, 1)
+
+    def jump(ptr, value, combine):
+        ptr, value = ptr.copy(), value.copy()
+        for _ in range(rounds):
+            ok = np.nonzero(ptr >= 0)[0]
+            if not len(ok):
+                break
+            value[ok] = combine(value[ok], value[ptr[ok]])
+            ptr[ok] = ptr[ptr[ok]]
+        return ptr, value
+
+    # segments still pointing somewhere after all rounds lie on cycles; each is cut before its least member
+    ptr, least = jump(nxt, np.arange(n), np.minimum)
+    cyclic = ptr >= 0
+    cut = cyclic & (nxt == least)
+    nxt[cut] = -1
+    # the tail of each chain and the number of steps to it
+    tail0 = np.where(nxt >= 0, nxt, np.arange(n))
+    _, steps = jump(nxt, (nxt >= 0).astype(np.int64), np.add)
+    _, tail = jump(nxt, tail0, lambda a, b: b)
+    order = np.lexsort((-steps, tail))
+    ends = tail[order]
+    chain = np.concatenate([[0], np.cumsum(ends[1:] != ends[:-1])])
+    closed = np.zeros(chain[-1] + 1, bool)
+    closed[chain[cyclic[order]]] = True
+    return order, chain, closed

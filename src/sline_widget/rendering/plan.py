@@ -241,7 +241,7 @@ def plan_frame(
     view_projection : (4, 4) model → clip of this target; size its (width, height); full_height the frame's
         height in pixels (line widths and hatching cells follow it); near the near plane's eye distance.
     samples : the target's samples (1: single-sampled, where hatching gives the own depth and fills may defer).
-    layer : None for the frame, or a stage name for its coverage image.
+    layer : None for the frame, a stage name for its coverage image, or "fills" for the frame without lines.
     deferred : allow the deferred fill (False: always the forward one, for comparison).
     max_sources : how many own-depth textures the layer count may read at once.
     """
@@ -318,8 +318,8 @@ def plan_frame(
         line_layer=line_layer,
         deferred=defer,
         layer=layer,
-        fill_scale=1.0 if layer in (None, "shading", "hatching") else 0.0,
-        opaque_scale=1.0 if layer in (None, "shading") else 0.0,
+        fill_scale=1.0 if layer in (None, "shading", "hatching", "fills") else 0.0,
+        opaque_scale=1.0 if layer in (None, "shading", "fills") else 0.0,
         fill_mode={"shading": 1, "hatching": 2}.get(layer or "", 0),
         max_sources=max_sources,
     )

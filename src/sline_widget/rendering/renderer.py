@@ -34,7 +34,7 @@ from .passes.lines import draw_lines, line_layer, own_depth
 from .passes.peeling import count_layers, peel
 from .plan import Plan, plan_frame
 from .programs import program
-from .resources import Gpu
+from .resources import Gpu, release
 
 LAYERS = ("silhouette", "contours", "suggestive", "hatching", "shading")
 
@@ -171,11 +171,7 @@ class Renderer:
 
         eye = camera.eye
         centre, radius = bounding_sphere(scene)
-        d = float(np.linalg.norm(eye - centre))
-        near = max(d - radius * 1.01, (d + radius) * 1e-4)
-        far = d + radius * 1.01
-        view = camera.view_matrix()
-        projection = camera.projection_matrix(aspect, near, far, window)
+        view, projection, near, _ = frame_view(scene, aspect, window)
         view_projection = projection @ view
         # the GPU draws relative to `origin` (meshes are uploaded so): the matrices take it back, in double
         gpu.origin = render_origin(centre, radius)
@@ -246,6 +242,67 @@ class Renderer:
             img = np.frombuffer(target.resolve.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)
         return img[::-1]
 
+    def depth(self, scene: Scene, structures, width: int, height: int) -> np.ndarray:
+        """(height, width) float32 eye distance of the nearest front-facing surface of `structures` in the
+        frame's view (row 0 at the top), 0 where none lies: what the own-depth pass draws per structure, at the
+        pixel centres, for tests of visibility on the CPU (`vector.py`)."""
+        width, height = pixels(width, "width"), pixels(height, "height")
+        info = gl_info()
+        limit = min(int(info["max_renderbuffer_size"]), *(int(v) for v in info["max_viewport_dims"]))
+        if max(width, height) > limit:
+            raise ValueError(f"a depth image of {width} x {height} exceeds this GL's limit of {limit} pixels a side")
+        with self._lock:
+            make_current(self.ctx)
+            ctx, gpu = self.ctx, self.gpu
+            view, projection, _, _ = frame_view(scene, width / height)
+            gpu.origin = render_origin(*bounding_sphere(scene))
+            local_view = view.copy()
+            local_view[:3, 3] += view[:3, :3] @ np.asarray(gpu.origin)
+            texture = ctx.texture((width, height), 1, dtype="f4")
+            depth = ctx.depth_renderbuffer((width, height))
+            fbo = ctx.framebuffer(texture, depth)
+            try:
+                fbo.use()
+                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+                ctx.enable_only(ctx.DEPTH_TEST)
+                ctx.depth_func = "<"
+                prog = gpu.program("surface", OWN_DEPTH=1)
+                gpu.set(
+                    prog,
+                    {"view": local_view.T.astype("f4").tobytes(), "projection": projection.T.astype("f4").tobytes()},
+                )
+                for s in structures:
+                    buffers = gpu.mesh(s.mesh)
+                    gpu.cull(buffers)
+                    buffers.vao(prog, False).render()
+                ctx.disable(ctx.CULL_FACE)
+                out = np.frombuffer(fbo.read(components=1, dtype="f4", alignment=1), np.float32)
+            finally:
+                gpu.target(1, 1, 1).draw.use()  # not the framebuffer released next (Mesa wants a complete one bound)
+                release(fbo)
+        return out.reshape(height, width)[::-1].copy()
+
+    def fills(self, scene: Scene, width: int, height: int, samples: int = 4) -> np.ndarray:
+        """(height, width, 4) uint8 RGBA of the frame's fills alone — hatching and shading, without the lines —
+        on a clear background (straight alpha): the raster layer beneath a vector export's lines."""
+        width, height = pixels(width, "width"), pixels(height, "height")
+        samples = max(1, min(int(samples), self.max_samples))
+        steps = self._tiled(scene, width, height, True, samples, "fills")
+        with self._lock:
+            make_current(self.ctx)
+            self._frames_begun += 1
+            self._detail = {}
+            while True:
+                try:
+                    next(steps)
+                except StopIteration as done:
+                    image = done.value
+                    break
+            self.gpu.release_unused()
+            self.gpu.trim_targets()
+        _unpremultiply(image)
+        return image
+
     def view_fields(self, mesh, camera) -> dict:
         """The view-dependent fields as the shaders compute them (fields.glsl), read back per vertex:
         {ndotl, kr_s, dwkr: (n,), k: (n, 3)} — for comparing the GLSL with `geometry.view_fields`."""
@@ -277,6 +334,17 @@ class Renderer:
             vao.release()
             out.release()
         return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
+
+
+def frame_view(scene: Scene, aspect: float, window=(-1.0, 1.0, -1.0, 1.0)) -> tuple:
+    """(view, projection, near, far) of a frame of `scene` at width/height `aspect`: the near and far planes
+    hug the scene's bounding sphere, so the depth buffer's precision is spent on the scene."""
+    camera = scene.camera
+    centre, radius = bounding_sphere(scene)
+    d = float(np.linalg.norm(camera.eye - centre))
+    near = max(d - radius * 1.01, (d + radius) * 1e-4)
+    far = d + radius * 1.01
+    return camera.view_matrix(), camera.projection_matrix(aspect, near, far, window), near, far
 
 
 def render_origin(centre, radius: float) -> tuple[float, float, float]:

@@ -1,0 +1,379 @@
+"""Vector export: the visible silhouettes, contours and suggestive contours of a scene as SVG polylines (or PDF),
+one group per structure, for print — the black-and-white line drawings that the experts of Lichtenberg et al.
+(VCBM 2016, §5) asked for, optionally over the hatching and shading as an embedded raster layer.
+
+The lines are found on the CPU as the line pass finds them on the GPU (`geometry.zero_segments`, lines.glsl):
+the zero set of ⟨n, l⟩ for contours and of κ_r·sin²θ for suggestive contours, gated by conditions 2 and 3 of
+Eq. 9 (docs/algorithms.md §4–5). They are joined into chains, projected with the frame's camera and tested point
+by point against depth images of the same view: a structure's own nearest surface hides its back lines and tells
+the outline from the inside, as the own footprint does in lines.glsl; the opaque fills (Γ = 5, opacity 1) hide
+every other line.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from pathlib import Path
+from typing import NamedTuple
+from xml.sax.saxutils import escape, quoteattr
+
+import numpy as np
+
+from .geometry.view import chains, view_fields, zero_segments
+from .rendering.renderer import frame_view, get_renderer
+from .scene import Scene, to_hex
+from .stages import LINE_WIDTH, stages
+from .validation import number, pixels
+
+KINDS = ("silhouette", "contours", "suggestive")  # as the layers of `Renderer.frame`
+MAX_SVG_SIZE = 8192  # pixels a side of the view the lines are found in (the depth images are that large)
+SAMPLE_STEP = 0.5  # pixels between the points tested for visibility along a line
+MAX_REACH = 16.0  # lines.glsl: how many line widths a quad reaches out at most, where one pixel is more
+INKSCAPE = "http://www.inkscape.org/namespaces/inkscape"
+
+
+class Polyline(NamedTuple):
+    """One visible piece of a line: its kind (an entry of `KINDS`), its points in pixels (x right, y down, row
+    0 at the top), its width in pixels as the frame draws it, and whether it closes on itself."""
+
+    kind: str
+    points: np.ndarray
+    width: float
+    closed: bool
+
+
+class _View:
+    """The frame's camera as matrices, and the projection of model-space points to pixels."""
+
+    def __init__(self, scene: Scene, width: int, height: int):
+        self.view, projection, _, _ = frame_view(scene, width / height)
+        self.view_projection = projection @ self.view
+        self.size = np.array([width, height], np.float64)
+
+    def pixels(self, p: np.ndarray) -> np.ndarray:
+        clip = p @ self.view_projection[:, :3].T + self.view_projection[:, 3]
+        w = np.where(np.abs(clip[:, 3]) > 1e-300, clip[:, 3], 1e-300)
+        ndc = clip[:, :2] / w[:, None]
+        return np.c_[(ndc[:, 0] + 1) / 2 * self.size[0], (1 - ndc[:, 1]) / 2 * self.size[1]]
+
+    def eye_depth(self, p: np.ndarray) -> np.ndarray:
+        return -(p @ self.view[2, :3] + self.view[2, 3])
+
+
+class _Depth:
+    """A depth image (eye distance, 0 where nothing lies) read at points. A point is tested against the
+    farthest surface among the 3 × 3 pixels around it, and never where one of them is empty: a point between
+    pixel centres on a steep surface (near an outline, on a grazing fold) sees the surface at the centres
+    nearer than itself, by up to the depth's slope times a pixel."""
+
+    def __init__(self, image: np.ndarray):
+        from scipy.ndimage import maximum_filter, minimum_filter
+
+        self.image = image
+        self.far = maximum_filter(image, size=3, mode="nearest")
+        self.full = minimum_filter(image, size=3, mode="constant", cval=0.0) > 0
+
+    def at(self, xy: np.ndarray, inside: np.ndarray):
+        h, w = self.image.shape
+        ix = np.clip(np.floor(xy[:, 0]).astype(np.int64), 0, w - 1)
+        iy = np.clip(np.floor(xy[:, 1]).astype(np.int64), 0, h - 1)
+        covered = (self.image[iy, ix] > 0) & inside
+        return covered, self.full[iy, ix] & inside, self.far[iy, ix]
+
+
+def scene_lines(scene: Scene, width: int = 800, height: int = 600) -> dict[str, list[Polyline]]:
+    """{structure name: its visible line pieces} of the frame `sw.render(scene, width, height)` draws: every
+    visible structure with opacity above 0 whose Γ shows lines, in the scene's order."""
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene_lines needs a sline_widget.Scene, got {type(scene).__name__}")
+    width, height = pixels(width, "width", MAX_SVG_SIZE), pixels(height, "height", MAX_SVG_SIZE)
+    renderer = get_renderer()
+    view = _View(scene, width, height)
+    shown = [s for s in scene if s.visible and s.opacity > 0]
+    opaque = [s for s in shown if stages(s.gamma).plain_phong and s.opacity >= 1]
+    blockers = _Depth(renderer.depth(scene, opaque, width, height)) if opaque else None
+    out = {}
+    for s in shown:
+        st = stages(s.gamma)
+        if not (st.silhouettes or st.contours or st.suggestive):
+            continue
+        own = _Depth(renderer.depth(scene, [s], width, height))
+        out[s.name] = _structure_lines(scene, s, st, view, own, blockers)
+    return out
+
+
+def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _Depth | None) -> list[Polyline]:
+    mesh, camera = s.mesh, scene.camera
+    fields = mesh.render_fields()
+    F = mesh.feature_size
+    width_F = LINE_WIDTH * F
+    if camera.orthographic:
+        vf = view_fields(fields, mesh.vertices, view_direction=camera.direction)
+    else:
+        vf = view_fields(fields, mesh.vertices, camera_position=camera.eye)
+    found = []
+    T_contour = max(st.T_S, st.T_C)
+    if T_contour > 0:
+        found.append(("contour", zero_segments(vf.ndotl, mesh.vertices, mesh.faces)))
+    if st.suggestive:
+        front = (vf.ndotl[mesh.faces] > 0).any(axis=1)  # lines.glsl: a triangle with a front-facing corner
+        seg = zero_segments(vf.kr_s, mesh.vertices, mesh.faces, keep=front)
+        e0, e1 = seg.edges[..., 0], seg.edges[..., 1]
+
+        def at_ends(f):
+            return f[e0] + seg.t * (f[e1] - f[e0])
+
+        c, dw = at_ends(vf.ndotl), at_ends(vf.dwkr)
+        sin = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+        cos_c = math.cos(st.theta_c_sc)
+        # conditions 2 (D_ŵκ = D_wκ / sin θ > t_d) and 3 (θ > θ_c, front-facing) at both ends, as lines.glsl
+        ok = ((dw > st.t_d / F**2 * sin) & (c > 0) & (c < cos_c)).all(axis=1)
+        found.append(("suggestive", type(seg)(*(a[ok] for a in seg))))
+
+    pieces: list[Polyline] = []
+    for kind, seg in found:
+        if not len(seg.faces):
+            continue
+        order, chain, closed = chains(seg, len(mesh.vertices))
+        # the points of each chain: its segments' starts, then its last segment's end
+        last = np.r_[chain[1:] != chain[:-1], True]
+        index = np.repeat(np.arange(len(order)), np.where(last, 2, 1))
+        is_end = np.zeros(len(index), bool)
+        is_end[np.cumsum(np.where(last, 2, 1)) - 1] = last
+        start = seg.start[order][index]
+        end_of = seg.end[order][index]
+        points = np.where(is_end[:, None], end_of, start)
+        point_chain = chain[index]
+        # the normal there, interpolated along the mesh edge as lines.glsl does
+        edge = seg.edges[order][index]
+        t = seg.t[order][index]
+        which = is_end.astype(np.int64)
+        e = edge[np.arange(len(index)), which]
+        tt = t[np.arange(len(index)), which]
+        normals = fields.normals[e[:, 0]] + tt[:, None] * (fields.normals[e[:, 1]] - fields.normals[e[:, 0]])
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+        pieces += _visible_pieces(
+            kind, points, normals, point_chain, closed, st, width_F, T_contour, view, own, blockers
+        )
+    return pieces
+
+
+def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_contour, view, own, blockers):
+    """Sample each chain every `SAMPLE_STEP` pixels, test the samples as the line pass's fragments are tested,
+    and cut the chains where what the samples show changes."""
+    n = len(points)
+    same = np.r_[point_chain[1:] == point_chain[:-1], False]
+    nxt = np.where(same, np.arange(n) + 1, np.arange(n))
+    xy = view.pixels(points)
+    length = np.linalg.norm(xy[nxt] - xy, axis=1)
+    steps = np.where(same, np.maximum(np.ceil(length / SAMPLE_STEP), 1), 1).astype(np.int64)
+    which = np.repeat(np.arange(n), steps)
+    first = np.cumsum(steps) - steps
+    u = (np.arange(len(which)) - first[which]) / steps[which]
+    p = points[which] + u[:, None] * (points[nxt[which]] - points[which])
+    nrm = normals[which] + u[:, None] * (normals[nxt[which]] - normals[which])
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+    is_vertex = u == 0
+    sample_chain = point_chain[which]
+
+    base = view.pixels(p)
+    per_width = view.pixels(p + width_F * nrm) - base  # one line width across, in pixels
+    ppw = np.maximum(np.linalg.norm(per_width, axis=1), 1e-9)
+    inside = (base[:, 0] >= 0) & (base[:, 0] < view.size[0]) & (base[:, 1] >= 0) & (base[:, 1] < view.size[1])
+
+    def seen(across):
+        """Where a quad's fragment `across` widths out from the line passes the tests of lines.glsl:
+        (visible, on the structure's own footprint)."""
+        q = p + (across * width_F)[:, None] * nrm
+        at = view.pixels(q)
+        depth = view.eye_depth(q) - 0.5 * width_F  # the quads' depth_bias toward the eye
+        tol = 1e-4 * width_F / LINE_WIDTH
+        covered, full, far = own.at(at, inside)
+        vis = inside & ~(full & (depth > far + tol))
+        if blockers is not None:
+            _, bfull, bfar = blockers.at(at, inside)
+            vis &= ~(bfull & (depth > bfar + tol))
+        return vis, covered
+
+    if kind == "suggestive":
+        reach = np.maximum(1.0, np.minimum(1.0 / ppw, MAX_REACH))
+        label = np.zeros(len(p), np.int64)
+        for f in (0.25, 0.5, 0.75, 1.0):
+            vis, _ = seen(f * reach)
+            label[vis] = 3
+    else:
+        reach = np.maximum(T_contour, np.minimum(1.0 / ppw, MAX_REACH))
+        outline = np.zeros(len(p), bool)
+        inner = np.zeros(len(p), bool)
+        for f in (0.25, 0.5, 0.75, 1.0):
+            vis, covered = seen(f * reach)
+            outline |= vis & ~covered
+            inner |= vis & covered
+        label = np.where(outline & (st.T_S > 0), 1, np.where(inner & (st.T_C > 0), 2, 0))
+    allowed = np.array([0.0, st.T_S, st.T_C, st.T_SC])[label]
+    # the line's middle: the quad runs from the contour out along n by its width (Eq. 1)
+    centre = base + 0.5 * allowed[:, None] * per_width
+    width_px = allowed * ppw
+
+    pieces = []
+    change = np.r_[True, (label[1:] != label[:-1]) | (sample_chain[1:] != sample_chain[:-1])]
+    run_start = np.nonzero(change)[0]
+    run_end = np.r_[run_start[1:], len(label)]
+    run_chain = sample_chain[run_start]
+    for c in np.unique(run_chain):
+        runs = [(a, b) for a, b in zip(run_start[run_chain == c], run_end[run_chain == c])]
+        ring = bool(closed[c])
+        merged = []
+        for a, b in runs:
+            if label[a] == 0:
+                continue
+            # join a visible kind to the one before it, so an outline that becomes an interior contour is unbroken
+            lo = a - 1 if a > runs[0][0] and label[a - 1] > 0 else a
+            merged.append([np.arange(lo, b)])
+        if ring and len(runs) > 1 and label[runs[0][0]] == label[runs[-1][0]] > 0 and len(merged) > 1:
+            merged[0] = [merged.pop()[0], merged[0][0]]  # the ring's last run goes on into its first
+        whole = ring and len(runs) == 1 and label[runs[0][0]] > 0
+        for parts in merged:
+            idx = np.concatenate(parts)
+            keep = is_vertex[idx]
+            keep[0] = keep[-1] = True
+            idx = idx[keep]
+            pts = centre[idx]
+            if whole:
+                pts = pts[:-1]  # the ring's last point is its first
+            step = np.r_[True, np.any(np.abs(np.diff(pts, axis=0)) > 1e-3, axis=1)]
+            pts = pts[step]
+            if len(pts) < 2:
+                continue
+            kind_of = KINDS[int(label[idx[-1]]) - 1]
+            pieces.append(Polyline(kind_of, pts, float(width_px[idx].mean()), whole))
+    return pieces
+
+
+def vector_path(path) -> Path:
+    """`path` as an SVG or PDF file that can be written: ending in .svg or .pdf, in a folder that exists."""
+    path = Path(path).expanduser()
+    if path.suffix.lower() not in (".svg", ".pdf"):
+        raise ValueError(f"{path}: save_svg writes SVG or PDF files; give a path ending in .svg or .pdf")
+    if not path.parent.is_dir():
+        raise ValueError(f"{path}: the folder {path.parent} does not exist")
+    return path
+
+
+def _xml_id(name: str, used: set) -> str:
+    """An XML id made of `name` (letters, digits, '-', '_', '.'; starting with a letter or '_'), unique."""
+    base = "".join(c if c.isascii() and (c.isalnum() or c in "-_.") else "_" for c in name) or "_"
+    if not (base[0].isalpha() or base[0] == "_"):
+        base = "s_" + base
+    out, n = base, 2
+    while out in used:
+        out, n = f"{base}-{n}", n + 1
+    used.add(out)
+    return out
+
+
+def svg_document(
+    scene: Scene,
+    width: int = 800,
+    height: int = 600,
+    raster: bool = False,
+    dpi: float = 96.0,
+    line_scale: float = 1.0,
+    transparent: bool = False,
+    folder=None,
+) -> str:
+    """The SVG text `save_svg` writes (see there)."""
+    if not isinstance(scene, Scene):
+        raise ValueError(f"save_svg needs a sline_widget.Scene, got {type(scene).__name__}")
+    width, height = pixels(width, "width", MAX_SVG_SIZE), pixels(height, "height", MAX_SVG_SIZE)
+    dpi = number(dpi, "dpi", 1e-3, 1e4)
+    line_scale = number(line_scale, "line_scale", 0.0, 100.0)
+    for what, value in (("raster", raster), ("transparent", transparent)):
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"{what} must be True or False, got {value!r}")
+    lines = scene_lines(scene, width, height)
+    pt = 72.0 / dpi  # points per pixel: coordinates and stroke widths are in points, the SVG's user unit
+    w_pt, h_pt = width * pt, height * pt
+    out = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" '
+        f'xmlns:inkscape="{INKSCAPE}" version="1.1" width="{w_pt:.3f}pt" height="{h_pt:.3f}pt" '
+        f'viewBox="0 0 {w_pt:.3f} {h_pt:.3f}">',
+        "<title>sline-widget</title>",
+        '<metadata id="sline-widget-scene">'
+        + escape(scene.to_json(indent=None, relative_to=folder, names_only=folder is None))
+        + "</metadata>",
+    ]
+    if not transparent:
+        out.append(f'<rect id="background" width="{w_pt:.3f}" height="{h_pt:.3f}" fill="{to_hex(scene.background)}"/>')
+    if raster:
+        from .export import encode_png
+
+        image = get_renderer().fills(scene, width, height)
+        data = base64.b64encode(encode_png(image, transparent=True, level=6)).decode("ascii")
+        out.append(
+            f'<g id="fills" inkscape:groupmode="layer" inkscape:label="hatching and shading">'
+            f'<image width="{w_pt:.3f}" height="{h_pt:.3f}" preserveAspectRatio="none" '
+            f'xlink:href="data:image/png;base64,{data}"/></g>'
+        )
+    used: set = {"background", "fills", "sline-widget-scene"}
+    for s in scene:
+        if s.name not in lines:
+            continue
+        opacity = "" if s.opacity >= 1 else f' opacity="{s.opacity:.4g}"'
+        out.append(
+            f'<g id="{_xml_id(s.name, used)}" inkscape:groupmode="layer" inkscape:label={quoteattr(s.name)} '
+            f'fill="none" stroke="{to_hex(s.line_color)}" stroke-linecap="round" stroke-linejoin="round"{opacity}>'
+        )
+        for kind in KINDS:
+            pieces = [p for p in lines[s.name] if p.kind == kind]
+            if not pieces:
+                continue
+            out.append(f'<g class="{kind}" inkscape:label="{kind}">')
+            for piece in pieces:
+                xy = " ".join(f"{x:.2f},{y:.2f}" for x, y in piece.points * pt)
+                tag = "polygon" if piece.closed else "polyline"
+                out.append(f'<{tag} stroke-width="{piece.width * pt * line_scale:.3f}" points="{xy}"/>')
+            out.append("</g>")
+        out.append("</g>")
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
+
+
+def save_svg(
+    scene: Scene,
+    path,
+    width: int = 800,
+    height: int = 600,
+    raster: bool = False,
+    dpi: float = 96.0,
+    line_scale: float = 1.0,
+    transparent: bool = False,
+) -> Path:
+    """Write the visible silhouettes, contours and suggestive contours of the view `sw.render(scene, width,
+    height)` shows as SVG polylines, hidden parts removed — or, for a path ending in .pdf, the same drawing as
+    a PDF (through cairosvg: ``pip install cairosvg``).
+
+    One group (an Inkscape layer) per structure, named by the structure, in its line colour and opacity, with
+    a group per kind of line inside; coordinates and stroke widths are in points, the page width × height
+    pixels at `dpi` (96: a pixel is a CSS pixel, 0.75 pt).
+    raster : the hatching and shading as an embedded PNG layer beneath the lines (width × height pixels).
+    line_scale : a factor on every stroke width, for print where the thinnest lines would vanish.
+    transparent : no background rectangle.
+    Returns the path written.
+    """
+    path = vector_path(path)
+    text = svg_document(scene, width, height, raster, dpi, line_scale, transparent, folder=path.parent)
+    if path.suffix.lower() == ".pdf":
+        try:
+            import cairosvg
+        except ImportError:
+            raise ValueError(
+                f"{path}: writing PDF needs cairosvg (pip install cairosvg, and the cairo library); "
+                "or give a path ending in .svg"
+            ) from None
+        cairosvg.svg2pdf(bytestring=text.encode("utf-8"), write_to=str(path))
+    else:
+        path.write_text(text, encoding="utf-8")
+    return path
