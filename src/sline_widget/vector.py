@@ -221,9 +221,10 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_c
     run_start = np.nonzero(change)[0]
     run_end = np.r_[run_start[1:], len(label)]
     run_chain = sample_chain[run_start]
-    for c in np.unique(run_chain):
-        runs = [(a, b) for a, b in zip(run_start[run_chain == c], run_end[run_chain == c])]
-        ring = bool(closed[c])
+    cuts = np.flatnonzero(run_chain[1:] != run_chain[:-1]) + 1  # the samples, hence the runs, go chain by chain
+    for starts, ends in zip(np.split(run_start, cuts), np.split(run_end, cuts)):
+        runs = list(zip(starts.tolist(), ends.tolist()))
+        ring = bool(closed[sample_chain[starts[0]]])
         merged = []
         for a, b in runs:
             if label[a] == 0:
