@@ -12,6 +12,7 @@ from PIL import Image, ImageDraw
 from scipy.ndimage import distance_transform_edt
 
 import sline_widget as sw
+from conftest import DATA, needs_data
 from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields
 from sline_widget.geometry.view import chains, view_fields, zero_segments
 from sline_widget.stages import LINE_WIDTH
@@ -188,6 +189,21 @@ def test_the_svg_lines_rasterized_match_the_png_line_layers_on_the_protease(gl, 
     assert min(per_kind.values()) > 0.85, per_kind
 
 
+@needs_data
+@pytest.mark.parametrize("gamma", [1.0, 2.0])
+def test_the_svg_lines_rasterized_match_the_png_line_layers_on_a_kidney(gl, tmp_path, gamma):
+    scene = sw.Scene()
+    scene.add(DATA / "organs_hubmap" / "VH_M_Kidney_L.glb", gamma=gamma)  # 22 structures, one inside another
+    scene.camera.set(azimuth=30, elevation=15)
+    scene.camera.fit(scene)
+    root = export(scene, tmp_path, 800, 600)
+    assert sorted(structures(root)) == sorted(scene.names)
+    svg_in_png, png_in_svg, per_kind, n_svg, n_png = match_figures(scene, 800, 600, tmp_path)
+    assert n_svg > 0.5 * n_png
+    assert svg_in_png > 0.95 and png_in_svg > 0.95, (svg_in_png, png_in_svg)
+    assert per_kind["silhouette"] > 0.95, per_kind
+
+
 def test_the_raster_layer_holds_the_fills_beneath_the_lines(gl, tmp_path):
     scene = sw.examples.protease()
     root = export(scene, tmp_path, 320, 240, raster=True)
@@ -201,6 +217,30 @@ def test_the_raster_layer_holds_the_fills_beneath_the_lines(gl, tmp_path):
     assert (image[..., 3][cover["shading"] > 200] > 200).mean() > 0.95
     only_lines = (cover["silhouette"] > 200) & (cover["shading"] == 0) & (cover["hatching"] == 0)
     assert only_lines.any() and image[..., 3][only_lines].max() == 0
+
+
+def test_over_the_raster_a_line_behind_a_translucent_fill_shows_as_the_frame_shows_it(gl, tmp_path):
+    scene = sw.examples.protease(context_gamma=4.0)  # two shaded chains, translucent where they turn away
+
+    def opacities(root):
+        """{structure: the stroke opacity of each point of its lines}"""
+        return {
+            name: [
+                float(el.get("stroke-opacity", 1))
+                for el in g.iter()
+                if el.tag.endswith(("polyline", "polygon"))
+                for _ in el.get("points").split()
+            ]
+            for name, g in structures(root).items()
+        }
+
+    plain = opacities(export(scene, tmp_path, 400, 300))
+    over = opacities(export(scene, tmp_path, 400, 300, raster=True))
+    assert all(o == 1 for v in plain.values() for o in v)  # the line layers leave them whole
+    behind = [o for v in over.values() for o in v if o < 1]
+    assert behind and set(behind) <= {0.25, 0.5, 0.75}
+    # most of each chain's lines lie on its own fill, in front of the other's, and show whole
+    assert all(np.mean([o == 1 for o in v]) > 0.5 for v in over.values())
 
 
 def test_pdf_through_the_same_path(gl, tmp_path):
@@ -222,6 +262,8 @@ def test_bad_arguments_are_refused_naming_the_value(gl, tmp_path):
         sw.save_svg(scene, tmp_path / "fig.svg", height=100000)
     with pytest.raises(ValueError, match=r"dpi.*'high'"):
         sw.save_svg(scene, tmp_path / "fig.svg", dpi="high")
+    with pytest.raises(ValueError, match=r"line_scale.*0"):
+        sw.save_svg(scene, tmp_path / "fig.svg", line_scale=0)
     with pytest.raises(ValueError, match=r"raster.*'yes'"):
         sw.save_svg(scene, tmp_path / "fig.svg", raster="yes")
     with pytest.raises(ValueError, match=r"Scene.*Trimesh"):

@@ -35,12 +35,14 @@ INKSCAPE = "http://www.inkscape.org/namespaces/inkscape"
 
 class Polyline(NamedTuple):
     """One visible piece of a line: its kind (an entry of `KINDS`), its points in pixels (x right, y down, row
-    0 at the top), its width in pixels as the frame draws it, and whether it closes on itself."""
+    0 at the top), its width in pixels as the frame draws it, whether it closes on itself, and how much of it
+    shows through the translucent fills in front of it (1 without `fills`, else in quarters)."""
 
     kind: str
     points: np.ndarray
     width: float
     closed: bool
+    opacity: float = 1.0
 
 
 class _View:
@@ -82,9 +84,14 @@ class _Depth:
         return covered, self.full[iy, ix] & inside, self.far[iy, ix]
 
 
-def scene_lines(scene: Scene, width: int = 800, height: int = 600) -> dict[str, list[Polyline]]:
+def scene_lines(scene: Scene, width: int = 800, height: int = 600, fills=None) -> dict[str, list[Polyline]]:
     """{structure name: its visible line pieces} of the frame `sw.render(scene, width, height)` draws: every
-    visible structure with opacity above 0 whose Γ shows lines, in the scene's order."""
+    visible structure with opacity above 0 whose Γ shows lines, in the scene's order.
+
+    fills : the frame's fills (`Renderer.fills`) that will lie beneath the lines: a line behind another
+        structure's translucent fill then shows by 1 − the fills' alpha there, as the frame composites it
+        under that fill (the line layers, and so the lines without `fills`, leave it whole).
+    """
     if not isinstance(scene, Scene):
         raise ValueError(f"scene_lines needs a sline_widget.Scene, got {type(scene).__name__}")
     width, height = pixels(width, "width", MAX_SVG_SIZE), pixels(height, "height", MAX_SVG_SIZE)
@@ -93,17 +100,24 @@ def scene_lines(scene: Scene, width: int = 800, height: int = 600) -> dict[str, 
     shown = [s for s in scene if s.visible and s.opacity > 0]
     opaque = [s for s in shown if stages(s.gamma).plain_phong and s.opacity >= 1]
     blockers = _Depth(renderer.depth(scene, opaque, width, height)) if opaque else None
+    translucent = [s for s in shown if stages(s.gamma).fills and s not in opaque]
+    show = None if fills is None else 1.0 - np.asarray(fills)[..., 3] / 255.0
+    cover_all = _Depth(renderer.depth(scene, translucent, width, height)) if show is not None and translucent else None
     out = {}
     for s in shown:
         st = stages(s.gamma)
         if not (st.silhouettes or st.contours or st.suggestive):
             continue
         own = _Depth(renderer.depth(scene, [s], width, height))
-        out[s.name] = _structure_lines(scene, s, st, view, own, blockers)
+        cover = cover_all
+        if cover is not None and s in translucent:  # a line lies over its own fill, under the others'
+            others = [t for t in translucent if t is not s]
+            cover = _Depth(renderer.depth(scene, others, width, height)) if others else None
+        out[s.name] = _structure_lines(scene, s, st, view, own, blockers, None if cover is None else (cover, show))
     return out
 
 
-def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _Depth | None) -> list[Polyline]:
+def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _Depth | None, cover) -> list[Polyline]:
     mesh, camera = s.mesh, scene.camera
     fields = mesh.render_fields()
     F = mesh.feature_size
@@ -154,12 +168,12 @@ def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _D
         normals = fields.normals[e[:, 0]] + tt[:, None] * (fields.normals[e[:, 1]] - fields.normals[e[:, 0]])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
         pieces += _visible_pieces(
-            kind, points, normals, point_chain, closed, st, width_F, T_contour, view, own, blockers
+            kind, points, normals, point_chain, closed, st, width_F, T_contour, view, own, blockers, cover
         )
     return pieces
 
 
-def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_contour, view, own, blockers):
+def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_contour, view, own, blockers, cover):
     """Sample each chain every `SAMPLE_STEP` pixels, test the samples as the line pass's fragments are tested,
     and cut the chains where what the samples show changes."""
     n = len(points)
@@ -194,24 +208,38 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_c
         if blockers is not None:
             _, bfull, bfar = blockers.at(at, inside)
             vis &= ~(bfull & (depth > bfar + tol))
-        return vis, covered
+        shows = np.ones(len(q))
+        if cover is not None:
+            fill_depth, through = cover
+            _, cfull, cfar = fill_depth.at(at, inside)
+            h, w = through.shape
+            ix, iy = np.clip(at[:, 0].astype(np.int64), 0, w - 1), np.clip(at[:, 1].astype(np.int64), 0, h - 1)
+            shows = np.where(cfull & (depth > cfar + tol), through[iy, ix], 1.0)
+        return vis, covered, shows
 
+    shown = np.zeros(len(p))  # the most of the line that shows through the fills in front, over the fragments
     if kind == "suggestive":
         reach = np.maximum(1.0, np.minimum(1.0 / ppw, MAX_REACH))
         label = np.zeros(len(p), np.int64)
         for f in (0.25, 0.5, 0.75, 1.0):
-            vis, _ = seen(f * reach)
+            vis, _, shows = seen(f * reach)
             label[vis] = 3
+            shown = np.where(vis, np.maximum(shown, shows), shown)
     else:
         reach = np.maximum(T_contour, np.minimum(1.0 / ppw, MAX_REACH))
         outline = np.zeros(len(p), bool)
         inner = np.zeros(len(p), bool)
         for f in (0.25, 0.5, 0.75, 1.0):
-            vis, covered = seen(f * reach)
+            vis, covered, shows = seen(f * reach)
             outline |= vis & ~covered
             inner |= vis & covered
+            shown = np.where(vis, np.maximum(shown, shows), shown)
         label = np.where(outline & (st.T_S > 0), 1, np.where(inner & (st.T_C > 0), 2, 0))
     allowed = np.array([0.0, st.T_S, st.T_C, st.T_SC])[label]
+    # in quarters, so a line is cut only where how much of it shows changes by a visible step
+    quarters = np.rint(shown * 4).astype(np.int64)
+    kind_of_sample = label
+    label = np.where((label > 0) & (quarters > 0), label * 8 + quarters, 0)
     # the line's middle: the quad runs from the contour out along n by its width (Eq. 1)
     centre = base + 0.5 * allowed[:, None] * per_width
     width_px = allowed * ppw
@@ -247,8 +275,9 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_c
             pts = pts[step]
             if len(pts) < 2:
                 continue
-            kind_of = KINDS[int(label[idx[-1]]) - 1]
-            pieces.append(Polyline(kind_of, pts, float(width_px[idx].mean()), whole))
+            code = int(label[idx[-1]])
+            kind_of = KINDS[int(kind_of_sample[idx[-1]]) - 1]
+            pieces.append(Polyline(kind_of, pts, float(width_px[idx].mean()), whole, (code % 8) / 4))
     return pieces
 
 
@@ -290,10 +319,13 @@ def svg_document(
     width, height = pixels(width, "width", MAX_SVG_SIZE), pixels(height, "height", MAX_SVG_SIZE)
     dpi = number(dpi, "dpi", 1e-3, 1e4)
     line_scale = number(line_scale, "line_scale", 0.0, 100.0)
+    if line_scale == 0:
+        raise ValueError("line_scale must be above 0 (a factor on every stroke width), got 0")
     for what, value in (("raster", raster), ("transparent", transparent)):
         if not isinstance(value, (bool, np.bool_)):
             raise ValueError(f"{what} must be True or False, got {value!r}")
-    lines = scene_lines(scene, width, height)
+    fills = get_renderer().fills(scene, width, height) if raster else None
+    lines = scene_lines(scene, width, height, fills)
     pt = 72.0 / dpi  # points per pixel: coordinates and stroke widths are in points, the SVG's user unit
     w_pt, h_pt = width * pt, height * pt
     out = [
@@ -311,8 +343,7 @@ def svg_document(
     if raster:
         from .export import encode_png
 
-        image = get_renderer().fills(scene, width, height)
-        data = base64.b64encode(encode_png(image, transparent=True, level=6)).decode("ascii")
+        data = base64.b64encode(encode_png(fills, transparent=True, level=6)).decode("ascii")
         out.append(
             f'<g id="fills" inkscape:groupmode="layer" inkscape:label="hatching and shading">'
             f'<image width="{w_pt:.3f}" height="{h_pt:.3f}" preserveAspectRatio="none" '
@@ -335,7 +366,8 @@ def svg_document(
             for piece in pieces:
                 xy = " ".join(f"{x:.2f},{y:.2f}" for x, y in piece.points * pt)
                 tag = "polygon" if piece.closed else "polyline"
-                out.append(f'<{tag} stroke-width="{piece.width * pt * line_scale:.3f}" points="{xy}"/>')
+                shows = "" if piece.opacity >= 1 else f' stroke-opacity="{piece.opacity:g}"'
+                out.append(f'<{tag} stroke-width="{piece.width * pt * line_scale:.3f}"{shows} points="{xy}"/>')
             out.append("</g>")
         out.append("</g>")
     out.append("</svg>")
