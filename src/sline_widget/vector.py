@@ -235,11 +235,10 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_c
             inner |= vis & covered
             shown = np.where(vis, np.maximum(shown, shows), shown)
         label = np.where(outline & (st.T_S > 0), 1, np.where(inner & (st.T_C > 0), 2, 0))
-    allowed = np.array([0.0, st.T_S, st.T_C, st.T_SC])[label]
-    # in quarters, so a line is cut only where how much of it shows changes by a visible step
+    # kind · 8 + how much shows, in quarters: a line is cut only where that changes by a visible step
     quarters = np.rint(shown * 4).astype(np.int64)
-    kind_of_sample = label
-    label = np.where((label > 0) & (quarters > 0), label * 8 + quarters, 0)
+    label = _despeckle(np.where((label > 0) & (quarters > 0), label * 8 + quarters, 0), sample_chain)
+    allowed = np.array([0.0, st.T_S, st.T_C, st.T_SC])[label // 8]
     # the line's middle: the quad runs from the contour out along n by its width (Eq. 1)
     centre = base + 0.5 * allowed[:, None] * per_width
     width_px = allowed * ppw
@@ -276,9 +275,30 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_c
             if len(pts) < 2:
                 continue
             code = int(label[idx[-1]])
-            kind_of = KINDS[int(kind_of_sample[idx[-1]]) - 1]
+            kind_of = KINDS[code // 8 - 1]
             pieces.append(Polyline(kind_of, pts, float(width_px[idx].mean()), whole, (code % 8) / 4))
     return pieces
+
+
+def _despeckle(label: np.ndarray, chain: np.ndarray, shortest: int = 3) -> np.ndarray:
+    """Runs of fewer than `shortest` samples (a pixel and a half) between two runs of one label get that label:
+    a depth test that flickers for a sample where a line grazes a surface would cut it into needless pieces."""
+    change = np.r_[True, (label[1:] != label[:-1]) | (chain[1:] != chain[:-1])]
+    start = np.nonzero(change)[0]
+    end = np.r_[start[1:], len(label)]
+    if len(start) < 3:
+        return label
+    run_label, run_chain = label[start], chain[start]
+    inner = np.arange(1, len(start) - 1)
+    short = (
+        (end[inner] - start[inner] < shortest)
+        & (run_label[inner - 1] == run_label[inner + 1])
+        & (run_chain[inner - 1] == run_chain[inner])
+        & (run_chain[inner + 1] == run_chain[inner])
+    )
+    fixed = run_label.copy()
+    fixed[inner[short]] = run_label[inner[short] - 1]
+    return np.repeat(fixed, end - start)
 
 
 def vector_path(path) -> Path:
