@@ -148,6 +148,16 @@ def test_a_structure_hides_its_own_back_lines(gl, tmp_path):
     assert not (svg & binary_erosion(inner, iterations=6)).any()
 
 
+@pytest.mark.parametrize("distance", [0.3, 1.0, 2.0])
+def test_lines_stay_in_the_frame_with_the_camera_among_the_surfaces(gl, distance):
+    # part of the torus lies behind the eye: its segments project nowhere and are not sampled across the frame
+    scene = scene_of(torus(), 2.0, azimuth=10, elevation=5, distance=distance)
+    lines = sw.vector.scene_lines(scene, 300, 200)["m"]
+    for piece in lines:
+        assert (piece.points > -2).all() and (piece.points < (302, 202)).all()
+    assert sum(len(p.points) for p in lines) > 0
+
+
 def test_hidden_and_transparent_structures_are_left_out(gl, tmp_path):
     scene = sw.Scene()
     scene.add(trimesh.creation.icosphere(3, radius=0.5).apply_translation((-1, 0, 0)), name="a", gamma=1.0)

@@ -54,13 +54,23 @@ class _View:
         self.size = np.array([width, height], np.float64)
 
     def pixels(self, p: np.ndarray) -> np.ndarray:
+        """(n, 2) pixel positions; a point behind the eye goes far outside the frame."""
         clip = p @ self.view_projection[:, :3].T + self.view_projection[:, 3]
-        w = np.where(np.abs(clip[:, 3]) > 1e-300, clip[:, 3], 1e-300)
-        ndc = clip[:, :2] / w[:, None]
-        return np.c_[(ndc[:, 0] + 1) / 2 * self.size[0], (1 - ndc[:, 1]) / 2 * self.size[1]]
+        ahead = clip[:, 3] > 1e-300
+        ndc = clip[:, :2] / np.where(ahead, clip[:, 3], 1.0)[:, None]
+        xy = np.c_[(ndc[:, 0] + 1) / 2 * self.size[0], (1 - ndc[:, 1]) / 2 * self.size[1]]
+        return np.where(ahead[:, None], xy, -1e9)
 
     def eye_depth(self, p: np.ndarray) -> np.ndarray:
         return -(p @ self.view[2, :3] + self.view[2, 3])
+
+
+def pixel_index(xy: np.ndarray, shape) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, columns) of the pixels that hold points `xy`, clamped to an image of `shape`."""
+    h, w = shape
+    x = np.clip(np.floor(xy[:, 0]), 0, w - 1).astype(np.int64)
+    y = np.clip(np.floor(xy[:, 1]), 0, h - 1).astype(np.int64)
+    return y, x
 
 
 class _Depth:
@@ -77,9 +87,7 @@ class _Depth:
         self.full = minimum_filter(image, size=3, mode="constant", cval=0.0) > 0
 
     def at(self, xy: np.ndarray, inside: np.ndarray):
-        h, w = self.image.shape
-        ix = np.clip(np.floor(xy[:, 0]).astype(np.int64), 0, w - 1)
-        iy = np.clip(np.floor(xy[:, 1]).astype(np.int64), 0, h - 1)
+        iy, ix = pixel_index(xy, self.image.shape)
         covered = (self.image[iy, ix] > 0) & inside
         return covered, self.full[iy, ix] & inside, self.far[iy, ix]
 
@@ -180,8 +188,11 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_c
     same = np.r_[point_chain[1:] == point_chain[:-1], False]
     nxt = np.where(same, np.arange(n) + 1, np.arange(n))
     xy = view.pixels(points)
-    length = np.linalg.norm(xy[nxt] - xy, axis=1)
-    steps = np.where(same, np.maximum(np.ceil(length / SAMPLE_STEP), 1), 1).astype(np.int64)
+    # a segment with both ends off the frame is not sampled (what it shows is a mesh edge's length across the
+    # frame at most); one reaching from inside to behind the eye, over twice the frame's diagonal at most
+    on = ((xy >= 0) & (xy < view.size)).all(axis=1)
+    length = np.minimum(np.linalg.norm(xy[nxt] - xy, axis=1), 2 * float(np.hypot(*view.size)))
+    steps = np.where(same & (on | on[nxt]), np.maximum(np.ceil(length / SAMPLE_STEP), 1), 1).astype(np.int64)
     which = np.repeat(np.arange(n), steps)
     first = np.cumsum(steps) - steps
     u = (np.arange(len(which)) - first[which]) / steps[which]
@@ -212,8 +223,7 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_c
         if cover is not None:
             fill_depth, through = cover
             _, cfull, cfar = fill_depth.at(at, inside)
-            h, w = through.shape
-            ix, iy = np.clip(at[:, 0].astype(np.int64), 0, w - 1), np.clip(at[:, 1].astype(np.int64), 0, h - 1)
+            iy, ix = pixel_index(at, through.shape)
             shows = np.where(cfull & (depth > cfar + tol), through[iy, ix], 1.0)
         return vis, covered, shows
 
