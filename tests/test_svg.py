@@ -171,6 +171,18 @@ def test_hidden_and_transparent_structures_are_left_out(gl, tmp_path):
     assert groups["c"].get("opacity") == "0.5" and groups["c"].get("stroke") == "#ff0000"
 
 
+def test_any_name_is_kept_as_the_label_and_made_a_unique_id(gl, tmp_path):
+    scene = sw.Scene()
+    names = ['liver & "spleen" <left>', "liver & 'spleen' <left>", "2nd", "Milz·ß"]
+    for i, name in enumerate(names):
+        scene.add(trimesh.creation.icosphere(2, radius=0.4).apply_translation((i, 0, 0)), name=name, gamma=1.0)
+    scene.camera.fit(scene)
+    groups = structures(export(scene, tmp_path, 300, 200))
+    assert sorted(groups) == sorted(names)
+    ids = [g.get("id") for g in groups.values()]
+    assert len(set(ids)) == 4 and all(i.isascii() and (i[0].isalpha() or i[0] == "_") for i in ids)
+
+
 def match_figures(scene, width, height, tmp_path):
     root = export(scene, tmp_path, width, height)
     _, layers = sw.render(scene, width, height, layers=True)
