@@ -92,6 +92,15 @@ def test_the_svg_parses_with_one_named_group_per_structure(gl, tmp_path):
         assert kinds <= {"silhouette", "contours", "suggestive"} and "silhouette" in kinds
         assert all(float(el.get("stroke-width")) > 0 for el in g.iter() if el.tag.endswith(("polyline", "polygon")))
     assert "1hvr_XK2" in root.find(f"{SVG}metadata").text  # the scene, as PNG figures carry it
+    assert root.find(f"{SVG}rect").get("fill") == "#ffffff"
+    root = export(scene, tmp_path, 400, 300, dpi=300, transparent=True, line_scale=2)
+    assert root.find(f"{SVG}rect") is None and root.get("width") == "96.000pt"
+
+    def widths(root):
+        return sorted(float(el.get("stroke-width")) for el in root.iter() if el.tag.endswith(("polyline", "polygon")))
+
+    plain = widths(export(scene, tmp_path, 400, 300, dpi=300))
+    assert widths(root) == pytest.approx([2 * w for w in plain], abs=0.002)  # written to 0.001 pt
 
 
 @pytest.mark.parametrize("orthographic", [True, False])
