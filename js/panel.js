@@ -1,6 +1,8 @@
 // The side panel: the structures as a collapsible tree of groups, each row with visibility, colour, opacity,
 // a Γ slider labelled with the Sline stages and, behind its ⋯ button, the style of its lines and hatching
-// (line colour, stippling, halo); a group's row sets all its members.
+// (line colour, stippling, halo); a group's row sets all its members. Above them, a button per view: the six
+// anatomical ones and the scene's bookmarks, each sending a `view` message (the kernel moves the camera there
+// in a short transition).
 // Edits go to the kernel as `style` messages; what the kernel accepted comes back in the `structures` trait
 // and is shown here.
 
@@ -53,6 +55,30 @@ export function createPanel({ model, sender, showMessage }) {
     title: "download a PNG rendered by the kernel at full resolution",
   });
   tools.append(filter, exportButton);
+  const views = make("div", "sline-views", { role: "toolbar", ariaLabel: "views" });
+  function buildViews() {
+    const anatomical = model.get("anatomical_views").map((name) =>
+      make("button", "sline-view-button sline-anatomical", {
+        type: "button",
+        textContent: name[0].toUpperCase(),
+        title: `${name} view (in the scene's patient frame)`,
+        value: name,
+      }),
+    );
+    const bookmarks = model.get("view_names").map((name) =>
+      make("button", "sline-view-button sline-bookmark", {
+        type: "button",
+        textContent: name,
+        title: `the view ${name} (scene.views)`,
+        value: name,
+      }),
+    );
+    views.replaceChildren(...anatomical, ...bookmarks);
+  }
+  views.addEventListener("click", (e) => {
+    const button = e.target.closest("button");
+    if (button) sender.send("view", { name: button.value });
+  });
   const scale = make("div", "sline-scale");
   const marks = make("div", "sline-scale-marks");
   for (const [i, n] of names.entries())
@@ -61,7 +87,7 @@ export function createPanel({ model, sender, showMessage }) {
   const ticks = make("datalist", "", { id: `sline-ticks-${sender.view}` });
   for (let i = 0; i <= 5; i++) ticks.append(make("option", "", { value: String(i) }));
   const tree = make("div", "sline-tree");
-  panel.append(tools, scale, ticks, tree);
+  panel.append(tools, views, scale, ticks, tree);
 
   let rows = []; // {item, el, controls}
   let signature = "";
@@ -307,6 +333,8 @@ export function createPanel({ model, sender, showMessage }) {
 
   model.on("change:structures", rebuild);
   model.on("change:panel", showPanel);
+  model.on("change:view_names", buildViews);
+  buildViews();
   rebuild();
   showPanel();
   return {
@@ -314,6 +342,7 @@ export function createPanel({ model, sender, showMessage }) {
     destroy() {
       model.off("change:structures", rebuild);
       model.off("change:panel", showPanel);
+      model.off("change:view_names", buildViews);
     },
   };
 }

@@ -1,8 +1,21 @@
 // The custom messages between the front end and the kernel: each carries one of these as its `type`
 // (the same list is MESSAGES in src/sline_widget/widget.py; tests/test_widget.py checks they agree).
-// front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export, and batch (several of these as
-// `parts`); kernel → front end: export, error.
-export const MESSAGES = ["orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "batch", "error"];
+// front end → kernel: orbit, zoom, pan, fit, camera, view, style, resize, ack, export, and batch (several of these
+// as `parts`); kernel → front end: export, error.
+export const MESSAGES = [
+  "orbit",
+  "zoom",
+  "pan",
+  "fit",
+  "camera",
+  "view",
+  "style",
+  "resize",
+  "ack",
+  "export",
+  "batch",
+  "error",
+];
 
 // One sender per view: ids for replies and latency, the view's name so replies find their way back.
 export function makeSender(model) {

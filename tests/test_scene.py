@@ -7,6 +7,7 @@ import trimesh
 
 import sline_widget as sw
 from conftest import DATA, needs_data
+from sline_widget.scene import interpolate
 
 
 def two_spheres():
@@ -223,3 +224,158 @@ def test_add_takes_the_hatching_style_and_halo_and_checks_them_before_loading():
         with pytest.raises(ValueError, match=match):
             scene.add(trimesh.creation.icosphere(2), name="x", **bad)
     assert scene.names == ["dots"]
+
+
+# -- views ------------------------------------------------------------------------------------------------------
+# (side the eye is on, side up in the picture) of each anatomical view, as patient directions
+ANATOMY = {
+    "anterior": ("A", "S"),
+    "posterior": ("P", "S"),
+    "left": ("L", "S"),
+    "right": ("R", "S"),
+    "superior": ("S", "A"),
+    "inferior": ("I", "A"),
+}
+# where each patient direction points in world coordinates, per frame
+AXES = {
+    "RAS": {"R": (1, 0, 0), "L": (-1, 0, 0), "A": (0, 1, 0), "P": (0, -1, 0), "S": (0, 0, 1), "I": (0, 0, -1)},
+    "LPS": {"R": (-1, 0, 0), "L": (1, 0, 0), "A": (0, -1, 0), "P": (0, 1, 0), "S": (0, 0, 1), "I": (0, 0, -1)},
+}
+
+
+@pytest.mark.parametrize("frame", ["RAS", "LPS"])
+@pytest.mark.parametrize("name", list(ANATOMY))
+def test_every_anatomical_view_looks_along_its_axis(frame, name):
+    scene = two_spheres()
+    scene.camera.set(up="y", azimuth=12, elevation=-40)  # a view from elsewhere, even another up axis
+    scene.frame = frame
+    scene.show_view(name)
+    camera = scene.camera
+    eye_side, up_side = (np.array(AXES[frame][d], float) for d in ANATOMY[name])
+    assert np.allclose(camera.direction, eye_side, atol=1e-9), "the eye sits on that side of the patient"
+    # a point on that side of the target is drawn at the centre and nearer than the target; the up side above it
+    target = np.asarray(camera.target)
+    (cx, cy), (ux, uy) = camera.project([target + eye_side, target + up_side], 100, 100)
+    assert (cx, cy) == pytest.approx((50, 50), abs=1e-6)
+    assert np.linalg.norm(target + eye_side - camera.eye) < camera.distance
+    assert ux == pytest.approx(50, abs=1e-6) and uy < 50 - 1
+    # the patient's right is on the left of the picture from the front and from below, as a patient facing
+    # the viewer (or lying feet first toward them) shows it; on the right from behind and from above
+    rx = camera.project([target + np.array(AXES[frame]["R"], float)], 100, 100)[0, 0]
+    if name in ("anterior", "inferior"):
+        assert rx < 50 - 1
+    elif name in ("posterior", "superior"):
+        assert rx > 50 + 1
+
+
+def test_an_anatomical_view_keeps_the_target_distance_and_lens():
+    scene = two_spheres()
+    scene.camera.set(target=(1, 2, 3), distance=7, fov=20, orthographic=True)
+    scene.show_view("left")
+    c = scene.camera
+    assert (c.target, c.distance, c.fov, c.orthographic, c.up) == ((1, 2, 3), 7, 20, True, "z")
+
+
+def test_bookmarks_keep_a_copy_of_the_camera():
+    scene = two_spheres()
+    scene.camera.set(azimuth=40, elevation=10)
+    scene.views["overview"] = scene.camera
+    scene.camera.orbit(30, 20)
+    assert scene.views["overview"].azimuth == 40, "moving the camera leaves the bookmark"
+    bookmark = scene.views["overview"]
+    bookmark.azimuth = 99
+    assert scene.views["overview"].azimuth == 40, "what views[...] gives is a copy"
+    scene.camera = scene.views["overview"]
+    assert (scene.camera.azimuth, scene.camera.elevation) == (40, 10)
+    scene.camera.orbit(5)
+    scene.show_view("overview")
+    assert scene.camera.azimuth == 40
+    assert list(scene.views) == ["overview"] and "overview" in scene.views
+    del scene.views["overview"]
+    assert len(scene.views) == 0
+
+
+def test_bookmarks_and_the_frame_tell_the_observers():
+    scene = two_spheres()
+    seen = []
+    scene.observe(lambda sc, obj, what: seen.append(what))
+    scene.views["a"] = scene.camera
+    scene.views["a"] = scene.camera  # the same state: no change
+    scene.frame = "LPS"
+    scene.frame = "LPS"
+    del scene.views["a"]
+    assert seen == ["views", "frame", "views"]
+
+
+def test_bad_view_names_and_frames_are_errors_naming_the_value():
+    scene = two_spheres()
+    before = scene.camera.state()
+    with pytest.raises(ValueError, match="'sideways'"):
+        scene.show_view("sideways")
+    with pytest.raises(KeyError, match="'nowhere'"):
+        scene.views["nowhere"]
+    with pytest.raises(KeyError, match="'nowhere'"):
+        del scene.views["nowhere"]
+    with pytest.raises(ValueError, match="'anterior' is an anatomical view"):
+        scene.views["anterior"] = scene.camera
+    with pytest.raises(ValueError, match="non-empty string, got ''"):
+        scene.views[""] = scene.camera
+    with pytest.raises(ValueError, match="non-empty string, got 3"):
+        scene.views[3] = scene.camera
+    with pytest.raises(ValueError, match="view 'x' must be a Camera or a dict"):
+        scene.views["x"] = (1, 2, 3)
+    with pytest.raises(ValueError, match="view 'x': camera fov must be in"):
+        scene.views["x"] = {"fov": 500}
+    with pytest.raises(ValueError, match="'ras'"):
+        scene.frame = "ras"
+    assert scene.frame == "RAS" and len(scene.views) == 0 and scene.camera.state() == before
+
+
+def test_views_and_the_frame_round_trip_through_json():
+    scene = two_spheres()
+    scene.frame = "LPS"
+    scene.camera.set(azimuth=33, elevation=-12, distance=9)
+    scene.views["overview"] = scene.camera
+    scene.views["close"] = {"azimuth": 200, "elevation": 30, "distance": 2, "orthographic": True}
+    scene.camera.orbit(10)
+    meshes = {s.name: s.mesh for s in scene}
+    text = scene.to_json()
+    again = sw.Scene.from_json(text, meshes=meshes)
+    assert again.to_json() == text
+    assert again.frame == "LPS" and list(again.views) == ["overview", "close"]
+    assert again.views["close"].state() == scene.views["close"].state()
+    assert again.views["overview"].azimuth == 33 and again.camera.azimuth == 43
+    # a scene written before views and frames existed still reads, in RAS without bookmarks
+    old = json.loads(text)
+    del old["views"], old["frame"]
+    older = sw.Scene.from_json(json.dumps(old), meshes=meshes)
+    assert older.frame == "RAS" and len(older.views) == 0
+
+
+@pytest.mark.parametrize(
+    "change, expected",
+    [
+        ({"frame": "XYZ"}, "frame must be one of .*'XYZ'"),
+        ({"views": []}, "'views' must be an object"),
+        ({"views": {"anterior": {}}}, "'anterior' is an anatomical view"),
+        ({"views": {"a": {"azimuth": 1, "zoom": 2}}}, r"view 'a' has unknown fields \['zoom'\]"),
+        ({"views": {"a": {"distance": -1}}}, "camera distance must be in"),
+        ({"views": {"a": "front"}}, "view 'a' must be an object"),
+    ],
+)
+def test_bad_views_in_json_are_errors_naming_the_field(change, expected):
+    scene = two_spheres()
+    data = {**json.loads(scene.to_json()), **change}
+    with pytest.raises(sw.LoadError, match=expected):
+        sw.Scene.from_json(json.dumps(data), meshes={s.name: s.mesh for s in scene})
+
+
+def test_interpolated_cameras_go_the_short_way_round():
+    a = sw.Camera(target=(0, 0, 0), azimuth=350, elevation=0, distance=1, fov=30)
+    b = sw.Camera(target=(2, 0, 0), azimuth=20, elevation=60, distance=100, fov=40, orthographic=True)
+    mid = interpolate(a, b, 0.5)
+    assert mid.azimuth == pytest.approx(5) and mid.elevation == pytest.approx(30)
+    assert mid.target == pytest.approx((1, 0, 0)) and mid.distance == pytest.approx(10) and mid.fov == 35
+    assert interpolate(a, b, 0).state() == a.state() and interpolate(a, b, 1).state() == b.state()
+    other = sw.Camera(up="y", azimuth=90)
+    assert interpolate(a, other, 0.9).state() == a.state() and interpolate(a, other, 1).state() == other.state()

@@ -167,7 +167,8 @@ def test_front_end_bundle_is_built():
 
 def test_message_types_are_one_list_shared_with_the_front_end():
     text = (ROOT / "js" / "protocol.js").read_text()
-    js = json.loads(re.search(r"export const MESSAGES = (\[.*?\]);", text, re.S).group(1))
+    listed = re.search(r"export const MESSAGES = (\[.*?\]);", text, re.S).group(1)
+    js = json.loads(re.sub(r",\s*\]$", "]", listed))  # Biome's trailing comma
     assert tuple(js) == widget_module.MESSAGES
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, MutableMapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -449,6 +449,126 @@ class Camera(_Observed):
         return "Camera(" + ", ".join(f"{k}={v!r}" for k, v in self.state().items()) + ")"
 
 
+def interpolate(a: Camera, b: Camera, t: float) -> Camera:
+    """The camera a fraction `t` in [0, 1] of the way from `a` to `b`: the azimuth the short way round, the
+    distance geometrically (so a zoom looks steady), the rest linearly. Cameras with different up axes have
+    angles that do not mix: the way between them is `a` until `t` reaches 1."""
+    t = min(max(float(t), 0.0), 1.0)
+    if a.up != b.up:
+        return Camera(**(b if t >= 1.0 else a).state())
+    turn = (b.azimuth - a.azimuth + 180.0) % 360.0 - 180.0
+    return Camera(
+        target=tuple(np.asarray(a.target) + t * (np.asarray(b.target) - np.asarray(a.target))),
+        azimuth=a.azimuth + t * turn,
+        elevation=a.elevation + t * (b.elevation - a.elevation),
+        distance=a.distance * (b.distance / a.distance) ** t,
+        fov=a.fov + t * (b.fov - a.fov),
+        orthographic=b.orthographic if t >= 0.5 else a.orthographic,
+        up=a.up,
+    )
+
+
+# The patient frames a scene's coordinates may be in: x, y, z toward the patient's Right, Anterior, Superior
+# (NIfTI, FreeSurfer, 3D Slicer's world) or Left, Posterior, Superior (DICOM, ITK, Slicer's files).
+FRAMES = ("RAS", "LPS")
+ANATOMICAL_VIEWS = ("anterior", "posterior", "left", "right", "superior", "inferior")
+# in RAS: the side of the patient the eye is on, and the side that is up in the picture (superior, or anterior
+# when looking from above or below, as 3D Slicer's view buttons do)
+_ANATOMY_RAS = {
+    "anterior": ((0, 1, 0), (0, 0, 1)),
+    "posterior": ((0, -1, 0), (0, 0, 1)),
+    "left": ((-1, 0, 0), (0, 0, 1)),
+    "right": ((1, 0, 0), (0, 0, 1)),
+    "superior": ((0, 0, 1), (0, 1, 0)),
+    "inferior": ((0, 0, -1), (0, 1, 0)),
+}
+
+
+def check_frame(value) -> str:
+    if value not in FRAMES:
+        raise ValueError(f"frame must be one of {FRAMES} (the patient axes of the scene's x, y, z), got {value!r}")
+    return value
+
+
+def anatomical_angles(name: str, frame: str = "RAS") -> tuple[float, float]:
+    """(azimuth, elevation) of a z-up `Camera` looking at the patient from side `name` in `frame`."""
+    if name not in ANATOMICAL_VIEWS:
+        raise ValueError(f"anatomical view must be one of {ANATOMICAL_VIEWS}, got {name!r}")
+    flip = np.array([-1.0, -1.0, 1.0]) if check_frame(frame) == "LPS" else np.ones(3)
+    eye, up = (flip * np.array(v, float) for v in _ANATOMY_RAS[name])
+    elevation = math.degrees(math.asin(eye[2]))
+    if abs(eye[2]) < 1.0:  # Camera.direction solved for the azimuth
+        azimuth = math.degrees(math.atan2(eye[0], -eye[1]))
+    elif eye[2] > 0:  # from above the picture's up is (-sin az, cos az, 0) (Camera.view_matrix at the pole)
+        azimuth = math.degrees(math.atan2(-up[0], up[1]))
+    else:  # from below, (sin az, -cos az, 0)
+        azimuth = math.degrees(math.atan2(up[0], -up[1]))
+    return azimuth % 360.0, elevation
+
+
+def check_view_name(name) -> str:
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"a view's name must be a non-empty string, got {name!r}")
+    if name in ANATOMICAL_VIEWS:
+        raise ValueError(f"{name!r} is an anatomical view (scene.show_view({name!r})); give a bookmark another name")
+    if len(name) > 100:
+        raise ValueError(f"a view's name must be at most 100 characters, got {name[:40]!r}… ({len(name)})")
+    return name
+
+
+class Views(MutableMapping):
+    """A scene's named camera bookmarks: ``scene.views["overview"] = scene.camera`` keeps a copy of the camera's
+    state; ``scene.views["overview"]`` is a new `Camera` with it, so ``scene.camera = scene.views["overview"]``
+    (or ``scene.show_view("overview")``) restores it and later moves leave the bookmark as it was. A bookmark
+    may also be set from a dict of camera fields (`Camera.state()`). Saved in the scene's JSON."""
+
+    def __init__(self, scene: Scene):
+        self._scene = scene
+        self._states: dict[str, dict] = {}
+
+    @staticmethod
+    def _state(name: str, camera) -> dict:
+        if isinstance(camera, Camera):
+            return camera.state()
+        if isinstance(camera, dict):
+            try:
+                return Camera().set(**camera).state()
+            except ValueError as e:
+                raise ValueError(f"view {name!r}: {e}") from None
+        raise ValueError(f"view {name!r} must be a Camera or a dict of camera fields, got {type(camera).__name__}")
+
+    def __setitem__(self, name, camera) -> None:
+        state = self._state(check_view_name(name), camera)
+        if self._states.get(name) != state:
+            self._states[name] = state
+            self._scene._changed(self._scene, "views")
+
+    def __getitem__(self, name) -> Camera:
+        if name not in self._states:
+            raise KeyError(
+                f"no view named {name!r}; the scene's views are {list(self._states)} and the anatomical "
+                f"{list(ANATOMICAL_VIEWS)}"
+            )
+        return Camera(**self._states[name])
+
+    def __delitem__(self, name) -> None:
+        self[name]  # the KeyError that names the views there are
+        del self._states[name]
+        self._scene._changed(self._scene, "views")
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(list(self._states))
+
+    def __len__(self) -> int:
+        return len(self._states)
+
+    def state(self) -> dict:
+        return {name: dict(state) for name, state in self._states.items()}
+
+    def __repr__(self) -> str:
+        return f"Views({list(self._states)})"
+
+
 def bounding_sphere(what, tight: bool = False) -> tuple[np.ndarray, float]:
     """Centre and radius of a sphere around `what` (the visible structures of a scene).
 
@@ -541,6 +661,8 @@ class Scene:
         self._added = 0
         self._fitting = False
         self._background = to_rgb(background, "background")
+        self._frame = "RAS"
+        self._views = Views(self)
         self.camera = Camera()
         self.light = Light()
         self._auto_camera = True  # fit on every add until someone moves the camera
@@ -596,6 +718,44 @@ class Scene:
     def background(self, value):
         self._background = to_rgb(value, "background")
         self._changed(self, "background")
+
+    # -- views --------------------------------------------------------------------------------------------
+    @property
+    def frame(self) -> str:
+        """The patient axes of the scene's x, y, z: "RAS" (default; NIfTI, FreeSurfer, label maps as
+        `add_labels` places them) or "LPS" (DICOM, ITK). The anatomical views look along them."""
+        return self._frame
+
+    @frame.setter
+    def frame(self, value):
+        value = check_frame(value)
+        if value != self._frame:
+            self._frame = value
+            self._changed(self, "frame")
+
+    @property
+    def views(self) -> Views:
+        """The named camera bookmarks (`Views`): ``scene.views["overview"] = scene.camera``."""
+        return self._views
+
+    def view(self, name: str) -> Camera:
+        """A new camera for the named view: a bookmark, or one of the anatomical views (anterior, posterior,
+        left, right, superior, inferior), which look at the patient from that side in the scene's `frame`,
+        superior up (anterior up from above and below), around the current camera's target and at its
+        distance."""
+        if name in ANATOMICAL_VIEWS:
+            azimuth, elevation = anatomical_angles(name, self._frame)
+            return Camera(**{**self.camera.state(), "azimuth": azimuth, "elevation": elevation, "up": "z"})
+        if isinstance(name, str) and name in self._views:
+            return self._views[name]
+        raise ValueError(
+            f"no view named {name!r}: the scene's views are {list(self._views)}, the anatomical ones "
+            f"{list(ANATOMICAL_VIEWS)}"
+        )
+
+    def show_view(self, name: str) -> Camera:
+        """Set the camera to a named view (see `view`); returns the camera."""
+        return self.camera.set(**self.view(name).state())
 
     # -- structures -----------------------------------------------------------------------------------
     def add(
@@ -878,7 +1038,9 @@ class Scene:
                 "format": "sline-widget.scene",
                 "version": 1,
                 "background": to_hex(self.background),
+                "frame": self.frame,
                 "camera": self.camera.state(),
+                "views": self.views.state(),
                 "light": self.light.state(),
                 "structures": structures,
             },
@@ -961,6 +1123,13 @@ class Scene:
                 raise ValueError(f"'{what}' must be an object of {what} fields, got {value!r}")
         scene.camera.set(**camera)
         scene.light.set(**light)
+        scene.frame = data.get("frame", "RAS")
+        views = data.get("views", {})
+        if not isinstance(views, dict):
+            raise ValueError(f"'views' must be an object {{name: camera fields}}, got {views!r:.80}")
+        for name, state in views.items():
+            _known(state, f"view {name!r}", Camera._checked_fields)
+            scene.views[name] = state
         sources = [_source(d, folder) for d in entries]
         styles = [_style_of(d) for d in entries]
         loaded: dict[tuple, dict[str, io.Part]] = {}
@@ -992,7 +1161,7 @@ class Scene:
         return scene
 
 
-_SCENE_KEYS = ("format", "version", "background", "camera", "light", "structures")
+_SCENE_KEYS = ("format", "version", "background", "frame", "camera", "views", "light", "structures")
 _STRUCTURE_KEYS = (
     "name",
     "gamma",

@@ -50,6 +50,7 @@ class Stream:
         self.still: tuple[Any, float] | None = None  # the lossless frame being drawn in steps, and when it began
         self._timer = None
         self._timer_due = math.inf
+        self._playing = None  # the timer of the next step of a transition (`play`)
 
     # -- what the widget tells it ---------------------------------------------------------------------------
     def live(self) -> bool:
@@ -99,6 +100,38 @@ class Stream:
         """Draw and send the current state at once; whether a frame was sent."""
         self.dirty = False
         return self._draw(lossless)
+
+    # -- transitions ------------------------------------------------------------------------------------
+    def play(self, step, duration: float, interval: float) -> None:
+        """Call `step(t)` for t rising from 0 to 1 over `duration` seconds, one call every `interval` (a camera
+        moving from one view to the next), each answered by a streamed frame and the lossless one after the
+        last, as a drag is. t follows the clock, not the count of calls: where a frame takes longer than
+        `interval`, steps are skipped. Outside a running loop no frame could be seen on the way: step(1.0)."""
+        self.stop_playing()
+        if not self.live() or duration <= 0:
+            step(1.0)
+            return
+        if self.call_home(self.play, step, duration, interval):
+            return
+        start = self.now()
+
+        def next_step():
+            t = min((self.now() - start) / duration, 1.0)
+            self._playing = None if t >= 1.0 else self._loop.call_later(interval, next_step)
+            self.interacting()
+            step(t)
+
+        self._playing = self._loop.call_soon(next_step)
+
+    def stop_playing(self) -> None:
+        """Stop a transition where it is (the user took hold of the camera)."""
+        if self._playing is not None:
+            self._playing.cancel()
+            self._playing = None
+
+    @property
+    def playing(self) -> bool:
+        return self._playing is not None
 
     # -- the schedule --------------------------------------------------------------------------------------
     def schedule(self, delay: float = 0.0) -> None:

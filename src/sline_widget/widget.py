@@ -22,7 +22,7 @@ from .frame_stats import FrameStats
 from .rendering import detail
 from .rendering.context import gl_info
 from .rendering.renderer import Superseded, get_renderer
-from .scene import Camera, Scene, Structure
+from .scene import ANATOMICAL_VIEWS, Camera, Scene, Structure, interpolate
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 from .streaming import Stream
 from .validation import MAX_EXPORT_PIXELS, MAX_STREAM_PIXELS, MAX_VIEW_SIZE, number, pixels
@@ -32,12 +32,15 @@ STYLE_FIELDS = tuple(f for f in Structure._checked_fields if f != "group")  # wh
 _STATIC = Path(__file__).parent / "static"
 
 # Every custom message carries one of these as its "type" (the same list is in js/protocol.js).
-# front end → kernel: orbit, zoom, pan, fit, camera, style, resize, ack, export, and batch (several of these as
-# `parts`); kernel → front end: export, error.
-MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "style", "resize", "ack", "export", "batch", "error")
+# front end → kernel: orbit, zoom, pan, fit, camera, view, style, resize, ack, export, and batch (several of these
+# as `parts`); kernel → front end: export, error.
+MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "view", "style", "resize", "ack", "export", "batch", "error")
 # faces drawn per streamed frame on a CPU renderer (`interactive_faces`): in the half-size streamed frames of a
 # 512² view, copies of 40k faces in all look like those of 60k (cortex, protease) and draw a fifth to a third faster
 SOFTWARE_INTERACTIVE_FACES = 40_000
+# a move to a named view: this long, a step every TRANSITION_STEP_S (a few streamed frames on llvmpipe), eased
+TRANSITION_S = 0.4
+TRANSITION_STEP_S = 1 / 15
 
 
 # the accepted range of each numeric setting (max_unacked ≤ 0 would hold every frame back for good)
@@ -102,6 +105,12 @@ class SlineWidget(anywidget.AnyWidget):
     ).tag(sync=True)
     stage_names = traitlets.Tuple(
         STAGE_NAMES, help=("tuple of str: the labels of the Γ slider at 0, 1, 2, 3 and 4 (constant).")
+    ).tag(sync=True)
+    view_names = traitlets.List(
+        traitlets.Unicode(), help="list of str: the scene's camera bookmarks (`scene.views`), a panel button each."
+    ).tag(sync=True)
+    anatomical_views = traitlets.Tuple(
+        ANATOMICAL_VIEWS, help="tuple of str: the anatomical views the panel has buttons for (constant)."
     ).tag(sync=True)
     panel = traitlets.Bool(True, help="bool: show the side panel of structures (default True).").tag(sync=True)
     frame = traitlets.Bytes(
@@ -169,6 +178,7 @@ class SlineWidget(anywidget.AnyWidget):
         self._syncing = False
         self._holding = False  # while a front-end message is applied: one frame for all it changes
         self._unsynced: set[str] = set()  # what that message changed, synced to the traits once at its end
+        self._stepping = False  # while a transition between views moves the camera
         # made on the kernel's main thread and loop: the scene, the GL context and the comm sends belong there
         self._stream = Stream(
             draw=lambda lossless: self._render(lossless=lossless),
@@ -195,6 +205,8 @@ class SlineWidget(anywidget.AnyWidget):
 
     # -- Python side ---------------------------------------------------------------------------------------
     def _on_scene_change(self, scene, obj, what):
+        if obj is scene.camera and not self._stepping:
+            self._stream.stop_playing()  # the camera was taken hold of: a transition under way stops
         if not self._syncing:
             # a camera move (every pointer event of a drag) needs only the camera trait
             part = "camera" if obj is scene.camera else "structures"
@@ -218,6 +230,7 @@ class SlineWidget(anywidget.AnyWidget):
             with self.hold_sync():
                 if structures:
                     self.structures = [s.style() for s in self._scene]
+                    self.view_names = list(self._scene.views)
                 self.camera = self._scene.camera.state()
         finally:
             self._syncing = False
@@ -394,6 +407,9 @@ class SlineWidget(anywidget.AnyWidget):
             raise ValueError(f"camera must be an object of camera fields, got {state!r}")
         self._scene.camera.set(**state)
 
+    def _msg_view(self, c):
+        self.show_view(c.get("name"))
+
     def _msg_style(self, c):
         name, field, value = c.get("name"), c.get("field"), c.get("value")
         if not isinstance(name, str) or name not in self._scene:
@@ -437,6 +453,25 @@ class SlineWidget(anywidget.AnyWidget):
             {"type": "export", "filename": "sline-widget.png", "width": w, "height": h},
             [encode_png(img, level=6, scene=self._scene)],
         )
+
+    # -- views -----------------------------------------------------------------------------------------------
+    def show_view(self, name: str, duration: float = TRANSITION_S) -> None:
+        """Move the camera to a named view of the scene (a bookmark in `scene.views` or an anatomical view, see
+        `Scene.view`) in a smooth transition of `duration` seconds, streamed as a drag is; 0 jumps there.
+        Any other camera move stops it. Raises ValueError for a name the scene has no view for."""
+        duration = number(duration, "duration", 0, 10)
+        start, end = Camera(**self._scene.camera.state()), self._scene.view(name)
+
+        def step(t):
+            eased = t * t * (3 - 2 * t)  # smoothstep: leaves and arrives at rest
+            camera = end if t >= 1 else interpolate(start, end, eased)
+            self._stepping = True
+            try:
+                self._scene.camera.set(**camera.state())
+            finally:
+                self._stepping = False
+
+        self._stream.play(step, duration, TRANSITION_STEP_S)
 
     # -- frames ----------------------------------------------------------------------------------------------
     def _interactive_max_faces(self) -> int | None:
