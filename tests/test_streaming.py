@@ -215,3 +215,41 @@ def test_a_failed_stepped_frame_says_so_and_the_next_change_draws_again(loop):
     view.fail = False
     view.drag(loop)
     assert view.drawn == ["jpeg", "jpeg"]
+
+
+def test_a_transition_steps_with_the_clock_and_streams_each_step(loop):
+    view = View(loop, max_unacked=10)
+    steps = []
+
+    def step(t):
+        steps.append(round(t, 6))
+        view.stream.changed()
+
+    view.stream.play(step, duration=0.4, interval=0.1)
+    assert view.stream.playing
+    loop.advance(0.45)
+    assert steps == [0.0, 0.25, 0.5, 0.75, 1.0] and not view.stream.playing
+    assert view.drawn == ["jpeg"] * 5, "a lossy frame for each step, as in a drag"
+    view.stream.acknowledged(view.seq)
+    loop.advance(0.5)
+    assert view.published == 1, "the lossless frame once it has settled"
+
+
+def test_a_transition_skips_steps_a_slow_frame_took_and_stops_when_asked(loop):
+    view = View(loop)
+    steps = []
+    view.stream.play(steps.append, duration=1.0, interval=0.1)
+    loop.advance(0.0)
+    loop.now += 0.55  # a frame that took half the transition
+    loop.advance(0.0)
+    assert steps == [0.0, 0.55]
+    view.stream.stop_playing()
+    loop.advance(1.0)
+    assert steps == [0.0, 0.55] and not view.stream.playing
+
+
+def test_outside_a_running_loop_a_transition_goes_straight_to_its_end():
+    view = View(None)
+    steps = []
+    view.stream.play(steps.append, duration=0.4, interval=0.1)
+    assert steps == [1.0]

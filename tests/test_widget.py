@@ -209,6 +209,51 @@ def test_panel_messages_set_the_scene(widget):
     assert widget.error == ""
 
 
+def test_view_buttons_move_the_camera_to_the_view(widget):
+    assert widget.anatomical_views == ("anterior", "posterior", "left", "right", "superior", "inferior")
+    assert widget.view_names == []
+    widget.scene.camera.set(azimuth=70, elevation=20)
+    widget.scene.views["overview"] = widget.scene.camera
+    assert widget.view_names == ["overview"], "a bookmark gets its button"
+    seq = widget.frame_seq
+    msg(widget, "view", name="anterior")
+    assert widget.error == "" and widget.frame_seq == seq + 1
+    assert widget.camera == widget.scene.view("anterior").state() == widget.scene.camera.state()
+    msg(widget, "view", name="overview")
+    assert (widget.camera["azimuth"], widget.camera["elevation"]) == (70, 20)
+    del widget.scene.views["overview"]
+    assert widget.view_names == []
+
+
+def test_a_move_to_a_view_is_a_few_streamed_frames_and_the_exact_view_at_the_end():
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=80, height=60, settle_delay=0.05, max_unacked=64)
+        await until(lambda: w.frame_format == "png")
+        w.scene.camera.set(azimuth=30, elevation=10)
+        await until(lambda: w.frame_format == "png" and w.camera["azimuth"] == 30)
+        cameras, formats = [], []
+        w.observe(lambda change: cameras.append(change["new"]), names=["camera"])
+        w.observe(lambda change: formats.append(w.frame_format), names=["frame_seq"])
+        start = time.monotonic()
+        w.show_view("posterior", duration=0.4)  # azimuth 30 → 0, elevation 10 → 0
+        await until(lambda: w.camera == w.scene.view("posterior").state() and w.frame_format == "png", timeout=10)
+        assert time.monotonic() - start >= 0.35
+        azimuths = [c["azimuth"] for c in cameras]
+        assert len(cameras) >= 3, "steps on the way"
+        assert all(0 < a < 30 for a in azimuths[:-1]) and azimuths == sorted(azimuths, reverse=True)
+        assert "jpeg" in formats and formats[-1] == "png"
+
+        # a drag during a move takes the camera: the move stops where it was
+        w.show_view("superior", duration=1.0)
+        await asyncio.sleep(0.2)
+        msg(w, "orbit", d_azimuth=5, interacting=True)
+        held = w.scene.camera.state()
+        await asyncio.sleep(1.0)
+        assert w.scene.camera.state() == held and w.scene.camera.elevation < 90
+
+    in_loop(test)
+
+
 BAD = [
     ("style", {"name": "liver", "field": "gamma", "value": 1}, "unknown structure"),
     ("style", {"name": "ball", "field": "gamma", "value": 7}, "Γ of 'ball' must be in [0, 5]"),
@@ -228,6 +273,8 @@ BAD = [
     ("zoom", {"factor": 0}, "zoom factor"),
     ("pan", {"dx": "a"}, "pan dx"),
     ("explode", {}, "'explode' is not a message"),
+    ("view", {"name": "sideways"}, "no view named 'sideways'"),
+    ("view", {"name": ["anterior"]}, "no view named ['anterior']"),
 ]
 
 
