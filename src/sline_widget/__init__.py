@@ -1,6 +1,7 @@
 """sline-widget: Sline illustrative rendering of biomedical surfaces in Jupyter (Lichtenberg et al., VCBM 2016)."""
 
 from . import examples, geometry
+from .animation import save_animation
 from .batch import render_many
 from .errors import LoadError
 from .export import save_png
@@ -35,5 +36,6 @@ __all__ = [
     "gl_info",
     "render",
     "render_many",
+    "save_animation",
     "save_png",
 ]

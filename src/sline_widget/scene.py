@@ -753,6 +753,22 @@ class Scene:
             f"{list(ANATOMICAL_VIEWS)}"
         )
 
+    def copy(self) -> Scene:
+        """A scene of the same structures (their meshes shared, not copied: drawn from the same GPU buffers),
+        styles, camera, light, frame and views, without observers: changing one leaves the other as it is."""
+        other = Scene(background=self.background)
+        other._frame = self._frame
+        other._views._states = self._views.state()
+        other.camera.set(**self.camera.state())
+        other.light.set(**self.light.state())
+        for s in self:
+            style = {k: getattr(s, k) for k in Structure._checked_fields}
+            twin = Structure(s.name, s.mesh, kind=s.kind, source=s.source, **style)
+            object.__setattr__(twin, "_owner", other)
+            other._structures[s.name] = twin
+        other._added, other._auto_camera = self._added, self._auto_camera
+        return other
+
     def show_view(self, name: str) -> Camera:
         """Set the camera to a named view (see `view`); returns the camera."""
         return self.camera.set(**self.view(name).state())
