@@ -81,6 +81,16 @@ def test_bad_input_is_a_message_not_a_traceback(tmp_path, args, message):
     assert result.returncode == 1 and message in result.stderr and "Traceback" not in result.stderr
 
 
+def test_render_an_animation(tmp_path, capsys):
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(2).export(mesh)
+    out = tmp_path / "ball.gif"
+    assert main(["render", str(mesh), "-o", str(out), "--size", "64x48", "--frames", "4", "--fps", "10"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    with Image.open(out) as im:
+        assert im.size == (64, 48) and im.n_frames == 4 and im.info["duration"] == 100
+
+
 def test_bad_flags_are_usage_errors():
     for args in (["render", "x.obj", "-o", "x.png", "--size", "big"], ["render", "x.obj", "--view", "north"]):
         result = run(*args)
@@ -113,6 +123,12 @@ def test_out_of_range_values_are_refused_alike(tmp_path, flag, value):
         (["-o", "x.png", "--color", "ball=blurple"], "'blurple' is not a CSS colour"),
         (["-o", "x.png", "--background", "#12"], "--background '#12'"),
         (["-o", "x.png", "--gamma", "ball=9"], "--gamma ball must be in [0, 5]"),
+        (["-o", "x.png", "--frames", "10"], "--frames and --fps are for an animation"),
+        (["-o", "{tmp}/x.gif", "--frames", "0"], "frames must be a whole number in [1, 100000], got 0"),
+        (["-o", "{tmp}/x.gif", "--fps", "0"], "fps must be above 0"),
+        (["-o", "{tmp}/x.mp4", "--size", "65x48"], "needs an even width and height, got 65×48"),
+        (["-o", "{tmp}/x.webp", "--transparent"], "--transparent is for PNG figures"),
+        (["-o", "{tmp}/no/x.mp4"], "does not exist"),
     ],
 )
 def test_argument_errors_come_before_any_loading(tmp_path, monkeypatch, capsys, args, message):

@@ -379,3 +379,22 @@ def test_interpolated_cameras_go_the_short_way_round():
     assert interpolate(a, b, 0).state() == a.state() and interpolate(a, b, 1).state() == b.state()
     other = sw.Camera(up="y", azimuth=90)
     assert interpolate(a, other, 0.9).state() == a.state() and interpolate(a, other, 1).state() == other.state()
+
+
+def test_a_copy_shares_the_meshes_and_nothing_else():
+    scene = two_spheres()
+    scene.frame = "LPS"
+    scene.views["overview"] = scene.camera
+    scene["a"].gamma = 2
+    seen = []
+    scene.observe(lambda *args: seen.append(args))
+    copy = scene.copy()
+    assert copy.to_json() == scene.to_json() and copy.groups == scene.groups
+    assert all(c.mesh is s.mesh and c is not s for c, s in zip(copy, scene))
+    copy["a"].gamma = 4
+    copy["cells"].opacity = 0.5
+    copy.camera.orbit(30)
+    copy.views["other"] = copy.camera
+    copy.frame = "RAS"
+    assert scene["a"].gamma == 2 and scene["b"].opacity == 1 and list(scene.views) == ["overview"]
+    assert scene.frame == "LPS" and scene.camera.azimuth != copy.camera.azimuth and seen == []

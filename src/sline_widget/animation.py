@@ -61,29 +61,7 @@ def save_animation(
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"save_animation needs a sline_widget.Scene, got {type(scene).__name__}")
-    path = Path(path).expanduser()
-    suffix = path.suffix.lower()
-    if suffix not in SUFFIXES:
-        raise ValueError(f"{path}: an animation is written as MP4, GIF or WebP; give a path ending in {SUFFIXES}")
-    if not path.parent.is_dir():
-        raise ValueError(f"{path}: the folder {path.parent} does not exist")
-    if isinstance(frames, bool) or not isinstance(frames, numbers.Integral) or not 1 <= frames <= MAX_FRAMES:
-        raise ValueError(f"frames must be a whole number in [1, {MAX_FRAMES}], got {frames!r}")
-    frames = int(frames)
-    width, height = pixels(width, "width"), pixels(height, "height")
-    fps = number(fps, "fps", 0, MAX_FPS)
-    if fps <= 0:
-        raise ValueError(f"fps must be above 0, got {fps!r}")
-    if suffix == ".mp4" and (width % 2 or height % 2):
-        raise ValueError(
-            f"{path}: MP4 (H.264 in yuv420p) needs an even width and height, got {width}×{height}; "
-            f"give {width + width % 2}×{height + height % 2}, or write a GIF or WebP"
-        )
-    if suffix != ".mp4" and frames * width * height > MAX_HELD_PIXELS:
-        raise ValueError(
-            f"{path}: {frames} frames of {width}×{height} are more than a {suffix[1:].upper()} is written from "
-            f"({MAX_HELD_PIXELS / 1e6:.0f} M pixels in all); write an MP4, or fewer or smaller frames"
-        )
+    path, frames, width, height, fps = check_file(path, frames, width, height, fps)
     if kind is None:
         kind = "path" if views is not None else "still" if gamma is not None else "turntable"
     if kind not in KINDS:
@@ -101,7 +79,7 @@ def save_animation(
 
     copy = scene.copy()
     start = Camera(**scene.camera.state())
-    writer = _writer(path, suffix, width, height, fps)
+    writer = _writer(path, path.suffix.lower(), width, height, fps)
     next(writer)
     try:
         for i in progress_bar(range(frames), desc=f"animation {path.name}", total=frames, show=progress):
@@ -117,6 +95,34 @@ def save_animation(
     finally:
         writer.close()
     return path
+
+
+def check_file(path, frames, width, height, fps) -> tuple[Path, int, int, int, float]:
+    """The file arguments of `save_animation`, checked (the command line checks them before loading)."""
+    path = Path(path).expanduser()
+    suffix = path.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise ValueError(f"{path}: an animation is written as MP4, GIF or WebP; give a path ending in {SUFFIXES}")
+    if not path.parent.is_dir():
+        raise ValueError(f"{path}: the folder {path.parent} does not exist")
+    if isinstance(frames, bool) or not isinstance(frames, numbers.Integral) or not 1 <= int(frames) <= MAX_FRAMES:
+        raise ValueError(f"frames must be a whole number in [1, {MAX_FRAMES}], got {frames!r}")
+    frames = int(frames)
+    width, height = pixels(width, "width"), pixels(height, "height")
+    fps = number(fps, "fps", 0, MAX_FPS)
+    if fps <= 0:
+        raise ValueError(f"fps must be above 0, got {fps!r}")
+    if suffix == ".mp4" and (width % 2 or height % 2):
+        raise ValueError(
+            f"{path}: MP4 (H.264 in yuv420p) needs an even width and height, got {width}×{height}; "
+            f"give {width + width % 2}×{height + height % 2}, or write a GIF or WebP"
+        )
+    if suffix != ".mp4" and frames * width * height > MAX_HELD_PIXELS:
+        raise ValueError(
+            f"{path}: {frames} frames of {width}×{height} are more than a {suffix[1:].upper()} is written from "
+            f"({MAX_HELD_PIXELS / 1e6:.0f} M pixels in all); write an MP4, or fewer or smaller frames"
+        )
+    return path, frames, width, height, fps
 
 
 def _on_path(cameras: list[Camera], along: float) -> Camera:

@@ -16,6 +16,7 @@ examples:
   sline-widget render 1hvr.pdb -o 1hvr.png --gamma 1hvr_A=2 --gamma 1hvr_B=2 --view 30,15
   sline-widget render brain/*.vtk -o brain.png --opacity Model_35_pons=0.4
   sline-widget render cohort/*.vtk -o figures/ --jobs 4 --gamma '*=2'   # one PNG per input, 4 at a time
+  sline-widget render brain/*.vtk -o brain.mp4 --frames 96 --fps 24      # a turntable (also .gif, .webp)
   sline-widget info
 
 NAME is a structure (as listed by `sline-widget render ... --list`), a group (the file's stem for files
@@ -58,6 +59,20 @@ def _assignment(text: str) -> tuple[str, str]:
     return name, value
 
 
+def _frames(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--frames {text!r} is not a whole number") from None
+
+
+def _fps(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--fps {text!r} is not a number") from None
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="sline-widget",
@@ -68,8 +83,20 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     def common(q):
-        q.add_argument("-o", "--output", type=Path, default=None, help="PNG file to write")
-        q.add_argument("--size", type=_size, default=(1600, 1200), metavar="WxH", help="pixels (default 1600x1200)")
+        q.add_argument(
+            "-o",
+            "--output",
+            type=Path,
+            default=None,
+            help="PNG file to write, or an animation: a turntable, MP4, GIF or WebP by the suffix",
+        )
+        q.add_argument(
+            "--size", type=_size, default=None, metavar="WxH", help="pixels (default 1600x1200; animations 800x600)"
+        )
+        q.add_argument("--frames", type=_frames, default=None, metavar="N", help="frames of an animation (default 72)")
+        q.add_argument(
+            "--fps", type=_fps, default=None, metavar="F", help="frames a second of an animation (default 24)"
+        )
         q.add_argument(
             "--view",
             type=_view,
@@ -153,22 +180,36 @@ def _number(flag: str, name: str, value: str) -> float:
 
 def _checked(args) -> dict:
     """Every value on the command line, checked before any file is read: a typo costs no loading."""
+    from . import animation
     from .export import png_path
     from .scene import to_rgb
     from .stages import GAMMA_MAX, GAMMA_MIN
 
+    moving = args.output is not None and args.output.suffix.lower() in animation.SUFFIXES
+    size = args.size or ((800, 600) if moving else (1600, 1200))
+    movie = None
     if getattr(args, "jobs", None):
         output = args.output.expanduser()
         if not output.is_dir():
             raise ValueError(f"{output}: with --jobs, -o is the folder the PNGs go into, and it does not exist")
+    elif moving:
+        frames, fps = 72 if args.frames is None else args.frames, 24 if args.fps is None else args.fps
+        width, height = size
+        output, frames, _, _, fps = animation.check_file(args.output, frames, width, height, fps)
+        movie = {"frames": frames, "fps": fps}
+        if args.transparent:
+            raise ValueError(f"{output}: --transparent is for PNG figures; an animation has no alpha channel")
     else:
         output = png_path(args.output) if args.output is not None else None
+    if movie is None and (args.frames is not None or args.fps is not None):
+        raise ValueError(f"--frames and --fps are for an animation: give -o a path ending in {animation.SUFFIXES}")
     checked = {
         "output": output,
         "background": to_rgb(args.background, "--background") if args.background else None,
         "view": args.view,
-        "size": args.size,
+        "size": size,
         "transparent": args.transparent,
+        "animation": movie,
     }
     if args.command == "render":
         checked["gamma"] = [
@@ -270,6 +311,7 @@ def _run(args) -> int:
 
 def _save(scene, output: Path, checked: dict) -> str:
     """Style `scene` as the command line says, write it to `output`; the line that says so."""
+    from .animation import save_animation
     from .export import save_png
 
     for key in ("gamma", "color", "opacity"):
@@ -279,6 +321,10 @@ def _save(scene, output: Path, checked: dict) -> str:
     if checked["view"]:
         scene.camera.set(azimuth=checked["view"][0], elevation=checked["view"][1])
     w, h = checked["size"]
+    movie = checked.get("animation")
+    if movie:
+        path = save_animation(scene, output, movie["frames"], w, h, movie["fps"])
+        return f"wrote {path} ({movie['frames']} frames of {w}x{h} at {movie['fps']:g} fps, {len(scene)} structures)"
     path = save_png(scene, output, w, h, transparent=checked["transparent"])
     return f"wrote {path} ({w}x{h}, {len(scene)} structures)"
 
