@@ -51,6 +51,8 @@ w""",
     """w.settle_delay = 0.3""",
     """w.width = 1600""",
     """w.width = 320""",
+    """w.scene.camera.set(azimuth=40, elevation=25)
+w.scene.views["overview"] = w.scene.camera""",
 ]
 
 
@@ -478,6 +480,23 @@ def test_export_button_downloads_a_png(session):
     with Image.open(path) as im:
         assert im.format == "PNG" and im.size == (640, 480)  # the view at export_scale 2
         assert np.asarray(im.convert("RGB")).std() > 5
+
+
+def test_view_buttons_move_the_camera_to_the_views(session):
+    page, _ = session
+    settle(page, lambda: run_cell(page, 7))  # a bookmark "overview" at azimuth 40, elevation 25
+    bookmark = page.locator('.sline-widget .sline-views button[value="overview"]')
+    bookmark.wait_for(timeout=10_000)
+    assert page.locator(".sline-widget .sline-views .sline-anatomical").all_inner_texts() == list("APLRSI")
+    before = shot(page)
+    settle(page, page.locator('.sline-widget .sline-views button[value="anterior"]').click)
+    camera = state(page)["camera"]
+    assert (camera["azimuth"], camera["elevation"], camera["up"]) == (180, 0, "z")
+    assert np.abs(shot(page) - before).mean() > 1, "the picture shows the front"
+    settle(page, bookmark.click)
+    camera = state(page)["camera"]
+    assert (camera["azimuth"], camera["elevation"]) == (40, 25)
+    assert np.abs(shot(page) - before).mean() < 1, "the bookmark's picture again"
 
 
 def test_no_errors_in_the_browser_console(session):
