@@ -76,7 +76,7 @@ EDITS = ("gamma", "opacity", "color", "line_color", "visible", "hatching", "halo
 
 @st.composite
 def edits(draw):
-    kind = draw(st.sampled_from(("style", "camera", "light", "remove", "background")))
+    kind = draw(st.sampled_from(("style", "camera", "light", "remove", "background", "frame", "bookmark", "view")))
     if kind == "style":
         return (
             kind,
@@ -91,6 +91,16 @@ def edits(draw):
         return kind, None, draw(st.sampled_from(("ambient", "diffuse", "specular", "shininess"))), draw(anything)
     if kind == "remove":
         return kind, draw(st.sampled_from(("a", "b", "g", "nobody"))), None, None
+    if kind == "frame":
+        return kind, None, None, draw(st.one_of(anything, st.sampled_from(("RAS", "LPS"))))
+    if kind in ("bookmark", "view"):
+        name = draw(st.one_of(st.sampled_from(("overview", "anterior", "superior", "", "nowhere")), anything))
+        fields = st.dictionaries(
+            st.sampled_from(("azimuth", "elevation", "distance", "fov", "target", "zoom")),
+            st.one_of(anything, st.floats(-400, 400)),
+            max_size=3,
+        )
+        return kind, name, None, draw(st.one_of(st.just("camera"), fields, anything))
     return kind, None, None, draw(anything)
 
 
@@ -104,6 +114,12 @@ def apply(scene, edit):
         scene.light.set(**{field: value})
     elif kind == "remove":
         scene.remove(name)
+    elif kind == "frame":
+        scene.frame = value
+    elif kind == "bookmark":
+        scene.views[name] = scene.camera if value == "camera" else value
+    elif kind == "view":
+        scene.show_view(name)
     else:
         scene.background = value
 

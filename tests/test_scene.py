@@ -398,3 +398,8 @@ def test_a_copy_shares_the_meshes_and_nothing_else():
     copy.frame = "RAS"
     assert scene["a"].gamma == 2 and scene["b"].opacity == 1 and list(scene.views) == ["overview"]
     assert scene.frame == "LPS" and scene.camera.azimuth != copy.camera.azimuth and seen == []
+
+
+def test_an_azimuth_a_hair_below_zero_is_zero_not_360():
+    camera = sw.Camera(azimuth=-1e-58)
+    assert camera.azimuth == 0.0 and sw.Camera(**camera.state()).state() == camera.state()

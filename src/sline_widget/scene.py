@@ -305,7 +305,8 @@ class Camera(_Observed):
         return t
 
     def _check_azimuth(self, v):
-        return self._number(v, "azimuth") % 360.0
+        v = self._number(v, "azimuth") % 360.0
+        return 0.0 if v == 360.0 else v  # -1e-20 % 360 rounds to 360, which would not read back as itself
 
     def _check_elevation(self, v):
         return min(max(self._number(v, "elevation"), -90.0), 90.0)
