@@ -107,11 +107,11 @@ class Stream:
         moving from one view to the next), each answered by a streamed frame and the lossless one after the
         last, as a drag is. t follows the clock, not the count of calls: where a frame takes longer than
         `interval`, steps are skipped. Outside a running loop no frame could be seen on the way: step(1.0)."""
+        if self.call_home(self.play, step, duration, interval):
+            return
         self.stop_playing()
         if not self.live() or duration <= 0:
             step(1.0)
-            return
-        if self.call_home(self.play, step, duration, interval):
             return
         start = self.now()
 

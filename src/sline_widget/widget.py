@@ -67,7 +67,8 @@ def _running_loop():
 
 class SlineWidget(anywidget.AnyWidget):
     """Shows a `Scene`: orbit, zoom and pan it, set each structure's Γ, colour, opacity and visibility in the
-    side panel, export a PNG. Changes made in Python (``w.scene["x"].gamma = 3``, camera calls) show at once.
+    side panel, go to an anatomical view or a bookmark of `scene.views` with its button (or `show_view`),
+    export a PNG. Changes made in Python (``w.scene["x"].gamma = 3``, camera calls) show at once.
 
     >>> w = SlineWidget(sw.examples.protease(), width=640, height=480); w
     """
