@@ -403,3 +403,16 @@ def test_a_copy_shares_the_meshes_and_nothing_else():
 def test_an_azimuth_a_hair_below_zero_is_zero_not_360():
     camera = sw.Camera(azimuth=-1e-58)
     assert camera.azimuth == 0.0 and sw.Camera(**camera.state()).state() == camera.state()
+
+
+def test_several_bookmarks_are_set_all_or_nothing():
+    scene = two_spheres()
+    seen = []
+    scene.observe(lambda sc, obj, what: seen.append(what))
+    with pytest.raises(ValueError, match="'anterior' is an anatomical view"):
+        scene.views.update({"one": scene.camera, "anterior": scene.camera})
+    with pytest.raises(ValueError, match="view 'two': camera fov"):
+        scene.views.update(one=scene.camera, two={"fov": 0})
+    assert len(scene.views) == 0 and seen == []
+    scene.views.update({"one": scene.camera}, two={"azimuth": 90})
+    assert list(scene.views) == ["one", "two"] and scene.views["two"].azimuth == 90 and seen == ["views"]

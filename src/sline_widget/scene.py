@@ -544,6 +544,15 @@ class Views(MutableMapping):
             self._states[name] = state
             self._scene._changed(self._scene, "views")
 
+    def update(self, other=(), /, **views) -> None:
+        """Set several bookmarks at once, all-or-nothing: one bad name or camera sets none of them."""
+        given = {**dict(other), **views}
+        states = {name: self._state(check_view_name(name), camera) for name, camera in given.items()}
+        changed = {name: state for name, state in states.items() if self._states.get(name) != state}
+        if changed:
+            self._states.update(changed)
+            self._scene._changed(self._scene, "views")
+
     def __getitem__(self, name) -> Camera:
         if name not in self._states:
             raise KeyError(
