@@ -243,6 +243,11 @@ def test_a_move_to_a_view_is_a_few_streamed_frames_and_the_exact_view_at_the_end
         assert all(0 < a < 30 for a in azimuths[:-1]) and azimuths == sorted(azimuths, reverse=True)
         assert "jpeg" in formats and formats[-1] == "png"
 
+        # from a y-up camera (glTF) there is no way to show to a z-up view: it goes there at once
+        w.scene.camera.set(up="y")
+        w.show_view("left")
+        assert w.scene.camera.state() == w.scene.view("left").state()
+
         # a drag during a move takes the camera: the move stops where it was
         w.show_view("superior", duration=1.0)
         await asyncio.sleep(0.2)

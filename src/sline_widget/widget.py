@@ -462,6 +462,8 @@ class SlineWidget(anywidget.AnyWidget):
         Any other camera move stops it. Raises ValueError for a name the scene has no view for."""
         duration = number(duration, "duration", 0, 10)
         start, end = Camera(**self._scene.camera.state()), self._scene.view(name)
+        if start.up != end.up:  # their angles do not mix (`interpolate`): no way between them to show
+            duration = 0.0
 
         def step(t):
             eased = t * t * (3 - 2 * t)  # smoothstep: leaves and arrives at rest
