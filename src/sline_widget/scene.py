@@ -1,4 +1,5 @@
-"""The scene: structures with their style, an orbit camera, a headlight and a background.
+"""The scene: structures with their style, an orbit camera, a headlight, a background, and the patient frame
+and named views (bookmarks and the anatomical views) the camera can be sent to.
 
 Pure data — no GL and no traitlets — so it can be saved as JSON, rendered headlessly and shared by the widget.
 Every change made through the public attributes is reported to the scene's observers (the widget re-renders on
