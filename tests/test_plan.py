@@ -174,10 +174,16 @@ def test_packed_boxes_never_overlap_and_stay_within_their_page():
         assert max(p.page for p in places) + 1 <= len(rects)
 
 
-def test_own_depth_groups_of_an_atlas_share_pages():
-    # nested structures overlap on screen, so their own-depth groups differ; the pages hold them side by side
+def test_own_depth_groups_of_an_atlas_share_pages_where_a_page_each_would_be_large(monkeypatch):
+    # nested structures overlap on screen, so their own-depth groups differ; past OWN_PAGES_BYTES the pages hold
+    # them side by side, below it each has a page of its own, unmoved (read without a test of its box)
+    from sline_widget.rendering import plan as P
+
     balls = {f"s{i}": ((0, 0, 0), 0.3 + 0.1 * i, 3.5, 0.6) for i in range(6)}
-    plan = plan_of(scene_of(balls), samples=4)
-    assert len(plan.own_groups) == 6
-    assert plan.own_pages < 6
-    assert len(plan.own_places) == len(plan.own_groups)
+    small = plan_of(scene_of(balls), samples=4)
+    assert len(small.own_groups) == 6 and not small.own_packed and small.own_pages == 6
+    assert all(p.shift == (0, 0) for p in small.own_places)
+    monkeypatch.setattr(P, "OWN_PAGES_BYTES", 6 * SIZE * SIZE * 4 * 4 - 1)
+    packed = plan_of(scene_of(balls), samples=4)
+    assert packed.own_packed and packed.own_pages < 6
+    assert len(packed.own_places) == len(packed.own_groups)

@@ -389,12 +389,13 @@ def test_own_depth_groups_moved_in_their_pages_draw_as_unmoved(gl, monkeypatch):
     scene.camera.set(azimuth=30, elevation=20)
     scene.camera.set(distance=3 * scene.camera.distance)  # small on screen, so the groups fit beside each other
     renderer = get_renderer()
+    monkeypatch.setattr(P, "OWN_PAGES_BYTES", 0)  # packed however small the frame
     packed = renderer.frame(scene, 200, 160, samples=4)
     places = renderer.last_plan.own_places
     assert renderer.last_plan.own_pages < len(places) and any(p.shift != (0, 0) for p in places)
-    monkeypatch.setattr(P, "pack", lambda rects, w, h: tuple(P.Placement(i, r, (0, 0)) for i, r in enumerate(rects)))
+    monkeypatch.setattr(P, "OWN_PAGES_BYTES", 1 << 40)
     unmoved = renderer.frame(scene, 200, 160, samples=4)
-    assert renderer.last_plan.own_pages == len(places)
+    assert renderer.last_plan.own_pages == len(places) and not renderer.last_plan.own_packed
     differ = np.abs(packed.astype(int) - unmoved.astype(int)).max(axis=2) > 0
     assert differ.mean() < 0.005, f"{differ.sum()} pixels differ"
 
@@ -421,17 +422,18 @@ def test_a_large_one_off_frame_leaves_no_targets_past_the_budget(gl, monkeypatch
     assert (400, 300, 4) not in renderer.gpu._targets
 
 
-def test_the_layer_count_is_one_shader_for_any_number_of_sources(gl):
+def test_the_layer_count_is_a_shader_per_four_sources(gl):
     # the number of own-depth groups changes as the view turns; a shader variant per number would be compiled
-    # anew (by llvmpipe at its first draw) in the middle of a drag
+    # anew (by llvmpipe at its first draw) in the middle of a drag, one for all would not unroll its loops
     from sline_widget.rendering import get_renderer
 
     renderer = get_renderer()
-    for n in (2, 3, 5):
+    before = {k for k in renderer.gpu._programs if k[0] == "layer_count"}
+    for n in (2, 3, 4, 5, 6):
         scene = sw.Scene()
         for i in range(n):
             scene.add(trimesh.creation.icosphere(2, radius=0.4 + 0.3 * i), name=f"shell{i}", gamma=3.5, opacity=0.5)
         renderer.frame(scene, 64, 48, samples=1)
         assert renderer.last_plan.counts_layers and len(renderer.last_plan.sources) == n
-    variants = [k for k in renderer.gpu._programs if k[0] == "layer_count" and "MULTISAMPLE" not in dict(k[1])]
-    assert len(variants) == 1
+    made = {k for k in renderer.gpu._programs if k[0] == "layer_count"} - before
+    assert {dict(k[1])["SOURCES"] for k in made} <= {4, 8} and len(made) <= 2

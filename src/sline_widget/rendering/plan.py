@@ -19,6 +19,7 @@ import numpy as np
 from ..scene import bounding_sphere
 from ..stages import LINE_WIDTH, Stages, stages
 
+OWN_PAGES_BYTES = 256 << 20  # own-depth pages of a frame past this are packed (`pack`)
 MAX_PEELS = 8  # depth-peeling layers at most (the stop rule ends it earlier, at the first empty layer)
 
 Box = tuple[int, int, int, int]  # x, y, width, height in GL window coordinates (row 0 at the bottom)
@@ -161,8 +162,9 @@ class Plan:
     own : structure name → where its own nearest surface is read: ("ink", hatch group) in a single-sampled frame,
         whose preparation pass saw that layer, else ("own", own group): one pass over the group's meshes.
     own_groups : the groups of the own-depth passes.
-    own_places : where each own-depth group lies in the own-depth pages (`Placement`): the pages hold the
-        groups side by side, so an atlas of 20 overlapping groups needs the pixels of their boxes, not 20 targets.
+    own_places : where each own-depth group lies in the own-depth pages (`Placement`); with `own_packed` the
+        pages hold the groups side by side, so an atlas of 20 overlapping groups needs the pixels of their boxes,
+        not 20 targets; else each group has a page of its own, unmoved.
     opaque : the opaque fills (Γ = 5, opacity 1), front to back.
     translucent_groups : the translucent fills in groups; one group is drawn in one pass with each structure's
         nearest layer, several by depth peeling with `peel_layers` layers at most.
@@ -179,6 +181,7 @@ class Plan:
     own: dict
     own_groups: tuple[tuple[Entry, ...], ...]
     own_places: tuple[Placement, ...]
+    own_packed: bool
     opaque: tuple[Entry, ...]
     translucent_groups: tuple[tuple[Entry, ...], ...]
     translucent: tuple[Entry, ...]
@@ -303,13 +306,18 @@ def plan_frame(
     own_groups = groups_apart(fills_own) + groups_apart(lines_own)
     own.update({e.name: ("own", i) for i, g in enumerate(own_groups) for e in g})
     full = (0, 0, w, h)
-    own_places = pack([full if any(e.box is None for e in g) else union([e.box for e in g]) for g in own_groups], w, h)
+    rects = [full if any(e.box is None for e in g) else union([e.box for e in g]) for g in own_groups]
+    # packed only where a page per group would be large: reading through a group's shift and box costs its
+    # readers a test per sample (a tenth of a 512² frame of the HuBMAP liver with 4× MSAA)
+    packed = len(rects) * w * h * samples * 4 > OWN_PAGES_BYTES
+    own_places = pack(rects, w, h) if packed else tuple(Placement(i, r, (0, 0)) for i, r in enumerate(rects))
     return Plan(
         entries=tuple(entries),
         hatch_groups=hatch_groups,
         own=own,
         own_groups=own_groups,
         own_places=own_places,
+        own_packed=packed,
         opaque=opaque,
         translucent_groups=translucent_groups,
         translucent=translucent,

@@ -32,12 +32,14 @@ def nearest_vertices(original, copy) -> np.ndarray:
 class Own:
     """Where a structure's own nearest surface is read: a texture, the channel that holds the eye distance (0
     off its footprint), and where its group lies there (`plan.Placement`): a texel is a target pixel plus
-    `shift`, and only pixels within `bounds` (x0, y0, x1, y1) belong to the group."""
+    `shift`, and only pixels within `bounds` (x0, y0, x1, y1) belong to the group; a page of its own (not
+    `placed`) holds the group alone, unmoved."""
 
     texture: Any
     channel: str
     shift: tuple[int, int]
     bounds: tuple[int, int, int, int]
+    placed: bool = False  # in packed pages: read through the shift and within the bounds (else at the pixel)
 
     def uniforms(self, prefix: str = "own") -> dict:
         return {f"{prefix}_shift": self.shift, f"{prefix}_rect": self.bounds}

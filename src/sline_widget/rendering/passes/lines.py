@@ -21,9 +21,12 @@ def own_depth(tile: Tile, n: int, group) -> None:
     place = tile.plan.own_places[n]
     texture, fbo = tile.target.own_page(place.page)
     (sx, sy), (x, y, w, h) = place.shift, place.rect
+    packed = tile.plan.own_packed
     with gpu.timed("own_depth"):
+        # a page of its own is read anywhere (no test of the box): cleared whole (a scissor would hold the clear
+        # too), drawn unmoved
         fbo.viewport = (sx, sy, *tile.target.size)
-        fbo.scissor = (x + sx, y + sy, w, h)
+        fbo.scissor = (x + sx, y + sy, w, h) if packed else None
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=fbo.scissor)
         ctx.enable_only(ctx.DEPTH_TEST)
@@ -35,7 +38,7 @@ def own_depth(tile: Tile, n: int, group) -> None:
             buffers.vao(prog, False).render()
         fbo.viewport, fbo.scissor = (0, 0, *tile.target.size), None
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
-    tile.owns.update({e.name: Own(texture, "r", place.shift, place.bounds) for e in group})
+    tile.owns.update({e.name: Own(texture, "r", place.shift, place.bounds, packed) for e in group})
 
 
 def draw_lines(tile: Tile, fbo, opaque_depth: int | None = None) -> None:
@@ -62,6 +65,7 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
     own.texture.use(location=0)
     defines = {
         "OWN_CHANNEL": own.channel,
+        **({"OWN_PLACED": 1} if own.placed else {}),
         **({"MULTISAMPLE": 1} if tile.multisampled else {}),
         **({"OPAQUE_TEST": 1} if opaque_depth is not None else {}),
     }
@@ -128,6 +132,8 @@ def composite_lines(tile: Tile, layer: tuple, fbo, peel: dict | None = None, spl
     if split is not None:
         split_depth, behind, values = split
         defines["SPLIT_CHANNEL"], defines["SPLIT"] = split_depth.channel, 1
+        if split_depth.placed:
+            defines["SPLIT_PLACED"] = 1
         split_depth.texture.use(location=1)
     prog = gpu.program("line_layer", **defines)
     gpu.set(prog, {"line_colour": 6, "line_depth": 7})

@@ -30,15 +30,17 @@ def count_layers(tile: Tile) -> dict:
             texture_of[source].texture.use(location=i)
         deepest = gpu.storage("deepest", 4 * n, binding=1)
         deepest.write(np.ones(n, np.uint32).tobytes())
-        # one variant for any number of sources, padded with empty ones: the number of groups changes as the
-        # view turns, and llvmpipe compiles each new variant at its first draw (≈ 150 ms of a 256² frame)
-        size, pad = plan.max_sources, plan.max_sources - n
-        prog = gpu.program("layer_count", SOURCES=size, **({"MULTISAMPLE": 1} if tile.multisampled else {}))
+        # a variant per four sources, padded with empty ones: the number of groups changes as the view turns, and
+        # llvmpipe compiles each new variant at its first draw (≈ 150 ms of a 256² frame); a loop of constant
+        # length is unrolled (one length for all, 32, with the sources in use a uniform, made the pass 2× slower)
+        size = min(-(-n // 4) * 4, plan.max_sources)
+        pad = size - n
+        placed = {"PLACED": 1} if any(texture_of[s].placed for s in sources) else {}
+        prog = gpu.program("layer_count", SOURCES=size, **({"MULTISAMPLE": 1} if tile.multisampled else {}), **placed)
         prog["Deepest"].binding = 1  # moderngl links every block at binding 0
         gpu.set(
             prog,
             {
-                "count": n,
                 "sources": tuple(range(size)),
                 "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources) + ((0.0,) * 4,) * pad,
                 "shifts": tuple(texture_of[s].shift for s in sources) + ((0, 0),) * pad,

@@ -44,7 +44,11 @@ out vec4 frag;
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
 #if defined MULTISAMPLE
+#if defined OWN_PLACED
     float eye = in_rect(px, own_rect) ? texelFetch(own_depth, px + own_shift, gl_SampleID).OWN_CHANNEL : 0.0;
+#else
+    float eye = texelFetch(own_depth, px, gl_SampleID).OWN_CHANNEL;
+#endif
     if (eye <= 0.0) discard;
     ivec2 at = px;
     vec2 ink = texelFetch(ink_tex, px, 0).rg;

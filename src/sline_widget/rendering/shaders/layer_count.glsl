@@ -10,8 +10,7 @@
 
 #if defined FRAGMENT_SHADER
 #include "samples.glsl"
-uniform SAMPLER sources[SOURCES];
-uniform int count;  // the sources in use, the first `count`
+uniform SAMPLER sources[SOURCES];  // and the padding, whose channels are all 0
 uniform vec4 channels[SOURCES];  // the channel of each source that holds the eye distance (0 off its footprint)
 uniform ivec2 shifts[SOURCES];   // where each source's group lies in its texture
 uniform ivec4 rects[SOURCES];
@@ -23,17 +22,21 @@ void main() {
     float d[SOURCES];
     float front = 0.0;
     int covering = 0;
-    for (int i = 0; i < count; ++i) {
+    for (int i = 0; i < SOURCES; ++i) {
+#if defined PLACED
         d[i] = in_rect(px, rects[i]) ? dot(AT(sources[i], px + shifts[i]), channels[i]) : 0.0;
+#else
+        d[i] = dot(AT(sources[i], px), channels[i]);
+#endif
         if (d[i] > 0.0 && (front == 0.0 || d[i] < front)) front = d[i];
         if (d[i] > 0.0) ++covering;
     }
     nearest = front;
     if (covering < 2) return;  // every source starts at layer 1
-    for (int i = 0; i < count; ++i) {
+    for (int i = 0; i < SOURCES; ++i) {
         if (d[i] <= 0.0) continue;
         uint k = 1u;
-        for (int j = 0; j < count; ++j)
+        for (int j = 0; j < SOURCES; ++j)
             if (j != i && d[j] > 0.0 && d[j] <= d[i] * (1.0 + 1e-5)) ++k;
         // read without a lock first: the value only grows
         if (k > deepest[i]) atomicMax(deepest[i], k);

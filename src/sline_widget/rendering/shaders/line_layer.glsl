@@ -31,7 +31,11 @@ void main() {
     if (colour.a <= 0.0) discard;
     float depth = AT(line_depth, px).r;
 #if defined SPLIT
+#if defined SPLIT_PLACED
     float eye = in_rect(px, split_rect) ? AT(split_depth, px + split_shift).SPLIT_CHANNEL : 0.0;
+#else
+    float eye = AT(split_depth, px).SPLIT_CHANNEL;
+#endif
     bool behind = false;
     if (eye > 0.0) {
         vec4 clip = projection * vec4(0.0, 0.0, -(eye + split_tolerance), 1.0);  // the depth row ignores x, y

@@ -153,7 +153,11 @@ uniform SAMPLER own_depth;
 uniform ivec2 own_shift;
 uniform ivec4 own_rect;
 #include "placement.glsl"
+#if defined OWN_PLACED
 #define OWN_DEPTH(p) (in_rect(p, own_rect) ? AT(own_depth, p + own_shift).OWN_CHANNEL : 0.0)
+#else
+#define OWN_DEPTH(p) AT(own_depth, p).OWN_CHANNEL
+#endif
 #if defined OPAQUE_TEST
 // drawn into a line layer (passes/lines.py line_layer) with a depth buffer of its own: hidden by the opaque fills
 uniform SAMPLER opaque_depth;

@@ -68,7 +68,11 @@ uniform sampler2D own_depth;
 #endif
 float own_at(int s) {
     ivec2 p = ivec2(gl_FragCoord.xy);
+#if defined OWN_PLACED
     return in_rect(p, own_rect) ? texelFetch(own_depth, p + own_shift, s).OWN_CHANNEL : 0.0;
+#else
+    return texelFetch(own_depth, p, s).OWN_CHANNEL;
+#endif
 }
 #endif
 #if defined PEEL
