@@ -428,12 +428,17 @@ def test_the_layer_count_is_a_shader_per_four_sources(gl):
     from sline_widget.rendering import get_renderer
 
     renderer = get_renderer()
-    before = {k for k in renderer.gpu._programs if k[0] == "layer_count"}
     for n in (2, 3, 4, 5, 6):
         scene = sw.Scene()
         for i in range(n):
             scene.add(trimesh.creation.icosphere(2, radius=0.4 + 0.3 * i), name=f"shell{i}", gamma=3.5, opacity=0.5)
         renderer.frame(scene, 64, 48, samples=1)
         assert renderer.last_plan.counts_layers and len(renderer.last_plan.sources) == n
-    made = {k for k in renderer.gpu._programs if k[0] == "layer_count"} - before
-    assert {dict(k[1])["SOURCES"] for k in made} <= {4, 8} and len(made) <= 2
+        single = {
+            dict(k[1])["SOURCES"]
+            for k in renderer.gpu._programs
+            if k[0] == "layer_count" and "MULTISAMPLE" not in dict(k[1])
+        }
+        assert -(-n // 4) * 4 in single, "the variant of the next multiple of four"
+    # whatever other frames of the process compiled: only multiples of four
+    assert all(dict(k[1])["SOURCES"] % 4 == 0 for k in renderer.gpu._programs if k[0] == "layer_count")

@@ -90,7 +90,10 @@ class Renderer:
             this in all (level of detail for frames streamed while the user drags, `detail.py`); the
             copies are made once per mesh and level.
         """
-        steps = self._frame(scene, width, height, transparent, samples, layers, max_faces)
+        return self._drive(self._frame(scene, width, height, transparent, samples, layers, max_faces))
+
+    def _drive(self, steps):
+        """A frame's steps (a generator) drawn at once; its value."""
         with self._lock:  # the whole frame: a thread that draws meanwhile waits
             make_current(self.ctx)
             self._frames_begun += 1
@@ -170,13 +173,9 @@ class Renderer:
         target.draw.clear(*clear, depth=1.0)
 
         eye = camera.eye
-        centre, radius = bounding_sphere(scene)
-        view, projection, near, _ = frame_view(scene, aspect, window)
+        view, projection, near, gpu.origin = frame_view(scene, aspect, window)
         view_projection = projection @ view
-        # the GPU draws relative to `origin` (meshes are uploaded so): the matrices take it back, in double
-        gpu.origin = render_origin(centre, radius)
-        local_view = view.copy()
-        local_view[:3, 3] += view[:3, :3] @ np.asarray(gpu.origin)
+        local_view = view_from(view, gpu.origin)
         light = scene.light
         common = {
             "view": local_view.T.astype("f4").tobytes(),
@@ -225,11 +224,7 @@ class Renderer:
             yield from peel(tile, lines, deepest)
         elif plan.translucent_groups:
             # one group, or several whose structures only touch: the nearest of them splits the line layer
-            split = (
-                Own(target.front()[0], "r", (0, 0), (0, 0, w, h))
-                if deepest is not None
-                else tile.owns[plan.translucent[0].name]
-            )
+            split = Own.whole(target.front()[0], "r") if deepest is not None else tile.owns[plan.translucent[0].name]
             translucent_apart(tile, lines, split)
         else:
             draw_lines(tile, target.draw)
@@ -254,10 +249,8 @@ class Renderer:
         with self._lock:
             make_current(self.ctx)
             ctx, gpu = self.ctx, self.gpu
-            view, projection, _, _ = frame_view(scene, width / height)
-            gpu.origin = render_origin(*bounding_sphere(scene))
-            local_view = view.copy()
-            local_view[:3, 3] += view[:3, :3] @ np.asarray(gpu.origin)
+            view, projection, _, gpu.origin = frame_view(scene, width / height)
+            local_view = view_from(view, gpu.origin)
             texture = ctx.texture((width, height), 1, dtype="f4")
             depth = ctx.depth_renderbuffer((width, height))
             fbo = ctx.framebuffer(texture, depth)
@@ -285,21 +278,15 @@ class Renderer:
     def fills(self, scene: Scene, width: int, height: int, samples: int = 4) -> np.ndarray:
         """(height, width, 4) uint8 RGBA of the frame's fills alone — hatching and shading, without the lines —
         on a clear background (straight alpha): the raster layer beneath a vector export's lines."""
+        return self._drive(self._fills(scene, width, height, samples))
+
+    def _fills(self, scene, width, height, samples):
         width, height = pixels(width, "width"), pixels(height, "height")
         samples = max(1, min(int(samples), self.max_samples))
-        steps = self._tiled(scene, width, height, True, samples, "fills")
-        with self._lock:
-            make_current(self.ctx)
-            self._frames_begun += 1
-            self._detail = {}
-            while True:
-                try:
-                    next(steps)
-                except StopIteration as done:
-                    image = done.value
-                    break
-            self.gpu.release_unused()
-            self.gpu.trim_targets()
+        self._detail = {}
+        image = yield from self._tiled(scene, width, height, True, samples, "fills")
+        self.gpu.release_unused()
+        self.gpu.trim_targets()
         _unpremultiply(image)
         return image
 
@@ -337,14 +324,24 @@ class Renderer:
 
 
 def frame_view(scene: Scene, aspect: float, window=(-1.0, 1.0, -1.0, 1.0)) -> tuple:
-    """(view, projection, near, far) of a frame of `scene` at width/height `aspect`: the near and far planes
-    hug the scene's bounding sphere, so the depth buffer's precision is spent on the scene."""
+    """(view, projection, near, origin) of a frame of `scene` at width/height `aspect`: the near and far planes
+    hug the scene's bounding sphere, so the depth buffer's precision is spent on the scene; `origin` is where
+    the GPU's model coordinates start (`render_origin`)."""
     camera = scene.camera
     centre, radius = bounding_sphere(scene)
     d = float(np.linalg.norm(camera.eye - centre))
     near = max(d - radius * 1.01, (d + radius) * 1e-4)
     far = d + radius * 1.01
-    return camera.view_matrix(), camera.projection_matrix(aspect, near, far, window), near, far
+    projection = camera.projection_matrix(aspect, near, far, window)
+    return camera.view_matrix(), projection, near, render_origin(centre, radius)
+
+
+def view_from(view: np.ndarray, origin) -> np.ndarray:
+    """`view` for positions relative to `origin`, as the mesh buffers hold them: the shift is taken back in
+    double precision."""
+    shifted = view.copy()
+    shifted[:3, 3] += view[:3, :3] @ np.asarray(origin)
+    return shifted
 
 
 def render_origin(centre, radius: float) -> tuple[float, float, float]:

@@ -310,8 +310,8 @@ class Target:
             self.inks.append(Ink(self.ctx, self.size))
         return self.preparation, self.inks[i]
 
-    def _framebuffers(self) -> set:
-        """Every framebuffer made for the target; between them they hold all its textures and buffers."""
+    def _own_framebuffers(self) -> set:
+        """The framebuffers of the target's own textures (the preparation's and the inks' release themselves)."""
         fbos = {self.draw, self.resolve, *(fbo for _, fbo in self.own_pages)}
         if self.peels:
             fbos |= {*self.peels["fbos"], self.peels["accum_fbo"]}
@@ -319,6 +319,11 @@ class Target:
             fbos.add(self.lines[2])
         if self.front_layer:
             fbos.add(self.front_layer[1])
+        return fbos
+
+    def _framebuffers(self) -> set:
+        """Every framebuffer made for the target; between them they hold all its textures and buffers."""
+        fbos = self._own_framebuffers()
         if self.preparation:
             fbos |= set(self.preparation._fbos.values())
         for ink in self.inks:
@@ -339,14 +344,7 @@ class Target:
     def release(self):
         for h in ([self.preparation] if self.preparation else []) + self.inks:
             h.release()
-        release(
-            self.draw,
-            self.resolve,
-            *(fbo for _, fbo in self.own_pages),
-            *((*self.peels["fbos"], self.peels["accum_fbo"]) if self.peels else ()),
-            *((self.lines[2],) if self.lines else ()),
-            *((self.front_layer[1],) if self.front_layer else ()),
-        )
+        release(*self._own_framebuffers())
 
 
 class Gpu:
@@ -457,11 +455,12 @@ class Gpu:
             self._parking = self.ctx.framebuffer(self.ctx.renderbuffer((1, 1)))
         total, released = 0, False
         for key in reversed(list(self._targets)):
-            total += self._targets[key].nbytes
-            if total > TARGET_BYTES and not (key in self._drawn and key in self._drawn_before):
-                total -= self._targets[key].nbytes
+            nbytes = self._targets[key].nbytes
+            if total + nbytes > TARGET_BYTES and not (key in self._drawn and key in self._drawn_before):
                 self._targets.pop(key).release()
                 released = True
+            else:
+                total += nbytes
         self._drawn_before, self._drawn = self._drawn, set()
         if released:
             # moderngl rebinds the framebuffer bound last whenever it makes one: that must not be a released one

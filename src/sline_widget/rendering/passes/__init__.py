@@ -41,8 +41,17 @@ class Own:
     bounds: tuple[int, int, int, int]
     placed: bool = False  # in packed pages: read through the shift and within the bounds (else at the pixel)
 
+    @classmethod
+    def whole(cls, texture, channel: str) -> Own:
+        """A texture that holds its structures where they lie on screen, all of it read."""
+        return cls(texture, channel, (0, 0), (0, 0, texture.width, texture.height))
+
     def uniforms(self, prefix: str = "own") -> dict:
         return {f"{prefix}_shift": self.shift, f"{prefix}_rect": self.bounds}
+
+    def defines(self, prefix: str = "OWN") -> dict:
+        """The shader defines that read it: its channel, and whether through its placement."""
+        return {f"{prefix}_CHANNEL": self.channel, **({f"{prefix}_PLACED": 1} if self.placed else {})}
 
 
 @dataclass

@@ -34,10 +34,7 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
     if ink is not None:
         defines["HATCH"] = 1
     if own is not None:
-        defines["OWN_CHANNEL"] = own.channel
-        defines["OWN_TEST"] = 1
-        if own.placed:
-            defines["OWN_PLACED"] = 1
+        defines.update(own.defines(), OWN_TEST=1)
         if own.texture.samples > 1:  # depth peeling's other layers are multisampled alike
             defines["MULTISAMPLE"] = 1
     if peel is not None:
@@ -70,8 +67,7 @@ def deferred_fill(tile: Tile, e, ink, own: Own, peel: dict | None = None, within
     ms = own.texture.samples > 1
     defines = {
         **({"PEEL": 1} if peel is not None else {}),
-        **({"MULTISAMPLE": 1, "OWN_CHANNEL": own.channel} if ms else {}),
-        **({"OWN_PLACED": 1} if ms and own.placed else {}),
+        **({"MULTISAMPLE": 1, **own.defines()} if ms else {}),
     }
     prog = gpu.program("deferred_fill", **defines)
     ink.shading.use(location=2)

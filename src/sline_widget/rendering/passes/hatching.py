@@ -38,7 +38,7 @@ def hatch_group(tile: Tile, n: int, group) -> None:
         kinds.setdefault((e.name in tile.plan.deferred, level[1] > 0), []).append((e, level))
         tile.inks[e.name] = ink
         if tile.plan.own.get(e.name, (None,))[0] == "ink":  # its preparation pass sees its nearest layer
-            tile.owns[e.name] = Own(ink.texture, "g", (0, 0), (0, 0, *tile.target.size))
+            tile.owns[e.name] = Own.whole(ink.texture, "g")
     for (deferred, fade), members in kinds.items():
         with tile.gpu.timed("seeds"):
             fbo = ink.deferred_fbo(preparation, fade) if deferred else preparation.fbo(fade)

@@ -64,8 +64,7 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
     own = tile.owns[e.name]
     own.texture.use(location=0)
     defines = {
-        "OWN_CHANNEL": own.channel,
-        **({"OWN_PLACED": 1} if own.placed else {}),
+        **own.defines(),
         **({"MULTISAMPLE": 1} if tile.multisampled else {}),
         **({"OPAQUE_TEST": 1} if opaque_depth is not None else {}),
     }
@@ -131,9 +130,7 @@ def composite_lines(tile: Tile, layer: tuple, fbo, peel: dict | None = None, spl
     defines = {**({"MULTISAMPLE": 1} if tile.multisampled else {}), **({"PEEL": 1} if peel is not None else {})}
     if split is not None:
         split_depth, behind, values = split
-        defines["SPLIT_CHANNEL"], defines["SPLIT"] = split_depth.channel, 1
-        if split_depth.placed:
-            defines["SPLIT_PLACED"] = 1
+        defines.update(split_depth.defines("SPLIT"), SPLIT=1)
         split_depth.texture.use(location=1)
     prog = gpu.program("line_layer", **defines)
     gpu.set(prog, {"line_colour": 6, "line_depth": 7})
