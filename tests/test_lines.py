@@ -257,3 +257,66 @@ def test_the_line_pass_draws_the_same_lines_from_every_face(gl, monkeypatch, gam
     sw.render(scene, 200, 150)  # the faces are selected anew for each view: not the ones kept for the first
     scene.camera.orbit(-10)
     assert np.array_equal(selected, sw.render(scene, 200, 150))
+
+
+def ellipsoid(subdivisions):
+    t = trimesh.creation.icosphere(subdivisions, radius=1.0)
+    return t.vertices * (1.0, 0.7, 0.45), t.faces
+
+
+def open_hemisphere():
+    t = trimesh.creation.icosphere(3, radius=1.0)
+    return t.vertices, t.faces[t.vertices[t.faces][:, :, 2].min(axis=1) >= -1e-9]
+
+
+def open_sheet(n=12):
+    u, v = (x.ravel() for x in np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n), indexing="ij"))
+    a = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)[None, :]).ravel()
+    faces = np.r_[np.c_[a, a + n, a + 1], np.c_[a + 1, a + n, a + n + 1]]
+    return np.c_[u, v, 0.3 * np.sin(2 * u)], faces
+
+
+def outline_closure(mesh, azimuth, elevation, size=300) -> float:
+    """The share of the footprint's boundary pixels (from the Γ = 5 coverage) within 1.5 px of silhouette ink
+    at Γ = 0."""
+    from scipy import ndimage
+
+    scene = sw.Scene()
+    scene.add(mesh, name="m", gamma=0.0)
+    scene.camera.set(azimuth=azimuth, elevation=elevation)
+    scene.camera.fit(scene)
+    _, layers = sw.render(scene, size, size, layers=True)
+    scene["m"].gamma = 5.0
+    footprint = sw.render(scene, size, size, transparent=True)[..., 3] > 127
+    boundary = footprint & ~ndimage.binary_erosion(footprint, border_value=0)
+    ink = layers["silhouette"] > 64
+    return float((ndimage.distance_transform_edt(~ink)[boundary] <= 1.5).mean()) if ink.any() else 0.0
+
+
+# before the mesh's own outline was drawn, the worst of these views: 3%, 15%, 59%, 40% and 0%
+@pytest.mark.parametrize(
+    "mesh",
+    [ellipsoid(0), ellipsoid(1), ellipsoid(2), open_hemisphere(), open_sheet()],
+    ids=["ellipsoid-20", "ellipsoid-80", "ellipsoid-320", "open-hemisphere", "open-sheet"],
+)
+def test_the_outline_closes_on_coarse_and_open_meshes_from_every_view(gl, mesh):
+    views = [(0, 15), (35, 40), (120, -30), (200, -50), (270, 80), (80, 0)]
+    closure = {view: outline_closure(mesh, *view) for view in views}
+    assert min(closure.values()) >= 0.97, closure
+
+
+def test_line_face_preselection_keeps_the_faces_of_the_mesh_outline():
+    from sline_widget.geometry import face_neighbours, line_faces
+
+    for vertices, faces in (ellipsoid(1), open_hemisphere()):
+        mesh = sw.Mesh.from_arrays(vertices, faces)
+        eye = np.array([2.0, -3.0, 1.0])
+        neighbours = face_neighbours(mesh.faces)
+        p = mesh.vertices[mesh.faces]
+        facing = np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), eye - p[:, 0]) > 0
+        outline = ((neighbours < 0) | (facing[:, None] != facing[np.maximum(neighbours, 0)])).any(axis=1)
+        fields = mesh.render_fields(show_progress=False)
+        args = (fields, mesh.vertices, mesh.faces, eye, eye / np.linalg.norm(eye), False)
+        keep = line_faces(*args, neighbours=neighbours)
+        assert outline.any() and (keep >= outline).all() and (keep >= line_faces(*args)).all()
+        assert not (line_faces(*args) >= outline).all(), "the smoothed normals alone miss outline faces"

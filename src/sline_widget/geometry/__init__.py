@@ -17,7 +17,7 @@ frame, so flipping e1 negates it.
 from .bounds import enclosing_sphere, feature_size
 from .curvature import corner_areas, vertex_normals
 from .fields import CACHE_ENV, CACHE_VERSION, DEFAULT_SMOOTHING, RENDER_SMOOTHING, SurfaceFields, clear_cache
-from .view import ViewFields, line_faces, radial_derivative, view_fields
+from .view import ViewFields, adjacency_indices, face_neighbours, line_faces, radial_derivative, view_fields
 
 __all__ = [
     "CACHE_ENV",
@@ -26,9 +26,11 @@ __all__ = [
     "RENDER_SMOOTHING",
     "SurfaceFields",
     "ViewFields",
+    "adjacency_indices",
     "clear_cache",
     "corner_areas",
     "enclosing_sphere",
+    "face_neighbours",
     "feature_size",
     "line_faces",
     "radial_derivative",

@@ -83,6 +83,42 @@ def radial_derivative(fields: SurfaceFields, cos, x, y, head_on: float = 0.0) ->
     return np.where(s2 > head_on, dwkr, 0.0)
 
 
+def face_neighbours(faces) -> np.ndarray:
+    """(m, 3) the face across each edge (k, k+1) of each face, consistently oriented (it holds the edge the
+    other way round), or -1 where there is none: a boundary edge, or one whose neighbour is flipped. On a
+    non-manifold edge one of the faces."""
+    f = np.asarray(faces, np.int64)
+    m, n = len(f), int(f.max()) + 1 if len(f) else 0
+    a, b = f.T.ravel(), np.roll(f, -1, axis=1).T.ravel()  # edge k of face i at k·m + i
+    keys = a * n + b
+    order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
+    at = np.minimum(np.searchsorted(sorted_keys, b * n + a), max(len(keys) - 1, 0))
+    found = sorted_keys[at] == b * n + a if len(keys) else np.zeros(0, bool)
+    return np.where(found, order[at] % max(m, 1), -1).reshape(3, m).T
+
+
+def adjacency_indices(faces, neighbours) -> np.ndarray:
+    """(m, 6) the indices of GL's triangles with adjacency: v0, a01, v1, a12, v2, a20, where a_ij is the far
+    vertex of the face across edge (i, j); where there is none, the face's own third vertex, which the line
+    shader reads as a boundary edge."""
+    f = np.asarray(faces, np.int64)
+    out = np.empty((len(f), 6), np.int64)
+    out[:, 0::2] = f
+    for k in range(3):
+        own = f[:, (k + 2) % 3]
+        nb = neighbours[:, k]
+        other = f[np.maximum(nb, 0)]
+        # the neighbour's vertex that is neither end of the shared edge
+        far = np.where(
+            (other[:, 0] != f[:, k]) & (other[:, 0] != f[:, (k + 1) % 3]),
+            other[:, 0],
+            np.where((other[:, 1] != f[:, k]) & (other[:, 1] != f[:, (k + 1) % 3]), other[:, 1], other[:, 2]),
+        )
+        out[:, 2 * k + 1] = np.where(nb >= 0, far, own)
+    return out
+
+
 def line_faces(
     fields: SurfaceFields,
     vertices,
@@ -92,12 +128,15 @@ def line_faces(
     orthographic: bool,
     suggestive: tuple[float, float] | None = None,
     corners: list | None = None,
+    neighbours: np.ndarray | None = None,
 ) -> np.ndarray:
     """The faces a line pass must look at (a boolean mask over `faces`): those where <n,l> changes sign (the
     contours), and with `suggestive` = (cos θ_c, t_d / F²) also those where κ_r·sin²θ does and conditions 2–3 of
     Eq. 9 can hold. A generous pre-selection (each test with a margin for float32): the geometry shader
     decides exactly, but on llvmpipe it costs ~1 µs a face even when it emits nothing, and a frame's lines touch
-    a few per cent of the faces. `corners`: the faces' three columns, contiguous (kept between frames)."""
+    a few per cent of the faces. `corners`: the faces' three columns, contiguous (kept between frames).
+    With `neighbours` (`face_neighbours`) also the faces of the mesh's own outline: a boundary edge, or an edge
+    between a front- and a back-facing face by the faces' own normals."""
     p = np.asarray(vertices)
     if orthographic:
         l = np.broadcast_to(np.asarray(toward_eye, np.float64), p.shape)
@@ -127,4 +166,12 @@ def line_faces(
     keep = (faces_code & 0b11) == 0b11
     if suggestive is not None:
         keep |= (faces_code & 0b111101) == 0b111101
+    if neighbours is not None:
+        q = p[a]
+        normal = np.cross(p[b] - q, p[c] - q)
+        facing = np.einsum("ij,ij->i", normal, l[a])
+        margin = 1e-5 * np.sqrt(np.einsum("ij,ij->i", normal, normal))
+        front, back = facing >= -margin, facing <= margin
+        across = np.maximum(neighbours, 0)
+        keep |= ((neighbours < 0) | (front[:, None] & back[across]) | (back[:, None] & front[across])).any(axis=1)
     return keep

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry import line_faces
+from ..geometry import adjacency_indices, face_neighbours, line_faces
 from .programs import program
 
 GPU_CACHE_BYTES = 1 << 30
@@ -49,6 +49,8 @@ class MeshBuffers:
         self.candidates: tuple[Any, dict] | None = None  # the faces the line pass looks at this frame, their VAOs
         self._candidates_for: tuple | None = None  # the view they were selected for (tiles and layers share it)
         self._corners: list | None = None
+        self._neighbours: np.ndarray | None = None  # the face across each edge, for the mesh's own outline
+        self._adjacency: np.ndarray | None = None  # GL's triangles with adjacency, six indices a face
         self._candidate_count = 0
         self.closed = mesh.is_closed
         self._vaos: dict = {}
@@ -100,13 +102,16 @@ class MeshBuffers:
         return self.fields
 
     def line_faces(self, prog, camera, suggestive: tuple[float, float] | None):
-        """A VAO over only the faces `geometry.line_faces` keeps for this view, and its vertex count."""
+        """A VAO of triangles with adjacency over only the faces `geometry.line_faces` keeps for this view
+        (the neighbours tell the mesh's own outline), and its vertex count."""
         view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
         if view == self._candidates_for and self.candidates is not None and prog.glo in self.candidates[1]:
             return self.candidates[1][prog.glo], self._candidate_count
         mesh = self.mesh
         if self._corners is None:
             self._corners = [np.ascontiguousarray(mesh.faces[:, k]) for k in range(3)]
+            self._neighbours = face_neighbours(mesh.faces)
+            self._adjacency = adjacency_indices(mesh.faces, self._neighbours).astype("i4")
         keep = line_faces(
             mesh.render_fields(),
             mesh.vertices,
@@ -116,8 +121,10 @@ class MeshBuffers:
             camera.orthographic,
             suggestive,
             self._corners,
+            self._neighbours,
         )
-        faces = mesh.faces[keep]
+        assert self._adjacency is not None
+        faces = self._adjacency[keep]
         if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
             if self.candidates is not None:
                 for obj in (*self.candidates[1].values(), self.candidates[0]):
@@ -128,7 +135,7 @@ class MeshBuffers:
             buffer.write(faces.astype("i4", copy=False).tobytes())
         if prog.glo not in vaos:
             vaos[prog.glo] = self.ctx.vertex_array(prog, self._attributes(True), buffer, skip_errors=True)
-        self._candidates_for, self._candidate_count = view, 3 * len(faces)
+        self._candidates_for, self._candidate_count = view, 6 * len(faces)
         return vaos[prog.glo], self._candidate_count
 
     def release(self):

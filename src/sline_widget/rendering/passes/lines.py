@@ -94,7 +94,7 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
         prog, tile.camera, (math.cos(st.theta_c_sc), st.t_d / F**2) if st.suggestive else None
     )
     if count:
-        vao.render(vertices=count)
+        vao.render(ctx.TRIANGLES_ADJACENCY, vertices=count)
 
 
 def line_layer(tile: Tile) -> tuple:

@@ -2,6 +2,10 @@
 // §4, §5). The geometry shader finds the zero crossings of <n,l> and of κ_r·sin²θ in each triangle and emits
 // a quad p̂ → p̂ + a·F·n̂ sticking out of the surface. The fragment shader tells silhouette from contour by
 // the structure's own footprint: outside it the quad is the outline against everything that is not itself.
+// The contour of the smoothed normals can lie inside the footprint of a coarse or open mesh and leave the
+// outline open, so the mesh's own outline is drawn too: each edge between a front- and a back-facing face
+// (the faces' own normals) and each boundary edge, as a quad on the far side of the edge from its face,
+// kept only off the footprint.
 
 #if defined VERTEX_SHADER
 #include "fields.glsl"
@@ -24,8 +28,10 @@ void main() {
 #else
 #define OWN_SAMPLER sampler2D
 #endif
-layout(triangles) in;
-layout(triangle_strip, max_vertices = 8) out;
+// triangles with adjacency: the triangle is 0, 2, 4; 1, 3, 5 the far vertices of the faces across its edges
+// (resources.py), or the triangle's own third vertex at a boundary edge
+layout(triangles_adjacency) in;
+layout(triangle_strip, max_vertices = 20) out;
 in vec3 vs_position[];
 in vec3 vs_normal[];
 in vec3 vs_fields[];
@@ -41,9 +47,10 @@ uniform float cos_theta_c;  // condition 3, acos(cos θ) > θ_c ⇔ cos θ < cos
 uniform float depth_bias;   // model units toward the eye, so lines win over their own surface
 out float g_across;         // distance from the surface across the quad, in widths (width · F)
 out float g_eye_depth;
-flat out int g_kind;        // 1 contour (silhouette or interior), 3 suggestive
+flat out int g_kind;        // 1 contour (silhouette or interior), 2 the mesh's outline, 3 suggestive
 
 const int CONTOUR = 1;
+const int OUTLINE = 2;
 const int SUGGESTIVE = 3;
 
 // the lone vertex whose sign differs from the other two (zero counts with the pair), or −1
@@ -99,11 +106,8 @@ float reach(vec3 p, vec3 n, float extent) {
     return max(extent, min(1.0 / max(pixels, 1e-6), MAX_REACH));
 }
 
-// the quad between the crossings at t_j on edge (i, j) and t_k on edge (i, k), `extent` widths long
-void quad(int i, int j, int k, float tj, float tk, float extent, int kind) {
-    vec3 pa = mix(vs_position[i], vs_position[j], tj), pb = mix(vs_position[i], vs_position[k], tk);
-    vec3 na = normalize(mix(vs_normal[i], vs_normal[j], tj));
-    vec3 nb = normalize(mix(vs_normal[i], vs_normal[k], tk));
+// the quad from pa and pb along na and nb, `extent` widths long
+void band(vec3 pa, vec3 pb, vec3 na, vec3 nb, float extent, int kind) {
     float ra = reach(pa, na, extent), rb = reach(pb, nb, extent);
     Corner a0 = corner(pa, na, 0.0), a1 = corner(pa, na, ra), b0 = corner(pb, nb, 0.0), b1 = corner(pb, nb, rb);
     // a contour behind the structure's own surface (the far side, the depths of a fold) would be discarded
@@ -116,12 +120,43 @@ void quad(int i, int j, int k, float tj, float tk, float extent, int kind) {
     EndPrimitive();
 }
 
+// the triangle's corner i (0, 1, 2) in the adjacency layout
+vec3 P(int i) { return vs_position[2 * i]; }
+
+// the quad between the crossings at t_j on edge (i, j) and t_k on edge (i, k), `extent` widths long
+void quad(int i, int j, int k, float tj, float tk, float extent, int kind) {
+    vec3 pa = mix(P(i), P(j), tj), pb = mix(P(i), P(k), tk);
+    vec3 na = normalize(mix(vs_normal[2 * i], vs_normal[2 * j], tj));
+    vec3 nb = normalize(mix(vs_normal[2 * i], vs_normal[2 * k], tk));
+    band(pa, pb, na, nb, extent, kind);
+}
+
+bool faces_eye(vec3 a, vec3 b, vec3 c) {
+    return dot(cross(b - a, c - a), to_eye(a)) > 0.0;
+}
+
+// edge (i, i+1) as the outline where it is one: a boundary edge, or an edge of this front face whose
+// neighbour faces away; the quad runs across the view ray, away from the face's third corner
+void outline_edge(int i, bool front) {
+    int j = (i + 1) % 3, k = (i + 2) % 3;
+    vec3 a = P(i), b = P(j), far = vs_position[2 * i + 1];
+    bool boundary = far == P(k);
+    if (!boundary && !(front && !faces_eye(b, a, far))) return;
+    vec3 m = cross(b - a, to_eye(0.5 * (a + b)));
+    if (dot(m, P(k) - a) > 0.0) m = -m;
+    float len = length(m);
+    if (len <= 0.0) return;
+    m /= len;
+    band(a, b, m, m, T_contour, OUTLINE);
+}
 void main() {
-    vec3 c = vec3(vs_fields[0].x, vs_fields[1].x, vs_fields[2].x);
-    vec3 kr = vec3(vs_fields[0].y, vs_fields[1].y, vs_fields[2].y);
-    vec3 dw = vec3(vs_fields[0].z, vs_fields[1].z, vs_fields[2].z);
+    vec3 c = vec3(vs_fields[0].x, vs_fields[2].x, vs_fields[4].x);
+    vec3 kr = vec3(vs_fields[0].y, vs_fields[2].y, vs_fields[4].y);
+    vec3 dw = vec3(vs_fields[0].z, vs_fields[2].z, vs_fields[4].z);
 
     if (T_contour > 0.0) {
+        bool front = faces_eye(P(0), P(1), P(2));
+        for (int e = 0; e < 3; ++e) outline_edge(e, front);
         int i = lone(c);
         if (i >= 0) {
             int j = (i + 1) % 3, k = (i + 2) % 3;
@@ -176,8 +211,10 @@ void main() {
     float own = OWN_DEPTH(ivec2(gl_FragCoord.xy));
     bool covered = own > 0.0;
     if (covered && g_eye_depth > own + depth_tolerance) discard;  // behind its own surface
-    // inside its own footprint a contour quad is an interior contour (width T_C), outside the outline (T_S)
-    int kind = g_kind == 1 ? (covered ? 2 : 1) : 3;
+    // inside its own footprint a contour quad is an interior contour (width T_C), outside the outline (T_S);
+    // the mesh's outline only closes the outline
+    if (g_kind == 2 && covered) discard;
+    int kind = g_kind == 3 ? 3 : covered ? 2 : 1;
     float allowed = kind == 1 ? T_S : kind == 2 ? T_C : T_SC;
     // a line thinner than a pixel is drawn one pixel wide and as faint as its width, so it fades in evenly
     // as T grows instead of breaking into the dots that multisampling would leave of it
