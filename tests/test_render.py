@@ -89,6 +89,28 @@ def test_translucent_structure_shows_what_is_behind(gl):
     assert abs(b - r) < 10, "an opaque ball hides it"
 
 
+def focus_in_front_of_a_red_ball(gamma, opacity=1.0):
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(4, radius=1.0), name="focus", gamma=gamma, color="white", opacity=opacity)
+    scene.add(trimesh.creation.icosphere(3, radius=0.4).apply_translation((0, 2.5, 0)), name="behind", color="red")
+    scene.camera.set(azimuth=0, elevation=0, target=(0, 0, 0), distance=8)
+    centre = sw.render(scene, 200, 200)[85:115, 85:115, :3].astype(int)
+    return int((centre[..., 0] - centre[..., 1]).max())  # how red what is behind shows through
+
+
+@pytest.mark.parametrize("gamma", [4.0, 4.3, 4.5, 4.9])
+def test_an_opaque_focus_from_gamma_four_on_hides_what_is_behind(gl, gamma):
+    # Eq. 12 alone left 0.5 + 0.5·O_p at Γ 4.5: the ball behind showed at half its strength (redness 241 at
+    # Γ 4, 120 at 4.5, 24 at 4.9)
+    assert focus_in_front_of_a_red_ball(gamma) == 0
+
+
+def test_below_gamma_four_and_below_opacity_one_the_focus_stays_see_through(gl):
+    assert focus_in_front_of_a_red_ball(3.0) > 200  # no Phong yet: hatching and lines only
+    assert 0 < focus_in_front_of_a_red_ball(3.9) < focus_in_front_of_a_red_ball(3.5) < 200
+    assert focus_in_front_of_a_red_ball(4.5, opacity=0.6) > 50
+
+
 def test_hidden_and_zero_opacity_draw_nothing(gl):
     scene = ball_scene()
     scene["ball"].visible = False

@@ -51,6 +51,8 @@ class Stages:
     theta_c_sc, t_d : suggestive-contour gates, conditions 3 and 2 (Eq. 9); t_d is divided by F²
     theta_c_h, theta_c_p : angular windows of hatching (Eq. 10) and Phong opacity (Eq. 11)
     T_P_eq11 : the T_P that Eq. 11's O_p is evaluated at: √T_P up to Γ = 4, then 1 (see `stages`)
+    solid : how far a structure of opacity 1 is opaque whatever O_pm says: Γ − 3 in [0, 1], so from Γ = 4 on
+        nothing behind it shows through (see `stages`)
     """
 
     gamma: float
@@ -65,6 +67,7 @@ class Stages:
     theta_c_h: float
     theta_c_p: float
     T_P_eq11: float
+    solid: float
 
     @property
     def silhouettes(self) -> bool:
@@ -116,6 +119,11 @@ def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN, t_
     # benchmarks/sweep.py) and then drops to the even 0.33–0.38 of the last stage; at √T_P it runs at about
     # 0.35 throughout on both and on into Γ > 4 without a kink. Γ = 3 and Γ = 4 stay as they were.
     T_P_eq11 = 1.0 if fade > 0 else math.sqrt(T_P)
+    # [choice] Eq. 12 keeps O_pm = 0.5 + 0.5·O_p at Γ 4.5: a focus of opacity 1 stays see-through up to Γ = 5.
+    # Here its fill becomes opaque as Phong fades in, O_pm → mix(O_pm, 1, solid·opacity) with solid = Γ − 3,
+    # so from Γ = 4 on nothing behind it shows through and the sweep has no jump; below Γ = 4 the paper's
+    # see-through blend stays, weakened toward Γ = 4, and a lower opacity keeps more of it.
+    solid = _clamp01(g - 3)
     return Stages(
         gamma=g,
         T_S=T_S,
@@ -129,6 +137,7 @@ def stages(gamma, theta_c_min: float = THETA_C_MIN, t_d_min: float = T_D_MIN, t_
         theta_c_h=half_pi * (1 - T_H),
         theta_c_p=half_pi * (1 - T_P_eq11),
         T_P_eq11=T_P_eq11,
+        solid=solid,
     )
 
 

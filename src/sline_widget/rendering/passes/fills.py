@@ -15,6 +15,7 @@ def shading_uniforms(s, st) -> dict:
         "color": s.color,
         "fade": st.fade,
         "T_P": st.T_P_eq11,
+        "solid": st.solid * s.opacity,
         "theta_c_p": st.theta_c_p,
         "feature_size": s.mesh.feature_size,
     }

@@ -6,6 +6,8 @@ uniform vec3 color;
 uniform float fade;  // Γ > 4: O_pm = (1 − fade)·O_p + fade
 uniform float T_P;        // Eq. 11's (Stages.T_P_eq11: 1 above Γ = 4, where Eq. 12 weights O_p)
 uniform float theta_c_p;
+uniform float solid;  // Stages.solid · opacity: O_pm pulled toward 1, so an opaque focus hides what is behind
+
 uniform float feature_size;
 uniform bool orthographic_view;
 uniform vec4 light;  // ambient, diffuse, specular, shininess
@@ -32,7 +34,7 @@ vec4 shade(vec3 p, vec3 n, bool front_facing, float kl, bool curved) {
     }
     float specular = pow(max(dot(reflect(-v, n), v), 0.0), light.w);
     vec3 c = min(color * (light.x + light.y * ndotl) + light.z * specular, vec3(1.0));
-    return vec4(c, (1.0 - fade) * o_p + fade);
+    return vec4(c, mix((1.0 - fade) * o_p + fade, 1.0, solid));
 }
 
 // premultiplied RGBA of ink over the shading: ink covers what shading leaves and darkens the rest
