@@ -1,5 +1,4 @@
 import json
-import math
 
 import numpy as np
 import pytest
@@ -116,12 +115,39 @@ def test_observers_see_changes():
 def test_camera_fits_the_scene_and_keeps_direction():
     scene = two_spheres()  # spheres of radius 1 at x=0 and x=3
     cam = scene.camera
-    assert cam.target == pytest.approx((1.5, 0, 0))
-    # the whole scene (radius 2.5 around the target) fits in the vertical field of view
-    assert cam.distance * math.sin(math.radians(cam.fov / 2)) == pytest.approx(1.05 * 2.5, rel=1e-6)
+    # centred on screen: the two spheres' centres project symmetrically about the frame's centre
+    (xa, ya), (xb, yb) = cam.project([(0, 0, 0), (3, 0, 0)], 800, 600)
+    assert (xa + xb) / 2 == pytest.approx(400, abs=0.5) and ya == pytest.approx(yb, abs=1e-6)
     cam.set(azimuth=40, elevation=10)
     cam.fit(scene["b"])
-    assert cam.target == pytest.approx((3, 0, 0)) and cam.azimuth == 40
+    assert cam.target == pytest.approx((3, 0, 0), abs=0.05) and cam.azimuth == 40
+
+
+def off_centre_mesh():
+    """A lopsided shape: a long box with a ball on one end, so its screen box is not centred on its 3D box."""
+    box = trimesh.creation.box((4.0, 1.0, 0.6))
+    ball = trimesh.creation.icosphere(3, radius=1.2).apply_translation((2.5, 0.4, 0.8))
+    return trimesh.util.concatenate([box, ball])
+
+
+@pytest.mark.parametrize("orthographic", [False, True])
+@pytest.mark.parametrize("view", [(0, 15), (35, 60), (200, -50), (90, 0)])
+def test_camera_fit_spans_nine_tenths_of_the_smaller_side(orthographic, view):
+    # before: the enclosing sphere filled the field of view, the screen box 50–80% of the smaller side
+    scene = sw.Scene()
+    scene.add(off_centre_mesh(), name="m")
+    scene.camera.set(azimuth=view[0], elevation=view[1], orthographic=orthographic)
+    scene.camera.fit(scene)
+    for w, h in ((800, 600), (600, 600), (1200, 500)):
+        p = scene.camera.project(scene["m"].mesh.vertices, w, h)
+        extent = np.ptp(p, axis=0)
+        assert max(extent) / min(w, h) == pytest.approx(0.9, abs=0.005), (w, h, extent)
+        assert (p.max(axis=0) + p.min(axis=0)) / 2 == pytest.approx((w / 2, h / 2), abs=0.5)
+    portrait = scene.camera.fit(scene, aspect=0.5).project(scene["m"].mesh.vertices, 300, 600)
+    assert max(np.ptp(portrait, axis=0)) / 300 == pytest.approx(0.9, abs=0.005)
+    assert max(np.ptp(scene.camera.fit(scene, fill=0.5).project(scene["m"].mesh.vertices, 400, 400), axis=0)) == (
+        pytest.approx(200, abs=2)
+    )
 
 
 def test_camera_conventions():

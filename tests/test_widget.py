@@ -188,7 +188,7 @@ def test_pointer_messages_move_the_camera(widget):
     x, y = cam.project(target, 120, 90)[0]
     assert (x, y) == pytest.approx((60 + 9, 45), abs=1e-6)
     msg(widget, "fit")
-    assert np.allclose(cam.target, sw.Camera().fit(widget.scene).target)
+    assert np.allclose(cam.target, sw.Camera(**cam.state()).fit(widget.scene).target)
     msg(widget, "camera", camera={"azimuth": 10, "elevation": 5})
     assert (cam.azimuth, cam.elevation) == (10, 5)
     assert widget.error == ""

@@ -20,6 +20,8 @@ from .mesh import Mesh
 from .stages import HATCH_STYLES, check_gamma
 from .validation import MAX_COORDINATE, MIN_EXTENT, number, unit
 
+FIT_FILL = 0.9  # the share of the frame's smaller side `Camera.fit` gives the scene's screen box
+
 # A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
 PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb", "#b3957f", "#bab0ac")
 
@@ -421,11 +423,41 @@ class Camera(_Observed):
         self.distance = self.distance / factor
         return self
 
-    def fit(self, what, margin: float = 1.05) -> Camera:
-        """Aim at and frame a Scene, a Structure, a Group, a Mesh or a (2, 3) box; keeps the view direction."""
+    def fit(self, what, fill: float = FIT_FILL, aspect: float = 1.0) -> Camera:
+        """Aim at and frame a Scene, a Structure, a Group, a Mesh or a (2, 3) box; keeps the view direction.
+
+        The box of what shows on screen is centred and spans `fill` of the frame's smaller side (its larger
+        extent, so it fits both ways) in a frame of width/height `aspect`: every landscape frame with the
+        default 1.
+        """
+        fill = self._number(fill, "fit fill")
+        aspect = self._number(aspect, "fit aspect")
+        if not (fill > 0 and aspect > 0):
+            raise ValueError(f"fit needs fill > 0 and aspect > 0, got {fill!r} and {aspect!r}")
         center, radius = bounding_sphere(what, tight=True)
-        self.target = tuple(center)
-        distance = margin * radius / math.sin(math.radians(self.fov) / 2)
+        rotation = self.view_matrix()[:3, :3]  # rows: right, up, toward the eye; the target does not matter
+        x, y, z = (rotation @ (fit_points(what) - center).T).reshape(3, -1)
+        half = math.tan(math.radians(self.fov) / 2)
+        want = 2 * half * fill * min(aspect, 1.0)  # the box's larger extent over the distance to the target
+        ox = oy = 0.0
+        if self.orthographic:  # the visible height at the target is 2·distance·tan(fov/2) at any distance
+            ox, oy = (x.max() + x.min()) / 2, (y.max() + y.min()) / 2
+            distance = max(np.ptp(x), np.ptp(y)) / want
+            distance = max(distance, 1.05 * radius)  # the eye stays outside what it looks at
+        else:
+            # the screen box of a perspective view depends on the distance: a few fixed-point steps from
+            # the enclosing sphere's fit
+            distance = radius / math.sin(math.radians(self.fov) / 2)
+            for _ in range(20):
+                depth = np.maximum(distance - z, 1e-3 * radius)
+                sx, sy = (x - ox) / depth, (y - oy) / depth
+                ox += (sx.max() + sx.min()) / 2 * distance
+                oy += (sy.max() + sy.min()) / 2 * distance
+                ratio = max(np.ptp(sx), np.ptp(sy)) / want
+                distance = max(distance * ratio, 1.01 * float(z.max()), 1e-3 * radius)
+                if abs(ratio - 1) < 1e-4:
+                    break
+        self.target = tuple(center + ox * rotation[0] + oy * rotation[1])
         self.distance = min(max(distance, MIN_EXTENT), MAX_COORDINATE)
         return self
 
@@ -447,6 +479,23 @@ class Camera(_Observed):
 
     def __repr__(self):
         return "Camera(" + ", ".join(f"{k}={v!r}" for k, v in self.state().items()) + ")"
+
+
+def fit_points(what) -> np.ndarray:
+    """(n, 3) the points whose screen box `Camera.fit` frames: the vertices of the visible structures of a
+    scene (of all if none is visible), of a structure, a group or a mesh, or a box's eight corners."""
+    if isinstance(what, Scene):
+        meshes = [s.mesh for s in what if s.visible] or [s.mesh for s in what]
+    elif isinstance(what, Structure):
+        meshes = [what.mesh]
+    elif isinstance(what, Group):
+        meshes = [s.mesh for s in what.members]
+    elif isinstance(what, Mesh):
+        meshes = [what]
+    else:
+        lo, hi = np.asarray(what, float).reshape(2, 3)
+        return np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+    return np.concatenate([m.vertices for m in meshes]) if meshes else np.zeros((1, 3))
 
 
 def bounding_sphere(what, tight: bool = False) -> tuple[np.ndarray, float]:

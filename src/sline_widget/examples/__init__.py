@@ -33,5 +33,5 @@ def protease(context_gamma: float = 1.2, focus_gamma: float = 5.0) -> Scene:
     for s in ligands:
         s.color, s.gamma = to_rgb("#d62728"), focus_gamma
     scene.camera.set(azimuth=90.0, elevation=10.0)
-    scene.camera.fit(scene, margin=0.95)
+    scene.camera.fit(scene)
     return scene
