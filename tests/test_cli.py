@@ -22,6 +22,19 @@ def test_help_explains_the_commands():
     render_help = run("render", "--help").stdout
     for flag in ("--size", "--gamma", "--view", "NAME=VALUE", "AZ,EL", "--transparent"):
         assert flag in render_help
+    assert "drawn at Γ = 1.2" in render_help and "default 1.2" in render_help
+
+
+def test_a_file_rendered_without_gamma_is_an_illustration_not_plain_phong(tmp_path):
+    # before: Γ 5, a grey shaded ball; now the default Γ (1.2) draws its outline on the white background
+    mesh = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(3).export(mesh)
+    out = tmp_path / "ball.png"
+    assert main(["render", str(mesh), "-o", str(out), "--size", "160x120"]) == 0
+    img = np.asarray(Image.open(out).convert("RGB")).astype(int)
+    centre = img[50:70, 70:90]
+    assert (centre >= 250).all(), "no Phong fill inside the outline"
+    assert (img.min(axis=2) < 200).sum() > 150, "the outline is drawn"
 
 
 def test_demo_writes_the_protease(tmp_path):

@@ -155,7 +155,7 @@ def test_gamma_five_is_exactly_plain_phong(gl):
     a, layers = sw.render(scene, 200, 200, layers=True)
     assert all(layers[k].max() == 0 for k in ("silhouette", "contours", "suggestive", "hatching"))
     plain = sw.Scene()
-    plain.add(CORTEX)
+    plain.add(CORTEX, gamma=5.0)  # a file's default Γ is illustrative (stages.FILE_GAMMA)
     plain.camera.set(**scene.camera.state())
     assert np.array_equal(a, sw.render(plain, 200, 200))
 

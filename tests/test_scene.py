@@ -249,3 +249,18 @@ def test_add_takes_the_hatching_style_and_halo_and_checks_them_before_loading():
         with pytest.raises(ValueError, match=match):
             scene.add(trimesh.creation.icosphere(2), name="x", **bad)
     assert scene.names == ["dots"]
+
+
+def test_a_file_is_drawn_illustrative_by_default_and_a_mesh_in_memory_as_phong(tmp_path):
+    # before: Γ 5, plain Phong, for every source
+    from sline_widget.stages import FILE_GAMMA
+
+    path = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(2).export(path)
+    scene = sw.Scene()
+    (from_file,) = scene.add(path)
+    (from_str,) = scene.add(str(path), name="again")
+    (in_memory,) = scene.add(trimesh.creation.icosphere(2), name="arrays")
+    (given,) = scene.add(path, name="given", gamma=5)
+    assert from_file.gamma == from_str.gamma == FILE_GAMMA and 0 < FILE_GAMMA < 4
+    assert in_memory.gamma == 5.0 and given.gamma == 5.0

@@ -7,9 +7,10 @@ import os
 import sys
 from pathlib import Path
 
+from .stages import FILE_GAMMA
 from .validation import MAX_FRAME_SIZE, number, unit
 
-EPILOG = """\
+EPILOG = f"""\
 examples:
   sline-widget demo -o demo.png
   sline-widget render liver.glb -o liver.png --size 2400x1800 --transparent
@@ -19,7 +20,8 @@ examples:
   sline-widget info
 
 NAME is a structure (as listed by `sline-widget render ... --list`), a group (the file's stem for files
-with several parts), or * for all. Γ runs from 0 (silhouette) to 5 (Phong shading).
+with several parts), or * for all. Γ runs from 0 (silhouette) to 5 (Phong shading); a structure without
+--gamma is drawn at Γ = {FILE_GAMMA:g} (contours, as the demo draws the protease chains).
 """
 
 
@@ -106,7 +108,7 @@ def _parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="Γ of a structure or group, 0 (silhouette) … 5 (Phong); repeatable",
+        help=f"Γ of a structure or group, 0 (silhouette) … 5 (Phong); default {FILE_GAMMA:g} (contours); repeatable",
     )
     r.add_argument(
         "--color",

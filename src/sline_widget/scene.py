@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import LoadError
 from .mesh import Mesh
-from .stages import HATCH_STYLES, check_gamma
+from .stages import FILE_GAMMA, HATCH_STYLES, check_gamma
 from .validation import MAX_COORDINATE, MIN_EXTENT, number, unit
 
 FIT_FILL = 0.9  # the share of the frame's smaller side `Camera.fit` gives the scene's screen box
@@ -651,7 +651,7 @@ class Scene:
         self,
         source,
         name: str | None = None,
-        gamma=5.0,
+        gamma=None,
         color=None,
         opacity=1.0,
         group: str | None = None,
@@ -668,6 +668,8 @@ class Scene:
             .glb also as .gz or .bz2),
             a trimesh.Trimesh or Scene, a pyvista mesh, or a (vertices, faces) pair.
         name : the structure's name when the source has one part (default: the file stem or "structure").
+        gamma : Γ in [0, 5]; by default `stages.FILE_GAMMA` (1.2, contours, as `sline-widget demo` draws the
+            chains) for a file, 5 (Phong) for a mesh given in memory.
         color : a CSS name, "#rrggbb" or (r, g, b) in 0–1; None picks the next palette colour per structure.
         group : put the parts under this group (in front of the file's own group path).
         groups : a group tree for the parts, ``{"vessels": ["portal_vein", "*artery*"], "bones": {...}}``: each
@@ -681,6 +683,9 @@ class Scene:
         """
         from . import io
 
+        from_file = isinstance(source, (str, Path))
+        if gamma is None:
+            gamma = FILE_GAMMA if from_file else 5.0
         check_gamma(gamma)
         unit(opacity, "opacity")
         if color is not None:
@@ -688,7 +693,6 @@ class Scene:
         to_rgb(line_color, "line_color")
         check_hatching(hatching)
         unit(halo, "halo")
-        from_file = isinstance(source, (str, Path))
         parts = io.load(source, name=None if from_file else name, **options)
         file_names = [p.name for p in parts]
         if name is not None and len(parts) == 1:

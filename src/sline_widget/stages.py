@@ -23,6 +23,9 @@ LINE_WIDTH = 0.006  # Eq. 8
 # on the shared organ, brain and protein surfaces.
 HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5, "level_fade": 0.5}
 HATCH_STYLES = ("lines", "stipple")
+# the Γ of a structure loaded from a file unless one is given: contours with a trace of suggestive contours, the
+# chains of the README's first picture (`sline-widget demo`), not the plain Phong of Γ = 5
+FILE_GAMMA = 1.2
 
 
 def check_gamma(value, what: str = "gamma") -> float:

@@ -6,6 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..scene import Scene, to_rgb
+from ..stages import FILE_GAMMA
 
 
 def data_path(name: str) -> Path:
@@ -18,7 +19,7 @@ def data_path(name: str) -> Path:
     return path
 
 
-def protease(context_gamma: float = 1.2, focus_gamma: float = 5.0) -> Scene:
+def protease(context_gamma: float = FILE_GAMMA, focus_gamma: float = 5.0) -> Scene:
     """HIV-1 protease (PDB 1HVR) as context and its inhibitor XK2 as focus — the embedded default scene.
 
     The two protease chains are drawn as contours (Γ = 1.2: contours and the first suggestive contours), each
