@@ -1,4 +1,5 @@
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -264,3 +265,35 @@ def test_a_file_is_drawn_illustrative_by_default_and_a_mesh_in_memory_as_phong(t
     (given,) = scene.add(path, name="given", gamma=5)
     assert from_file.gamma == from_str.gamma == FILE_GAMMA and 0 < FILE_GAMMA < 4
     assert in_memory.gamma == 5.0 and given.gamma == 5.0
+
+
+def test_structures_a_hundred_times_apart_in_size_warn_and_scale_converts(tmp_path):
+    # the README's notebook put a liver in metres (0.33 across) beside a protein in ångström (83): no warning
+    ball = trimesh.creation.icosphere(2, radius=0.15)  # an organ in metres
+    protein = trimesh.creation.icosphere(2, radius=40.0)  # a protein in ångström
+    scene = sw.Scene()
+    scene.add(ball, name="organ")
+    with pytest.warns(sw.UnitsWarning, match=r"protein is 139 across.*267 times larger.*scale="):
+        scene.add(protein, name="protein")
+    assert issubclass(sw.UnitsWarning, UserWarning)
+    with pytest.warns(sw.UnitsWarning, match="smaller"):
+        scene.add(trimesh.creation.icosphere(2, radius=0.1), name="speck")  # against the 80 of the rest
+
+    quiet = sw.Scene()
+    quiet.add(ball, name="organ")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet.add(trimesh.creation.icosphere(2, radius=1.0), name="near")  # 6.7 times: the same units
+        (scaled,) = quiet.add(protein, name="protein", scale=1e-3)  # 0.14 across beside the 0.5 of the rest
+    assert np.ptp(scaled.mesh.bounds, axis=0) == pytest.approx([0.08] * 3, rel=1e-6)
+    assert scaled.mesh.vertices == pytest.approx(protein.vertices * 1e-3)
+
+    path = tmp_path / "protein.obj"
+    protein.export(path)
+    quiet.add(path, name="from_file", scale=0.002)
+    again = sw.Scene.from_json(quiet.to_json(), meshes={"organ": ball, "near": ball, "protein": protein})
+    assert again["from_file"].mesh.bounds == pytest.approx(quiet["from_file"].mesh.bounds)
+    assert again["protein"].mesh.bounds == pytest.approx(scaled.mesh.bounds)
+    for bad in (0, -1, float("nan")):
+        with pytest.raises(ValueError, match="scale"):
+            quiet.add(protein, name="bad", scale=bad)

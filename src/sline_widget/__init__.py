@@ -2,7 +2,7 @@
 
 from . import examples, geometry
 from .batch import render_many
-from .errors import LoadError
+from .errors import LoadError, UnitsWarning
 from .export import save_png
 from .mesh import Mesh
 from .rendering import GLUnavailableError, gl_info, render
@@ -30,6 +30,7 @@ __all__ = [
     "Scene",
     "SlineWidget",
     "Structure",
+    "UnitsWarning",
     "examples",
     "geometry",
     "gl_info",

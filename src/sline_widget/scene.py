@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import json
 import math
+import sys
+import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from .errors import LoadError
+from .errors import MIXED_UNITS, LoadError, UnitsWarning
 from .mesh import Mesh
 from .stages import FILE_GAMMA, HATCH_STYLES, check_gamma
 from .validation import MAX_COORDINATE, MIN_EXTENT, number, unit
@@ -660,6 +663,7 @@ class Scene:
         hatching="lines",
         halo=0.6,
         groups: dict | None = None,
+        scale: float = 1.0,
         **options,
     ) -> list[Structure]:
         """Add every part of `source`; returns the structures added.
@@ -676,6 +680,9 @@ class Scene:
             key a group, each value the names (or fnmatch patterns) of its members or a dict of subgroups;
             these parts go under `group` / their path instead of the file's own group (see `set_groups`).
         hatching, halo : the hatching style and the halo's stroke value (see `Structure`).
+        scale : the vertices times this about the origin: the units of the file to the scene's (1000 from
+            metres to millimetres, 0.1 from ångström to nanometres). Adding parts more than 100 times larger
+            or smaller than the rest of the scene warns (`UnitsWarning`): their units most likely differ.
         options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``; for label maps
             (.nii .nii.gz .mgz .nrrd, or a 3D array) those of `add_labels`.
 
@@ -693,7 +700,12 @@ class Scene:
         to_rgb(line_color, "line_color")
         check_hatching(hatching)
         unit(halo, "halo")
+        scale = number(scale, "scale")
+        if not scale > 0:
+            raise ValueError(f"scale must be a positive number, got {scale!r}")
         parts = io.load(source, name=None if from_file else name, **options)
+        if scale != 1.0:
+            parts = [io.Part(p.name, scaled(p.mesh, scale, p.name), p.group, p.kind, p.color) for p in parts]
         file_names = [p.name for p in parts]
         if name is not None and len(parts) == 1:
             parts = [io.Part(str(name), parts[0].mesh, parts[0].group, parts[0].kind, parts[0].color)]
@@ -706,7 +718,7 @@ class Scene:
             g = "/".join(x for x in (group, part.group) if x) or None
             if from_file:
                 # the part's name in the file, which `name` may have replaced: what from_json looks up
-                ref = {
+                ref: dict[str, Any] = {
                     "path": str(Path(source).expanduser().resolve()),
                     "part": file_names[i],
                     "options": {
@@ -716,6 +728,8 @@ class Scene:
                 }
             else:
                 ref = {"memory": unique}
+            if scale != 1.0:
+                ref["scale"] = scale
             structures.append(
                 Structure(
                     unique,
@@ -735,6 +749,7 @@ class Scene:
         if groups is not None:
             for s, path in group_paths(groups, structures).items():
                 object.__setattr__(s, "group", s._check_group("/".join(x for x in (group, path) if x)))
+        warn_mixed_units(structures, list(self._structures.values()))
         self._added += len(structures)
         first = not self._structures
         for s in structures:
@@ -1036,7 +1051,8 @@ class Scene:
                     f"{where}: structure {d['name']!r} was added from memory and its mesh is not "
                     f"saved; pass it as from_json(text, meshes={{{d['name']!r}: ...}})"
                 )
-            built.append(Structure(d["name"], part.mesh, kind=d.get("kind", part.kind), source=src, **style))
+            mesh = scaled(part.mesh, src["scale"], d["name"]) if "scale" in src else part.mesh
+            built.append(Structure(d["name"], mesh, kind=d.get("kind", part.kind), source=src, **style))
         for s in built:
             object.__setattr__(s, "_owner", scene)
             scene._structures[s.name] = s
@@ -1105,7 +1121,7 @@ def _source(d: dict, folder: Path | None) -> dict:
     {"memory"}."""
     name, src = d["name"], d.get("source") or {"memory": d["name"]}
     if isinstance(src, dict) and "path" in src:
-        _known(src, f"the source of {name!r}", ("path", "part", "options"), required=("path", "part"))
+        _known(src, f"the source of {name!r}", ("path", "part", "options", "scale"), required=("path", "part"))
         if not isinstance(src["path"], str) or not isinstance(src["part"], str):
             raise ValueError(f"the source of {name!r} needs a path and a part that are strings, got {src!r:.120}")
         options = src.get("options", {})
@@ -1120,9 +1136,60 @@ def _source(d: dict, folder: Path | None) -> dict:
                     f"starts"
                 )
             path = folder / path
-        return {"path": str(path), "part": src["part"], "options": options}
-    _known(src, f"the source of {name!r}", ("memory",), required=("memory",))
-    return {"memory": name}
+        return {"path": str(path), "part": src["part"], "options": options, **_scale_of(src, name)}
+    _known(src, f"the source of {name!r}", ("memory", "scale"), required=("memory",))
+    return {"memory": name, **_scale_of(src, name)}
+
+
+def _scale_of(src: dict, name: str) -> dict:
+    if "scale" not in src:
+        return {}
+    scale = number(src["scale"], f"the scale of {name!r}")
+    if not scale > 0:
+        raise ValueError(f"the scale of {name!r} must be positive, got {scale!r}")
+    return {"scale": scale}
+
+
+def scaled(mesh: Mesh, scale: float, where: str) -> Mesh:
+    """`mesh` with its vertices times `scale` (already cleaned: only checked again)."""
+    return Mesh.from_arrays(mesh.vertices * scale, mesh.faces, where=where, clean=False)
+
+
+def extent(structures) -> float:
+    """The diagonal of the box around `structures`' meshes."""
+    b = np.stack([s.mesh.bounds for s in structures])
+    return float(np.linalg.norm(b[:, 1].max(axis=0) - b[:, 0].min(axis=0)))
+
+
+def warn_mixed_units(added: list, rest: list) -> None:
+    """`UnitsWarning` when the parts of one `add` and the structures already there differ in size by more
+    than MIXED_UNITS times (compared as sources: parts of one file keep their sizes, a vessel beside an
+    organ)."""
+    if not added or not rest:
+        return
+    new, old = extent(added), extent(rest)
+    if max(new, old) <= MIXED_UNITS * min(new, old):
+        return
+    what = f"{added[0].name} is" if len(added) == 1 else f"{added[0].name} and {len(added) - 1} more are"
+    factor = old / new
+    warnings.warn(
+        UnitsWarning(
+            f"{what} {new:.3g} across and the rest of the scene {old:.3g}, {max(factor, 1 / factor):.0f} times "
+            f"{'smaller' if factor > 1 else 'larger'}: are they in different units (metres, millimetres, "
+            f"ångström)? Scene.add(..., scale=) converts a file's units to the scene's"
+        ),
+        stacklevel=_outside_the_package(),
+    )
+
+
+def _outside_the_package() -> int:
+    """The stacklevel of `warnings.warn` called here that names the first caller outside sline_widget (the
+    user's add, not add_labels' or the command line's)."""
+    frame: Any = sys._getframe(1)
+    level = 1
+    while frame is not None and frame.f_globals.get("__name__", "").split(".")[0] == "sline_widget":
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 def _relative(path: str, folder: Path) -> str:
