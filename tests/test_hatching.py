@@ -183,7 +183,8 @@ def test_gamma_sweep_is_seamless(gl):
         assert stage.max() <= 4 * medians[-1], (k, stage.max(), medians[-1])
     for k in range(1, 5):  # the first step into each stage: no jump at the join, nor against the steps after
         assert steps[50 * k] <= 4 * max(medians[k - 1], medians[k])
-        assert steps[50 * k] <= 3 * max(np.median(steps[50 * k + 1 : 50 * k + 6]), 0.01), (k, steps[50 * k])
+        # a mean change below 0.1 grey level a step is invisible and counts as that floor (issue 17)
+        assert steps[50 * k] <= 3 * max(np.median(steps[50 * k + 1 : 50 * k + 6]), 0.1), (k, steps[50 * k])
     assert steps[150:200].max() <= 1.5 * medians[3], "the Phong fade-in (Γ 3–4) changes the picture evenly"
     assert steps[200:].max() <= 1.5 * medians[4], "the fade to plain Phong (Γ > 4) is linear"
 
