@@ -7,6 +7,7 @@ import pytest
 import trimesh
 
 import sline_widget as sw
+from conftest import DATA, needs_data
 from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields, view_fields
 from sline_widget.rendering import get_renderer
 from sline_widget.stages import LINE_WIDTH
@@ -276,17 +277,22 @@ def open_sheet(n=12):
     return np.c_[u, v, 0.3 * np.sin(2 * u)], faces
 
 
-def outline_closure(mesh, azimuth, elevation, size=300) -> float:
+def outline_closure(mesh, azimuth, elevation, size=300, name="m") -> float:
     """The share of the footprint's boundary pixels (from the Γ = 5 coverage) within 1.5 px of silhouette ink
-    at Γ = 0."""
+    at Γ = 0; `mesh` a mesh or a scene whose structure `name` is drawn alone."""
     from scipy import ndimage
 
-    scene = sw.Scene()
-    scene.add(mesh, name="m", gamma=0.0)
+    if isinstance(mesh, sw.Scene):
+        scene = mesh
+        for s in scene:
+            s.visible, s.gamma = s.name == name, 0.0
+    else:
+        scene = sw.Scene()
+        scene.add(mesh, name=name, gamma=0.0)
     scene.camera.set(azimuth=azimuth, elevation=elevation)
     scene.camera.fit(scene)
     _, layers = sw.render(scene, size, size, layers=True)
-    scene["m"].gamma = 5.0
+    scene[name].gamma = 5.0
     footprint = sw.render(scene, size, size, transparent=True)[..., 3] > 127
     boundary = footprint & ~ndimage.binary_erosion(footprint, border_value=0)
     ink = layers["silhouette"] > 64
@@ -302,6 +308,27 @@ def outline_closure(mesh, azimuth, elevation, size=300) -> float:
 def test_the_outline_closes_on_coarse_and_open_meshes_from_every_view(gl, mesh):
     views = [(0, 15), (35, 40), (120, -30), (200, -50), (270, 80), (80, 0)]
     closure = {view: outline_closure(mesh, *view) for view in views}
+    assert min(closure.values()) >= 0.97, closure
+
+
+@needs_data
+def test_the_outline_closes_on_the_hubmap_liver_and_kidney():
+    # before: the capsule from below 87% (at 400 px), its open impressions 0%, the kidney's papillae 0–2%
+    liver = sw.Scene()
+    liver.add(DATA / "organs_hubmap" / "VH_M_Liver.glb")
+    closure = {
+        (name, view): outline_closure(liver, *view, name=name)
+        for name, views in (
+            ("VH_M_liver_capsule", [(200, -50), (0, 15), (90, 30)]),
+            ("VH_M_duodenal_impression_of_liver", [(200, -50)]),
+            ("VH_M_gastric_impression_of_liver", [(200, -50)]),
+        )
+        for view in views
+    }
+    kidney = sw.Scene()
+    kidney.add(DATA / "organs_hubmap" / "VH_M_Kidney_L.glb")
+    for name in ("VH_M_renal_papilla_L_d", "VH_M_renal_papilla_L_f"):
+        closure[name, (30, 20)] = outline_closure(kidney, 30, 20, name=name)
     assert min(closure.values()) >= 0.97, closure
 
 
