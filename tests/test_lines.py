@@ -311,6 +311,28 @@ def test_the_outline_closes_on_coarse_and_open_meshes_from_every_view(gl, mesh):
     assert min(closure.values()) >= 0.97, closure
 
 
+def doubled_share(scene, size) -> float:
+    """Interior-contour ink 2–12 px from the outline's ink, over the outline's ink: a second line beside it."""
+    from scipy import ndimage
+
+    _, layers = sw.render(scene, size, size, layers=True)
+    outline, inner = layers["silhouette"] > 64, layers["contours"] > 64
+    d = ndimage.distance_transform_edt(~outline)
+    return float((inner & (d > 2) & (d <= 12)).sum() / outline.sum())
+
+
+@pytest.mark.parametrize("view", [(0, 15), (35, 40), (120, -30)])
+def test_the_smoothed_contour_does_not_double_the_mesh_outline(gl, view):
+    # a convex ellipsoid has no interior contour: near its outline one is the smoothed normals' contour running
+    # inside the mesh's own (with the mesh outline drawn and nothing dropped: 0.25–0.33 of the outline's ink,
+    # now 0.03–0.08)
+    scene = sw.Scene()
+    scene.add(ellipsoid(1), name="m", gamma=1.0)
+    scene.camera.set(azimuth=view[0], elevation=view[1])
+    scene.camera.fit(scene)
+    assert doubled_share(scene, 600) <= 0.12
+
+
 @needs_data
 def test_the_outline_closes_on_the_hubmap_liver_and_kidney():
     # before: the capsule from below 87% (at 400 px), its open impressions 0%, the kidney's papillae 0–2%

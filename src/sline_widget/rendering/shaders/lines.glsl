@@ -48,6 +48,7 @@ uniform float depth_bias;   // model units toward the eye, so lines win over the
 out float g_across;         // distance from the surface across the quad, in widths (width · F)
 out float g_eye_depth;
 flat out int g_kind;        // 1 contour (silhouette or interior), 2 the mesh's outline, 3 suggestive
+flat out vec2 g_out;        // the quad's direction away from the surface on screen (unit, pixels)
 
 const int CONTOUR = 1;
 const int OUTLINE = 2;
@@ -87,8 +88,10 @@ bool hidden(Corner c) {
     return own > 0.0 && c.eye_depth > own + hidden_margin;
 }
 
+vec2 g_out_of;
 void emit(Corner c, float across, int kind) {
     gl_Position = c.clip;
+    g_out = g_out_of;
     g_across = across;
     g_eye_depth = c.eye_depth;
     g_kind = kind;
@@ -113,6 +116,9 @@ void band(vec3 pa, vec3 pb, vec3 na, vec3 nb, float extent, int kind) {
     // a contour behind the structure's own surface (the far side, the depths of a fold) would be discarded
     // fragment by fragment; dropped here, it costs llvmpipe no primitive
     if (hidden(a0) && hidden(a1) && hidden(b0) && hidden(b1)) return;
+    vec2 out_a = a1.clip.xy / a1.clip.w - a0.clip.xy / a0.clip.w, out_b = b1.clip.xy / b1.clip.w - b0.clip.xy / b0.clip.w;
+    vec2 out_dir = (out_a + out_b) * viewport;
+    g_out_of = length(out_dir) > 0.0 ? normalize(out_dir) : vec2(0.0);
     emit(a0, 0.0, kind);
     emit(a1, ra, kind);
     emit(b0, 0.0, kind);
@@ -203,7 +209,11 @@ uniform int layer;  // 0 everything; 1 silhouette, 2 interior contours, 3 sugges
 in float g_across;
 in float g_eye_depth;
 flat in int g_kind;
+flat in vec2 g_out;
 out vec4 frag;
+// how far (in line widths) an interior contour looks ahead for the edge of its footprint
+const float HUG_WIDTHS = 6.0;
+const int HUG_STEPS = 24;
 void main() {
 #if defined OPAQUE_TEST
     if (gl_FragCoord.z >= AT(opaque_depth, ivec2(gl_FragCoord.xy)).r) discard;
@@ -219,6 +229,19 @@ void main() {
     // a line thinner than a pixel is drawn one pixel wide and as faint as its width, so it fades in evenly
     // as T grows instead of breaking into the dots that multisampling would leave of it
     float per_pixel = max(fwidth(g_across), 1e-6);
+    // a contour of the smoothed normals running just inside the footprint, along the mesh's own outline (a
+    // coarse mesh, a thin flap), would double that outline: the footprint's edge lies ahead of it, past the
+    // end of its quad (a quad that reaches the edge goes on as the outline and is kept)
+    if (kind == 2 && g_kind == 1) {
+        float to_end = (max(allowed, per_pixel) - g_across) / per_pixel;
+        int steps = min(int(HUG_WIDTHS / per_pixel), HUG_STEPS);
+        for (int i = 1; i <= steps; ++i) {
+            if (OWN_DEPTH(ivec2(gl_FragCoord.xy + g_out * float(i))) <= 0.0) {
+                if (float(i) > to_end + 1.5) discard;
+                break;
+            }
+        }
+    }
     if (allowed <= 0.0 || g_across > max(allowed, per_pixel)) discard;
     if (layer != 0 && layer != kind) discard;
     float a = opacity * min(allowed / per_pixel, 1.0);
