@@ -53,6 +53,9 @@ w""",
     """w.width = 320""",
     """w.scene.camera.set(azimuth=40, elevation=25)
 w.scene.views["overview"] = w.scene.camera""",
+    """fit = sw.Camera(**w.scene.camera.state())
+fit.fit(w.scene)
+print("FIT", json.dumps(fit.state()))""",
 ]
 
 
@@ -289,6 +292,7 @@ def test_wheel_zooms_shift_drag_pans_double_click_fits(session):
     view = page.locator(".sline-widget .sline-view")
     cam = state(page)["camera"]
     seq = frame_seq(page)
+    view.scroll_into_view_if_needed()
     box = view.bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.wheel(0, -300)
@@ -301,10 +305,13 @@ def test_wheel_zooms_shift_drag_pans_double_click_fits(session):
     seq = wait_settled(page, seq)
     panned = state(page)["camera"]
     assert panned["target"] != zoomed["target"] and panned["azimuth"] == zoomed["azimuth"]
+    out = run_cell(page, 8)  # the fit from this direction (the screen box's, so it depends on the direction)
+    expected = json.loads(out[out.index("FIT") + 3 :].strip())
     view.dblclick()
     wait_settled(page, seq)
     fitted = state(page)["camera"]
-    assert fitted["target"] == pytest.approx(cam["target"]) and fitted["distance"] == pytest.approx(cam["distance"])
+    assert fitted["target"] == pytest.approx(expected["target"])
+    assert fitted["distance"] == pytest.approx(expected["distance"])
 
 
 def test_touch_pinch_zooms_and_one_finger_orbits(session):

@@ -7,6 +7,7 @@ import pytest
 import trimesh
 
 import sline_widget as sw
+from conftest import DATA, needs_data
 from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields, view_fields
 from sline_widget.rendering import get_renderer
 from sline_widget.stages import LINE_WIDTH
@@ -257,3 +258,114 @@ def test_the_line_pass_draws_the_same_lines_from_every_face(gl, monkeypatch, gam
     sw.render(scene, 200, 150)  # the faces are selected anew for each view: not the ones kept for the first
     scene.camera.orbit(-10)
     assert np.array_equal(selected, sw.render(scene, 200, 150))
+
+
+def ellipsoid(subdivisions):
+    t = trimesh.creation.icosphere(subdivisions, radius=1.0)
+    return t.vertices * (1.0, 0.7, 0.45), t.faces
+
+
+def open_hemisphere():
+    t = trimesh.creation.icosphere(3, radius=1.0)
+    return t.vertices, t.faces[t.vertices[t.faces][:, :, 2].min(axis=1) >= -1e-9]
+
+
+def open_sheet(n=12):
+    u, v = (x.ravel() for x in np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n), indexing="ij"))
+    a = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)[None, :]).ravel()
+    faces = np.r_[np.c_[a, a + n, a + 1], np.c_[a + 1, a + n, a + n + 1]]
+    return np.c_[u, v, 0.3 * np.sin(2 * u)], faces
+
+
+def outline_closure(mesh, azimuth, elevation, size=300, name="m") -> float:
+    """The share of the footprint's boundary pixels (from the Γ = 5 coverage) within 1.5 px of silhouette ink
+    at Γ = 0; `mesh` a mesh or a scene whose structure `name` is drawn alone."""
+    from scipy import ndimage
+
+    if isinstance(mesh, sw.Scene):
+        scene = mesh
+        for s in scene:
+            s.visible, s.gamma = s.name == name, 0.0
+    else:
+        scene = sw.Scene()
+        scene.add(mesh, name=name, gamma=0.0)
+    scene.camera.set(azimuth=azimuth, elevation=elevation)
+    scene.camera.fit(scene)
+    _, layers = sw.render(scene, size, size, layers=True)
+    scene[name].gamma = 5.0
+    footprint = sw.render(scene, size, size, transparent=True)[..., 3] > 127
+    boundary = footprint & ~ndimage.binary_erosion(footprint, border_value=0)
+    ink = layers["silhouette"] > 64
+    return float((ndimage.distance_transform_edt(~ink)[boundary] <= 1.5).mean()) if ink.any() else 0.0
+
+
+# before the mesh's own outline was drawn, the worst of these views: 3%, 15%, 59%, 40% and 0%
+@pytest.mark.parametrize(
+    "mesh",
+    [ellipsoid(0), ellipsoid(1), ellipsoid(2), open_hemisphere(), open_sheet()],
+    ids=["ellipsoid-20", "ellipsoid-80", "ellipsoid-320", "open-hemisphere", "open-sheet"],
+)
+def test_the_outline_closes_on_coarse_and_open_meshes_from_every_view(gl, mesh):
+    views = [(0, 15), (35, 40), (120, -30), (200, -50), (270, 80), (80, 0)]
+    closure = {view: outline_closure(mesh, *view) for view in views}
+    assert min(closure.values()) >= 0.97, closure
+
+
+def doubled_share(scene, size) -> float:
+    """Interior-contour ink 2–12 px from the outline's ink, over the outline's ink: a second line beside it."""
+    from scipy import ndimage
+
+    _, layers = sw.render(scene, size, size, layers=True)
+    outline, inner = layers["silhouette"] > 64, layers["contours"] > 64
+    d = ndimage.distance_transform_edt(~outline)
+    return float((inner & (d > 2) & (d <= 12)).sum() / outline.sum())
+
+
+@pytest.mark.parametrize("view", [(0, 15), (35, 40), (120, -30)])
+def test_the_smoothed_contour_does_not_double_the_mesh_outline(gl, view):
+    # a convex ellipsoid has no interior contour: near its outline one is the smoothed normals' contour running
+    # inside the mesh's own (with the mesh outline drawn and nothing dropped: 0.25–0.33 of the outline's ink,
+    # now 0.03–0.08)
+    scene = sw.Scene()
+    scene.add(ellipsoid(1), name="m", gamma=1.0)
+    scene.camera.set(azimuth=view[0], elevation=view[1])
+    scene.camera.fit(scene)
+    assert doubled_share(scene, 600) <= 0.12
+
+
+@needs_data
+def test_the_outline_closes_on_the_hubmap_liver_and_kidney():
+    # before: the capsule from below 87% (at 400 px), its open impressions 0%, the kidney's papillae 0–2%
+    liver = sw.Scene()
+    liver.add(DATA / "organs_hubmap" / "VH_M_Liver.glb")
+    closure = {
+        (name, view): outline_closure(liver, *view, name=name)
+        for name, views in (
+            ("VH_M_liver_capsule", [(200, -50), (0, 15), (90, 30)]),
+            ("VH_M_duodenal_impression_of_liver", [(200, -50)]),
+            ("VH_M_gastric_impression_of_liver", [(200, -50)]),
+        )
+        for view in views
+    }
+    kidney = sw.Scene()
+    kidney.add(DATA / "organs_hubmap" / "VH_M_Kidney_L.glb")
+    for name in ("VH_M_renal_papilla_L_d", "VH_M_renal_papilla_L_f"):
+        closure[name, (30, 20)] = outline_closure(kidney, 30, 20, name=name)
+    assert min(closure.values()) >= 0.97, closure
+
+
+def test_line_face_preselection_keeps_the_faces_of_the_mesh_outline():
+    from sline_widget.geometry import face_neighbours, line_faces
+
+    for vertices, faces in (ellipsoid(1), open_hemisphere()):
+        mesh = sw.Mesh.from_arrays(vertices, faces)
+        eye = np.array([2.0, -3.0, 1.0])
+        neighbours = face_neighbours(mesh.faces)
+        p = mesh.vertices[mesh.faces]
+        facing = np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), eye - p[:, 0]) > 0
+        outline = ((neighbours < 0) | (facing[:, None] != facing[np.maximum(neighbours, 0)])).any(axis=1)
+        fields = mesh.render_fields(show_progress=False)
+        args = (fields, mesh.vertices, mesh.faces, eye, eye / np.linalg.norm(eye), False)
+        keep = line_faces(*args, neighbours=neighbours)
+        assert outline.any() and (keep >= outline).all() and (keep >= line_faces(*args)).all()
+        assert not (line_faces(*args) >= outline).all(), "the smoothed normals alone miss outline faces"

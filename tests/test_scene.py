@@ -1,5 +1,5 @@
 import json
-import math
+import warnings
 
 import numpy as np
 import pytest
@@ -117,12 +117,39 @@ def test_observers_see_changes():
 def test_camera_fits_the_scene_and_keeps_direction():
     scene = two_spheres()  # spheres of radius 1 at x=0 and x=3
     cam = scene.camera
-    assert cam.target == pytest.approx((1.5, 0, 0))
-    # the whole scene (radius 2.5 around the target) fits in the vertical field of view
-    assert cam.distance * math.sin(math.radians(cam.fov / 2)) == pytest.approx(1.05 * 2.5, rel=1e-6)
+    # centred on screen: the two spheres' centres project symmetrically about the frame's centre
+    (xa, ya), (xb, yb) = cam.project([(0, 0, 0), (3, 0, 0)], 800, 600)
+    assert (xa + xb) / 2 == pytest.approx(400, abs=0.5) and ya == pytest.approx(yb, abs=1e-6)
     cam.set(azimuth=40, elevation=10)
     cam.fit(scene["b"])
-    assert cam.target == pytest.approx((3, 0, 0)) and cam.azimuth == 40
+    assert cam.target == pytest.approx((3, 0, 0), abs=0.05) and cam.azimuth == 40
+
+
+def off_centre_mesh():
+    """A lopsided shape: a long box with a ball on one end, so its screen box is not centred on its 3D box."""
+    box = trimesh.creation.box((4.0, 1.0, 0.6))
+    ball = trimesh.creation.icosphere(3, radius=1.2).apply_translation((2.5, 0.4, 0.8))
+    return trimesh.util.concatenate([box, ball])
+
+
+@pytest.mark.parametrize("orthographic", [False, True])
+@pytest.mark.parametrize("view", [(0, 15), (35, 60), (200, -50), (90, 0)])
+def test_camera_fit_spans_nine_tenths_of_the_smaller_side(orthographic, view):
+    # before: the enclosing sphere filled the field of view, the screen box 50–80% of the smaller side
+    scene = sw.Scene()
+    scene.add(off_centre_mesh(), name="m")
+    scene.camera.set(azimuth=view[0], elevation=view[1], orthographic=orthographic)
+    scene.camera.fit(scene)
+    for w, h in ((800, 600), (600, 600), (1200, 500)):
+        p = scene.camera.project(scene["m"].mesh.vertices, w, h)
+        extent = np.ptp(p, axis=0)
+        assert max(extent) / min(w, h) == pytest.approx(0.9, abs=0.005), (w, h, extent)
+        assert (p.max(axis=0) + p.min(axis=0)) / 2 == pytest.approx((w / 2, h / 2), abs=0.5)
+    portrait = scene.camera.fit(scene, aspect=0.5).project(scene["m"].mesh.vertices, 300, 600)
+    assert max(np.ptp(portrait, axis=0)) / 300 == pytest.approx(0.9, abs=0.005)
+    assert max(np.ptp(scene.camera.fit(scene, fill=0.5).project(scene["m"].mesh.vertices, 400, 400), axis=0)) == (
+        pytest.approx(200, abs=2)
+    )
 
 
 def test_camera_conventions():
@@ -416,3 +443,50 @@ def test_several_bookmarks_are_set_all_or_nothing():
     assert len(scene.views) == 0 and seen == []
     scene.views.update({"one": scene.camera}, two={"azimuth": 90})
     assert list(scene.views) == ["one", "two"] and scene.views["two"].azimuth == 90 and seen == ["views"]
+
+
+def test_a_file_is_drawn_illustrative_by_default_and_a_mesh_in_memory_as_phong(tmp_path):
+    # before: Γ 5, plain Phong, for every source
+    from sline_widget.stages import FILE_GAMMA
+
+    path = tmp_path / "ball.obj"
+    trimesh.creation.icosphere(2).export(path)
+    scene = sw.Scene()
+    (from_file,) = scene.add(path)
+    (from_str,) = scene.add(str(path), name="again")
+    (in_memory,) = scene.add(trimesh.creation.icosphere(2), name="arrays")
+    (given,) = scene.add(path, name="given", gamma=5)
+    assert from_file.gamma == from_str.gamma == FILE_GAMMA and 0 < FILE_GAMMA < 4
+    assert in_memory.gamma == 5.0 and given.gamma == 5.0
+
+
+def test_structures_a_hundred_times_apart_in_size_warn_and_scale_converts(tmp_path):
+    # the README's notebook put a liver in metres (0.33 across) beside a protein in ångström (83): no warning
+    ball = trimesh.creation.icosphere(2, radius=0.15)  # an organ in metres
+    protein = trimesh.creation.icosphere(2, radius=40.0)  # a protein in ångström
+    scene = sw.Scene()
+    scene.add(ball, name="organ")
+    with pytest.warns(sw.UnitsWarning, match=r"protein is 139 across.*267 times larger.*scale="):
+        scene.add(protein, name="protein")
+    assert issubclass(sw.UnitsWarning, UserWarning)
+    with pytest.warns(sw.UnitsWarning, match="smaller"):
+        scene.add(trimesh.creation.icosphere(2, radius=0.1), name="speck")  # against the 80 of the rest
+
+    quiet = sw.Scene()
+    quiet.add(ball, name="organ")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet.add(trimesh.creation.icosphere(2, radius=1.0), name="near")  # 6.7 times: the same units
+        (scaled,) = quiet.add(protein, name="protein", scale=1e-3)  # 0.14 across beside the 0.5 of the rest
+    assert np.ptp(scaled.mesh.bounds, axis=0) == pytest.approx([0.08] * 3, rel=1e-6)
+    assert scaled.mesh.vertices == pytest.approx(protein.vertices * 1e-3)
+
+    path = tmp_path / "protein.obj"
+    protein.export(path)
+    quiet.add(path, name="from_file", scale=0.002)
+    again = sw.Scene.from_json(quiet.to_json(), meshes={"organ": ball, "near": ball, "protein": protein})
+    assert again["from_file"].mesh.bounds == pytest.approx(quiet["from_file"].mesh.bounds)
+    assert again["protein"].mesh.bounds == pytest.approx(scaled.mesh.bounds)
+    for bad in (0, -1, float("nan")):
+        with pytest.raises(ValueError, match="scale"):
+            quiet.add(protein, name="bad", scale=bad)

@@ -252,6 +252,9 @@ def test_the_raster_layer_holds_the_fills_beneath_the_lines(gl, tmp_path):
 
 def test_over_the_raster_a_line_behind_a_translucent_fill_shows_as_the_frame_shows_it(gl, tmp_path):
     scene = sw.examples.protease(context_gamma=4.0)  # two shaded chains, translucent where they turn away
+    for s in scene:
+        if s.kind == "chain":
+            s.opacity = 0.7  # from Γ 4 on opacity 1 is opaque (issue 17, defect 3)
 
     def opacities(root):
         """{structure: the stroke opacity of each point of its lines}"""

@@ -10,16 +10,21 @@ from __future__ import annotations
 
 import json
 import math
+import sys
+import warnings
 from collections.abc import Callable, Iterator, MutableMapping
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from .errors import LoadError
+from .errors import MIXED_UNITS, LoadError, UnitsWarning
 from .mesh import Mesh
-from .stages import HATCH_STYLES, check_gamma
+from .stages import FILE_GAMMA, HATCH_STYLES, check_gamma
 from .validation import MAX_COORDINATE, MIN_EXTENT, number, unit
+
+FIT_FILL = 0.9  # the share of the frame's smaller side `Camera.fit` gives the scene's screen box
 
 # A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
 PALETTE = ("#6f9fd8", "#f2a65a", "#e87f7f", "#7cc6be", "#7fbf6a", "#ecd36b", "#c39bd3", "#f4a7bb", "#b3957f", "#bab0ac")
@@ -493,11 +498,41 @@ class Camera(_Observed):
         self.distance = self.distance / factor
         return self
 
-    def fit(self, what, margin: float = 1.05) -> Camera:
-        """Aim at and frame a Scene, a Structure, a Group, a Mesh or a (2, 3) box; keeps the view direction."""
+    def fit(self, what, fill: float = FIT_FILL, aspect: float = 1.0) -> Camera:
+        """Aim at and frame a Scene, a Structure, a Group, a Mesh or a (2, 3) box; keeps the view direction.
+
+        The box of what shows on screen is centred and spans `fill` of the frame's smaller side (its larger
+        extent, so it fits both ways) in a frame of width/height `aspect`: every landscape frame with the
+        default 1.
+        """
+        fill = self._number(fill, "fit fill")
+        aspect = self._number(aspect, "fit aspect")
+        if not (fill > 0 and aspect > 0):
+            raise ValueError(f"fit needs fill > 0 and aspect > 0, got {fill!r} and {aspect!r}")
         center, radius = bounding_sphere(what, tight=True)
-        self.target = tuple(center)
-        distance = margin * radius / math.sin(math.radians(self.fov) / 2)
+        rotation = self.view_matrix()[:3, :3]  # rows: right, up, toward the eye; the target does not matter
+        x, y, z = (rotation @ (fit_points(what) - center).T).reshape(3, -1)
+        half = math.tan(math.radians(self.fov) / 2)
+        want = 2 * half * fill * min(aspect, 1.0)  # the box's larger extent over the distance to the target
+        ox = oy = 0.0
+        if self.orthographic:  # the visible height at the target is 2·distance·tan(fov/2) at any distance
+            ox, oy = (x.max() + x.min()) / 2, (y.max() + y.min()) / 2
+            distance = max(np.ptp(x), np.ptp(y)) / want
+            distance = max(distance, 1.05 * radius)  # the eye stays outside what it looks at
+        else:
+            # the screen box of a perspective view depends on the distance: a few fixed-point steps from
+            # the enclosing sphere's fit
+            distance = radius / math.sin(math.radians(self.fov) / 2)
+            for _ in range(20):
+                depth = np.maximum(distance - z, 1e-3 * radius)
+                sx, sy = (x - ox) / depth, (y - oy) / depth
+                ox += (sx.max() + sx.min()) / 2 * distance
+                oy += (sy.max() + sy.min()) / 2 * distance
+                ratio = max(np.ptp(sx), np.ptp(sy)) / want
+                distance = max(distance * ratio, 1.01 * float(z.max()), 1e-3 * radius)
+                if abs(ratio - 1) < 1e-4:
+                    break
+        self.target = tuple(center + ox * rotation[0] + oy * rotation[1])
         self.distance = min(max(distance, MIN_EXTENT), MAX_COORDINATE)
         return self
 
@@ -648,6 +683,23 @@ class Views(MutableMapping):
 
     def __repr__(self) -> str:
         return f"Views({list(self._states)})"
+
+
+def fit_points(what) -> np.ndarray:
+    """(n, 3) the points whose screen box `Camera.fit` frames: the vertices of the visible structures of a
+    scene (of all if none is visible), of a structure, a group or a mesh, or a box's eight corners."""
+    if isinstance(what, Scene):
+        meshes = [s.mesh for s in what if s.visible] or [s.mesh for s in what]
+    elif isinstance(what, Structure):
+        meshes = [what.mesh]
+    elif isinstance(what, Group):
+        meshes = [s.mesh for s in what.members]
+    elif isinstance(what, Mesh):
+        meshes = [what]
+    else:
+        lo, hi = np.asarray(what, float).reshape(2, 3)
+        return np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+    return np.concatenate([m.vertices for m in meshes]) if meshes else np.zeros((1, 3))
 
 
 def bounding_sphere(what, tight: bool = False) -> tuple[np.ndarray, float]:
@@ -859,7 +911,7 @@ class Scene:
         self,
         source,
         name: str | None = None,
-        gamma=5.0,
+        gamma=None,
         color=None,
         opacity=1.0,
         group: str | None = None,
@@ -868,6 +920,7 @@ class Scene:
         hatching="lines",
         halo=0.6,
         groups: dict | None = None,
+        scale: float = 1.0,
         **options,
     ) -> list[Structure]:
         """Add every part of `source`; returns the structures added.
@@ -876,12 +929,17 @@ class Scene:
             .glb also as .gz or .bz2),
             a trimesh.Trimesh or Scene, a pyvista mesh, or a (vertices, faces) pair.
         name : the structure's name when the source has one part (default: the file stem or "structure").
+        gamma : Γ in [0, 5]; by default `stages.FILE_GAMMA` (1.2, contours, as `sline-widget demo` draws the
+            chains) for a file, 5 (Phong) for a mesh given in memory.
         color : a CSS name, "#rrggbb" or (r, g, b) in 0–1; None picks the next palette colour per structure.
         group : put the parts under this group (in front of the file's own group path).
         groups : a group tree for the parts, ``{"vessels": ["portal_vein", "*artery*"], "bones": {...}}``: each
             key a group, each value the names (or fnmatch patterns) of its members or a dict of subgroups;
             these parts go under `group` / their path instead of the file's own group (see `set_groups`).
         hatching, halo : the hatching style and the halo's stroke value (see `Structure`).
+        scale : the vertices times this about the origin: the units of the file to the scene's (1000 from
+            metres to millimetres, 0.1 from ångström to nanometres). Adding parts more than 100 times larger
+            or smaller than the rest of the scene warns (`UnitsWarning`): their units most likely differ.
         options : for molecules: ``probe`` (Å), ``spacing`` (Å), ``waters``, ``hydrogens``, ``color_by``
             (``"bfactor"`` or ``"hydrophobicity"``: per-vertex colours, see `Structure.vertex_colors`); for label maps
             (.nii .nii.gz .mgz .nrrd, or a 3D array) those of `add_labels`.
@@ -890,6 +948,9 @@ class Scene:
         """
         from . import io
 
+        from_file = isinstance(source, (str, Path))
+        if gamma is None:
+            gamma = FILE_GAMMA if from_file else 5.0
         check_gamma(gamma)
         unit(opacity, "opacity")
         if color is not None:
@@ -897,8 +958,12 @@ class Scene:
         to_rgb(line_color, "line_color")
         check_hatching(hatching)
         unit(halo, "halo")
-        from_file = isinstance(source, (str, Path))
+        scale = number(scale, "scale")
+        if not scale > 0:
+            raise ValueError(f"scale must be a positive number, got {scale!r}")
         parts = io.load(source, name=None if from_file else name, **options)
+        if scale != 1.0:
+            parts = [replace(p, mesh=scaled(p.mesh, scale, p.name)) for p in parts]
         file_names = [p.name for p in parts]
         if name is not None and len(parts) == 1:
             parts = [replace(parts[0], name=str(name))]
@@ -911,7 +976,7 @@ class Scene:
             g = "/".join(x for x in (group, part.group) if x) or None
             if from_file:
                 # the part's name in the file, which `name` may have replaced: what from_json looks up
-                ref = {
+                ref: dict[str, Any] = {
                     "path": str(Path(source).expanduser().resolve()),
                     "part": file_names[i],
                     "options": {
@@ -921,6 +986,8 @@ class Scene:
                 }
             else:
                 ref = {"memory": unique}
+            if scale != 1.0:
+                ref["scale"] = scale
             structures.append(
                 Structure(
                     unique,
@@ -942,6 +1009,7 @@ class Scene:
         if groups is not None:
             for s, path in group_paths(groups, structures).items():
                 object.__setattr__(s, "group", s._check_group("/".join(x for x in (group, path) if x)))
+        warn_mixed_units(structures, list(self._structures.values()))
         self._added += len(structures)
         first = not self._structures
         for s in structures:
@@ -1252,10 +1320,11 @@ class Scene:
                     f"{where}: structure {d['name']!r} was added from memory and its mesh is not "
                     f"saved; pass it as from_json(text, meshes={{{d['name']!r}: ...}})"
                 )
+            mesh = scaled(part.mesh, src["scale"], d["name"]) if "scale" in src else part.mesh
             built.append(
                 Structure(
                     d["name"],
-                    part.mesh,
+                    mesh,
                     kind=d.get("kind", part.kind),
                     source=src,
                     vertex_colors=part.vertex_colors,
@@ -1331,7 +1400,7 @@ def _source(d: dict, folder: Path | None) -> dict:
     {"memory"}."""
     name, src = d["name"], d.get("source") or {"memory": d["name"]}
     if isinstance(src, dict) and "path" in src:
-        _known(src, f"the source of {name!r}", ("path", "part", "options"), required=("path", "part"))
+        _known(src, f"the source of {name!r}", ("path", "part", "options", "scale"), required=("path", "part"))
         if not isinstance(src["path"], str) or not isinstance(src["part"], str):
             raise ValueError(f"the source of {name!r} needs a path and a part that are strings, got {src!r:.120}")
         options = src.get("options", {})
@@ -1346,9 +1415,60 @@ def _source(d: dict, folder: Path | None) -> dict:
                     f"starts"
                 )
             path = folder / path
-        return {"path": str(path), "part": src["part"], "options": options}
-    _known(src, f"the source of {name!r}", ("memory",), required=("memory",))
-    return {"memory": name}
+        return {"path": str(path), "part": src["part"], "options": options, **_scale_of(src, name)}
+    _known(src, f"the source of {name!r}", ("memory", "scale"), required=("memory",))
+    return {"memory": name, **_scale_of(src, name)}
+
+
+def _scale_of(src: dict, name: str) -> dict:
+    if "scale" not in src:
+        return {}
+    scale = number(src["scale"], f"the scale of {name!r}")
+    if not scale > 0:
+        raise ValueError(f"the scale of {name!r} must be positive, got {scale!r}")
+    return {"scale": scale}
+
+
+def scaled(mesh: Mesh, scale: float, where: str) -> Mesh:
+    """`mesh` with its vertices times `scale` (already cleaned: only checked again)."""
+    return Mesh.from_arrays(mesh.vertices * scale, mesh.faces, where=where, clean=False)
+
+
+def extent(structures) -> float:
+    """The diagonal of the box around `structures`' meshes."""
+    b = np.stack([s.mesh.bounds for s in structures])
+    return float(np.linalg.norm(b[:, 1].max(axis=0) - b[:, 0].min(axis=0)))
+
+
+def warn_mixed_units(added: list, rest: list) -> None:
+    """`UnitsWarning` when the parts of one `add` and the structures already there differ in size by more
+    than MIXED_UNITS times (compared as sources: parts of one file keep their sizes, a vessel beside an
+    organ)."""
+    if not added or not rest:
+        return
+    new, old = extent(added), extent(rest)
+    if max(new, old) <= MIXED_UNITS * min(new, old):
+        return
+    what = f"{added[0].name} is" if len(added) == 1 else f"{added[0].name} and {len(added) - 1} more are"
+    factor = old / new
+    warnings.warn(
+        UnitsWarning(
+            f"{what} {new:.3g} across and the rest of the scene {old:.3g}, {max(factor, 1 / factor):.0f} times "
+            f"{'smaller' if factor > 1 else 'larger'}: are they in different units (metres, millimetres, "
+            f"ångström)? Scene.add(..., scale=) converts a file's units to the scene's"
+        ),
+        stacklevel=_outside_the_package(),
+    )
+
+
+def _outside_the_package() -> int:
+    """The stacklevel of `warnings.warn` called here that names the first caller outside sline_widget (the
+    user's add, not add_labels' or the command line's)."""
+    frame: Any = sys._getframe(1)
+    level = 1
+    while frame is not None and frame.f_globals.get("__name__", "").split(".")[0] == "sline_widget":
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 def _relative(path: str, folder: Path) -> str:
