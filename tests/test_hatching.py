@@ -197,7 +197,8 @@ def test_gamma_sweep_is_seamless(gl):
 
 
 def forward_and_deferred(scene):
-    """The single-sampled frame of `scene` drawn with forward fills and with the deferred ones."""
+    """The single-sampled frame of `scene` drawn with forward fills and with the deferred ones, both depth
+    peeled (the deferred ones are otherwise sorted in one pass: test_render's sorted-layers test)."""
     from sline_widget.rendering.renderer import get_renderer
 
     scene.add(
@@ -206,12 +207,12 @@ def forward_and_deferred(scene):
     scene.camera.set(azimuth=20, elevation=35)
     renderer = get_renderer()
     try:
-        renderer.deferred = False
+        renderer.deferred, renderer.sorted = False, False
         forward = renderer.frame(scene, 200, 150, samples=1).astype(int)
         renderer.deferred = True
         deferred = renderer.frame(scene, 200, 150, samples=1).astype(int)
     finally:
-        renderer.deferred = True
+        renderer.deferred, renderer.sorted = True, True
     return forward, deferred
 
 

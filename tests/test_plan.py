@@ -24,11 +24,11 @@ def scene_of(balls: dict, **camera) -> sw.Scene:
     return scene
 
 
-def plan_of(scene, samples=1, layer=None, size=SIZE):
+def plan_of(scene, samples=1, layer=None, size=SIZE, **options):
     cam = scene.camera
     near, far = 1.0, 40.0
     vp = cam.projection_matrix(1.0, near, far) @ cam.view_matrix()
-    return plan_frame(scene, {}, vp, (size, size), size, near, samples, layer)
+    return plan_frame(scene, {}, vp, (size, size), size, near, samples, layer, **options)
 
 
 def names(groups):
@@ -66,6 +66,26 @@ def test_nested_structures_are_peeled_and_their_layers_counted():
     assert plan.line_layer  # a line of the inner one lies behind the outer one's fill
     assert plan.sources == (("ink", 0), ("ink", 1))
     assert [e.name for e in plan.translucent] == ["outer", "inner", "side"]  # the scene's order decides ties
+
+
+def test_layers_of_deferred_structures_are_sorted_in_one_pass_instead_of_peeled(monkeypatch):
+    # every translucent structure deferred: each shows one layer, its own nearest, so they need no peeling
+    nested = scene_of({"outer": ((0, 0, 0), 1.5, 3.5), "inner": ((0, 0, 0), 0.5, 2.5), "side": ((0, 4, 0), 0.3, 3.9)})
+    for samples in (1, 4):
+        plan = plan_of(nested, samples=samples)
+        assert plan.peeled and plan.deferred == {"outer", "inner", "side"} and plan.sorted_layers
+        assert not plan_of(nested, samples=samples, sort=False).sorted_layers
+        assert not plan_of(nested, samples=samples, layer="hatching").sorted_layers  # layer images peel
+    # a translucent Phong structure (Γ 5) is shaded from its mesh, and may show several layers: peeled
+    mixed = scene_of({"outer": ((0, 0, 0), 1.5, 3.5), "inner": ((0, 0, 0), 0.5, 5.0, 0.5)})
+    assert plan_of(mixed).peeled and not plan_of(mixed).sorted_layers
+    # one group of structures apart on screen needs neither
+    assert not plan_of(scene_of({k: (*v, 3.5) for k, v in ROW.items()})).sorted_layers
+    # where the copy of their shading would pass SORTED_BYTES, peeled
+    from sline_widget.rendering import plan as P
+
+    monkeypatch.setattr(P, "SORTED_BYTES", 8 * 64 * 64)
+    assert not plan_of(nested).sorted_layers
 
 
 def test_opaque_fills_go_front_to_back_and_draw_no_lines():

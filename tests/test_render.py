@@ -229,6 +229,7 @@ def test_depth_peeling_stops_for_each_structure_without_changing_the_picture(gl,
     for s in scene:
         s.gamma = gamma
     scene.camera.set(azimuth=30, elevation=50)
+    monkeypatch.setattr(get_renderer(), "sorted", False)  # these structures are all deferred: sorted, not peeled
     kept = []
     rule = R.still_to_peel
     monkeypatch.setattr(R, "still_to_peel", lambda left, marks: kept.append(rule(left, marks)) or kept[-1])
@@ -257,6 +258,7 @@ def test_counting_the_layers_first_changes_no_pixel(gl, monkeypatch, samples):
         s.gamma = 3.5
     scene.camera.set(azimuth=30, elevation=40)
     renderer = get_renderer()
+    monkeypatch.setattr(renderer, "sorted", False)  # these structures are all deferred: sorted, not peeled
     with renderer.pass_times() as counted_passes:
         counted = renderer.frame(scene, 160, 120, samples=samples)
     assert renderer.last_plan.counts_layers and counted_passes["count_layers"] > 0
@@ -264,13 +266,71 @@ def test_counting_the_layers_first_changes_no_pixel(gl, monkeypatch, samples):
     assert np.array_equal(counted, renderer.frame(scene, 160, 120, samples=samples))
 
 
-def test_a_frame_in_steps_is_the_frame_and_knows_when_another_came_between(gl):
+def disjoint_balls(count: int, seed: int) -> list[tuple[np.ndarray, float]]:
+    """`count` balls that overlap on screen but not in space, so they have one order along every ray."""
+    rng = np.random.default_rng(seed)
+    balls: list[tuple[np.ndarray, float]] = []
+    while len(balls) < count:
+        c, r = rng.normal(0, 0.2 * count ** (1 / 3) + 0.3, 3), 0.25 + 0.35 * rng.random()
+        if all(np.linalg.norm(c - c2) > r + r2 + 0.05 for c2, r2 in balls):
+            balls.append((c, r))
+    return balls
+
+
+@pytest.mark.parametrize("samples", [1, 4])
+@pytest.mark.parametrize("count", [3, 9, 30])
+def test_sorted_layers_composite_each_structure_drawn_alone_in_depth_order(gl, count, samples):
+    # translucent hatched structures of mixed Γ and opacity, overlapping on screen: the frame's layers sorted
+    # per sample in one pass (peeling.sort_layers) against each structure drawn alone, composited on the CPU
+    # front to back. Disjoint balls lie along every ray in the order of the eye's power to them, |c − e|² − r².
+    # A sample keeps only its nearest line (the line layer), so where two lines cross the frame differs, and
+    # multisampled at the rims: there a structure alone is shaded per sample from its mesh (the forward fill),
+    # in the frame from the pixel centres (deferred_fill.glsl), so the rims are left out
+    from scipy import ndimage
+
+    from sline_widget.rendering import get_renderer
+
+    rng = np.random.default_rng(count)
+    balls = disjoint_balls(count, count)
+    scene = sw.Scene()
+    for i, (c, r) in enumerate(balls):
+        ball = trimesh.creation.icosphere(3, radius=r).apply_translation(c)
+        scene.add(ball, name=f"s{i}", color=tuple(rng.random(3)))
+        scene[f"s{i}"].gamma, scene[f"s{i}"].opacity = 2.1 + 1.8 * rng.random(), 0.4 + 0.6 * rng.random()
+    scene.camera.set(azimuth=35, elevation=20)
+    scene.camera.fit(scene)
+    renderer = get_renderer()
+    frame = renderer.frame(scene, 200, 150, transparent=True, samples=samples).astype(float)
+    assert renderer.last_plan.sorted_layers
+    eye = scene.camera.eye
+    order = sorted(range(count), key=lambda i: np.sum((balls[i][0] - eye) ** 2) - balls[i][1] ** 2)
+    expected = np.zeros_like(frame)
+    rims = np.zeros(frame.shape[:2], bool)
+    for i in order:
+        alone = sw.Scene()
+        alone.camera = scene.camera
+        s = scene[f"s{i}"]
+        alone.add(s.mesh, name=s.name, color=s.color, gamma=s.gamma, opacity=s.opacity)
+        layer = renderer.frame(alone, 200, 150, transparent=True, samples=samples).astype(float)
+        layer[..., :3] *= layer[..., 3:] / 255  # premultiplied, as the frame composites
+        covered = layer[..., 3] > 0
+        rims |= ndimage.binary_dilation(covered, iterations=2) & ~ndimage.binary_erosion(covered, iterations=2)
+        expected += (1 - expected[..., 3:] / 255) * layer
+    frame[..., :3] *= frame[..., 3:] / 255
+    off = np.abs(frame - expected).max(-1)
+    drawn = (expected[..., 3] > 8) & ~(rims if samples > 1 else False)
+    assert drawn.mean() > 0.05
+    assert (off[drawn] <= 3).mean() > 0.98, f"{(off[drawn] > 3).mean():.1%} of the pixels differ by more than 3"
+
+
+def test_a_frame_in_steps_is_the_frame_and_knows_when_another_came_between(gl, monkeypatch):
     from sline_widget.rendering.renderer import Superseded, get_renderer
 
     scene = sw.Scene()
     scene.add(trimesh.creation.torus(1.0, 0.45, 48, 24), name="torus", gamma=3.5, opacity=0.8)
     scene.add(trimesh.creation.icosphere(3, radius=0.5).apply_translation((0.9, 0.0, 0.2)), name="inside", gamma=3.5)
     renderer = get_renderer()
+    monkeypatch.setattr(renderer, "sorted", False)  # depth peeling, which pauses after each layer
     steps = renderer.frame_steps(scene, 160, 120)
     pauses = 0
     while True:
@@ -444,12 +504,13 @@ def test_a_large_one_off_frame_leaves_no_targets_past_the_budget(gl, monkeypatch
     assert (400, 300, 4) not in renderer.gpu._targets
 
 
-def test_the_layer_count_is_a_shader_per_four_sources(gl):
+def test_the_layer_count_is_a_shader_per_four_sources(gl, monkeypatch):
     # the number of own-depth groups changes as the view turns; a shader variant per number would be compiled
     # anew (by llvmpipe at its first draw) in the middle of a drag, one for all would not unroll its loops
     from sline_widget.rendering import get_renderer
 
     renderer = get_renderer()
+    monkeypatch.setattr(renderer, "sorted", False)  # hatched: their layers would be sorted, not counted
     for n in (2, 3, 4, 5, 6):
         scene = sw.Scene()
         for i in range(n):
@@ -462,5 +523,6 @@ def test_the_layer_count_is_a_shader_per_four_sources(gl):
             if k[0] == "layer_count" and "MULTISAMPLE" not in dict(k[1])
         }
         assert -(-n // 4) * 4 in single, "the variant of the next multiple of four"
-    # whatever other frames of the process compiled: only multiples of four
-    assert all(dict(k[1])["SOURCES"] % 4 == 0 for k in renderer.gpu._programs if k[0] == "layer_count")
+    # whatever other frames of the process compiled: only multiples of four (the sorted layers read alike)
+    readers = ("layer_count", "sorted_layers")
+    assert all(dict(k[1])["SOURCES"] % 4 == 0 for k in renderer.gpu._programs if k[0] in readers)

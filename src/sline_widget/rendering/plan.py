@@ -21,6 +21,7 @@ from ..stages import LINE_WIDTH, Stages, stages
 
 OWN_PAGES_BYTES = 256 << 20  # own-depth pages of a frame past this are packed (`pack`)
 MAX_PEELS = 8  # depth-peeling layers at most (the stop rule ends it earlier, at the first empty layer)
+SORTED_BYTES = 512 << 20  # the sorted layers' copy of the deferred structures' shading past this: peeled instead
 
 Box = tuple[int, int, int, int]  # x, y, width, height in GL window coordinates (row 0 at the bottom)
 
@@ -174,6 +175,8 @@ class Plan:
     deferred : the translucent hatched structures whose preparation pass shades their nearest layer too, so
         their fill is a full-screen pass within their box instead of a second pass over the mesh (multisampled,
         only in depth peeling).
+    sorted_layers : every translucent structure is deferred, so each shows exactly one layer, its own nearest:
+        instead of depth peeling, one pass sorts the layers per sample (`peeling.sort_layers`).
     """
 
     entries: tuple[Entry, ...]
@@ -189,6 +192,7 @@ class Plan:
     lines: tuple[Entry, ...]
     line_layer: bool
     deferred: frozenset
+    sorted_layers: bool = False
     layer: str | None = None
     fill_scale: float = 1.0  # the translucent fills' colour (0: depth only, for the line layers' images)
     opaque_scale: float = 1.0  # the opaque fills' colour
@@ -237,6 +241,7 @@ def plan_frame(
     layer: str | None = None,
     deferred: bool = True,
     max_sources: int = 16,
+    sort: bool = True,
 ) -> Plan:
     """The plan of one frame (or tile) of `scene`.
 
@@ -246,6 +251,7 @@ def plan_frame(
     samples : the target's samples (1: single-sampled, where hatching gives the own depth and fills may defer).
     layer : None for the frame, a stage name for its coverage image, or "fills" for the frame without lines.
     deferred : allow the deferred fill (False: always the forward one, for comparison).
+    sort : allow the sorted layers (False: always depth peeling, for comparison).
     max_sources : how many own-depth textures the layer count may read at once.
     """
     camera, (w, h) = scene.camera, size
@@ -311,6 +317,15 @@ def plan_frame(
     # readers a test per sample (a tenth of a 512² frame of the HuBMAP liver with 4× MSAA)
     packed = len(rects) * w * h * samples * 4 > OWN_PAGES_BYTES
     own_places = pack(rects, w, h) if packed else tuple(Placement(i, r, (0, 0)) for i, r in enumerate(rects))
+    sources = dict.fromkeys(own[e.name] for e in translucent)
+    areas = sum(b[2] * b[3] for e in translucent for b in [e.box or full])
+    sorted_layers = (
+        sort
+        and peel
+        and all(e.name in defer for e in translucent)
+        and len(sources) <= max_sources
+        and 8 * areas <= SORTED_BYTES
+    )
     return Plan(
         entries=tuple(entries),
         hatch_groups=hatch_groups,
@@ -325,6 +340,7 @@ def plan_frame(
         lines=lines,
         line_layer=line_layer,
         deferred=defer,
+        sorted_layers=sorted_layers,
         layer=layer,
         fill_scale=1.0 if layer in (None, "shading", "hatching", "fills") else 0.0,
         opaque_scale=1.0 if layer in (None, "shading", "fills") else 0.0,

@@ -31,7 +31,7 @@ from .passes import Own, Tile
 from .passes.fills import fill, translucent_apart
 from .passes.hatching import TILE_MARGIN, hatch_group
 from .passes.lines import draw_lines, line_layer, own_depth
-from .passes.peeling import count_layers, peel
+from .passes.peeling import count_layers, peel, sort_layers
 from .plan import Plan, plan_frame
 from .programs import program
 from .resources import Gpu, release
@@ -57,6 +57,7 @@ class Renderer:
         self._lock = threading.Lock()
         self._frames_begun = 0  # tells a frame drawn in steps whether another one was drawn in its pauses
         self.deferred = True  # the deferred fill (False: always the forward one, for comparison)
+        self.sorted = True  # the sorted layers (False: always depth peeling, for comparison)
         self._detail: dict = {}  # structure name → the decimated mesh it is drawn from this frame
         self.last_plan: Plan | None = None  # the plan of the last frame (or tile) drawn
 
@@ -200,6 +201,7 @@ class Renderer:
             layer,
             self.deferred,
             self.max_sources,
+            self.sorted,
         )
         self.last_plan = plan
         tile = Tile(gpu, target, plan, common, camera, full_height)
@@ -219,8 +221,10 @@ class Renderer:
             for e in plan.opaque:
                 fill(tile, e, plan.opaque_scale, mode=plan.fill_mode)
         lines = line_layer(tile) if plan.line_layer else None
-        deepest = count_layers(tile) if plan.counts_layers else None
-        if plan.peeled and (deepest is None or max(deepest.values()) > 1):
+        deepest = count_layers(tile) if plan.counts_layers and not plan.sorted_layers else None
+        if plan.sorted_layers:
+            sort_layers(tile, lines)
+        elif plan.peeled and (deepest is None or max(deepest.values()) > 1):
             yield from peel(tile, lines, deepest)
         elif plan.translucent_groups:
             # one group, or several whose structures only touch: the nearest of them splits the line layer

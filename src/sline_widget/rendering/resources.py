@@ -417,6 +417,12 @@ class Gpu:
         buf.bind_to_storage_buffer(binding)
         return buf
 
+    def release_storage(self, name: str) -> None:
+        """Release the storage buffer `name` (`storage` makes a new one when next asked)."""
+        buf = self._storage.pop(name, None)
+        if buf is not None:
+            buf.release()
+
     def mesh(self, mesh) -> MeshBuffers:
         """The buffers of `mesh` (of any mesh of the same content), uploaded on first use."""
         key = mesh.digest

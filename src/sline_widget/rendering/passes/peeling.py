@@ -1,18 +1,52 @@
 """Depth peeling (Everitt 2001) of the translucent fills: how deep they stack, counted first from their own
 depth, then the nearest remaining layer per sample, one pass per layer, composited front to back — correct for
-nested and overlapping structures in any order."""
+nested and overlapping structures in any order. Where every translucent structure is deferred (each shows one
+layer, its own nearest, shaded by its preparation pass), the layers are sorted per sample in one pass instead."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..plan import intersection, union
+from ...scene import bounding_sphere
+from ..plan import MAX_PEELS, intersection, union
 from . import Tile
 from .fills import deferred_fill, fill
 from .lines import composite_lines
 
 _CHANNEL = {"r": (1.0, 0.0, 0.0, 0.0), "g": (0.0, 1.0, 0.0, 0.0)}
+KEPT_LAYER_BYTES = 64 << 20  # the sorted layers' storage is kept for the next frame up to this size
 _BLANK_MARK = np.array([0, 0xFFFFFFFF, 0xFFFFFFFF, 0, 0], np.uint32)  # unpeeled.glsl: left, x0, y0, x1, y1
+
+
+def _sources(tile: Tile, prog_name: str, **defines):
+    """The program `prog_name` reading the own-depth textures of `plan.sources` at units 0…, with their
+    channels and placements set, and the number of units it took (a variant per four sources, padded with
+    empty ones: the number of groups changes as the view turns, and llvmpipe compiles each new variant at its
+    first draw, ≈ 150 ms of a 256² frame; a loop of constant length is unrolled, where one length for all, 32,
+    with the sources in use a uniform, made the layer count 2× slower)."""
+    gpu, plan = tile.gpu, tile.plan
+    sources = plan.sources
+    n = len(sources)
+    texture_of: dict = {}
+    for e in plan.translucent:
+        texture_of.setdefault(plan.own[e.name], tile.owns[e.name])
+    for i, source in enumerate(sources):
+        texture_of[source].texture.use(location=i)
+    size = min(-(-n // 4) * 4, plan.max_sources)
+    pad = size - n
+    placed = {"PLACED": 1} if any(texture_of[s].placed for s in sources) else {}
+    multisample = {"MULTISAMPLE": 1} if tile.multisampled else {}
+    prog = gpu.program(prog_name, SOURCES=size, **multisample, **placed, **defines)
+    gpu.set(
+        prog,
+        {
+            "sources": tuple(range(size)),
+            "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources) + ((0.0,) * 4,) * pad,
+            "shifts": tuple(texture_of[s].shift for s in sources) + ((0, 0),) * pad,
+            "rects": tuple(texture_of[s].bounds for s in sources) + ((0, 0, 0, 0),) * pad,
+        },
+    )
+    return prog, size
 
 
 def count_layers(tile: Tile) -> dict:
@@ -23,30 +57,10 @@ def count_layers(tile: Tile) -> dict:
     with gpu.timed("count_layers"):
         sources = plan.sources
         n = len(sources)
-        texture_of: dict = {}
-        for e in plan.translucent:
-            texture_of.setdefault(plan.own[e.name], tile.owns[e.name])
-        for i, source in enumerate(sources):
-            texture_of[source].texture.use(location=i)
         deepest = gpu.storage("deepest", 4 * n, binding=1)
         deepest.write(np.ones(n, np.uint32).tobytes())
-        # a variant per four sources, padded with empty ones: the number of groups changes as the view turns, and
-        # llvmpipe compiles each new variant at its first draw (≈ 150 ms of a 256² frame); a loop of constant
-        # length is unrolled (one length for all, 32, with the sources in use a uniform, made the pass 2× slower)
-        size = min(-(-n // 4) * 4, plan.max_sources)
-        pad = size - n
-        placed = {"PLACED": 1} if any(texture_of[s].placed for s in sources) else {}
-        prog = gpu.program("layer_count", SOURCES=size, **({"MULTISAMPLE": 1} if tile.multisampled else {}), **placed)
+        prog, _ = _sources(tile, "layer_count")
         prog["Deepest"].binding = 1  # moderngl links every block at binding 0
-        gpu.set(
-            prog,
-            {
-                "sources": tuple(range(size)),
-                "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources) + ((0.0,) * 4,) * pad,
-                "shifts": tuple(texture_of[s].shift for s in sources) + ((0, 0),) * pad,
-                "rects": tuple(texture_of[s].bounds for s in sources) + ((0, 0, 0, 0),) * pad,
-            },
-        )
         _, fbo = target.front()
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0)
@@ -140,6 +154,92 @@ def peel(tile: Tile, line_layer: tuple | None, deepest: dict | None):
     composite(tile, peels["accum"])
     ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
     ctx.depth_func = "<="
+
+
+def sort_layers(tile: Tile, line_layer: tuple | None) -> None:
+    """The translucent fills, every one deferred (`plan.sorted_layers`), and the line layer, in one pass: the
+    layers of each sample sorted by depth (sorted_layers.glsl) — the picture of `peel` without a pass per layer.
+    Each structure's shading and ink first go from its hatching group's textures into one storage buffer, within
+    its box on screen, so that the pass reads them all."""
+    gpu, ctx, plan, target = tile.gpu, tile.ctx, tile.plan, tile.target
+    w, h = target.size
+    with gpu.timed("pack_layers"):
+        boxes = [_box(e.box, w, h) for e in plan.translucent]
+        offsets = np.cumsum([0] + [(x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in boxes])
+        nbytes = 8 * int(offsets[-1])
+        gpu.storage("layers", nbytes, binding=3)
+        pack = gpu.program("pack_layers")
+        pack["Layers"].binding = 3  # moderngl links every block at binding 0
+        _, fbo = target.front()  # a target of the frame's size; the pass writes only the buffer
+        fbo.color_mask = False, False, False, False
+        fbo.use()
+        ctx.enable_only(0)
+        ranges = [_eye_range(tile, e) for e in plan.translucent]
+        for e, box, offset, eye_range in zip(plan.translucent, boxes, offsets, ranges):
+            ink = tile.inks[e.name]
+            ink.shading.use(location=0)
+            ink.texture.use(location=1)
+            gpu.set(pack, {"shading_tex": 0, "ink_tex": 1, "box": box, "offset": int(offset), "eye_range": eye_range})
+            ctx.scissor = (box[0], box[1], box[2] - box[0], box[3] - box[1])
+            gpu.fullscreen(pack)
+        ctx.scissor = None
+        fbo.color_mask = True, True, True, True
+        source_of = {source: i for i, source in enumerate(plan.sources)}
+        rows = sorted(range(len(boxes)), key=lambda i: source_of[plan.own[plan.translucent[i].name]])
+        table = np.zeros((len(boxes), 16), np.float32)
+        ints = table.view(np.int32)
+        members = np.zeros((len(plan.sources), 2), np.int32)
+        for row, i in enumerate(rows):
+            e, box, source = plan.translucent[i], boxes[i], source_of[plan.own[plan.translucent[i].name]]
+            s = e.structure
+            ints[row, 0:4] = box
+            ints[row, 4:7] = source, offsets[i], box[2] - box[0]
+            table[row, 8:12] = (*s.line_color, s.opacity)
+            # peel()'s tie offset, deferred_fill's same_layer, the range pack_layers.glsl stored the layer in
+            table[row, 12:16] = i * 2.0**-20, 0.02 * s.mesh.feature_size, *ranges[i]
+            members[source] = (members[source][0] if members[source][1] else row, row + 1)
+        gpu.storage("layer_table", table.nbytes, binding=2).write(table.tobytes())
+        ctx.memory_barrier()  # the copies before the pass reads them
+    with gpu.timed("sort_layers"):
+        defines = {"MAX_LAYERS": MAX_PEELS, **({"LINES": 1} if line_layer is not None else {})}
+        prog, units = _sources(tile, "sorted_layers", **defines)
+        prog["Table"].binding = 2
+        prog["Layers"].binding = 3
+        target.depth.use(location=units)
+        rows_of = [tuple(int(v) for v in m) for m in members] + [(0, 0)] * (units - len(members))
+        values = {"opaque_depth": units, "projection": tile.common["projection"], "members": tuple(rows_of)}
+        if line_layer is not None:
+            line_layer[0].use(location=units + 1)
+            line_layer[1].use(location=units + 2)
+            values.update(line_colour=units + 1, line_depth=units + 2)
+        gpu.set(prog, values)
+        target.draw.use()
+        ctx.enable_only(ctx.BLEND)
+        ctx.blend_func = ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA
+        boxes_on_screen = [e.box for e in plan.translucent]
+        ctx.scissor = None if line_layer is not None or None in boxes_on_screen else union(boxes_on_screen)
+        gpu.fullscreen(prog)
+        ctx.scissor = None
+        ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)
+        ctx.depth_func = "<="
+        if nbytes > KEPT_LAYER_BYTES:  # an export's: not kept for the next frame
+            gpu.release_storage("layers")
+
+
+def _eye_range(tile: Tile, e) -> tuple[float, float]:
+    """The eye distances (near, far) a structure's surface can have in this view: its bounding sphere's."""
+    centre, radius = bounding_sphere(e.structure)
+    camera = tile.camera
+    depth = float(np.dot(camera.eye - centre, camera.direction))
+    pad = 0.02 * radius + 1e-9
+    return max(depth - radius - pad, 0.0), depth + radius + pad
+
+
+def _box(box, w: int, h: int) -> tuple[int, int, int, int]:
+    """x0, y0, x1, y1 (exclusive) of a box on screen (None: the whole target), within the target."""
+    x, y, bw, bh = box if box is not None else (0, 0, w, h)
+    x0, y0 = max(x, 0), max(y, 0)
+    return x0, y0, max(min(x + bw, w), x0), max(min(y + bh, h), y0)
 
 
 def composite(tile: Tile, texture) -> None:
