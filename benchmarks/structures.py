@@ -4,6 +4,8 @@
     python benchmarks/structures.py --quick    # tiles only, 3 rounds (~2 min)
     python benchmarks/structures.py --passes   # also the per-pass split (Renderer.pass_times) of the last round
     python benchmarks/structures.py --pyvista  # the liver's still frame against PyVista's translucent one (~2 min)
+    python benchmarks/structures.py --layers   # sorted layers against depth peeling on the atlases (~4 min)
+    python benchmarks/structures.py --layers --export  # and the liver's 2400×1800 frame both ways (~2 min more)
 
 Scenes
 * tiles: a wavy height field of 131,072 faces (a 257² grid), seen from straight above, whole and cut into 16 and
@@ -170,6 +172,60 @@ def bench(label: str, scenes: dict, baseline: str, samples: int, rounds: int, pa
     return rows
 
 
+def sorted_against_peeled(atlases, rounds: int, export: bool, log) -> list[dict]:
+    """The translucent atlases (Γ 2.5, 3.5) with their layers sorted in one pass (`Renderer.sorted`) and depth
+    peeled, alternating: wall and process CPU time (llvmpipe's threads are the process's, so the CPU time is
+    the steadier figure on a loaded host), and how far the pictures differ."""
+    from sline_widget.rendering import get_renderer
+
+    r = get_renderer()
+    sizes = [(SIZE, SIZE, 1), (SIZE, SIZE, 4)] + ([(2400, 1800, 4)] if export else [])
+    rows = []
+    for name in atlases:
+        scene = atlas_scene(name)
+        for gamma in (2.5, 3.5):
+            set_gamma(scene, gamma)
+            for w, h, samples in sizes:
+                if w > SIZE and (name, gamma) != ("liver", 3.5):
+                    continue
+                times: dict = {True: [], False: []}
+                frames = {}
+                n = rounds if w == SIZE else 1
+                for k in range(n + 1):  # the first round warms
+                    for mode in (True, False):
+                        r.sorted = mode
+                        r.ctx.finish()
+                        wall, cpu = time.perf_counter(), time.process_time()
+                        frames[mode] = r.frame(scene, w, h, samples=samples)
+                        if k or n == 1:
+                            times[mode].append(((time.perf_counter() - wall) * 1e3, (time.process_time() - cpu) * 1e3))
+                        sorted_plan = r.last_plan.sorted_layers
+                r.sorted = True
+                off = np.abs(frames[True].astype(int) - frames[False].astype(int)).max(-1)
+                row = {
+                    "scene": name,
+                    "gamma": gamma,
+                    "size": f"{w}x{h}",
+                    "samples": samples,
+                    "sorted_ms": round(median([t[0] for t in times[True]]), 1),
+                    "peeled_ms": round(median([t[0] for t in times[False]]), 1),
+                    "sorted_cpu_ms": round(median([t[1] for t in times[True]]), 1),
+                    "peeled_cpu_ms": round(median([t[1] for t in times[False]]), 1),
+                    "mean_difference": round(float(off.mean()), 3),
+                    "pixels_off_by_more_than_3": round(float((off > 3).mean()), 4),
+                    "last_tile_sorted": sorted_plan,
+                }
+                row["cpu_ratio"] = round(row["sorted_cpu_ms"] / row["peeled_cpu_ms"], 2)
+                rows.append(row)
+                log(
+                    f"{name:7s} Γ {gamma} {w}x{h} samples {samples}: sorted {row['sorted_ms']:.0f} ms "
+                    f"(CPU {row['sorted_cpu_ms']:.0f}), peeled {row['peeled_ms']:.0f} ms "
+                    f"(CPU {row['peeled_cpu_ms']:.0f}), CPU ×{row['cpu_ratio']}; "
+                    f"pixels off by > 3: {row['pixels_off_by_more_than_3']:.2%}"
+                )
+    return rows
+
+
 def pyvista_worker(spec_path: str) -> None:
     """In a child process (a VTK EGL window in ours breaks our EGL context): the meshes drawn translucent
     (opacity 0.5, smooth shading, 4× MSAA; no depth peeling, which renders blank through EGL on llvmpipe),
@@ -277,6 +333,8 @@ def main(argv=None) -> int:
     p.add_argument("--atlases", nargs="*", default=["liver", "pelvis", "spl"])
     p.add_argument("--passes", action="store_true", help="also record the per-pass split")
     p.add_argument("--pyvista", action="store_true", help="only the liver against PyVista, and its 2400×1800 PNG")
+    p.add_argument("--layers", action="store_true", help="only the sorted layers against depth peeling")
+    p.add_argument("--export", action="store_true", help="with --layers: also the liver's 2400×1800 frame")
     p.add_argument("--pyvista-worker", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.pyvista_worker:
@@ -286,6 +344,11 @@ def main(argv=None) -> int:
     log = lambda m: print(m, flush=True)
     meta = {**metadata(), "yardstick_ms_start": yardstick_ms()}
     log(f"yardstick {meta['yardstick_ms_start']} ms")
+    if a.layers:
+        rows = sorted_against_peeled(a.atlases, 3 if a.quick else a.rounds, a.export, log)
+        meta["yardstick_ms_end"] = yardstick_ms()
+        print(f"wrote {write_json('structures_layers', {'meta': meta, 'rows': rows})}")
+        return 0
     if a.pyvista:
         rows = versus_pyvista(a.rounds, log)
         meta["yardstick_ms_end"] = yardstick_ms()
