@@ -323,6 +323,36 @@ def test_sorted_layers_composite_each_structure_drawn_alone_in_depth_order(gl, c
     assert (off[drawn] <= 3).mean() > 0.98, f"{(off[drawn] > 3).mean():.1%} of the pixels differ by more than 3"
 
 
+@pytest.mark.parametrize("samples", [1, 4])
+@pytest.mark.parametrize("count", [9, 30])
+def test_depth_peeling_draws_what_the_sorted_layers_draw(gl, monkeypatch, samples, count):
+    # overlapping (and intersecting) translucent hatched balls of mixed Γ and opacity: one pass per layer
+    # against the layers sorted per sample; they differ by the shading's rounding (half floats in the peel, 8
+    # bits in the sorted layers'). Before the peel read the layer before back with a slack of two steps of the
+    # depth texture, 3% of the pixels of 9 balls were off by up to 111 (a layer peeled twice)
+    from sline_widget.rendering import get_renderer
+    from sline_widget.rendering.plan import Plan
+
+    rng = np.random.default_rng(count)
+    scene = sw.Scene()
+    for i in range(count):
+        ball = trimesh.creation.icosphere(2, radius=0.3 + 0.4 * rng.random()).apply_translation(rng.normal(0, 0.6, 3))
+        scene.add(ball, name=f"s{i}", gamma=2.1 + 1.8 * rng.random(), color=tuple(rng.random(3)))
+        scene[f"s{i}"].opacity = 0.4 + 0.6 * rng.random()
+    scene.camera.fit(scene)
+    renderer = get_renderer()
+    sorted_frame = renderer.frame(scene, 160, 120, samples=samples).astype(int)
+    assert renderer.last_plan.sorted_layers
+    monkeypatch.setattr(renderer, "sorted", False)
+    # peeled whatever the layer count says: where the balls only touch the forward fill would shade their
+    # rims from the mesh, not from the pixel centres as every deferred fill does
+    monkeypatch.setattr(Plan, "counts_layers", property(lambda self: False))
+    peeled = renderer.frame(scene, 160, 120, samples=samples).astype(int)
+    assert renderer.last_plan.peeled and not renderer.last_plan.sorted_layers
+    assert (peeled[..., :3] < 250).any(-1).mean() > 0.2
+    assert np.abs(sorted_frame - peeled).max() <= 2
+
+
 def test_a_frame_in_steps_is_the_frame_and_knows_when_another_came_between(gl, monkeypatch):
     from sline_widget.rendering.renderer import Superseded, get_renderer
 

@@ -74,9 +74,9 @@ void main() {
     float depth = 0.5 * clip.z / clip.w + 0.5;
 #if defined PEEL
     depth += tie_offset;
-    // computed alike in every layer, so the layer already peeled has bit-identical depth and goes
+    // computed alike in every layer, so the layer already peeled is no farther than its rounding and goes
     if (depth >= AT(opaque_depth, px).r) discard;
-    if (!first_layer && depth <= AT(previous_depth, px).r) discard;
+    if (!first_layer && depth <= AT(previous_depth, px).r + PEELED_SLACK) discard;
     mark_unpeeled();
 #endif
     gl_FragDepth = depth;

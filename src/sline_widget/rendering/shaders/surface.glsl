@@ -94,9 +94,9 @@ uniform float opacity;
 out vec4 frag;
 void main() {
 #if defined PEEL
-    // the same program draws every layer, so a surface already peeled has bit-identical depth and goes
+    // the same program draws every layer, so a surface already peeled is no farther than its rounding and goes
     if (gl_FragCoord.z >= DEPTH_AT(opaque_depth).r) discard;
-    if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth).r) discard;
+    if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth).r + PEELED_SLACK) discard;
     // only its own nearest layer, per sample
 #if defined MULTISAMPLE
     if (-v_position.z > own_at(gl_SampleID) + own_tolerance) discard;
