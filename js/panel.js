@@ -4,7 +4,8 @@
 // anatomical ones and the scene's bookmarks, each sending a `view` message (the kernel moves the camera there
 // in a short transition).
 // Edits go to the kernel as `style` messages; what the kernel accepted comes back in the `structures` trait
-// and is shown here.
+// and is shown here. The row of the `selected` structure (a click in the view, or on its name here) is
+// highlighted and scrolled into sight; the Quiz button sets `quiz`, which hides the names until one is revealed.
 
 function make(tag, className, props = {}) {
   const node = document.createElement(tag);
@@ -54,7 +55,13 @@ export function createPanel({ model, sender, showMessage }) {
     textContent: "Export PNG",
     title: "download a PNG rendered by the kernel at full resolution",
   });
-  tools.append(filter, exportButton);
+  const quizButton = make("button", "sline-quiz-button", {
+    type: "button",
+    textContent: "Quiz",
+    title: "quiz: hide the labels and names; a click on a structure reveals its name",
+  });
+  quizButton.setAttribute("aria-pressed", "false");
+  tools.append(filter, quizButton, exportButton);
   const views = make("div", "sline-views", { role: "toolbar", ariaLabel: "views" });
   function buildViews() {
     const anatomical = model.get("anatomical_views").map((name) =>
@@ -138,6 +145,7 @@ export function createPanel({ model, sender, showMessage }) {
     const twisty = make("button", "sline-twisty", { type: "button", hidden: !isGroup, title: "collapse / expand" });
     const visible = make("input", "sline-visible", { type: "checkbox", title: "visible" });
     const label = make("span", "sline-name", { textContent: item.label, title: name });
+    if (!isGroup) label.addEventListener("click", () => select(name));
     head.append(twisty, visible);
     let color = null,
       opacity = null;
@@ -302,11 +310,61 @@ export function createPanel({ model, sender, showMessage }) {
     if (sig !== signature) {
       signature = sig;
       rows = flatten(structures).map(buildRow);
+      queueMicrotask(showSelected);
       tree.replaceChildren(...rows.map((r) => r.el));
       layout();
+      showQuiz();
     }
     update();
   }
+
+  // -- selection and the quiz -------------------------------------------------------------------------------
+  function select(name) {
+    model.set("selected", name);
+    model.save_changes();
+  }
+  function showSelected() {
+    const name = model.get("selected");
+    let chosen = null;
+    for (const row of rows) {
+      const on = row.item.structure !== undefined && row.name === name;
+      row.el.classList.toggle("sline-selected", on);
+      if (on) chosen = row;
+    }
+    showQuiz();
+    if (!chosen) return;
+    if (chosen.item.ancestors.some((a) => collapsed.has(a))) {
+      for (const a of chosen.item.ancestors) collapsed.delete(a);
+      layout();
+    }
+    if (chosen.el.hidden) return; // filtered out
+    // into sight within the tree alone (scrollIntoView would scroll the notebook too)
+    const top = chosen.el.offsetTop - tree.offsetTop;
+    if (top < tree.scrollTop) tree.scrollTop = top;
+    else if (top + chosen.el.offsetHeight > tree.scrollTop + tree.clientHeight)
+      tree.scrollTop = top + chosen.el.offsetHeight - tree.clientHeight;
+  }
+  // in quiz mode every name is hidden but that of the structure a click revealed
+  function showQuiz() {
+    const quiz = model.get("quiz"),
+      revealed = model.get("selected");
+    panel.classList.toggle("sline-quiz", quiz);
+    quizButton.setAttribute("aria-pressed", String(quiz));
+    filter.disabled = quiz;
+    if (quiz && filter.value) {
+      filter.value = "";
+      layout();
+    }
+    for (const row of rows) {
+      const hidden = quiz && row.name !== revealed;
+      row.controls.label.textContent = hidden ? "?" : row.item.label;
+      row.controls.label.title = hidden ? "" : row.name;
+    }
+  }
+  quizButton.addEventListener("click", () => {
+    model.set("quiz", !model.get("quiz"));
+    model.save_changes();
+  });
 
   filter.addEventListener("input", layout);
   exportButton.addEventListener("click", () => {
@@ -334,15 +392,20 @@ export function createPanel({ model, sender, showMessage }) {
   model.on("change:structures", rebuild);
   model.on("change:panel", showPanel);
   model.on("change:view_names", buildViews);
+  model.on("change:selected", showSelected);
+  model.on("change:quiz", showQuiz);
   buildViews();
   rebuild();
   showPanel();
+  showSelected();
   return {
     element: panel,
     destroy() {
       model.off("change:structures", rebuild);
       model.off("change:panel", showPanel);
       model.off("change:view_names", buildViews);
+      model.off("change:selected", showSelected);
+      model.off("change:quiz", showQuiz);
     },
   };
 }

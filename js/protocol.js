@@ -1,7 +1,7 @@
 // The custom messages between the front end and the kernel: each carries one of these as its `type`
 // (the same list is MESSAGES in src/sline_widget/widget.py; tests/test_widget.py checks they agree).
-// front end → kernel: orbit, zoom, pan, fit, camera, view, style, resize, ack, export, and batch (several of these
-// as `parts`); kernel → front end: export, error.
+// front end → kernel: orbit, zoom, pan, fit, camera, view, style, resize, ack, export, pick, hover, and batch
+// (several of these as `parts`); kernel → front end: export, pick, hover, error.
 export const MESSAGES = [
   "orbit",
   "zoom",
@@ -13,6 +13,8 @@ export const MESSAGES = [
   "resize",
   "ack",
   "export",
+  "pick",
+  "hover",
   "batch",
   "error",
 ];

@@ -2,6 +2,8 @@
 // The kernel owns the camera; the view sends only relative moves (orbit, zoom, pan), batched per frame, so
 // nothing here has to agree with the kernel's camera state.
 
+import { createPicking } from "./picking.js";
+
 const ORBIT_DEG_PER_PX = 0.4;
 // Camera moves sent but not yet answered by a frame, beyond which new moves wait for the next frame: one
 // message per frame while dragging. They go as soon as the frame arrives, not once it is shown, so the kernel
@@ -14,6 +16,9 @@ const MAX_UNSHOWN_MOVES = 1;
 const UNSHOWN_TIMEOUT_MS = 400;
 const FORGET_MS = 10000;
 const WHEEL_ZOOM_PER_PX = 0.0015;
+// A press that moves less than this before it is let go is a click (picking.js), not a drag: the camera does
+// not move until the pointer has gone this far, and then by the whole way from the press.
+const CLICK_SLOP_PX = 4;
 
 function make(tag, className, props = {}) {
   const node = document.createElement(tag);
@@ -24,7 +29,7 @@ function make(tag, className, props = {}) {
 export function createView({ model, sender }) {
   const view = make("div", "sline-view", {
     tabIndex: 0,
-    title: "drag: orbit · right/shift-drag: pan · wheel: zoom · double-click: fit",
+    title: "click: select · drag: orbit · right/shift-drag: pan · wheel: zoom · double-click: fit",
   });
   const img = make("img", "sline-frame", { alt: "sline-widget view", draggable: false });
   // streamed frames are drawn over the image: decoded into a bitmap off the main thread, without the Blob-URL
@@ -34,6 +39,7 @@ export function createView({ model, sender }) {
   const message = make("div", "sline-message", { hidden: true, title: "click to hide" });
   const handle = make("div", "sline-resize", { title: "drag to resize the view" });
   view.append(img, stream, message, handle);
+  const picking = createPicking({ model, sender, view, shownSeq: () => (shownSeq > 0 ? shownSeq : null) });
 
   // -- size: the trait size, narrowed by the cell; the kernel renders what is shown × devicePixelRatio ----
   function applySize() {
@@ -287,6 +293,7 @@ export function createView({ model, sender }) {
 
   const pointers = new Map();
   let mode = null;
+  let press = null; // the one pointer pressed, until it moves past CLICK_SLOP_PX: {id, x, y, button, dragged}
   function pair() {
     const [a, b] = [...pointers.values()];
     return { dist: Math.hypot(a.x - b.x, a.y - b.y) || 1, x: (a.x + b.x) / 2, y: (a.y + b.y) / 2 };
@@ -296,6 +303,7 @@ export function createView({ model, sender }) {
     // click would go to it
     if (e.target === handle || e.target === message || e.button === 1) return;
     view.setPointerCapture(e.pointerId);
+    press = pointers.size ? null : { id: e.pointerId, x: e.clientX, y: e.clientY, button: e.button, dragged: false };
     pointers.set(e.pointerId, { x: e.clientX, y: e.clientY });
     mode = pointers.size >= 2 ? "pinch" : e.button === 2 || e.shiftKey ? "pan" : "orbit";
     view.focus({ preventScroll: true });
@@ -313,6 +321,11 @@ export function createView({ model, sender }) {
       queue(e, { zoom: after.dist / before.dist, dx: (after.x - before.x) / h, dy: (after.y - before.y) / h });
       return;
     }
+    if (press && !press.dragged) {
+      if (Math.hypot(e.clientX - press.x, e.clientY - press.y) < CLICK_SLOP_PX) return;
+      press.dragged = true;
+      picking.dragging();
+    }
     const dx = e.clientX - p.x,
       dy = e.clientY - p.y;
     p.x = e.clientX;
@@ -322,6 +335,9 @@ export function createView({ model, sender }) {
     else queue(e, { daz: -dx * ORBIT_DEG_PER_PX, del: dy * ORBIT_DEG_PER_PX });
   }
   function onUp(e) {
+    if (e.type === "pointerup" && press && press.id === e.pointerId && !press.dragged && press.button === 0)
+      picking.click(e);
+    if (press && press.id === e.pointerId) press = null;
     pointers.delete(e.pointerId);
     if (pointers.size === 1 && mode === "pinch") mode = "orbit";
     if (!pointers.size) mode = null;
@@ -391,6 +407,7 @@ export function createView({ model, sender }) {
     },
     destroy() {
       observer.disconnect();
+      picking.destroy();
       clearTimeout(resizeTimer);
       ratioQuery?.removeEventListener("change", onRatio);
       if (raf) cancelAnimationFrame(raf);

@@ -45,7 +45,7 @@ scene.add(trimesh.creation.icosphere(2, radius=0.4).apply_translation((1.3, 0, 0
 w = sw.SlineWidget(scene, width=320, height=240)
 w""",
     """print("STATE", json.dumps({"camera": w.scene.camera.state(), "error": w.error, "stats": w.stats,
-                           "styles": {s.name: s.style() for s in w.scene}}))""",
+                           "styles": {s.name: s.style() for s in w.scene}, "selected": w.selected, "quiz": w.quiz}))""",
     """w.scene["ball"].gamma = 0.5""",
     """w.settle_delay = 2.0""",
     """w.settle_delay = 0.3""",
@@ -56,6 +56,15 @@ w.scene.views["overview"] = w.scene.camera""",
     """fit = sw.Camera(**w.scene.camera.state())
 fit.fit(w.scene)
 print("FIT", json.dumps(fit.state()))""",
+    # 9: a third structure and a view straight from the front; 10: where each structure's centre lies in the view
+    """scene.add(trimesh.creation.box(extents=(0.8, 0.8, 0.8)).apply_translation((-2, 0, 0)), name="cube",
+          color="green", gamma=3.5)
+w.scene.camera.set(azimuth=0, elevation=0)
+w.scene.camera.fit(w.scene)""",
+    """print("CENTRES", json.dumps({s.name: (w.scene.camera.project(s.mesh.vertices.mean(axis=0), 320, 240)[0]
+                                      / (320, 240)).tolist() for s in w.scene}))""",
+    'w.selected = "cube"',
+    """w.scene.label("moon", "the moon", size=30)""",
 ]
 
 
@@ -504,6 +513,103 @@ def test_view_buttons_move_the_camera_to_the_views(session):
     camera = state(page)["camera"]
     assert (camera["azimuth"], camera["elevation"]) == (40, 25)
     assert np.abs(shot(page) - before).mean() < 1, "the bookmark's picture again"
+
+
+# -- picking, labels and the quiz (issue 20) ---------------------------------------------------------------------
+def centres(page) -> dict:
+    out = run_cell(page, 10)
+    return json.loads(out[out.index("CENTRES") + 7 :].strip())
+
+
+def at(page, fx: float, fy: float) -> tuple[float, float]:
+    """The page coordinates of a point of the view, in fractions of its width and height."""
+    view = page.locator(".sline-widget .sline-view")
+    view.scroll_into_view_if_needed()
+    box = view.bounding_box()
+    return box["x"] + fx * box["width"], box["y"] + fy * box["height"]
+
+
+def frame_shot(page) -> np.ndarray:
+    """`shot` without the overlays over the frame (the quiz's name card, the tooltip)."""
+    hide = "(v) => document.querySelectorAll('.sline-card, .sline-tooltip').forEach((e) => (e.style.visibility = v))"
+    page.evaluate(hide, "hidden")
+    try:
+        return shot(page)
+    finally:
+        page.evaluate(hide, "")
+
+
+def selected_row(page, name: str):
+    return page.locator(f'.sline-widget [data-structure="{name}"].sline-selected')
+
+
+def test_a_click_on_each_structure_selects_it_and_empty_space_clears_it(session):
+    page, _ = session
+    settle(page, lambda: run_cell(page, 9))
+    where = centres(page)
+    assert sorted(where) == ["ball", "cube", "moon"]
+    page.locator('.sline-widget [data-structure="cube"]').wait_for(timeout=10_000)
+    camera = state(page)["camera"]
+    for name, (fx, fy) in where.items():
+        page.mouse.click(*at(page, fx, fy))
+        selected_row(page, name).wait_for(timeout=10_000)
+        assert page.locator(".sline-widget .sline-row.sline-selected").count() == 1
+        assert state(page)["selected"] == name
+    page.mouse.click(*at(page, 0.02, 0.03))
+    page.wait_for_function("() => !document.querySelector('.sline-widget .sline-selected')", timeout=10_000)
+    s = state(page)
+    assert s["selected"] is None
+    assert s["camera"] == camera, "a click is not a drag: the camera stayed"
+
+
+def test_hovering_shows_the_name_and_python_selects_a_row(session):
+    page, _ = session
+    where = centres(page)
+    tooltip = page.locator(".sline-widget .sline-tooltip")
+    page.mouse.move(*at(page, *where["moon"]))
+    page.mouse.move(*at(page, where["moon"][0] + 0.005, where["moon"][1]))
+    tooltip.wait_for(state="visible", timeout=10_000)
+    assert tooltip.inner_text() == "moon"
+    page.mouse.move(*at(page, 0.02, 0.03))
+    tooltip.wait_for(state="hidden", timeout=10_000)
+    run_cell(page, 11)  # w.selected = "cube"
+    selected_row(page, "cube").wait_for(timeout=10_000)
+    page.locator('.sline-widget [data-structure="ball"] .sline-name').click()  # a name in the panel selects too
+    selected_row(page, "ball").wait_for(timeout=10_000)
+    assert state(page)["selected"] == "ball"
+
+
+def test_a_label_shows_in_the_view_and_the_quiz_hides_the_names_until_a_click(session):
+    page, _ = session
+    where = centres(page)
+    wait_settled(page, frame_seq(page) - 1)
+    plain = shot(page)
+    settle(page, lambda: run_cell(page, 12))  # a label on the moon
+    labelled = shot(page)
+    assert np.abs(labelled - plain).mean() > 0.3, "the label is drawn into the frame"
+    quiz = page.locator(".sline-widget .sline-quiz-button")
+    settle(page, quiz.click)
+    assert state(page)["quiz"] is True and quiz.get_attribute("aria-pressed") == "true"
+    wait_settled(page, frame_seq(page) - 1)
+    assert np.abs(frame_shot(page) - plain).mean() < 0.05, "no label in the quiz"
+    names = page.locator(".sline-widget .sline-row .sline-name").all_inner_texts()
+    assert names and set(names) == {"?"}, names
+    card = page.locator(".sline-widget .sline-card")
+    assert card.is_visible() and "click" in card.inner_text()
+    page.mouse.move(*at(page, *where["cube"]))
+    page.mouse.move(*at(page, where["cube"][0] + 0.005, where["cube"][1]))
+    time.sleep(0.5)
+    assert page.locator(".sline-widget .sline-tooltip").is_hidden(), "no hover names in the quiz"
+    settle(page, lambda: page.mouse.click(*at(page, *where["moon"])))
+    page.wait_for_function(
+        "() => document.querySelector('.sline-widget .sline-card').textContent === 'moon'", timeout=10_000
+    )
+    assert page.locator('.sline-widget [data-structure="moon"] .sline-name').inner_text() == "moon"
+    assert page.locator('.sline-widget [data-structure="cube"] .sline-name').inner_text() == "?"
+    assert np.abs(frame_shot(page) - labelled).mean() < 0.05, "the revealed structure's label"
+    settle(page, quiz.click)
+    assert state(page)["quiz"] is False and card.is_hidden()
+    assert page.locator('.sline-widget [data-structure="cube"] .sline-name').inner_text() == "cube"
 
 
 def test_no_errors_in_the_browser_console(session):

@@ -6,8 +6,9 @@ from .batch import render_many
 from .errors import LoadError, UnitsWarning
 from .export import save_png
 from .mesh import Mesh
+from .picking import PickImage, pick, pick_image
 from .rendering import GLUnavailableError, gl_info, render
-from .scene import Camera, Group, Light, Scene, Structure
+from .scene import Camera, Group, Label, Light, Scene, Structure
 from .vector import save_svg
 
 __version__ = "0.1.0"
@@ -26,9 +27,11 @@ __all__ = [
     "Camera",
     "GLUnavailableError",
     "Group",
+    "Label",
     "Light",
     "LoadError",
     "Mesh",
+    "PickImage",
     "Scene",
     "SlineWidget",
     "Structure",
@@ -36,6 +39,8 @@ __all__ = [
     "examples",
     "geometry",
     "gl_info",
+    "pick",
+    "pick_image",
     "render",
     "render_many",
     "save_animation",

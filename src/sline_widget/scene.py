@@ -685,6 +685,33 @@ class Views(MutableMapping):
         return f"Views({list(self._states)})"
 
 
+LABEL_SIZE = 14.0  # px of a 600-pixel-high frame: a label's text height by default (it scales with the frame)
+LABEL_REFERENCE_HEIGHT = 600
+
+
+@dataclass(frozen=True)
+class Label:
+    """A leader-line label on a structure (`Scene.label`): its `text` (the structure's name by default), the
+    colour of the text and its leader line, and the text's `size` in pixels of a 600-pixel-high frame (it
+    scales with the frame's height, as the line widths do: 14 px is 11 px in a 480-pixel-high view)."""
+
+    name: str
+    text: str
+    color: tuple[float, float, float] = (0.1, 0.1, 0.1)
+    size: float = LABEL_SIZE
+
+    def state(self) -> dict:
+        return {"name": self.name, "text": self.text, "color": to_hex(self.color), "size": self.size}
+
+
+def check_label_text(text, name: str) -> str:
+    if not isinstance(text, str) or not text.strip():
+        raise ValueError(f"the label of {name!r} needs a non-empty text, got {text!r}")
+    if "\n" in text or "\r" in text or len(text) > 200:
+        raise ValueError(f"the label of {name!r} must be one line of at most 200 characters, got {text[:40]!r}")
+    return text.strip()
+
+
 def fit_points(what) -> np.ndarray:
     """(n, 3) the points whose screen box `Camera.fit` frames: the vertices of the visible structures of a
     scene (of all if none is visible), of a structure, a group or a mesh, or a box's eight corners."""
@@ -796,6 +823,7 @@ class Scene:
         self._background = to_rgb(background, "background")
         self._frame = "RAS"
         self._views = Views(self)
+        self._labels: dict[str, Label] = {}  # structure name → its label, in the order labelled
         self.camera = Camera()
         self.light = Light()
         self._auto_camera = True  # fit on every add until someone moves the camera
@@ -892,6 +920,7 @@ class Scene:
         other = Scene(background=self.background)
         other._frame = self._frame
         other._views._states = self._views.state()
+        other._labels = dict(self._labels)
         other.camera.set(**self.camera.state())
         other.light.set(**self.light.state())
         for s in self:
@@ -905,6 +934,50 @@ class Scene:
     def show_view(self, name: str) -> Camera:
         """Set the camera to a named view (see `view`); returns the camera."""
         return self.camera.set(**self.view(name).state())
+
+    # -- labels -----------------------------------------------------------------------------------------
+    @property
+    def labels(self) -> dict[str, Label]:
+        """{structure name: its `Label`} (a copy), in the order labelled; set with `label`, removed with
+        `unlabel`. Saved in the scene's JSON; drawn by `render`, `save_png`, `save_svg` and the widget."""
+        return dict(self._labels)
+
+    def label(self, name: str, text: str | None = None, color="#1a1a1a", size: float = LABEL_SIZE) -> Scene:
+        """Put a leader-line label on a structure — or on every member of a group, each with its own name.
+
+        text : what it says; the structure's name by default.
+        color : of the text and its leader line; size : the text's height in pixels of a 600-pixel-high frame.
+
+        Where it goes is decided per frame (`annotations.py`): its anchor is a point of the structure seen in
+        that view, the texts stand in columns beside the scene, clear of each other and of the frame's edge,
+        and a label whose structure is hidden in the view is not drawn. Labelling a structure again replaces
+        its label. Returns the scene."""
+        target = self[name]
+        members = [target] if isinstance(target, Structure) else target.members
+        if text is not None and len(members) > 1:
+            raise ValueError(f"{name!r} is a group of {len(members)} structures: label them by their names (no text)")
+        rgb = to_rgb(color, f"the label colour of {name!r}")
+        size = number(size, f"the label size of {name!r}", 4.0, 200.0)
+        labels = {
+            s.name: Label(s.name, check_label_text(s.name if text is None else text, s.name), rgb, size)
+            for s in members
+        }
+        if any(self._labels.get(k) != v for k, v in labels.items()):
+            self._labels.update(labels)
+            self._changed(self, "labels")
+        return self
+
+    def unlabel(self, name: str | None = None) -> Scene:
+        """Remove the label of a structure, of every member of a group, or with no name every label."""
+        if name is None:
+            names = list(self._labels)
+        else:
+            target = self[name]
+            names = [s.name for s in ([target] if isinstance(target, Structure) else target.members)]
+        gone = [n for n in names if self._labels.pop(n, None) is not None]
+        if gone:
+            self._changed(self, "labels")
+        return self
 
     # -- structures -----------------------------------------------------------------------------------
     def add(
@@ -1113,6 +1186,7 @@ class Scene:
         target = self[name]
         for s in [target] if isinstance(target, Structure) else target.members:
             del self._structures[s.name]
+            self._labels.pop(s.name, None)
             object.__setattr__(s, "_owner", None)
         self._changed(self, "structures")
 
@@ -1201,19 +1275,19 @@ class Scene:
             src = s.source
             d["source"] = {**src, "path": path_of(src["path"])} if src is not None and "path" in src else src
             structures.append(d)
-        return json.dumps(
-            {
-                "format": "sline-widget.scene",
-                "version": 1,
-                "background": to_hex(self.background),
-                "frame": self.frame,
-                "camera": self.camera.state(),
-                "views": self.views.state(),
-                "light": self.light.state(),
-                "structures": structures,
-            },
-            indent=indent,
-        )
+        data = {
+            "format": "sline-widget.scene",
+            "version": 1,
+            "background": to_hex(self.background),
+            "frame": self.frame,
+            "camera": self.camera.state(),
+            "views": self.views.state(),
+            "light": self.light.state(),
+            "structures": structures,
+        }
+        if self._labels:
+            data["labels"] = [label.state() for label in self._labels.values()]
+        return json.dumps(data, indent=indent)
 
     def save(self, path) -> Path:
         """Write the scene as JSON, its files referenced relative to the scene file's folder."""
@@ -1337,10 +1411,18 @@ class Scene:
             scene._structures[s.name] = s
         scene._added = len(built)
         scene._auto_camera = False
+        labels = data.get("labels", [])
+        if not isinstance(labels, list):
+            raise ValueError(f"'labels' must be a list of labels, got {labels!r:.80}")
+        for d in labels:
+            _known(d, "a label", ("name", "text", "color", "size"), required=("name",))
+            if d["name"] not in scene._structures:
+                raise ValueError(f"a label is on {d['name']!r}, which is not a structure of the scene")
+            scene.label(d["name"], d.get("text"), d.get("color", "#1a1a1a"), d.get("size", LABEL_SIZE))
         return scene
 
 
-_SCENE_KEYS = ("format", "version", "background", "frame", "camera", "views", "light", "structures")
+_SCENE_KEYS = ("format", "version", "background", "frame", "camera", "views", "light", "structures", "labels")
 _STRUCTURE_KEYS = (
     "name",
     "gamma",

@@ -400,6 +400,10 @@ def svg_document(
                 out.append(f'<{tag} stroke-width="{piece.width * pt * line_scale:.3f}"{shows} points="{xy}"/>')
             out.append("</g>")
         out.append("</g>")
+    if scene.labels:  # over the lines, in a layer of their own
+        from .annotations import scene_layout, svg_group
+
+        out += svg_group(scene_layout(scene, width, height, svg=True), pt, scene.background)
     out.append("</svg>")
     return "\n".join(out) + "\n"
 
@@ -424,6 +428,8 @@ def save_svg(
     raster : the hatching and shading as an embedded PNG layer beneath the lines (width × height pixels).
     line_scale : a factor on every stroke width, for print where the thinnest lines would vanish.
     transparent : no background rectangle.
+    The scene's labels (`Scene.label`) go over the lines in a layer "labels": per label a group naming its
+    structure, with the leader line as a <polyline>, the anchor as a <circle> and the text as <text>.
     Returns the path written.
     """
     path = vector_path(path)

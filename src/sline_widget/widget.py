@@ -17,12 +17,16 @@ from pathlib import Path
 import anywidget
 import traitlets
 
+from .annotations import PlacedLabel, annotate
+from .annotations import draw as draw_labels
+from .annotations import layout as layout_labels
 from .export import encode_jpeg, encode_png
 from .frame_stats import FrameStats
+from .picking import PickImage
 from .rendering import detail
 from .rendering.context import gl_info
 from .rendering.renderer import Superseded, get_renderer
-from .scene import ANATOMICAL_VIEWS, Camera, Scene, Structure, interpolate
+from .scene import ANATOMICAL_VIEWS, Camera, Label, Scene, Structure, interpolate
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
 from .streaming import Stream
 from .validation import MAX_EXPORT_PIXELS, MAX_STREAM_PIXELS, MAX_VIEW_SIZE, number, pixels
@@ -32,9 +36,24 @@ STYLE_FIELDS = tuple(f for f in Structure._checked_fields if f != "group")  # wh
 _STATIC = Path(__file__).parent / "static"
 
 # Every custom message carries one of these as its "type" (the same list is in js/protocol.js).
-# front end → kernel: orbit, zoom, pan, fit, camera, view, style, resize, ack, export, and batch (several of these
-# as `parts`); kernel → front end: export, error.
-MESSAGES = ("orbit", "zoom", "pan", "fit", "camera", "view", "style", "resize", "ack", "export", "batch", "error")
+# front end → kernel: orbit, zoom, pan, fit, camera, view, style, resize, ack, export, pick, hover, and batch (several
+# of these as `parts`); kernel → front end: export, pick, hover, error.
+MESSAGES = (
+    "orbit",
+    "zoom",
+    "pan",
+    "fit",
+    "camera",
+    "view",
+    "style",
+    "resize",
+    "ack",
+    "export",
+    "pick",
+    "hover",
+    "batch",
+    "error",
+)
 # faces drawn per streamed frame on a CPU renderer (`interactive_faces`): in the half-size streamed frames of a
 # 512² view, copies of 40k faces in all look like those of 60k (cortex, protease) and draw a fifth to a third faster
 SOFTWARE_INTERACTIVE_FACES = 40_000
@@ -167,12 +186,36 @@ class SlineWidget(anywidget.AnyWidget):
         2.0,
         help=("float: the panel's Export PNG button renders the view's device-pixel size times this (default 2.0)."),
     ).tag(sync=True)
+    selected = traitlets.Unicode(
+        None,
+        allow_none=True,
+        help=(
+            "str or None: the structure selected by a click in the view (or on its name in the panel), its panel row "
+            "highlighted; None when nothing is (a click on empty space). Set it to a structure's name to select one."
+        ),
+    ).tag(sync=True)
+    quiz = traitlets.Bool(
+        False,
+        help=(
+            "bool: quiz mode, for teaching (default False; the panel's Quiz button): the labels, the hover names and "
+            "the panel's names are hidden, and a click on a structure reveals its name (its label in the view and a "
+            "name card). Turning it on clears `selected`."
+        ),
+    ).tag(sync=True)
 
     def __init__(self, scene: Scene | None = None, **kwargs):
         if scene is not None and not isinstance(scene, Scene):
             raise ValueError(f"SlineWidget needs a sline_widget.Scene, got {type(scene).__name__}")
+        selected = kwargs.pop("selected", None)  # checked against the scene, which is not there yet
         super().__init__(**kwargs)
         self._scene = scene if scene is not None else Scene()
+        # picking (`_msg_pick`): the id image of the frame shown last and its seq, the frame before its labels
+        # (drawn again without a render when only they change), where its labels went, picks waiting for a frame
+        self._pick: PickImage | None = None
+        self._pick_seq = -1
+        self._raw = None
+        self._placed: list[PlacedLabel] = []
+        self._pending_picks: list[dict] = []
         self._shown: tuple[int, int] | None = None  # CSS size the view shows, when the front end has said
         self._waiting_since: float | None = None  # arrival of the oldest input no frame shows yet
         self._input: dict | None = None  # newest applied front-end input: {view, id}
@@ -199,6 +242,7 @@ class SlineWidget(anywidget.AnyWidget):
         self.observe(self._on_size, names=["width", "height"])
         self._sync_state()
         self._stream.draw(True)
+        self.selected = selected
 
     @property
     def scene(self) -> Scene:
@@ -206,6 +250,11 @@ class SlineWidget(anywidget.AnyWidget):
 
     # -- Python side ---------------------------------------------------------------------------------------
     def _on_scene_change(self, scene, obj, what):
+        if what == "labels":  # drawn over the frame: no render
+            self._relabel()
+            return
+        if what == "structures" and self.selected is not None and self.selected not in scene.names:
+            self.selected = None  # removed
         if obj is scene.camera and not self._stepping:
             self._stream.stop_playing()  # the camera was taken hold of: a transition under way stops
         if not self._syncing:
@@ -448,12 +497,92 @@ class SlineWidget(anywidget.AnyWidget):
                 f"{MAX_EXPORT_PIXELS / 1e6:.0f} M pixels; lower export_scale or call "
                 f"save_png(path, width, height) from Python"
             )
-        img = get_renderer().frame(self._scene, w, h)
+        img = annotate(self._scene, get_renderer().frame(self._scene, w, h), labels=self._frame_labels())
         self._reply(
             c,
             {"type": "export", "filename": "sline-widget.png", "width": w, "height": h},
             [encode_png(img, level=6, scene=self._scene)],
         )
+
+    # -- picking, labels and the quiz ----------------------------------------------------------------------------
+    # A click (`pick`) or a resting pointer (`hover`) is answered from the structure-id image kept with the frame
+    # the view shows (`_pick`, drawn with every lossless frame and every frame with labels), never by a render.
+    # x and y are fractions of the view's width and height; `seq`, the frame the view shows. A click on a frame
+    # that has no id image (a streamed one, just after a drag) is answered by the lossless frame that follows.
+    @traitlets.validate("selected")
+    def _valid_selected(self, proposal):
+        name = proposal["value"]
+        if name is not None and name not in self._scene.names:
+            more = " …" if len(self._scene) > 8 else ""
+            raise traitlets.TraitError(
+                f"selected must be None or a structure of the scene, got {name!r} "
+                f"(its structures: {self._scene.names[:8]}{more})"
+            )
+        return name
+
+    @traitlets.observe("selected", "quiz")
+    def _selection_changed(self, change):
+        if change["name"] == "quiz" and change["new"] and self.selected is not None:
+            self.selected = None  # a quiz starts with nothing revealed (this observer runs again for it)
+            return
+        if self.quiz or change["name"] == "quiz":  # the revealed label, or all labels back
+            self._relabel()
+
+    def _frame_labels(self) -> list[Label]:
+        """The labels the view draws: the scene's; in quiz mode only that of the selected structure (its own
+        label, or its name)."""
+        if not self.quiz:
+            return list(self._scene.labels.values())
+        if self.selected is None:
+            return []
+        return [self._scene.labels.get(self.selected) or Label(self.selected, self.selected)]
+
+    def _frame_due(self) -> bool:
+        """Whether a lossless frame is on its way (the view shows a streamed one, or the state changed)."""
+        return self._stream.dirty or self._stream.still is not None or self.frame_format != "png"
+
+    @staticmethod
+    def _point(c) -> tuple[float, float]:
+        return number(c.get("x"), f"{c.get('type')} x", 0, 1), number(c.get("y"), f"{c.get('type')} y", 0, 1)
+
+    def _picked_at(self, c) -> str | None:
+        x, y = self._point(c)
+        if self._pick is None:
+            return None
+        w, h = self.frame_info.get("width", 1), self.frame_info.get("height", 1)
+        for p in self._placed:  # a label's text picks its structure
+            x0, y0, x1, y1 = p.box
+            if x0 <= x * w <= x1 and y0 <= y * h <= y1:
+                return p.name
+        return self._pick.at_fraction(x, y)
+
+    def _msg_pick(self, c):
+        self._point(c)
+        if self._pick is None or (c.get("seq") != self._pick_seq and self._frame_due()):
+            self._pending_picks.append(c)  # answered from the lossless frame on its way
+            return
+        self._answer_pick(c)
+
+    def _answer_pick(self, c):
+        name = self._picked_at(c)
+        if name not in self._scene.names:  # removed since the frame was drawn
+            name = None
+        self.selected = name
+        self._reply(c, {"type": "pick", "name": name})
+
+    def _msg_hover(self, c):
+        fresh = c.get("seq") == self._pick_seq
+        name = self._picked_at(c) if fresh and not self.quiz else None
+        self._reply(c, {"type": "hover", "name": name, "x": c.get("x"), "y": c.get("y")})
+
+    def _relabel(self) -> None:
+        """Draw the labels anew over the lossless frame shown (no render); if a newer frame is on its way, it
+        draws them."""
+        if self._raw is None or self._frame_due():
+            return
+        t = time.perf_counter()
+        if self._send_frame(self._raw, self._pick, True, t, t, 0.0):
+            self._stream.sent()
 
     # -- views -----------------------------------------------------------------------------------------------
     def show_view(self, name: str, duration: float = TRANSITION_S) -> None:
@@ -515,13 +644,35 @@ class SlineWidget(anywidget.AnyWidget):
         return self._publish(img, lossless, t0, time.perf_counter())
 
     def _publish(self, img, lossless: bool, t0: float, t1: float) -> bool:
-        """Encode a frame rendered from t0 to t1 and put it in the traits (one comm message)."""
+        """Encode a frame rendered from t0 to t1 and put it in the traits (one comm message), with its
+        structure-id image (a lossless frame, or one with labels to place) and its labels."""
         if lossless:
             # start the decimated copies for the next drag now, while the user looks at the picture, so
             # its first frames need not draw the full meshes (a no-op once they are made)
             self._interactive_max_faces()
+        pick, failed, t = None, "", time.perf_counter()
+        if lossless or self._frame_labels():
+            try:
+                h, w = img.shape[:2]
+                meshes = {} if lossless else get_renderer().detail  # what the frame drew
+                pick = PickImage(get_renderer().ids(self._scene, w, h, meshes), tuple(self._scene.names))
+            except Exception as e:  # the frame still goes, without picking or labels
+                failed = f"picking failed: {type(e).__name__}: {e}"
+        sent = self._send_frame(img, pick, lossless, t0, t1, (time.perf_counter() - t) * 1e3)
+        if failed:
+            self.error = failed
+        if sent and lossless:
+            waiting, self._pending_picks = self._pending_picks, []
+            for c in waiting:
+                self._answer_pick(c)
+        return sent
+
+    def _send_frame(self, img, pick, lossless: bool, t0: float, t1: float, pick_ms: float) -> bool:
+        labels = self._frame_labels() if pick is not None else []
         try:
-            data = encode_png(img) if lossless else encode_jpeg(img, self.jpeg_quality)
+            placed = layout_labels(self._scene, pick, img.shape[1], img.shape[0], labels) if labels else []
+            shown = draw_labels(img, placed, self._scene.background)
+            data = encode_png(shown) if lossless else encode_jpeg(shown, self.jpeg_quality)
         except Exception as e:
             self.error = f"render failed: {type(e).__name__}: {e}"
             return False
@@ -544,11 +695,16 @@ class SlineWidget(anywidget.AnyWidget):
                 "format": fmt,
                 "render_ms": round((t1 - t0) * 1e3, 2),
                 "encode_ms": round((t2 - t1) * 1e3, 2),
+                "pick_ms": round(pick_ms, 2),
                 "faces": faces,
                 "input": self._input,
                 "sent_at": time.time() * 1e3,
             }
             self.error = ""
+        self._raw = img if lossless else None
+        self._placed = placed
+        if pick is not None:
+            self._pick, self._pick_seq = pick, self.frame_seq
         return True
 
     # -- statistics --------------------------------------------------------------------------------------------
@@ -584,7 +740,8 @@ class SlineWidget(anywidget.AnyWidget):
         self, path, width: int | None = None, height: int | None = None, scale: float = 1.0, transparent: bool = False
     ) -> Path:
         """Export what the view shows, at any size: by default the view's size times `scale`; with only
-        `width` or `height` the other follows the view's aspect ratio. Returns the path written."""
+        `width` or `height` the other follows the view's aspect ratio; with the scene's labels (also in quiz
+        mode). Returns the path written."""
         from .export import save_png
 
         scale = number(scale, "scale", 1e-3, 1e3)

@@ -32,6 +32,7 @@ from .passes.fills import fill, translucent_apart
 from .passes.hatching import TILE_MARGIN, hatch_group
 from .passes.lines import draw_lines, line_layer, own_depth
 from .passes.peeling import count_layers, peel
+from .passes.picking import draw_ids
 from .plan import Plan, plan_frame
 from .programs import program
 from .resources import Gpu, release
@@ -275,6 +276,21 @@ class Renderer:
                 release(fbo)
         return out.reshape(height, width)[::-1].copy()
 
+    def ids(self, scene: Scene, width: int, height: int, meshes: dict | None = None) -> np.ndarray:
+        """(height, width) int32: per pixel the index in `scene` of the structure a click there picks, -1 where
+        none (row 0 at the top) — one pass over the shown structures in the frame's view (`passes/picking.py`
+        says what a click through a see-through structure picks). `meshes`: {name: mesh} to draw instead of
+        the structures' own (the decimated copies a streamed frame drew, `detail`)."""
+        width, height = pixels(width, "width"), pixels(height, "height")
+        with self._lock:
+            make_current(self.ctx)
+            view, projection, _, self.gpu.origin = frame_view(scene, width / height)
+            local_view = view_from(view, self.gpu.origin).T.astype("f4").tobytes()
+            ids = draw_ids(
+                self.gpu, scene, meshes or {}, local_view, projection.T.astype("f4").tobytes(), width, height
+            )
+        return ids
+
     def fills(self, scene: Scene, width: int, height: int, samples: int = 4) -> np.ndarray:
         """(height, width, 4) uint8 RGBA of the frame's fills alone — hatching and shading, without the lines —
         on a clear background (straight alpha): the raster layer beneath a vector export's lines."""
@@ -386,7 +402,8 @@ on_release(_forget_renderer)
 
 
 def render(scene: Scene, width: int = 800, height: int = 600, transparent: bool = False, layers: bool = False):
-    """Render `scene` to an (height, width, 4) uint8 RGBA array, row 0 at the top.
+    """Render `scene` to an (height, width, 4) uint8 RGBA array, row 0 at the top, with its labels
+    (`Scene.label`) drawn over it.
 
     transparent : leave the background at alpha 0 (straight, not premultiplied, colours).
     layers : also return a dict of per-stage (height, width) uint8 coverage images
@@ -394,4 +411,9 @@ def render(scene: Scene, width: int = 800, height: int = 600, transparent: bool 
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"render needs a sline_widget.Scene, got {type(scene).__name__}")
-    return get_renderer().frame(scene, width, height, transparent, layers=layers)
+    out = get_renderer().frame(scene, width, height, transparent, layers=layers)
+    if not scene.labels:
+        return out
+    from ..annotations import annotate  # the scene's labels, drawn over the frame (not into the layers)
+
+    return (annotate(scene, out[0]), out[1]) if layers else annotate(scene, out)
