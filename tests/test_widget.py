@@ -459,8 +459,11 @@ def test_frames_slower_than_the_settle_delay_keep_streaming(monkeypatch):
 
 
 def slow_steps(monkeypatch, pause=0.1):
-    """Make every step of a frame drawn in steps take `pause` seconds longer (a large scene's)."""
+    """Make every step of a frame drawn in steps take `pause` seconds longer (a large scene's), and draw
+    translucent layers by depth peeling, a step per layer (sorted, a frame of two structures has two steps)."""
     from sline_widget.rendering import renderer as renderer_module
+
+    monkeypatch.setattr(renderer_module.get_renderer(), "sorted", False)
 
     steps_of = renderer_module.Renderer.frame_steps
 
