@@ -1,8 +1,8 @@
 // The view: shows the frames the kernel streams, turns pointer input into camera messages, reports its size.
 // The kernel owns the camera; the view sends only relative moves (orbit, zoom, pan), batched per frame, so
 // nothing here has to agree with the kernel's camera state.
+import { ORBIT_DEG_PER_PX } from "./offline.js";
 
-const ORBIT_DEG_PER_PX = 0.4;
 // Camera moves sent but not yet answered by a frame, beyond which new moves wait for the next frame: one
 // message per frame while dragging. They go as soon as the frame arrives, not once it is shown, so the kernel
 // renders the next frame while the browser decodes and paints this one (measured on the hatched protease:

@@ -1,4 +1,5 @@
 // The front end (anywidget): the view with the frames the kernel renders, beside the panel of structures.
+import { createOfflineLayer } from "./offline.js";
 import { createPanel } from "./panel.js";
 import { makeSender } from "./protocol.js";
 import { createView } from "./view.js";
@@ -12,6 +13,7 @@ function render({ model, el }) {
   const sender = makeSender(model);
   const view = createView({ model, sender });
   const panel = createPanel({ model, sender, showMessage: view.showMessage });
+  const offline = createOfflineLayer({ model, sender, view: view.element });
   el.append(view.element, panel.element);
   const layout = new ResizeObserver(() => el.classList.toggle("sline-beside", el.clientWidth >= BESIDE_MIN_WIDTH));
   layout.observe(el);
@@ -19,6 +21,7 @@ function render({ model, el }) {
     layout.disconnect();
     view.destroy();
     panel.destroy();
+    offline.destroy();
     sender.close();
     el.replaceChildren();
   };

@@ -53,6 +53,7 @@ def test_sdist_carries_the_built_bundle_and_the_docs(sdist):
     for expected in (
         "src/sline_widget/static/widget.js",
         "src/sline_widget/static/widget.css",
+        "src/sline_widget/static/offline.js",
         "build_js.py",
         "LICENSE",
         "docs/algorithms.md",
@@ -69,6 +70,7 @@ def test_wheel_carries_the_js_bundle_and_sample_data(wheel):
     for expected in (
         "sline_widget/static/widget.js",
         "sline_widget/static/widget.css",
+        "sline_widget/static/offline.js",
         "sline_widget/examples/data/1hvr.pdb",
         "sline_widget/rendering/shaders/surface.glsl",
         "sline_widget/rendering/shaders/lines.glsl",

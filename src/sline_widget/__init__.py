@@ -6,6 +6,7 @@ from .batch import render_many
 from .errors import LoadError, UnitsWarning
 from .export import save_png
 from .mesh import Mesh
+from .offline import save_html
 from .rendering import GLUnavailableError, gl_info, render
 from .scene import Camera, Group, Light, Scene, Structure
 from .vector import save_svg
@@ -39,6 +40,7 @@ __all__ = [
     "render",
     "render_many",
     "save_animation",
+    "save_html",
     "save_png",
     "save_svg",
 ]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import numbers
 import time
 from pathlib import Path
 
@@ -19,6 +20,7 @@ import traitlets
 
 from .export import encode_jpeg, encode_png
 from .frame_stats import FrameStats
+from .offline import QUALITY, check_ring_state, render_ring, ring_bytes, ring_html
 from .rendering import detail
 from .rendering.context import gl_info
 from .rendering.renderer import Superseded, get_renderer
@@ -166,6 +168,14 @@ class SlineWidget(anywidget.AnyWidget):
     export_scale = traitlets.Float(
         2.0,
         help=("float: the panel's Export PNG button renders the view's device-pixel size times this (default 2.0)."),
+    ).tag(sync=True)
+
+    offline = traitlets.Dict(
+        help=(
+            "dict: the offline views `keep_offline` rendered ({} for none): {format, width, height, azimuths, "
+            "elevations, camera, frames}, WebP frames row by row of elevation. Saved with the notebook's widget "
+            "state; when no kernel answers, a drag in the view turns through them."
+        )
     ).tag(sync=True)
 
     def __init__(self, scene: Scene | None = None, **kwargs):
@@ -601,6 +611,51 @@ class SlineWidget(anywidget.AnyWidget):
             w, h = max(1, round(vw * scale)), max(1, round(vh * scale))
         return save_png(self._scene, path, pixels(w, "width"), pixels(h, "height"), transparent=transparent)
 
+    # -- offline views ---------------------------------------------------------------------------------------
+    def keep_offline(
+        self,
+        azimuths: int | bool = 24,
+        elevations: int = 3,
+        elevation_step: float = 20.0,
+        width: int | None = None,
+        height: int | None = None,
+        quality: int = QUALITY,
+        progress: bool = True,
+    ) -> SlineWidget:
+        """Render a ring of views around the current camera into the `offline` trait, so that the view still
+        turns when no kernel answers: after the kernel is shut down, in a notebook saved with its widget state,
+        or in the HTML of nbconvert. `azimuths` views round the turn at `elevations` rows `elevation_step`
+        degrees apart about the current elevation, rendered by the view's renderer at `width` × `height` (the
+        view's size by default) and kept as WebP of `quality`. A drag then shows the nearest.
+
+        The views are a snapshot: call it again after changing the scene. ``keep_offline(False)`` (or
+        ``azimuths=0``) drops them. 24 × 3 views of 512² take 1–2 MB of the notebook (`offline_bytes`), once in
+        the widget state and once, base64, in the HTML that an output shown after this call carries for pages
+        without a widget manager. Returns the widget, so that ``w.keep_offline()`` ending a cell shows it.
+        """
+        if isinstance(azimuths, numbers.Integral) and azimuths == 0:  # 0 or False
+            self.offline = {}
+            return self
+        if azimuths is True:
+            azimuths = 24
+        vw, vh = self._render_size()
+        width = vw if width is None else width
+        height = vh if height is None else height
+        self.offline = render_ring(self._scene, width, height, azimuths, elevations, elevation_step, quality, progress)
+        return self
+
+    @property
+    def offline_bytes(self) -> int:
+        """The encoded size of the offline views (0 without any)."""
+        return ring_bytes(self.offline)
+
+    @traitlets.validate("offline")
+    def _valid_offline(self, proposal):
+        try:
+            return check_ring_state(proposal["value"])
+        except ValueError as e:
+            raise traitlets.TraitError(str(e)) from None
+
     def _repr_mimebundle_(self, **kwargs):
         # a static PNG beside the live view: nbconvert, GitHub and kernel-less viewers show the figure
         bundle = super()._repr_mimebundle_(**kwargs)
@@ -611,4 +666,8 @@ class SlineWidget(anywidget.AnyWidget):
             self._stream.draw(True)
         if self.frame:
             data["image/png"] = base64.b64encode(self.frame).decode("ascii")
+        if self.offline:
+            # where no widget manager runs (nbconvert's HTML of a notebook saved without widget state), the
+            # offline views turn by themselves; JupyterLab shows the widget instead, as it ranks its mime type first
+            data["text/html"] = ring_html(self.offline)
         return bundle if bundle is not None else data
