@@ -124,6 +124,18 @@ def open_notebook(browser, url: str, errors: list):
     page.goto(url)
     page.locator(".jp-Notebook .jp-Cell .cm-content").first.click(timeout=60_000)
     page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
+    # on a loaded machine JupyterLab may ask for a kernel although the notebook names one (its kernel specs
+    # arrived after the notebook); the dialog would take every key press meant for the cells
+    from playwright.sync_api import TimeoutError as NoDialog
+
+    dialog = page.locator(".jp-Dialog", has_text="Select Kernel")
+    try:
+        dialog.wait_for(state="visible", timeout=3_000)
+    except NoDialog:
+        return page
+    dialog.locator("button", has_text="Select").click()
+    dialog.wait_for(state="hidden", timeout=10_000)
+    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
     return page
 
 
