@@ -403,12 +403,50 @@ def printed(out: str, tag: str) -> dict:
     return json.loads(out[out.index(tag) + len(tag) :].strip().splitlines()[0])
 
 
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory, scene):
+    """JupyterLab serving offline.ipynb (LAB_CELLS) and two notebooks of a widget with its ring as JupyterLab
+    saves them, run before: saved.ipynb with the widget state (Settings › Save Widget State Automatically) and
+    trusted, as the user's own notebook is; plain.ipynb without either, as one downloaded from elsewhere."""
+    import ipywidgets
+    import nbformat
+    from nbformat.sign import NotebookNotary
+
+    root = tmp_path_factory.mktemp("lab")
+    (root / "data").mkdir()
+    w = SlineWidget(scene, width=240, height=200).keep_offline(azimuths=12, progress=False)
+    bundle = w._repr_mimebundle_()
+    for name, state in (
+        ("saved.ipynb", ipywidgets.Widget.get_manager_state(widgets=[w, w.layout])),
+        ("plain.ipynb", None),
+    ):
+        nb = nbformat.v4.new_notebook()
+        nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+        cell = nbformat.v4.new_code_cell("w.keep_offline()", execution_count=1)
+        data = bundle[0] if isinstance(bundle, tuple) else bundle
+        cell.outputs = [nbformat.v4.new_output("execute_result", data=data, execution_count=1)]
+        nb.cells = [cell]
+        if state is not None:
+            nb.metadata["widgets"] = {"application/vnd.jupyter.widget-state+json": state}
+            NotebookNotary(data_dir=str(root / "data")).sign(nb)
+        nbformat.write(nb, root / name)
+    (root / "ring.json").write_text(
+        json.dumps({**w.offline, "frames": [base64.b64encode(f).decode() for f in w.offline["frames"]]})
+    )
+    # the lab's own data folder: its notary (which knows saved.ipynb as signed), not the machine's
+    with pytest.MonkeyPatch.context() as env:
+        env.setenv("JUPYTER_DATA_DIR", str(root / "data"))
+        proc, url = start_lab(root, LAB_CELLS, name="offline.ipynb")
+    yield url, root
+    stop_lab(proc)
+
+
 @needs_chromium
-def test_the_widget_turns_through_its_ring_once_the_kernel_is_shut_down(browser, tmp_path):
-    proc, url = start_lab(tmp_path, LAB_CELLS, name="offline.ipynb")
+def test_the_widget_turns_through_its_ring_once_the_kernel_is_shut_down(browser, lab):
+    url, root = lab
     errors = []
+    page = open_notebook(browser, url, errors)
     try:
-        page = open_notebook(browser, url, errors)
         run_cell(page, 0, timeout=180_000)
         view = page.locator(".sline-widget .sline-view")
         page.locator(".sline-widget img.sline-frame").wait_for(timeout=60_000)
@@ -417,7 +455,7 @@ def test_the_widget_turns_through_its_ring_once_the_kernel_is_shut_down(browser,
         settle(page, lambda: drag(page, view, 40, 0))
         out = run_cell(page, 1, timeout=120_000)
         ring = printed(out, "RING")
-        ring["frames"] = [(tmp_path / f"ring_{i}.webp").read_bytes() for i in range(36)]
+        ring["frames"] = [(root / f"ring_{i}.webp").read_bytes() for i in range(36)]
         before = printed(run_cell(page, 2), "CAMERA")
         settle(page, lambda: drag(page, view, 50, 0))
         live = printed(run_cell(page, 2), "CAMERA")
@@ -457,4 +495,60 @@ def test_the_widget_turns_through_its_ring_once_the_kernel_is_shut_down(browser,
             previous = now
         assert errors == []
     finally:
-        stop_lab(proc)
+        page.close()
+
+
+def reset(url: str, name: str) -> str:
+    """The lab's URL of notebook `name` alone: JupyterLab would open the notebooks of its last page again too."""
+    return url.replace("offline.ipynb", name) + "&reset"
+
+
+@needs_chromium
+def test_a_notebook_saved_with_its_widget_state_turns_when_opened_later(browser, lab):
+    """Reopened (a new kernel, which knows nothing of the widget): JupyterLab makes the widget from the saved
+    state, its comm-less model answers nothing, and a drag turns through the ring."""
+    url, root = lab
+    ring = json.loads((root / "ring.json").read_text())
+    ring["frames"] = [base64.b64decode(f) for f in ring["frames"]]
+    errors = []
+    page = open_notebook(browser, reset(url, "saved.ipynb"), errors)
+    try:
+        view = page.locator(".sline-widget .sline-view")
+        view.wait_for(timeout=60_000)
+        # JupyterLab ranks the widget above the HTML that the same output carries for pages without it
+        assert page.locator(".jp-OutputArea .sline-offline-page").count() == 0
+        hint = page.locator(".sline-widget .sline-offline-hint")
+        hint.wait_for(state="visible", timeout=10_000)  # the view's first message went unanswered
+        drag(page, view, 75, 0)
+        expected = offline.nearest_view(ring, ring["camera"]["azimuth"] - 30, ring["camera"]["elevation"])
+        page.wait_for_function(
+            "(i) => document.querySelector('.sline-widget .sline-view').dataset.offlineView === String(i)",
+            arg=expected,
+            timeout=10_000,
+        )
+        overlay = page.locator(".sline-widget img.sline-offline")
+        page.wait_for_function("(el) => el.complete && !el.hidden", arg=overlay.element_handle(), timeout=10_000)
+        assert differ(shown(overlay), decode(ring["frames"][expected])) < SAME_VIEW
+        assert errors == []
+    finally:
+        page.close()
+
+
+@needs_chromium
+def test_an_untrusted_notebook_shows_the_still_view_of_its_html(browser, lab):
+    """A notebook from elsewhere (not trusted, no widget state): JupyterLab shows the output's HTML without its
+    scripts, so the view does not turn, but its picture is there as the PNG was before."""
+    url, root = lab
+    ring = json.loads((root / "ring.json").read_text())
+    errors = []
+    page = open_notebook(browser, reset(url, "plain.ipynb"), errors)
+    try:
+        img = page.locator(".jp-OutputArea .sline-offline-page img")
+        img.wait_for(timeout=60_000)
+        page.wait_for_function("(el) => el.complete && el.naturalWidth > 0", arg=img.element_handle(), timeout=10_000)
+        middle = offline.nearest_view(ring, ring["camera"]["azimuth"], ring["camera"]["elevation"])
+        assert differ(shown(img), decode(base64.b64decode(ring["frames"][middle]))) < SAME_VIEW
+        assert page.locator(".jp-OutputArea .sline-offline-hint").count() == 0, "its script did not run"
+        assert page.locator(".sline-widget").count() == 0
+    finally:
+        page.close()
