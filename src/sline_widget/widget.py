@@ -629,9 +629,10 @@ class SlineWidget(anywidget.AnyWidget):
         view's size by default) and kept as WebP of `quality`. A drag then shows the nearest.
 
         The views are a snapshot: call it again after changing the scene. ``keep_offline(False)`` (or
-        ``azimuths=0``) drops them. 24 × 3 views of 512² take 1–2 MB of the notebook (`offline_bytes`), once in
-        the widget state and once, base64, in the HTML that an output shown after this call carries for pages
-        without a widget manager. Returns the widget, so that ``w.keep_offline()`` ending a cell shows it.
+        ``azimuths=0``) drops them. 24 × 3 views of 512² take 1.0–1.6 MB (`offline_bytes`); the notebook holds
+        them base64, a third more, in its widget state where that is saved and in the HTML that each output
+        shown after this call carries for pages without a widget manager. Returns the widget, so that
+        ``w.keep_offline()`` ending a cell shows it with them.
         """
         if isinstance(azimuths, numbers.Integral) and azimuths == 0:  # 0 or False
             self.offline = {}
