@@ -111,6 +111,8 @@ def test_keep_offline_false_or_no_azimuths_drops_the_views():
         assert w.offline and w.offline_bytes > 0
         assert w.keep_offline(drop) is w
         assert w.offline == {} and w.offline_bytes == 0
+    w.keep_offline(True, elevations=1, progress=False)  # True: the default turn
+    assert len(w.offline["azimuths"]) == 24
 
 
 def test_an_output_shown_with_a_ring_carries_it_as_html_with_its_viewer():
@@ -131,13 +133,13 @@ def test_an_output_shown_with_a_ring_carries_it_as_html_with_its_viewer():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"azimuths": -1}, "azimuths must be a whole number"),
-        ({"azimuths": 2.5}, "azimuths must be a whole number"),
-        ({"azimuths": "24"}, "azimuths must be a whole number"),
-        ({"azimuths": 361}, r"azimuths .* in \[1, 360\]"),
-        ({"elevations": 0}, "elevations must be a whole number"),
-        ({"elevations": 38}, "elevations must be a whole number"),
-        ({"elevations": 3.0}, "elevations must be a whole number"),
+        ({"azimuths": -1}, r"azimuths \(views round the turn\) must be a whole number"),
+        ({"azimuths": 2.5}, r"azimuths \(views round the turn\) must be a whole number"),
+        ({"azimuths": "24"}, r"azimuths \(views round the turn\) must be a whole number"),
+        ({"azimuths": 361}, r"azimuths .* in \[1, 360\] \(0 or False drops the views\)"),
+        ({"elevations": 0}, r"elevations \(rows of views\) must be a whole number"),
+        ({"elevations": 38}, r"elevations \(rows of views\) must be a whole number"),
+        ({"elevations": 3.0}, r"elevations \(rows of views\) must be a whole number"),
         ({"elevation_step": 0}, "elevation_step must be above 0"),
         ({"elevation_step": float("nan")}, "elevation_step must be a finite number"),
         ({"elevations": 3, "elevation_step": 100}, "3 elevations 100° apart do not fit"),
@@ -145,7 +147,7 @@ def test_an_output_shown_with_a_ring_carries_it_as_html_with_its_viewer():
         ({"height": 1.5}, "height must be a whole number of pixels"),
         ({"width": 4096, "height": 4096, "azimuths": 24}, "past the limit of 150 M"),
         ({"width": 8192, "height": 4096, "azimuths": 1, "elevations": 1}, "larger than the view's frames"),
-        ({"quality": 0}, "quality must be a whole number in"),
+        ({"quality": 0}, r"quality must be a whole number in \[1, 100\] \(WebP's, 75 by default\)"),
         ({"quality": 75.5}, "quality must be a whole number in"),
     ],
 )

@@ -44,21 +44,16 @@ def ring_angles(camera, azimuths: int, elevations: int, elevation_step: float) -
     return turn, [round(e + shift, 9) for e in levels]
 
 
-def check_ring(azimuths, elevations, elevation_step, width, height, quality) -> None:
-    """The arguments of a ring, each checked (a ValueError names the one at fault)."""
-    if isinstance(azimuths, bool) or not isinstance(azimuths, numbers.Integral) or not 1 <= azimuths <= MAX_AZIMUTHS:
-        raise ValueError(
-            f"azimuths must be a whole number of views round the turn in [1, {MAX_AZIMUTHS}] (0 or False drops the "
-            f"offline views), got {azimuths!r}"
-        )
-    if (
-        isinstance(elevations, bool)
-        or not isinstance(elevations, numbers.Integral)
-        or not 1 <= elevations <= MAX_ELEVATIONS
-    ):
-        raise ValueError(
-            f"elevations must be a whole number of rows of views in [1, {MAX_ELEVATIONS}], got {elevations!r}"
-        )
+def _whole(value, what: str, lo: int, hi: int, also: str = "") -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not lo <= int(value) <= hi:
+        raise ValueError(f"{what} must be a whole number in [{lo}, {hi}]{also}, got {value!r}")
+    return int(value)
+
+
+def check_ring(azimuths, elevations, elevation_step, width, height, quality) -> tuple[int, int, float, int, int, int]:
+    """The arguments of a ring, each checked (a ValueError names the one at fault) and returned as numbers."""
+    azimuths = _whole(azimuths, "azimuths (views round the turn)", 1, MAX_AZIMUTHS, " (0 or False drops the views)")
+    elevations = _whole(elevations, "elevations (rows of views)", 1, MAX_ELEVATIONS)
     step = number(elevation_step, "elevation_step", 0, 180)
     if step <= 0 or (elevations - 1) * step > 180:
         raise ValueError(
@@ -73,8 +68,8 @@ def check_ring(azimuths, elevations, elevation_step, width, height, quality) -> 
             f"{azimuths}×{elevations} offline views of {w}×{h} are {azimuths * elevations * w * h / 1e6:.0f} M pixels, "
             f"past the limit of {MAX_RING_PIXELS / 1e6:.0f} M (about 10 MB in the notebook): fewer or smaller views"
         )
-    if isinstance(quality, bool) or not isinstance(quality, numbers.Integral) or not 1 <= quality <= 100:
-        raise ValueError(f"quality must be a whole number in [1, 100] (WebP's, 80 by default), got {quality!r}")
+    quality = _whole(quality, "quality", 1, 100, f" (WebP's, {QUALITY} by default)")
+    return azimuths, elevations, step, w, h, quality
 
 
 def render_ring(
@@ -96,9 +91,11 @@ def render_ring(
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"offline views need a sline_widget.Scene, got {type(scene).__name__}")
-    check_ring(azimuths, elevations, elevation_step, width, height, quality)
+    azimuths, elevations, elevation_step, width, height, quality = check_ring(
+        azimuths, elevations, elevation_step, width, height, quality
+    )
     copy = scene.copy()
-    turn, levels = ring_angles(copy.camera, int(azimuths), int(elevations), float(elevation_step))
+    turn, levels = ring_angles(copy.camera, azimuths, elevations, elevation_step)
     views = [(a, e) for e in levels for a in turn]
     frames = []
     for azimuth, elevation in progress_bar(views, desc="offline views", total=len(views), show=progress):
@@ -106,8 +103,8 @@ def render_ring(
         frames.append(encode_webp(render(copy, width, height), quality))
     return {
         "format": FORMAT,
-        "width": int(width),
-        "height": int(height),
+        "width": width,
+        "height": height,
         "azimuths": turn,
         "elevations": levels,
         "camera": scene.camera.state(),
