@@ -6,6 +6,7 @@ from .batch import render_many
 from .errors import LoadError, UnitsWarning
 from .export import save_png
 from .mesh import Mesh
+from .offline import save_html
 from .picking import PickImage, pick, pick_image
 from .rendering import GLUnavailableError, gl_info, render
 from .scene import Camera, Group, Label, Light, Scene, Structure
@@ -44,6 +45,7 @@ __all__ = [
     "render",
     "render_many",
     "save_animation",
+    "save_html",
     "save_png",
     "save_svg",
 ]

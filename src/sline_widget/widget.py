@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import numbers
 import time
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from .annotations import draw as draw_labels
 from .annotations import layout as layout_labels
 from .export import encode_jpeg, encode_png
 from .frame_stats import FrameStats
+from .offline import QUALITY, check_ring_state, render_ring, ring_bytes, ring_html
 from .picking import PickImage
 from .rendering import detail
 from .rendering.context import gl_info
@@ -201,6 +203,14 @@ class SlineWidget(anywidget.AnyWidget):
             "the panel's names are hidden, and a click on a structure reveals its name (its label in the view and a "
             "name card). Turning it on clears `selected`."
         ),
+    ).tag(sync=True)
+
+    offline = traitlets.Dict(
+        help=(
+            "dict: the offline views `keep_offline` rendered ({} for none): {format, width, height, azimuths, "
+            "elevations, camera, frames}, WebP frames row by row of elevation. Saved with the notebook's widget "
+            "state; when no kernel answers, a drag in the view turns through them."
+        )
     ).tag(sync=True)
 
     def __init__(self, scene: Scene | None = None, **kwargs):
@@ -758,6 +768,52 @@ class SlineWidget(anywidget.AnyWidget):
             w, h = max(1, round(vw * scale)), max(1, round(vh * scale))
         return save_png(self._scene, path, pixels(w, "width"), pixels(h, "height"), transparent=transparent)
 
+    # -- offline views ---------------------------------------------------------------------------------------
+    def keep_offline(
+        self,
+        azimuths: int | bool = 24,
+        elevations: int = 3,
+        elevation_step: float = 20.0,
+        width: int | None = None,
+        height: int | None = None,
+        quality: int = QUALITY,
+        progress: bool = True,
+    ) -> SlineWidget:
+        """Render a ring of views around the current camera into the `offline` trait, so that the view still
+        turns when no kernel answers: after the kernel is shut down, in a notebook saved with its widget state,
+        or in the HTML of nbconvert. `azimuths` views round the turn at `elevations` rows `elevation_step`
+        degrees apart about the current elevation, rendered by the view's renderer at `width` × `height` (the
+        view's size by default) and kept as WebP of `quality`. A drag then shows the nearest.
+
+        The views are a snapshot: call it again after changing the scene. ``keep_offline(False)`` (or
+        ``azimuths=0``) drops them. 24 × 3 views of 512² take 1.0–1.6 MB (`offline_bytes`); the notebook holds
+        them base64, a third more, in its widget state where that is saved and in the HTML that each output
+        shown after this call carries for pages without a widget manager. Returns the widget, so that
+        ``w.keep_offline()`` ending a cell shows it with them.
+        """
+        if isinstance(azimuths, numbers.Integral) and azimuths == 0:  # 0 or False
+            self.offline = {}
+            return self
+        if azimuths is True:
+            azimuths = 24
+        vw, vh = self._render_size()
+        width = vw if width is None else width
+        height = vh if height is None else height
+        self.offline = render_ring(self._scene, width, height, azimuths, elevations, elevation_step, quality, progress)
+        return self
+
+    @property
+    def offline_bytes(self) -> int:
+        """The encoded size of the offline views (0 without any)."""
+        return ring_bytes(self.offline)
+
+    @traitlets.validate("offline")
+    def _valid_offline(self, proposal):
+        try:
+            return check_ring_state(proposal["value"])
+        except ValueError as e:
+            raise traitlets.TraitError(str(e)) from None
+
     def _repr_mimebundle_(self, **kwargs):
         # a static PNG beside the live view: nbconvert, GitHub and kernel-less viewers show the figure
         bundle = super()._repr_mimebundle_(**kwargs)
@@ -768,4 +824,8 @@ class SlineWidget(anywidget.AnyWidget):
             self._stream.draw(True)
         if self.frame:
             data["image/png"] = base64.b64encode(self.frame).decode("ascii")
+        if self.offline:
+            # where no widget manager runs (nbconvert's HTML of a notebook saved without widget state), the
+            # offline views turn by themselves; JupyterLab shows the widget instead, as it ranks its mime type first
+            data["text/html"] = ring_html(self.offline)
         return bundle if bundle is not None else data
