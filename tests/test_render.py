@@ -300,8 +300,9 @@ def test_sorted_layers_composite_each_structure_drawn_alone_in_depth_order(gl, c
     scene.camera.set(azimuth=35, elevation=20)
     scene.camera.fit(scene)
     renderer = get_renderer()
-    frame = renderer.frame(scene, 200, 150, transparent=True, samples=samples).astype(float)
-    assert renderer.last_plan.sorted_layers
+    with renderer.pass_times() as passes:
+        frame = renderer.frame(scene, 200, 150, transparent=True, samples=samples).astype(float)
+    assert passes["sort_layers"] > 0
     eye = scene.camera.eye
     order = sorted(range(count), key=lambda i: np.sum((balls[i][0] - eye) ** 2) - balls[i][1] ** 2)
     expected = np.zeros_like(frame)
@@ -341,8 +342,9 @@ def test_depth_peeling_draws_what_the_sorted_layers_draw(gl, monkeypatch, sample
         scene[f"s{i}"].opacity = 0.4 + 0.6 * rng.random()
     scene.camera.fit(scene)
     renderer = get_renderer()
-    sorted_frame = renderer.frame(scene, 160, 120, samples=samples).astype(int)
-    assert renderer.last_plan.sorted_layers
+    with renderer.pass_times() as passes:
+        sorted_frame = renderer.frame(scene, 160, 120, samples=samples).astype(int)
+    assert passes["sort_layers"] > 0
     monkeypatch.setattr(renderer, "sorted", False)
     # peeled whatever the layer count says: where the balls only touch the forward fill would shade their
     # rims from the mesh, not from the pixel centres as every deferred fill does

@@ -176,7 +176,8 @@ class Plan:
         their fill is a full-screen pass within their box instead of a second pass over the mesh (multisampled,
         only in depth peeling).
     sorted_layers : every translucent structure is deferred, so each shows exactly one layer, its own nearest:
-        instead of depth peeling, one pass sorts the layers per sample (`peeling.sort_layers`).
+        where they stack (the layer count says), one pass sorts the layers per sample instead of depth peeling
+        (`peeling.sort_layers`).
     """
 
     entries: tuple[Entry, ...]

@@ -222,10 +222,13 @@ class Renderer:
             for e in plan.opaque:
                 fill(tile, e, plan.opaque_scale, mode=plan.fill_mode)
         lines = line_layer(tile) if plan.line_layer else None
-        deepest = count_layers(tile) if plan.counts_layers and not plan.sorted_layers else None
-        if plan.sorted_layers:
+        deepest = count_layers(tile) if plan.counts_layers else None
+        # where the translucent structures only touch, each one's own fill (forward, multisampled: its rims
+        # shaded per sample from the mesh, not from the pixel centres as the deferred fills take them)
+        stacked = plan.peeled and (deepest is None or max(deepest.values()) > 1)
+        if stacked and plan.sorted_layers:
             sort_layers(tile, lines)
-        elif plan.peeled and (deepest is None or max(deepest.values()) > 1):
+        elif stacked:
             yield from peel(tile, lines, deepest)
         elif plan.translucent_groups:
             # one group, or several whose structures only touch: the nearest of them splits the line layer
