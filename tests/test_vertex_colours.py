@@ -73,8 +73,9 @@ def test_the_translucent_hatched_fill_is_coloured_in_its_preparation_pass(gl):
 
 @pytest.mark.parametrize("samples", [1, 4])
 def test_depth_peeling_takes_the_colours_from_the_preparation_pass(gl, samples):
-    # two translucent hatched structures, one behind the other: their layers are peeled, each structure's
-    # shading taken from its preparation pass (per sample with 4× MSAA)
+    # two translucent hatched structures, one behind the other: their layers are sorted in one pass, each
+    # structure's shading taken from its preparation pass (per sample with 4× MSAA), against the forward fills
+    # peeled layer by layer; the sorted layers keep the shading in 8 bits, hence within 2
     scene = two_colour_scene(3.5, opacity=0.8)
     scene.add(trimesh.creation.icosphere(3, radius=0.6).apply_translation((0, 1.5, 0)), name="behind", gamma=3.5)
     img = frame(scene, samples)
@@ -84,7 +85,7 @@ def test_depth_peeling_takes_the_colours_from_the_preparation_pass(gl, samples):
     assert left > 15 and right < -15, (left, right)
     difference = np.abs(frame(scene, samples, deferred=False).astype(int) - img)
     if samples == 1:
-        assert difference.max() <= 1
+        assert difference.max() <= 2
     else:  # an edge sample takes the colour of the pixel next to it (deferred_fill.glsl), as with one colour
         assert difference.mean() < 0.2
 
