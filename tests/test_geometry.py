@@ -11,7 +11,7 @@ import trimesh
 from sline_widget import geometry as geo
 from sline_widget.geometry import SurfaceFields, view_fields
 from sline_widget.geometry import fields as fields_module
-from sline_widget.geometry.curvature import Topology, normals_and_areas
+from sline_widget.geometry.curvature import FIT_TURN, Topology, fitted_normals, normals_and_areas
 from sline_widget.geometry.smoothing import Diffusion
 from sline_widget.mesh import Mesh
 
@@ -77,6 +77,46 @@ def marching_cubes_torus(h: float):
     grid["d"] = np.sqrt((np.hypot(p[:, 0], p[:, 1]) - R) ** 2 + p[:, 2] ** 2) - A
     s = grid.contour([0.0], scalars="d", method="flying_edges").triangulate()
     return Mesh.from_arrays(np.asarray(s.points), s.faces.reshape(-1, 4)[:, 1:])
+
+
+ELLIPSOID = np.array([1.0, 0.7, 0.45])  # issue 17, defect 8; benchmarks/curvature.py
+
+
+def ellipsoid_mesh(level: int):
+    """trimesh's icosphere (twelve valence-5 vertices) scaled onto the ellipsoid: on the surface, unevenly stretched."""
+    s = trimesh.creation.icosphere(subdivisions=level)
+    u = np.asarray(s.vertices)
+    return u / np.linalg.norm(u, axis=1)[:, None] * ELLIPSOID, np.asarray(s.faces)
+
+
+def ellipsoid_truth(p):
+    """k1 ≥ k2, e1 and n of the ellipsoid at the closest points to p, from its fundamental forms there: I = identity
+    in an orthonormal tangent basis, II(X, Y) = Xᵀ∇²F Y/|∇F| for F = Σ x_i²/a_i²."""
+    a2 = ELLIPSOID**2
+    t = np.zeros(len(p))
+    for _ in range(50):  # the closest point q = a²p/(a² + t): Newton for Σ (a p/(a² + t))² = 1
+        d = a2 + t[:, None]
+        t -= (np.sum(a2 * p * p / d**2, axis=1) - 1) / (-2 * np.sum(a2 * p * p / d**3, axis=1))
+    q = a2 * p / (a2 + t[:, None])
+    g = np.linalg.norm(q / a2, axis=1)
+    n = q / a2 / g[:, None]
+    t1 = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    t2 = np.cross(n, t1)
+    L, M, N = (np.sum(x * y / a2, axis=1) / g for x, y in ((t1, t1), (t1, t2), (t2, t2)))
+    mean, rad = 0.5 * (L + N), np.hypot(0.5 * (L - N), M)
+    phi = 0.5 * np.arctan2(2 * M, L - N)
+    return q, mean + rad, mean - rad, np.cos(phi)[:, None] * t1 + np.sin(phi)[:, None] * t2, n
+
+
+def ellipsoid_errors(k1, k2, e1, level):
+    """Largest |Δk|/max k1 over k1 and k2, and the largest angle of e1 (degrees) where k1 − k2 > 5% of max k1."""
+    v, _ = ellipsoid_mesh(level)
+    _, t1, t2, te1, _ = ellipsoid_truth(v)
+    top = t1.max()
+    dk = max(np.abs(k1 - t1).max(), np.abs(k2 - t2).max()) / top
+    cos = np.abs(np.sum(e1 * te1, axis=1)) / np.linalg.norm(e1, axis=1)
+    return dk, np.degrees(np.arccos(np.clip(cos, 0, 1)))[t1 - t2 > 0.05 * top].max()
 
 
 def assert_valid(f: SurfaceFields, n: int):
@@ -166,6 +206,92 @@ def test_saddle():
     assert pytest.approx((-0.45882, -0.22685), abs=1e-5) == (K, H)
     assert fl.gaussian_curvature[i] == pytest.approx(K, abs=1e-3)
     assert fl.mean_curvature[i] == pytest.approx(H, abs=1e-3)
+
+
+def test_ellipsoid_truth_matches_the_closed_forms():
+    v, _ = ellipsoid_mesh(3)
+    q, k1, k2, _, _ = ellipsoid_truth(v)
+    np.testing.assert_allclose(q, v, atol=1e-14)  # the vertices lie on the surface
+    (a, b, c), (x, y, z) = ELLIPSOID, q.T
+    s = x * x / a**4 + y * y / b**4 + z * z / c**4
+    np.testing.assert_allclose(k1 * k2, 1 / (a * a * b * b * c * c * s * s), rtol=1e-12)
+    np.testing.assert_allclose(k1 + k2, (a * a + b * b + c * c - x * x - y * y - z * z) / (a * b * c) ** 2 / s**1.5)
+
+
+def test_largest_error_converges_at_irregular_vertices():
+    # issue 17, defect 8: with Max's normals the largest error stayed at 5.5e-2 → 5.0e-2 from 5k to 82k faces (its
+    # O(h) error where a ring is not centrally symmetric is an O(1) error of normal differences over h); with the
+    # fitted normals 1.25e-2 → 1.2e-3, e1 within 0.58° → 0.17° (benchmarks/curvature.py)
+    errors = {}
+    for level in (4, 6):
+        v, f = ellipsoid_mesh(level)
+        fl = SurfaceFields.compute(v, f, smoothing=0)
+        errors[level] = ellipsoid_errors(fl.k1, fl.k2, fl.e1, level)
+        n_err = np.degrees(np.arccos(np.clip(np.sum(fl.normals * ellipsoid_truth(v)[4], axis=1), -1, 1)))
+        assert n_err.max() < {4: 0.05, 6: 2e-3}[level]  # 0.019°, 4.6e-4° (O(h³)); Max's: 0.54°, 0.13° (O(h))
+    assert errors[4][0] < 2e-2 and errors[6][0] < 2.5e-3
+    assert errors[4][0] / errors[6][0] > 5
+    assert errors[4][1] < 1.0 and errors[6][1] < 0.35
+
+
+def test_ellipsoid_errors_below_libigl():
+    igl = pytest.importorskip("igl")  # a benchmark-only dependency (the `bench` extra)
+    for level in (4, 6):
+        v, f = ellipsoid_mesh(level)
+        fl = SurfaceFields.compute(v, f, smoothing=0)
+        pd1, pd2, pv1, pv2, _ = igl.principal_curvature(v, f.astype(np.int64))
+        swap = np.abs(pv2) > np.abs(pv1)  # libigl orders max/min, same sign as ours on an outward sphere
+        theirs = ellipsoid_errors(
+            np.where(swap, pv2, pv1), np.where(swap, pv1, pv2), np.where(swap[:, None], pd2, pd1), level
+        )
+        ours = ellipsoid_errors(fl.k1, fl.k2, fl.e1, level)
+        # 1.25e-2 against 3.95e-2 at 5k faces, 1.2e-3 against 6.8e-3 at 82k; e1 0.58° / 0.17° against 1.6° / 1.3°
+        assert ours[0] < 0.5 * theirs[0]
+        assert ours[1] < 0.5 * theirs[1]
+
+
+def marching_cubes(sdf, k: int, half: float = 1.2) -> Mesh:
+    pv = pytest.importorskip("pyvista")
+    grid = pv.ImageData(dimensions=(k, k, k), spacing=(2 * half / (k - 1),) * 3, origin=(-half,) * 3)
+    grid["d"] = sdf(np.asarray(grid.points))
+    s = grid.contour([0.0], scalars="d", method="flying_edges").triangulate()
+    return Mesh.from_arrays(np.asarray(s.points), s.faces.reshape(-1, 4)[:, 1:])
+
+
+def test_fitted_normals_are_exact_on_planes():
+    # a cube by marching cubes: flat faces with uneven triangles, 90° creases and corners
+    k = 33
+    mesh = marching_cubes(lambda p: np.abs(p).max(axis=1) - 0.813, k)  # 0.013 off the grid planes
+    topo = Topology(mesh.vertices, mesh.faces)
+    fitted, fit = fitted_normals(topo, normals_and_areas(topo)["normals"])
+    assert fit.all()
+    p = mesh.vertices
+    flat = np.sort(np.abs(p), axis=1)[:, 1] < 0.8 - 3 * 2.4 / (k - 1)  # two rings and more from every edge
+    axis = np.argmax(np.abs(p), axis=1)
+    exact = np.zeros_like(p)
+    exact[np.arange(len(p)), axis] = np.sign(p[np.arange(len(p)), axis])
+    np.testing.assert_allclose(fitted.T[flat], exact[flat], atol=1e-9)
+
+
+def test_fitted_normals_fade_out_at_a_sharp_rim(monkeypatch):
+    # a lens (two spheres' intersection) has a 52° rim; a two-ring across it is no graph over any plane, and the
+    # fit would turn Max's normals by up to 77° there (the HuBMAP liver capsule's rims: up to 90°)
+    mesh = marching_cubes(lambda p: np.maximum(*(np.linalg.norm(p + [0, 0, s], axis=1) - 1 for s in (0.9, -0.9))), 41)
+    topo = Topology(mesh.vertices, mesh.faces)
+    max_normals = normals_and_areas(topo)["normals"]
+
+    def turn():
+        fitted = fitted_normals(topo, max_normals)[0]
+        return np.degrees(np.arccos(np.clip(np.sum(fitted * max_normals, axis=0), -1, 1)))
+
+    faded = turn()
+    assert faded.max() < FIT_TURN[0] + 0.1  # the fade from FIT_TURN[0] to FIT_TURN[1] peaks just past the first
+    monkeypatch.setattr("sline_widget.geometry.curvature.FIT_TURN", (89.0, 89.9))
+    raw = turn()
+    assert raw.max() > 60 and (raw > FIT_TURN[1]).sum() >= 10
+    small, large = raw < FIT_TURN[0], raw > FIT_TURN[1]
+    np.testing.assert_allclose(faded[small], raw[small], atol=1e-6)  # smaller turns are kept as they are
+    assert faded[large].max() < 1e-6  # larger ones give Max's normal back
 
 
 def test_voronoi_corner_areas():

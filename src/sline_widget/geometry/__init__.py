@@ -3,7 +3,7 @@ the view-dependent fields of one camera, in the notation of docs/algorithms.md �
 (float64 numpy without a Python loop over faces or vertices); `Mesh` calls it.
 
 * `fields` — `SurfaceFields`, the per-vertex fields of a mesh, and their memory and disk caches;
-* `curvature` — Max's normals, Voronoi areas, Rusinkiewicz's shape operator and its derivative;
+* `curvature` — Max's normals and their two-ring fit, Voronoi areas, Rusinkiewicz's shape operator and its derivative;
 * `smoothing` — the optional rtsc-style diffusion of normals, curvature and derivative;
 * `bounds` — the enclosing sphere and the feature size F;
 * `view` — <n, l>, κ_r·sin²θ, D_wκ and the light gradient for one camera, and the faces a line pass needs;

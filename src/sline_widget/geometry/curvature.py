@@ -1,6 +1,9 @@
 """Normals, Voronoi areas, the shape operator and its derivative per vertex, from the faces of a mesh.
 
-* Max, "Weights for computing vertex normals from facet normals", JGT 4(2), 1999 (vertex normals);
+* Max, "Weights for computing vertex normals from facet normals", JGT 4(2), 1999 (vertex normals), then turned
+  onto the normal of a cubic fitted by least squares to the two-ring in the vertex's frame (as the jet fits of
+  Cazals & Pouget 2003 or libigl's quadric fit, but exact on spheres and cylinders like Max's): Max's normal is
+  O(h) wherever a ring is not centrally symmetric, which the shape operator's differences over h make O(1);
 * Meyer, Desbrun, Schröder & Barr, "Discrete differential-geometry operators for triangulated
   2-manifolds", VisMath 2002, with the Voronoi cell clipped to the triangle as in trimesh2 (point areas);
 * Rusinkiewicz, "Estimating curvatures and their derivatives on triangle meshes", 3DPVT 2004: a per-face
@@ -16,10 +19,12 @@ prebuilt sparse matrix.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import scipy.sparse as sp
 
-from .arrays import checked_arrays, cross, dot, normalized, pairwise
+from .arrays import checked_arrays, cross, dot, normalized, pairwise, row_blocks, row_sums
 
 _BLOCK = 1 << 14
 
@@ -44,6 +49,7 @@ class Topology:
         # pass and read by the fits, so positions are gathered once
         self.frames = np.empty((_Frame.ROWS, self.m))
         self.fit_ok = np.empty(self.m, bool)
+        self._ring: sp.csr_matrix | None = None
 
     def each_block(self, work, geometry: bool = False) -> None:
         """Call work(slice of faces, their frame) for consecutive blocks of faces, on all cores; the frame
@@ -58,6 +64,19 @@ class Topology:
             work(s, _Block(self.vt, corner) if geometry else _Frame(self.frames[:, s], self.fit_ok[s], corner))
 
         pairwise(run, self.m, _BLOCK)
+
+    def ring(self) -> sp.csr_matrix:
+        """The closed 1-rings as an (n, n) sparse pattern: row i holds i and every vertex sharing a face with it
+        (its edge neighbours), columns sorted. Built once and shared by the normal fit and the diffusion."""
+        if self._ring is None:
+            # boolean, so the products hold the patterns only (1 byte an entry; a sum of booleans never cancels)
+            vertex_face = sp.csr_matrix(
+                (np.ones(len(self.G.indices), bool), self.G.indices % self.m, self.G.indptr), shape=(self.n, self.m)
+            )
+            ring = vertex_face @ vertex_face.T.tocsr()
+            ring.sort_indices()
+            self._ring = ring
+        return self._ring
 
     def cols(self, j: int, s: slice) -> slice:
         """The columns of corner j of the faces in `s`, in a (3m,) per-corner buffer."""
@@ -178,6 +197,202 @@ def normals_and_areas(topo: Topology) -> dict:
     return dict(
         normals=normals, corner_areas=abuf, point_areas=topo.G @ abuf, mean_edge=mean_edge if mean_edge > 0 else 1.0
     )
+
+
+#: the fit's unknowns, as the powers (p, q) of the monomials X^p·Y^q they multiply: the tilt of the normal, the
+#: tangential tensor and the four cubic terms; the first five alone are the quadric fit
+_MONOMIALS = ((1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
+_QUADRIC = 5
+#: the weighted moments Σ w·X^p·Y^q the normal matrix needs (2 <= p + q <= 6), then Σ w·Z·X^p·Y^q and
+#: Σ w·Z²·X^p·Y^q for the right-hand sides (1 <= p + q <= 3)
+_MOMENTS = tuple((d - q, q) for d in range(2, 7) for q in range(d + 1))
+_SUMS = len(_MOMENTS) + 2 * len(_MONOMIALS)
+#: where the normal matrix's entries lie among the moments
+_GRAM = np.array([[_MOMENTS.index((p1 + p2, q1 + q2)) for p2, q2 in _MONOMIALS] for p1, q1 in _MONOMIALS])
+#: the share of its norm an unknown's column must keep once the previous ones are fitted (a Cholesky pivot of the
+#: normal matrix scaled to a unit diagonal): for the quadric's five, else the vertex keeps its Max normal; for the
+#: cubic's four, else the quadric fit is used. The second is high: on an uneven two-ring (a marching-cubes mesh) the
+#: cubic terms mostly fit the noise of the positions, while 99% of the rings of the ellipsoid and torus meshes of the
+#: tests keep more than 0.12
+FIT_MIN_PIVOT = (1e-3, 0.1)
+#: a correction of the Max normal by more than the first angle (degrees) is faded out by the second: on a smooth
+#: surface Max's error is a small angle, so a larger turn means the two-ring is no smooth graph over the tangent
+#: plane (a crease, a rim, a fold, a mesh far coarser than its curvature), where the fit is no better
+FIT_TURN = (15.0, 30.0)
+_PIECE = 8192  # pairs whose moments are formed at once
+
+
+def fitted_normals(topo: Topology, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Max's normals turned onto the normal of a cubic fitted to each vertex's two-ring (docs/algorithms.md §1.1);
+    also returns which vertices got a fit (the others keep their Max normal).
+
+    In the frame (t1, t2, n0) of the Max normal n0, with d = (x, y, z) = p_j − p_i, the surface through p_i is
+    2<d, n0 + a·t1 + b·t2> + L·x² + 2M·xy + N·y² + K_zz·z² + C(x, y) = 0, C a cubic in (x, y): per neighbour the
+    equation 2a·x + 2b·y + L·x² + 2M·xy + N·y² + C(x, y) = −2z − K_zz·z², fitted by least squares with the
+    weight max(0, <n0_i, n0_j>)/max(1, |d|²/h_i²)², h_i the mean length of i's edges (each equation counts as if
+    divided by |d|², but the short edges of a sliver fan do not dominate, nor the far side of a thin sheet).
+    K_zz is gauge (its term is O(h⁴)); a fixed point sets it to k1 of [[L, M], [M, N]] on a sphere and a cylinder,
+    which are then fitted exactly: since Max's normal is exact on them, they keep it. The right-hand side is
+    linear in K_zz, so the normal equations are summed once, for −2z and −z², as moments of the offsets.
+    """
+    n = topo.n
+    t1, t2 = tangent_frames(normals)
+    ring = topo.ring()
+    counts = np.diff(ring.indptr)
+    rows = np.repeat(np.arange(n, dtype=ring.indices.dtype), counts)
+    # h_i: the mean length of the edges at i (its closed ring holds i itself, at distance 0)
+    e = np.take(topo.vt, ring.indices, axis=1) - np.take(topo.vt, rows, axis=1)
+    h = np.bincount(rows, np.sqrt(dot(e, e)), minlength=n) / np.maximum(counts - 1, 1)
+    del e, rows
+    # the closed two-ring; the vertex itself is at distance 0, which gets no weight
+    two = ring @ ring
+    indptr, cols = two.indptr, two.indices
+    del two
+    inv_h = np.where(h > 0, 1.0, 0.0) / np.where(h > 0, h, 1.0)
+    frames = np.concatenate([t1, t2, normals])
+    tilt = np.zeros((2, n))
+    ok = np.zeros(n, bool)
+
+    def fit(r0, r1):
+        sums = np.empty((_SUMS, r1 - r0))
+        # the pairs in cache-sized pieces, the solve over the whole range
+        cuts = np.unique(
+            np.concatenate([[r0], np.searchsorted(indptr, np.arange(indptr[r0], indptr[r1], _PIECE)), [r1]])
+        )
+        for a, b in itertools.pairwise(cuts):
+            if b > a:
+                sums[:, a - r0 : b - r0] = _moments(topo, frames, inv_h, indptr[a : b + 1], cols, a)
+        tilt[:, r0:r1], ok[r0:r1] = _solve_fits(sums)
+
+    row_blocks(fit, indptr, block=1 << 16)
+    # a turn past FIT_TURN[0] fades out by FIT_TURN[1] (tan of the turn = |tilt|)
+    slope = np.hypot(tilt[0], tilt[1])
+    lo, hi = np.tan(np.radians(FIT_TURN))
+    keep = np.clip((hi - slope) / (hi - lo), 0.0, 1.0)
+    turned = normalized(normals + keep * (tilt[0] * t1 + tilt[1] * t2), fallback=normals)
+    return np.where(ok, turned, normals), ok
+
+
+def _moments(topo: Topology, frames, inv_h, bounds, cols, first) -> np.ndarray:
+    """(_SUMS, k) moments of the k vertices first … first + k − 1 over their two-ring pairs cols[bounds[0]:bounds[-1]],
+    in the units of h_i: (X, Y, Z) = (x, y, z)/h_i; `frames` stacks (t1, t2, n0) as (9, n)."""
+    p0, p1 = bounds[0], bounds[-1]
+    c = cols[p0:p1]
+    counts = np.diff(bounds)
+    own = slice(first, first + len(counts))
+    fr = np.repeat(frames[:, own], counts, axis=1)
+    d = (np.take(topo.vt, c, axis=1) - np.repeat(topo.vt[:, own], counts, axis=1)) * np.repeat(inv_h[own], counts)
+    X, Y, Z = dot(d, fr[0:3]), dot(d, fr[3:6]), dot(d, fr[6:9])
+    l2 = dot(d, d)
+    agree = np.maximum(dot(fr[6:9], np.take(frames[6:9], c, axis=1)), 0.0)
+    w = np.where(l2 > 0, agree, 0.0) / np.maximum(l2, 1.0) ** 2
+    buf = np.empty((_SUMS, p1 - p0))
+    # w·X^p·Y^q degree by degree, each from the one below, written in place from degree 2 on
+    level = [w * X, w * Y]
+    k = 0
+    for _ in range(2, 7):
+        nxt = []
+        for a in level:
+            nxt.append(np.multiply(a, X, out=buf[k]))
+            k += 1
+        nxt.append(np.multiply(level[-1], Y, out=buf[k]))
+        k += 1
+        level = nxt
+    X2, Y2 = X * X, Y * Y
+    mono = {(1, 0): X, (0, 1): Y, (2, 0): X2, (1, 1): X * Y, (0, 2): Y2}
+    mono.update({(3, 0): X2 * X, (2, 1): X2 * Y, (1, 2): X * Y2, (0, 3): Y * Y2})
+    wz = w * Z
+    for f in (wz, wz * Z):
+        for pq in _MONOMIALS:
+            np.multiply(f, mono[pq], out=buf[k])
+            k += 1
+    return row_sums(buf, bounds - p0)
+
+
+def _solve_fits(S: np.ndarray):
+    """Solve the fits of `_moments` per vertex (Cholesky, unrolled over the unknowns and vectorised over vertices,
+    after scaling to a unit diagonal), the cubic one where all its pivots pass FIT_MIN_PIVOT, else the quadric
+    one (the leading block of the same factor) where its five do, and find K_zz; returns the tilt (a, b) and
+    whether a fit was made."""
+    k, m = len(_MONOMIALS), len(_MOMENTS)
+    A = [[S[_GRAM[i, j]] for j in range(k)] for i in range(k)]
+    # both right-hand sides at once, (2, r): for −2Z and for −Z²
+    rhs = [np.stack([-2.0 * S[m + i], -S[m + k + i]]) for i in range(k)]
+    ok = np.all(S[np.diag(_GRAM)] > 0, axis=0)
+    D = [np.sqrt(np.where(ok, A[i][i], 1.0)) for i in range(k)]
+    C: list = [[None] * k for _ in range(k)]  # the lower factor
+    passed = []
+    for j in range(k):
+        pj = A[j][j] / (D[j] * D[j])
+        for q in range(j):
+            pj = pj - C[j][q] * C[j][q]
+        passed.append(pj > FIT_MIN_PIVOT[j >= _QUADRIC])
+        C[j][j] = np.sqrt(np.where(passed[-1], pj, 1.0))
+        for i in range(j + 1, k):
+            cij = A[i][j] / (D[i] * D[j])
+            for q in range(j):
+                cij = cij - C[i][q] * C[j][q]
+            C[i][j] = cij / C[j][j]
+    quadric = ok & np.all(passed[:_QUADRIC], axis=0)
+    cubic = quadric & np.all(passed[_QUADRIC:], axis=0)
+    y = _forward(C, D, rhs)  # shared: the quadric's factor is the leading block of the cubic's
+    cub, quad = _back(C, D, y, k), _back(C, D, y, _QUADRIC)
+    # the cubic fit's unknowns where it holds, else the quadric's (the first five suffice)
+    sol = [np.where(cubic, c, q) for c, q in zip(cub, quad)]
+    s0, s1 = [x[0] for x in sol], [x[1] for x in sol]
+    kzz = _gauge(s0, s1, quadric)
+    # the unknowns of X and Y are 2a and 2b
+    a, b = 0.5 * (s0[0] + kzz * s1[0]), 0.5 * (s0[1] + kzz * s1[1])
+    ok = quadric & np.isfinite(a) & np.isfinite(b)
+    return np.stack([np.where(ok, a, 0.0), np.where(ok, b, 0.0)]), ok
+
+
+def _forward(C, D, b):
+    """y of (C D) y = b, C the lower Cholesky factor (each b[i] may hold several right-hand sides)."""
+    y: list = []
+    for i in range(len(b)):
+        yi = b[i] / D[i]
+        for q in range(i):
+            yi = yi - C[i][q] * y[q]
+        y.append(yi / C[i][i])
+    return y
+
+
+def _back(C, D, y, k):
+    """x of (D C Cᵀ D) x = b over the first k unknowns, from y = `_forward`(C, D, b)."""
+    x: list = [None] * k
+    for i in range(k - 1, -1, -1):
+        xi = y[i]
+        for q in range(i + 1, k):
+            xi = xi - C[q][i] * x[q]
+        x[i] = xi / C[i][i]
+    return [x[i] / D[i] for i in range(k)]
+
+
+def _gauge(s0, s1, ok):
+    """K_zz (in units of 1/h, like the tensor) = g(S0 + K_zz·S1), with S0 + K_zz·S1 the fitted tensor as a
+    function of K_zz and g(S) = H + clamp(H, −R, R), H the mean and R the half-difference of the principal
+    curvatures: k1 on a sphere (R = 0) and a cylinder (|H| = R), continuous at saddles. g is 2-Lipschitz in the
+    spectral norm, so the iteration at least halves the error where ‖S1‖ < 1/4 (‖S1‖ is O((h·k)²)); where the
+    mesh is too coarse for that, the one step from 0 is kept."""
+    L0, M0, N0 = s0[2], 0.5 * s0[3], s0[4]
+    L1, M1, N1 = s1[2], 0.5 * s1[3], s1[4]
+
+    def g(kzz, i=slice(None)):
+        L, M, N = L0[i] + kzz * L1[i], M0[i] + kzz * M1[i], N0[i] + kzz * N1[i]
+        mean, rad = 0.5 * (L + N), np.hypot(0.5 * (L - N), M)
+        return mean + np.clip(mean, -rad, rad)
+
+    kzz = np.where(ok, g(0.0), 0.0)
+    active = np.flatnonzero(ok & (np.abs(0.5 * (L1 + N1)) + np.hypot(0.5 * (L1 - N1), M1) < 0.25))
+    for _ in range(64):
+        if not len(active):
+            break
+        nxt = g(kzz[active], active)
+        moved = np.abs(nxt - kzz[active]) > 1e-14 * np.abs(nxt)
+        kzz[active] = nxt
+        active = active[moved]
+    return kzz
 
 
 def _rotation(g, ni, ei):

@@ -17,11 +17,19 @@ import numpy as np
 from ..progress import progress
 from .arrays import checked_arrays, unit_scale
 from .bounds import feature_size
-from .curvature import Topology, curvature_derivative, diagonalize, normals_and_areas, shape_operator, tangent_frames
+from .curvature import (
+    Topology,
+    curvature_derivative,
+    diagonalize,
+    fitted_normals,
+    normals_and_areas,
+    shape_operator,
+    tangent_frames,
+)
 from .smoothing import Diffusion
 
 #: bump when the numbers `compute` returns change, so stale disk caches are never read
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 #: environment variable naming a folder for the on-disk cache (used when `cache_dir` is not given)
 CACHE_ENV = "SLINE_WIDGET_CACHE"
 #: σ of the diffusion for real (marching-cubes, segmented) meshes, in mean edge lengths — what the renderer
@@ -40,7 +48,8 @@ _MEMORY_LOCK = threading.Lock()
 class SurfaceFields:
     """Per-vertex differential geometry of a mesh, all float64 and read-only.
 
-    normals : (n, 3) unit outward normals (Max 1999 weights)
+    normals : (n, 3) unit outward normals: Max's (1999), turned onto a cubic fitted to the two-ring
+        (docs/algorithms.md §1.1)
     k1, k2 : (n,) principal curvatures, |k1| >= |k2|; outward sphere of radius r gives +1/r
     e1, e2 : (n, 3) unit principal directions, e2 = n × e1 (the sign of e1 is arbitrary)
     dcurv : (n, 4) curvature derivative (C111, C112, C122, C222) in the (e1, e2) frame
@@ -80,7 +89,8 @@ class SurfaceFields:
             or reorientation: an inward-wound mesh gives negative curvature); `Mesh.from_arrays` cleans.
         smoothing : σ of the Gaussian diffusion of the normals, the curvature tensor and the derivative
             tensor (rtsc's diffuse_normals / diffuse_curv / diffuse_dcurv), in mean edge lengths; 0 gives the
-            plain estimates of Rusinkiewicz 2004 (exact on a sphere, O(h²) on a torus).
+            plain estimates of Rusinkiewicz 2004 from the fitted normals (exact on a sphere, O(h²) on a torus, and
+            converging at irregular vertices too).
         cache_dir : folder for ``<digest>.npz`` files; default ``$SLINE_WIDGET_CACHE``; no disk cache when
             neither is set
         show_progress : draw a progress bar when the computation takes over a second
@@ -88,12 +98,13 @@ class SurfaceFields:
         Why the renderer passes σ = 1 edge (`RENDER_SMOOTHING`): dcurv is a third derivative, and on every mesh in the
         shared data it is dominated by mesh-scale roughness (median h·|C|/|k1| is 0.25–0.9 there, against 0.02 on a
         smooth torus grid). On a marching-cubes torus (flying edges on its exact distance field, a/h = 4, 8, 16, the
-        setting of the molecular surfaces and label-map models) σ = 1 lowers the RMS error of k1 and k2 2–7× and that of
-        dcurv 12–19×; σ = 1.5–2 does better on the two finer grids but worse on the coarsest, and the shared meshes are
-        coarse next to their features. Larger σ erases real detail: the median |k1|·F of the fsaverage5 pial surface
-        falls by a third at σ = 1 and by two thirds at σ = 2, and on a clean 240×96 torus grid the largest error grows
-        from 4e-4 to 3e-3 in k1 and from 1.7e-3 to 1e-2 in k2. The default, 0, is the unsmoothed estimator, right for
-        clean analytic meshes.
+        setting of the molecular surfaces and label-map models) σ = 1 lowers the RMS error of k1 and k2 1–12× and
+        that of dcurv 4–29× (from Max's normals, before the fit of docs/algorithms.md §1.1, it was 2–7× and 12–19×, to
+        smoothed errors 1–12× larger than now); σ = 1.5–2 did better on the two finer grids but worse on the
+        coarsest, and the shared meshes are coarse next to their features. Larger σ erases real detail: the median
+        |k1|·F of the fsaverage5 pial surface falls by a third at σ = 1 and by two thirds at σ = 2, and on a clean
+        240×96 torus grid the largest error grows from 4e-4 to 3e-3 in k1 and from 1.7e-3 to 1e-2 in k2. The
+        default, 0, is the unsmoothed estimator, right for clean analytic meshes.
         """
         if hasattr(vertices, "vertices") and hasattr(vertices, "faces"):  # a Mesh, or a trimesh.Trimesh
             if faces is not None:
@@ -178,6 +189,7 @@ def _compute(vertices: np.ndarray, faces: np.ndarray, smoothing: float, show: bo
 
     def find_normals():
         st.update(normals_and_areas(st["topo"]))
+        st["normals"] = fitted_normals(st["topo"], st["normals"])[0]
 
     def smooth_normals():
         if smoothing > 0:

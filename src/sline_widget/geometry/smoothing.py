@@ -25,10 +25,8 @@ class Diffusion:
     def __init__(
         self, topo: Topology, normals: np.ndarray, point_areas: np.ndarray, mean_edge: float, sigma_edges: float
     ):
-        n, m = topo.n, topo.m
-        # vertex × face incidence, from the corner matrix (corner j·m + T belongs to face T)
-        vertex_face = sp.csr_matrix((topo.G.data, topo.G.indices % m, topo.G.indptr), shape=(n, m))
-        ring = vertex_face @ vertex_face.T.tocsr()  # closed 1-rings: every vertex and its edge neighbours
+        n = topo.n
+        ring = topo.ring()  # closed 1-rings: every vertex and its edge neighbours
         counts = np.diff(ring.indptr)
         rows = np.repeat(np.arange(n), counts)
         off = ring.indices != rows
