@@ -10,7 +10,7 @@ import sline_widget as sw
 from conftest import DATA, needs_data
 from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields, view_fields
 from sline_widget.rendering import get_renderer
-from sline_widget.stages import LINE_WIDTH
+from sline_widget.stages import line_pixels
 
 
 def scene_of(mesh, gamma, **camera):
@@ -44,16 +44,84 @@ def test_sphere_contour_is_a_circle_of_the_predicted_radius(gl, orthographic):
     half = math.tan(math.radians(15))
     if orthographic:  # contour radius r seen in a view of half-height D·tan(fov/2)
         radius = r / (D * half) * size / 2
-        width = LINE_WIDTH * r / (D * half) * size / 2
     else:  # the contour circle r√(D²−r²)/D at depth D − r²/D subtends the silhouette cone
         rc, zc = r * math.sqrt(D * D - r * r) / D, D - r * r / D
         radius = rc / zc / half * size / 2
-        width = LINE_WIDTH * r / zc / half * size / 2
-    # the quad runs from the contour outward by width·F: its pixels lie in [radius, radius + width]
+    width = line_pixels(size)  # in screen units
+    # the quad runs from the contour outward by the width: its pixels lie in [radius, radius + width]
     assert np.median(dist) == pytest.approx(radius + width / 2, abs=0.6)
     assert dist.min() > radius - 1.5 and dist.max() < radius + width + 1.5
     assert dist.std() < 1.0  # a circle, not an ellipse or a blob
     assert layers["contours"].max() == 0 and layers["suggestive"].max() == 0
+
+
+def ring_width(coverage, centre, reach):
+    """The mean width in pixels of a ring of ink around `centre` (x, y) within `reach` pixels: its ink over the
+    length of its middle circle, whose radius is the ink-weighted mean radius (exact for an annulus)."""
+    h, w = coverage.shape
+    ys, xs = np.mgrid[0:h, 0:w]
+    r = np.hypot(xs + 0.5 - centre[0], ys + 0.5 - centre[1])
+    ink = np.where(r < reach, coverage / 255.0, 0.0)
+    return ink.sum() / (2 * math.pi * (ink * r).sum() / ink.sum())
+
+
+def two_spheres(size, distance, small_width=1.0):
+    """The silhouette widths in pixels of a sphere of radius 1 and one of radius 0.05 side by side."""
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(5).apply_translation((-0.6, 0, 0)), name="big", gamma=0.0)
+    scene.add(trimesh.creation.icosphere(4, radius=0.05).apply_translation((0.6, 0, 0)), name="small", gamma=0.0)
+    scene["small"].line_width = small_width
+    scene.camera.set(target=(0, 0, 0), azimuth=0, elevation=0, distance=distance)
+    _, layers = sw.render(scene, size, size, layers=True)
+    widths = []
+    for x, r in ((-0.6, 1.0), (0.6, 0.05)):
+        centre, edge = scene.camera.project([(x, 0, 0), (x + r, 0, 0)], size, size)
+        widths.append(ring_width(layers["silhouette"].astype(float), centre, 1.6 * abs(edge[0] - centre[0]) + 6))
+    return widths
+
+
+def test_line_width_is_in_screen_units_alike_for_every_structure(gl):
+    # issue 17, defect 5: a width of LINE_WIDTH · F gave the small sphere 1/20 of the big one's (0.01 px against
+    # 0.47); in screen units both are line_pixels(size) wide, whatever their size, at any zoom, and twice that in
+    # a frame twice as large
+    big, small = two_spheres(500, 13.3)
+    assert small == pytest.approx(big, rel=0.2)
+    assert big == pytest.approx(line_pixels(500), rel=0.2)
+    zoomed = two_spheres(500, 6.65)  # the camera twice as close: the spheres twice as large on screen
+    assert zoomed == pytest.approx([big, small], rel=0.1)
+    larger = two_spheres(1000, 13.3)
+    assert larger == pytest.approx([2 * big, 2 * small], rel=0.1)
+    # the structure's own factor on it
+    assert two_spheres(500, 13.3, small_width=2.0)[1] == pytest.approx(2 * small, rel=0.15)
+
+
+def crofton_length(mask):
+    """The length of the boundary of a pixel mask (Cauchy–Crofton over four directions)."""
+    m = mask.astype(np.int8)
+    crossings = (
+        np.abs(np.diff(m, axis=1)).sum() + np.abs(np.diff(m, axis=0)).sum(),
+        np.abs(m[1:, 1:] - m[:-1, :-1]).sum() + np.abs(m[1:, :-1] - m[:-1, 1:]).sum(),
+    )
+    return math.pi / 8 * (crossings[0] + crossings[1] / math.sqrt(2))
+
+
+def test_a_ligand_has_the_outline_width_of_its_protein_chains(gl):
+    # the ligand XK2 (F 10 Å) had 0.97 px against the chains' 2.3–2.6 (F 25 Å) at 512²: now all alike
+    scene = sw.examples.protease()
+    scene.camera.fit(scene)
+    scene.camera.distance /= 2
+    size, widths = 384, {}
+    for s in scene:
+        for t in scene:
+            t.visible = t is s
+        s.gamma = 0.0
+        _, layers = sw.render(scene, size, size, layers=True)
+        s.gamma = 5.0
+        footprint = sw.render(scene, size, size, transparent=True)[..., 3] > 127
+        widths[s.name] = layers["silhouette"].sum() / 255.0 / crofton_length(footprint)  # ink over outline length
+    assert widths["1hvr_XK2"] == pytest.approx(widths["1hvr_A"], rel=0.2)
+    assert widths["1hvr_B"] == pytest.approx(widths["1hvr_A"], rel=0.2)
+    assert widths["1hvr_A"] == pytest.approx(line_pixels(size), rel=0.2)
 
 
 @pytest.mark.parametrize(
@@ -155,7 +223,7 @@ def test_a_line_thinner_than_a_pixel_stays_unbroken_in_a_single_sampled_frame(gl
     img = get_renderer().frame(scene, size, size, samples=1).astype(float)
     ys, xs = np.nonzero(255 - img[..., :3].mean(-1) > 2)
     angle = np.degrees(np.arctan2(ys - size / 2 + 0.5, xs - size / 2 + 0.5)) % 360
-    assert LINE_WIDTH * size / 2 < 0.7, "the line is thinner than a pixel"
+    assert line_pixels(size) < 0.7, "the line is thinner than a pixel"
     assert np.bincount((angle // 2).astype(int), minlength=180).min() > 0, "ink in every 2° of the outline"
 
 

@@ -243,6 +243,21 @@ def test_hatching_style_and_halo():
     assert again["a"].hatching == "stipple" and again["b"].halo == 0.3
 
 
+def test_line_width_factor_is_checked_set_on_groups_and_saved():
+    scene = two_spheres()
+    assert scene["a"].line_width == 1.0
+    scene["cells"].line_width = 2.5
+    assert scene["a"].line_width == scene["b"].line_width == 2.5
+    for bad in (0, -1, 11, float("nan"), "thick", None):
+        with pytest.raises(ValueError, match="line_width"):
+            scene["a"].line_width = bad
+    scene["b"].line_width = 0.5
+    again = sw.Scene.from_json(
+        scene.to_json(), meshes={"a": trimesh.creation.icosphere(3), "b": trimesh.creation.icosphere(3)}
+    )
+    assert again["a"].line_width == 2.5 and again["b"].line_width == 0.5
+
+
 def test_add_takes_the_hatching_style_and_halo_and_checks_them_before_loading():
     scene = sw.Scene()
     (s,) = scene.add(trimesh.creation.icosphere(2), name="dots", hatching="stipple", halo=0.2)

@@ -15,7 +15,7 @@ import sline_widget as sw
 from conftest import DATA, needs_data
 from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields
 from sline_widget.geometry.view import chains, view_fields, zero_segments
-from sline_widget.stages import LINE_WIDTH
+from sline_widget.stages import line_pixels
 
 SVG = "{http://www.w3.org/2000/svg}"
 LABEL = "{http://www.inkscape.org/namespaces/inkscape}label"
@@ -116,13 +116,29 @@ def test_a_sphere_silhouette_is_one_closed_polyline_of_the_predicted_radius(gl, 
     half = math.tan(math.radians(15))
     zc = D if orthographic else D - r * r / D
     rc = r if orthographic else r * math.sqrt(D * D - r * r) / D
-    radius, w = rc / zc / half * size / 2, LINE_WIDTH * r / zc / half * size / 2
+    radius, w = rc / zc / half * size / 2, line_pixels(size)  # the width in screen units
     dist = np.hypot(*(pts - size / 2).T)
     # the polyline runs along the middle of the frame's line, which lies outside the contour (Eq. 1)
     assert dist == pytest.approx(radius + w / 2, abs=0.1)
     assert width == pytest.approx(w, rel=0.05)
     angles = np.sort(np.arctan2(*(pts - size / 2).T))
     assert np.diff(np.r_[angles, angles[0] + 2 * math.pi]).max() < math.radians(3)  # all the way round
+
+
+def test_svg_strokes_are_alike_for_a_large_and_a_small_structure(gl, tmp_path):
+    # screen units, as the frame draws them (test_lines.py): the widths follow the page, not the structure
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(5).apply_translation((-0.6, 0, 0)), name="big", gamma=0.0)
+    scene.add(trimesh.creation.icosphere(4, radius=0.05).apply_translation((0.6, 0, 0)), name="small", gamma=0.0)
+    scene.camera.set(target=(0, 0, 0), azimuth=0, elevation=0, distance=13.3)
+    for size in (300, 600):
+        groups = structures(export(scene, tmp_path, size, size, dpi=72))
+        for name in ("big", "small"):
+            widths = [w for _, _, w, _ in lines_of(groups[name], 1.0)]
+            assert widths and np.allclose(widths, line_pixels(size), rtol=0.05), (name, size)
+    scene["small"].line_width = 2.5
+    (line,) = lines_of(structures(export(scene, tmp_path, 300, 300, dpi=72))["small"], 1.0)
+    assert line[2] == pytest.approx(2.5 * line_pixels(300), rel=0.05)
 
 
 def test_lines_behind_an_opaque_structure_are_absent(gl, tmp_path):

@@ -24,6 +24,7 @@ from .mesh import Mesh
 from .stages import FILE_GAMMA, HATCH_STYLES, check_gamma
 from .validation import MAX_COORDINATE, MIN_EXTENT, number, unit
 
+MAX_LINE_WIDTH = 10.0  # the largest `Structure.line_width` factor
 FIT_FILL = 0.9  # the share of the frame's smaller side `Camera.fit` gives the scene's screen box
 
 # A qualitative palette of muted, print-safe colours (Tableau 10, lightened), so neighbours read apart.
@@ -94,11 +95,13 @@ class Structure(_Observed):
     group : "a/b/c" path or None — set all members at once with ``scene["a"]``
     hatching : "lines" (line-search strokes) or "stipple" (dots: one search step, paper Fig. 10)
     halo : stroke value of a seed's halo in [0, 1] (0.6 in the paper): lower gives darker, fuller strokes
+    line_width : a factor in (0, 10] on the width of its silhouette and contours, which is in screen units
+        (`stages.LINE_WIDTH` of the frame's height at 1, the same for every structure)
     vertex_colors : (n, 3) colours in 0–1, one per vertex of `mesh`, shading it instead of `color` (a molecule
         added with ``color_by="bfactor"``); None for the single colour. `color_scale` says what they show.
     """
 
-    _checked_fields = ("gamma", "color", "line_color", "opacity", "visible", "group", "hatching", "halo")
+    _checked_fields = ("gamma", "color", "line_color", "opacity", "visible", "group", "hatching", "halo", "line_width")
 
     def __init__(
         self,
@@ -116,13 +119,14 @@ class Structure(_Observed):
         halo=0.6,
         vertex_colors=None,
         color_scale=None,
+        line_width=1.0,
     ):
         object.__setattr__(self, "_owner", None)
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "mesh", mesh)
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "source", source)  # {"path", "part", "options"} or {"memory"}: for to_json
-        values = (gamma, color, line_color, opacity, visible, group, hatching, halo)
+        values = (gamma, color, line_color, opacity, visible, group, hatching, halo, line_width)
         for key, value in zip(self._checked_fields, values):
             object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
         self._set_vertex_colors(self._check_vertex_colors(vertex_colors), color_scale)
@@ -140,6 +144,7 @@ class Structure(_Observed):
     group: str | None
     hatching: str
     halo: float
+    line_width: float
     _colouring: tuple  # (vertex colours or None, their hash, their ColorScale): set together, read together
 
     def _check_gamma(self, v):
@@ -164,6 +169,12 @@ class Structure(_Observed):
 
     def _check_halo(self, v):
         return unit(v, f"halo of {self.name!r}")
+
+    def _check_line_width(self, v):
+        v = number(v, f"line_width of {self.name!r}", 0.0, MAX_LINE_WIDTH)
+        if v <= 0:
+            raise ValueError(f"line_width of {self.name!r} must be above 0 (a factor on the line width), got 0")
+        return v
 
     def _check_group(self, v):
         if v is None:
@@ -248,6 +259,7 @@ class Structure(_Observed):
             "kind": self.kind,
             "hatching": self.hatching,
             "halo": self.halo,
+            "line_width": self.line_width,
         }
 
     def __repr__(self) -> str:
@@ -1352,6 +1364,7 @@ _STRUCTURE_KEYS = (
     "kind",
     "hatching",
     "halo",
+    "line_width",
     "source",
 )
 _STRUCTURE_REQUIRED = ("name", "gamma", "color", "opacity", "visible")
@@ -1388,6 +1401,7 @@ def _style_of(d: dict) -> dict:
         "group": d.get("group"),
         "hatching": d.get("hatching", "lines"),
         "halo": d.get("halo", 0.6),
+        "line_width": d.get("line_width", 1.0),
     }
     if style["group"] is not None and not isinstance(style["group"], str):
         raise ValueError(f"group of {name!r} must be a string or null, got {style['group']!r}")

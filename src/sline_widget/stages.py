@@ -15,7 +15,12 @@ STAGE_NAMES = ("silhouette", "contours", "suggestive", "hatching", "shaded")  # 
 # [choice] docs/algorithms.md §5: not given in the paper, chosen on the shared data
 THETA_C_MIN = math.radians(15.0)
 T_D_MIN = 1.0
-LINE_WIDTH = 0.006  # Eq. 8
+# Eq. 8's width, in screen units: a share of the frame's height, times the structure's `line_width` factor.
+# [choice] docs/algorithms.md §4: the paper's width · F made a ligand's lines sub-pixel and a large part's
+# 4–10 px and heavier as the camera zoomed in; in screen units every structure's lines are alike, keep their
+# width in pixels while zooming and scale with the output, so a 2400-px export is a 512-px frame's picture
+# drawn finer, not with thinner lines. 0.003 is the 1.4–1.5 px a structure filling a 512² frame had.
+LINE_WIDTH = 0.003
 # line-search hatching (§3.4): cell size cs in units of F, the contact factor β, the damping τ_w of
 # Algorithm 1, how far the search reaches in cell sizes, and the share of each power-of-two level of the cell
 # size over which the seeds fade to the next level's (the paper's proposal against popping; 0 switches at
@@ -26,6 +31,12 @@ HATCH_STYLES = ("lines", "stipple")
 # the Γ of a structure loaded from a file unless one is given: contours with a trace of suggestive contours, the
 # chains of the README's first picture (`sline-widget demo`), not the plain Phong of Γ = 5
 FILE_GAMMA = 1.2
+
+
+def line_pixels(full_height: int, factor: float = 1.0) -> float:
+    """The line width in pixels (Eq. 8's `width`, at T = 1) in a frame `full_height` pixels high, for a structure
+    of `line_width` `factor`."""
+    return LINE_WIDTH * full_height * factor
 
 
 def check_gamma(value, what: str = "gamma") -> float:

@@ -23,7 +23,7 @@ import numpy as np
 from .geometry.view import chains, view_fields, zero_segments
 from .rendering.renderer import frame_view, get_renderer
 from .scene import Scene, to_hex
-from .stages import LINE_WIDTH, stages
+from .stages import line_pixels, stages
 from .validation import number, pixels
 
 KINDS = ("silhouette", "contours", "suggestive")  # as the layers of `Renderer.frame`
@@ -49,8 +49,8 @@ class _View:
     """The frame's camera as matrices, and the projection of model-space points to pixels."""
 
     def __init__(self, scene: Scene, width: int, height: int):
-        self.view, projection, _, _ = frame_view(scene, width / height)
-        self.view_projection = projection @ self.view
+        self.view, self.projection, _, _ = frame_view(scene, width / height)
+        self.view_projection = self.projection @ self.view
         self.size = np.array([width, height], np.float64)
 
     def pixels(self, p: np.ndarray) -> np.ndarray:
@@ -63,6 +63,11 @@ class _View:
 
     def eye_depth(self, p: np.ndarray) -> np.ndarray:
         return -(p @ self.view[2, :3] + self.view[2, 3])
+
+    def units_per_pixel(self, p: np.ndarray) -> np.ndarray:
+        """(n,) model units a pixel spans across the view ray at each point, as lines.glsl `width_at`."""
+        w = np.maximum(p @ self.view_projection[3, :3] + self.view_projection[3, 3], 1e-30)
+        return 2.0 * w / (self.projection[1, 1] * self.size[1])
 
 
 def pixel_index(xy: np.ndarray, shape) -> tuple[np.ndarray, np.ndarray]:
@@ -129,7 +134,7 @@ def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _D
     mesh, camera = s.mesh, scene.camera
     fields = mesh.render_fields()
     F = mesh.feature_size
-    width_F = LINE_WIDTH * F
+    width_px = line_pixels(int(view.size[1]), s.line_width)
     if camera.orthographic:
         vf = view_fields(fields, mesh.vertices, view_direction=camera.direction)
     else:
@@ -176,14 +181,15 @@ def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _D
         normals = fields.normals[e[:, 0]] + tt[:, None] * (fields.normals[e[:, 1]] - fields.normals[e[:, 0]])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
         pieces += _visible_pieces(
-            kind, points, normals, point_chain, closed, st, width_F, T_contour, view, own, blockers, cover
+            kind, points, normals, point_chain, closed, st, width_px, F, T_contour, view, own, blockers, cover
         )
     return pieces
 
 
-def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_contour, view, own, blockers, cover):
+def _visible_pieces(kind, points, normals, point_chain, closed, st, width_px, F, T_contour, view, own, blockers, cover):
     """Sample each chain every `SAMPLE_STEP` pixels, test the samples as the line pass's fragments are tested,
-    and cut the chains where what the samples show changes."""
+    and cut the chains where what the samples show changes; `width_px` is the line width in pixels, F the
+    structure's feature size."""
     n = len(points)
     same = np.r_[point_chain[1:] == point_chain[:-1], False]
     nxt = np.where(same, np.arange(n) + 1, np.arange(n))
@@ -203,17 +209,18 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_F, T_c
     sample_chain = point_chain[which]
 
     base = view.pixels(p)
-    per_width = view.pixels(p + width_F * nrm) - base  # one line width across, in pixels
+    width = width_px * view.units_per_pixel(p)  # one line width in model units at each sample (lines.glsl)
+    per_width = view.pixels(p + width[:, None] * nrm) - base  # one line width across, in pixels
     ppw = np.maximum(np.linalg.norm(per_width, axis=1), 1e-9)
     inside = (base[:, 0] >= 0) & (base[:, 0] < view.size[0]) & (base[:, 1] >= 0) & (base[:, 1] < view.size[1])
 
     def seen(across):
         """Where a quad's fragment `across` widths out from the line passes the tests of lines.glsl:
         (visible, on the structure's own footprint)."""
-        q = p + (across * width_F)[:, None] * nrm
+        q = p + (across * width)[:, None] * nrm
         at = view.pixels(q)
-        depth = view.eye_depth(q) - 0.5 * width_F  # the quads' depth_bias toward the eye
-        tol = 1e-4 * width_F / LINE_WIDTH
+        depth = view.eye_depth(q) - 0.5 * width  # the quads' half a width toward the eye
+        tol = 1e-4 * F
         covered, full, far = own.at(at, inside)
         vis = inside & ~(full & (depth > far + tol))
         if blockers is not None:

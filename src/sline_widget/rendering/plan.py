@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..scene import bounding_sphere
-from ..stages import LINE_WIDTH, Stages, stages
+from ..stages import Stages, line_pixels, stages
 
 OWN_PAGES_BYTES = 256 << 20  # own-depth pages of a frame past this are packed (`pack`)
 MAX_PEELS = 8  # depth-peeling layers at most (the stop rule ends it earlier, at the first empty layer)
@@ -217,13 +217,10 @@ class Plan:
         return self.peeled and len(self.sources) <= self.max_sources
 
 
-def line_margin(mesh, distance: float, near: float, camera, full_height: int) -> int:
+def line_margin(structure, full_height: int) -> int:
     """Pixels by which a structure's lines can reach past its box on screen: a line quad is at most a line width
-    wide, but at least a pixel (lines.glsl `reach`), measured at the structure's nearest possible point."""
-    F = mesh.feature_size  # the structure's own: its lines are as wide drawn from a decimated copy
-    d = camera.distance if camera.orthographic else max(distance - F * 1.01, near)
-    px_per_unit = full_height / (2 * d * math.tan(math.radians(camera.fov) / 2))
-    return math.ceil(LINE_WIDTH * F * px_per_unit) + 3
+    wide (in pixels), but at least a pixel (lines.glsl `reach`)."""
+    return math.ceil(line_pixels(full_height, structure.line_width)) + 3
 
 
 def plan_frame(
@@ -255,7 +252,7 @@ def plan_frame(
         if s.visible and s.opacity > 0:
             mesh = meshes.get(s.name, s.mesh)
             distance = float(np.linalg.norm(eye - bounding_sphere(s)[0]))
-            margin = line_margin(s.mesh, distance, near, camera, full_height)
+            margin = line_margin(s, full_height)
             entries.append(
                 Entry(s, mesh, stages(s.gamma), distance, screen_rect(mesh.bounds, view_projection, w, h, margin))
             )

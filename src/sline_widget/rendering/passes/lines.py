@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from ...stages import LINE_WIDTH
+from ...stages import line_pixels
 from . import Own, Tile
 
 HIDDEN_MARGIN = 1.0  # F: how far behind its structure's own surface a line quad is dropped before drawing
@@ -58,7 +58,6 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
     coverage = plan.layer is not None
     buffers = tile.draw_buffers(e)
     F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
-    width_F = LINE_WIDTH * F
     fbo.use()
     ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)  # quads face either way: no culling
     own = tile.owns[e.name]
@@ -77,14 +76,13 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
         {
             "own_depth": 0,
             **own.uniforms(),
-            "width_F": width_F,
+            "width_px": line_pixels(tile.full_height, s.line_width),
             "T_contour": max(st.T_S, st.T_C),
             "T_S": st.T_S,
             "T_C": st.T_C,
             "T_SC": st.T_SC if st.suggestive else 0.0,
             "t_d_F2": st.t_d / F**2,
             "cos_theta_c": math.cos(st.theta_c_sc),
-            "depth_bias": 0.5 * width_F,
             "depth_tolerance": 1e-4 * F,
             "hidden_margin": HIDDEN_MARGIN * F,
             "layer": LAYER_CODE.get(plan.layer or "", 0),

@@ -1,7 +1,8 @@
 // Object-space contours, silhouettes and suggestive contours (paper §3.2–3.3, Eqs. 1, 8, 9; docs/algorithms.md §2,
 // §4, §5). The geometry shader finds the zero crossings of <n,l> and of κ_r·sin²θ in each triangle and emits
-// a quad p̂ → p̂ + a·F·n̂ sticking out of the surface. The fragment shader tells silhouette from contour by
-// the structure's own footprint: outside it the quad is the outline against everything that is not itself.
+// a quad p̂ → p̂ + a·n̂ sticking out of the surface, a = width · T with the width in screen units (pixels at
+// p̂'s depth). The fragment shader tells silhouette from contour by the structure's own footprint: outside it
+// the quad is the outline against everything that is not itself.
 // The contour of the smoothed normals can lie inside the footprint of a coarse or open mesh and leave the
 // outline open, so the mesh's own outline is drawn too: each edge between a front- and a back-facing face
 // (the faces' own normals) and each boundary edge, as a quad on the far side of the edge from its face,
@@ -39,13 +40,12 @@ uniform mat4 view;
 uniform mat4 projection;
 uniform mat4 view_projection;
 uniform vec2 viewport;      // the tile's size in pixels
-uniform float width_F;      // width · F in model units (Eq. 8 without T)
+uniform float width_px;     // the line width in pixels (Eq. 8 without T, in screen units: stages.line_pixels)
 uniform float T_contour;    // max(T_S, T_C): the contour quad's length in widths
 uniform float T_SC;         // > 0: look for suggestive contours
 uniform float t_d_F2;       // t_d / F²: condition 2
 uniform float cos_theta_c;  // condition 3, acos(cos θ) > θ_c ⇔ cos θ < cos θ_c
-uniform float depth_bias;   // model units toward the eye, so lines win over their own surface
-out float g_across;         // distance from the surface across the quad, in widths (width · F)
+out float g_across;         // distance from the surface across the quad, in line widths
 out float g_eye_depth;
 flat out int g_kind;        // 1 contour (silhouette or interior), 2 the mesh's outline, 3 suggestive
 flat out vec2 g_out;        // the quad's direction away from the surface on screen (unit, pixels)
@@ -73,9 +73,18 @@ uniform float hidden_margin;  // model units behind the own surface that no end 
 
 struct Corner { vec4 clip; float eye_depth; };
 
-Corner corner(vec3 p, vec3 n, float across) {
-    vec3 q = p + across * width_F * n;
-    q += depth_bias * to_eye(q);  // along the view ray: the screen position stays
+// the line width at p in model units: width_px at p's depth (a length across the view ray there spans
+// projection[1][1] · viewport.y / 2 / w pixels a unit, w the clip w: the eye depth, or 1 in an orthographic view)
+float width_at(vec3 p) {
+    float w = max((view_projection * vec4(p, 1.0)).w, 1e-30);
+    return width_px * 2.0 * w / (projection[1][1] * viewport.y);
+}
+
+// `across` widths (`width` model units each) from p along n, moved half a width toward the eye along the view
+// ray (the screen position stays) so the line wins over its own surface
+Corner corner(vec3 p, vec3 n, float across, float width) {
+    vec3 q = p + across * width * n;
+    q += 0.5 * width * to_eye(q);
     vec4 e = view * vec4(q, 1.0);
     return Corner(projection * e, -e.z);
 }
@@ -103,16 +112,18 @@ void emit(Corner c, float across, int kind) {
 // what is wider than the line as faint as the line is thin). At most MAX_REACH widths, where n points
 // nearly at the eye and a pixel would be far out toward the camera.
 const float MAX_REACH = 16.0;
-float reach(vec3 p, vec3 n, float extent) {
-    vec4 a = view_projection * vec4(p, 1.0), b = view_projection * vec4(p + width_F * n, 1.0);
+float reach(vec3 p, vec3 n, float extent, float width) {
+    vec4 a = view_projection * vec4(p, 1.0), b = view_projection * vec4(p + width * n, 1.0);
     float pixels = length((b.xy / b.w - a.xy / a.w) * 0.5 * viewport);
     return max(extent, min(1.0 / max(pixels, 1e-6), MAX_REACH));
 }
 
 // the quad from pa and pb along na and nb, `extent` widths long
 void band(vec3 pa, vec3 pb, vec3 na, vec3 nb, float extent, int kind) {
-    float ra = reach(pa, na, extent), rb = reach(pb, nb, extent);
-    Corner a0 = corner(pa, na, 0.0), a1 = corner(pa, na, ra), b0 = corner(pb, nb, 0.0), b1 = corner(pb, nb, rb);
+    float wa = width_at(pa), wb = width_at(pb);
+    float ra = reach(pa, na, extent, wa), rb = reach(pb, nb, extent, wb);
+    Corner a0 = corner(pa, na, 0.0, wa), a1 = corner(pa, na, ra, wa);
+    Corner b0 = corner(pb, nb, 0.0, wb), b1 = corner(pb, nb, rb, wb);
     // a contour behind the structure's own surface (the far side, the depths of a fold) would be discarded
     // fragment by fragment; dropped here, it costs llvmpipe no primitive
     if (hidden(a0) && hidden(a1) && hidden(b0) && hidden(b1)) return;
