@@ -437,3 +437,82 @@ def test_line_face_preselection_keeps_the_faces_of_the_mesh_outline():
         keep = line_faces(*args, neighbours=neighbours)
         assert outline.any() and (keep >= outline).all() and (keep >= line_faces(*args)).all()
         assert not (line_faces(*args) >= outline).all(), "the smoothed normals alone miss outline faces"
+
+
+def spl_parcels(gamma):
+    import warnings
+
+    scene = sw.Scene()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sw.UnitsWarning)
+        for path in sorted((DATA / "brain_atlas_spl_subcortical").glob("*.vtk")):
+            scene.add(path, gamma=gamma)
+    scene.camera.set(azimuth=30, elevation=15)
+    scene.camera.fit(scene)
+    return scene
+
+
+def ink_fragments(coverage, shorter=8.0, longer=30.0):
+    """(how many connected fragments of ink are shorter than `shorter` pixels (their box's diagonal), their
+    ink, the ink of those longer than `longer`)."""
+    from scipy import ndimage
+
+    label, n = ndimage.label(coverage > 8, structure=np.ones((3, 3)))
+    boxes = ndimage.find_objects(label)
+    extent = np.array([math.hypot(a.stop - a.start, b.stop - b.start) for a, b in boxes])
+    ink = np.asarray(ndimage.sum(coverage / 255.0, label, np.arange(1, n + 1)))
+    return int((extent < shorter).sum()), float(ink[extent < shorter].sum()), float(ink[extent > longer].sum())
+
+
+@needs_data
+def test_suggestive_dust_fades_by_its_length_on_screen(gl, monkeypatch):
+    # issue 17, defect 6: the marching-cubes parcels of the SPL atlas at Γ 1.5 broke their suggestive contours
+    # into fragments a few pixels long (58 under 8 px at 512², 78 px of ink). A chain shorter on screen than
+    # SUGGESTIVE_FADE[0] line widths is no longer drawn and fades in up to [1]: 14 fragments, 11 of ink;
+    # the long ones keep their ink (-4%)
+    from sline_widget.rendering.passes import lines
+
+    scene = spl_parcels(1.5)
+    _, layers = sw.render(scene, 512, 512, layers=True)
+    short, short_ink, long_ink = ink_fragments(layers["suggestive"])
+    monkeypatch.setattr(lines, "SUGGESTIVE_FADE", (0.0, 0.0))  # every chain whole: the dust as it was
+    _, before = sw.render(scene, 512, 512, layers=True)
+    short_before, short_ink_before, long_ink_before = ink_fragments(before["suggestive"])
+    assert short_before > 40 and short <= short_before / 3
+    assert short_ink <= short_ink_before / 4
+    assert long_ink == pytest.approx(long_ink_before, rel=0.1)
+    assert np.array_equal(layers["silhouette"], before["silhouette"])  # only the suggestive contours change
+
+
+def test_a_chain_fades_by_its_length_on_screen():
+    from sline_widget.geometry.view import Segments, chain_fade
+
+    # three chains of 2, 6 and 12 unit segments along a strip of triangles (each segment ends on the edge where
+    # the next starts), a pixel each
+    def strip(n, first):
+        v = first + np.arange(n + 1)
+        return np.stack([np.c_[v[:-1], v[:-1] + 1000], np.c_[v[1:], v[1:] + 1000]], axis=1)
+
+    edges = np.concatenate([strip(2, 0), strip(6, 10), strip(12, 30)])
+    n = len(edges)
+    seg = Segments(np.arange(n), edges, np.full((n, 2), 0.5), np.zeros((n, 3)), np.zeros((n, 3)))
+    fade = chain_fade(seg, 2000, np.ones(n), (4.0, 10.0))
+    assert np.all(fade[:2] == 0) and np.all(fade[-12:] == 1)
+    assert np.allclose(fade[2:8], fade[2])  # one fade along a chain: smoothstep at (6 − 4)/(10 − 4)
+    assert fade[2] == pytest.approx((1 / 3) ** 2 * (3 - 2 / 3))
+
+
+def test_suggestive_fade_looks_only_where_the_preselection_keeps():
+    from sline_widget.geometry import line_faces, suggestive_fade
+
+    mesh = sw.Mesh.from_arrays(*(lambda t: (t.vertices, t.faces))(torus()))
+    fields = mesh.render_fields(show_progress=False)
+    eye = np.array([3.0, -2.0, 1.5])
+    toward = eye / np.linalg.norm(eye)
+    test = (math.cos(math.radians(60)), 1.0)
+    keep = line_faces(fields, mesh.vertices, mesh.faces, eye, toward, False, test)
+    args = (fields, mesh.vertices, mesh.faces, eye, toward, False, *test, 300.0, (5.0, 10.0))
+    everywhere = suggestive_fade(*args)
+    assert (everywhere > 0).sum() > 50 and not (everywhere[~keep] > 0).any()
+    assert np.array_equal(suggestive_fade(*args, keep=keep), everywhere)
+    assert (suggestive_fade(*args[:-1], (1e6, 2e6)) == 0).all()  # every chain shorter than that

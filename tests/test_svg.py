@@ -273,12 +273,14 @@ def test_over_the_raster_a_line_behind_a_translucent_fill_shows_as_the_frame_sho
             s.opacity = 0.7  # from Γ 4 on opacity 1 is opaque (issue 17, defect 3)
 
     def opacities(root):
-        """{structure: the stroke opacity of each point of its lines}"""
+        """{structure: the stroke opacity of each point of its contours and silhouettes} (a short suggestive
+        contour fades by its length, test_suggestive_dust_fades_by_its_length_on_screen)"""
         return {
             name: [
                 float(el.get("stroke-opacity", 1))
-                for el in g.iter()
-                if el.tag.endswith(("polyline", "polygon"))
+                for sub in g.findall(f"{SVG}g")
+                if sub.get("class") != "suggestive"
+                for el in sub
                 for _ in el.get("points").split()
             ]
             for name, g in structures(root).items()
@@ -342,3 +344,33 @@ def test_contour_segments_chain_into_the_loops_of_the_zero_set():
     keep = mesh.vertices[mesh.faces].mean(axis=1)[:, 0] > 0
     order, chain, closed = chains(zero_segments(vf.ndotl, mesh.vertices, mesh.faces, keep), len(mesh.vertices))
     assert chain.max() == 1 and not closed.any()
+
+
+@needs_data
+def test_short_suggestive_contours_fade_in_the_svg_as_in_the_frame(gl, monkeypatch):
+    # issue 17, defect 6: the vector export drops and fades the chains the line pass does
+    import warnings
+
+    scene = sw.Scene()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sw.UnitsWarning)
+        for path in sorted((DATA / "brain_atlas_spl_subcortical").glob("*.vtk"))[:6]:
+            scene.add(path, gamma=1.5)
+    scene.camera.set(azimuth=30, elevation=15)
+    scene.camera.fit(scene)
+
+    def suggestive(lines):
+        return [p for pieces in lines.values() for p in pieces if p.kind == "suggestive"]
+
+    def length(p):
+        return float(np.linalg.norm(np.diff(p.points, axis=0), axis=1).sum())
+
+    faded = suggestive(sw.vector.scene_lines(scene, 512, 512))
+    monkeypatch.setattr(sw.vector, "SUGGESTIVE_FADE", (0.0, 0.0))
+    whole = suggestive(sw.vector.scene_lines(scene, 512, 512))
+    shortest = sw.stages.SUGGESTIVE_FADE[0] * line_pixels(512)
+    assert all(p.opacity == 1 for p in whole) and sum(length(p) < shortest for p in whole) > 10
+    assert sum(length(p) < shortest for p in faded) <= sum(length(p) < shortest for p in whole) / 3
+    assert any(0 < p.opacity < 1 for p in faded) and all(0 < p.opacity <= 1 for p in faded)
+    long = sum(length(p) for p in whole if length(p) > 30)
+    assert sum(length(p) for p in faded if length(p) > 30) == pytest.approx(long, rel=0.05)

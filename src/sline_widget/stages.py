@@ -21,6 +21,10 @@ T_D_MIN = 1.0
 # width in pixels while zooming and scale with the output, so a 2400-px export is a 512-px frame's picture
 # drawn finer, not with thinner lines. 0.003 is the 1.4–1.5 px a structure filling a 512² frame had.
 LINE_WIDTH = 0.003
+# [choice] docs/algorithms.md §5: a suggestive contour whose chain is shorter on screen than the first of these
+# (in line widths) is not drawn, and fades in up to the second: Eq. 9's thresholds leave marching-cubes meshes
+# (the SPL parcels) a dust of fragments a few pixels long
+SUGGESTIVE_FADE = (5.0, 10.0)
 # line-search hatching (§3.4): cell size cs in units of F, the contact factor β, the damping τ_w of
 # Algorithm 1, how far the search reaches in cell sizes, and the share of each power-of-two level of the cell
 # size over which the seeds fade to the next level's (the paper's proposal against popping; 0 switches at

@@ -20,10 +20,18 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
-from .geometry.view import chains, view_fields, zero_segments
+from .geometry.view import (
+    chain_fade,
+    chains,
+    pixels_per_unit,
+    screen_lengths,
+    suggestive_segments,
+    view_fields,
+    zero_segments,
+)
 from .rendering.renderer import frame_view, get_renderer
 from .scene import Scene, to_hex
-from .stages import line_pixels, stages
+from .stages import SUGGESTIVE_FADE, line_pixels, stages
 from .validation import number, pixels
 
 KINDS = ("silhouette", "contours", "suggestive")  # as the layers of `Renderer.frame`
@@ -139,27 +147,25 @@ def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _D
         vf = view_fields(fields, mesh.vertices, view_direction=camera.direction)
     else:
         vf = view_fields(fields, mesh.vertices, camera_position=camera.eye)
-    found = []
+    found = []  # (kind, segments, how much of each shows)
     T_contour = max(st.T_S, st.T_C)
     if T_contour > 0:
-        found.append(("contour", zero_segments(vf.ndotl, mesh.vertices, mesh.faces)))
+        seg = zero_segments(vf.ndotl, mesh.vertices, mesh.faces)
+        found.append(("contour", seg, np.ones(len(seg.faces))))
     if st.suggestive:
-        front = (vf.ndotl[mesh.faces] > 0).any(axis=1)  # lines.glsl: a triangle with a front-facing corner
-        seg = zero_segments(vf.kr_s, mesh.vertices, mesh.faces, keep=front)
-        e0, e1 = seg.edges[..., 0], seg.edges[..., 1]
-
-        def at_ends(f):
-            return f[e0] + seg.t * (f[e1] - f[e0])
-
-        c, dw = at_ends(vf.ndotl), at_ends(vf.dwkr)
-        sin = np.sqrt(np.maximum(1.0 - c * c, 0.0))
-        cos_c = math.cos(st.theta_c_sc)
-        # conditions 2 (D_ŵκ = D_wκ / sin θ > t_d) and 3 (θ > θ_c, front-facing) at both ends, as lines.glsl
-        ok = ((dw > st.t_d / F**2 * sin) & (c > 0) & (c < cos_c)).all(axis=1)
-        found.append(("suggestive", type(seg)(*(a[ok] for a in seg))))
+        # conditions 2 and 3 of Eq. 9 at both ends, and the fade of short chains, as the line pass draws them
+        seg = suggestive_segments(
+            vf.ndotl, vf.kr_s, vf.dwkr, mesh.vertices, mesh.faces, math.cos(st.theta_c_sc), st.t_d / F**2
+        )
+        per_unit = pixels_per_unit(camera, int(view.size[1]))
+        lengths = screen_lengths(seg.start, seg.end, camera.eye, camera.direction, camera.orthographic, per_unit)
+        shortest = (SUGGESTIVE_FADE[0] * width_px, SUGGESTIVE_FADE[1] * width_px)
+        fade = chain_fade(seg, len(mesh.vertices), lengths, shortest)
+        shows = fade > 0
+        found.append(("suggestive", type(seg)(*(a[shows] for a in seg)), fade[shows]))
 
     pieces: list[Polyline] = []
-    for kind, seg in found:
+    for kind, seg, fade in found:
         if not len(seg.faces):
             continue
         order, chain, closed = chains(seg, len(mesh.vertices))
@@ -172,6 +178,7 @@ def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _D
         end_of = seg.end[order][index]
         points = np.where(is_end[:, None], end_of, start)
         point_chain = chain[index]
+        point_fade = fade[order][index]
         # the normal there, interpolated along the mesh edge as lines.glsl does
         edge = seg.edges[order][index]
         t = seg.t[order][index]
@@ -181,15 +188,31 @@ def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _D
         normals = fields.normals[e[:, 0]] + tt[:, None] * (fields.normals[e[:, 1]] - fields.normals[e[:, 0]])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
         pieces += _visible_pieces(
-            kind, points, normals, point_chain, closed, st, width_px, F, T_contour, view, own, blockers, cover
+            kind,
+            points,
+            normals,
+            point_chain,
+            point_fade,
+            closed,
+            st,
+            width_px,
+            F,
+            T_contour,
+            view,
+            own,
+            blockers,
+            cover,
         )
     return pieces
 
 
-def _visible_pieces(kind, points, normals, point_chain, closed, st, width_px, F, T_contour, view, own, blockers, cover):
+def _visible_pieces(
+    kind, points, normals, point_chain, point_fade, closed, st, line_px, F, T_contour, view, own, blockers, cover
+):
     """Sample each chain every `SAMPLE_STEP` pixels, test the samples as the line pass's fragments are tested,
-    and cut the chains where what the samples show changes; `width_px` is the line width in pixels, F the
-    structure's feature size."""
+    and cut the chains where what the samples show changes; `line_px` is the line width in pixels, F the
+    structure's feature size, `point_fade` how much of the line shows at each point (a short suggestive
+    contour's fade, constant along a chain)."""
     n = len(points)
     same = np.r_[point_chain[1:] == point_chain[:-1], False]
     nxt = np.where(same, np.arange(n) + 1, np.arange(n))
@@ -207,9 +230,10 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_px, F,
     nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
     is_vertex = u == 0
     sample_chain = point_chain[which]
+    sample_fade = point_fade[which]
 
     base = view.pixels(p)
-    width = width_px * view.units_per_pixel(p)  # one line width in model units at each sample (lines.glsl)
+    width = line_px * view.units_per_pixel(p)  # one line width in model units at each sample (lines.glsl)
     per_width = view.pixels(p + width[:, None] * nrm) - base  # one line width across, in pixels
     ppw = np.maximum(np.linalg.norm(per_width, axis=1), 1e-9)
     inside = (base[:, 0] >= 0) & (base[:, 0] < view.size[0]) & (base[:, 1] >= 0) & (base[:, 1] < view.size[1])
@@ -293,7 +317,8 @@ def _visible_pieces(kind, points, normals, point_chain, closed, st, width_px, F,
                 continue
             code = int(label[idx[-1]])
             kind_of = KINDS[code // 8 - 1]
-            pieces.append(Polyline(kind_of, pts, float(width_px[idx].mean()), whole, (code % 8) / 4))
+            shows = round((code % 8) / 4 * float(sample_fade[idx].mean()), 2)
+            pieces.append(Polyline(kind_of, pts, float(width_px[idx].mean()), whole, shows))
     return pieces
 
 

@@ -6,7 +6,8 @@ the view-dependent fields of one camera, in the notation of docs/algorithms.md �
 * `curvature` — Max's normals, Voronoi areas, Rusinkiewicz's shape operator and its derivative;
 * `smoothing` — the optional rtsc-style diffusion of normals, curvature and derivative;
 * `bounds` — the enclosing sphere and the feature size F;
-* `view` — <n, l>, κ_r·sin²θ, D_wκ and the light gradient for one camera, and the faces a line pass needs;
+* `view` — <n, l>, κ_r·sin²θ, D_wκ and the light gradient for one camera, the faces a line pass needs, and the
+  suggestive contours' fade by their length on screen;
 * `arrays` — the component-array and block helpers the others share.
 
 Conventions (trimesh2): outward normals, II(x, y) = <D_x n, y> without a minus sign, so an outward sphere of
@@ -17,7 +18,15 @@ frame, so flipping e1 negates it.
 from .bounds import enclosing_sphere, feature_size
 from .curvature import corner_areas, vertex_normals
 from .fields import CACHE_ENV, CACHE_VERSION, DEFAULT_SMOOTHING, RENDER_SMOOTHING, SurfaceFields, clear_cache
-from .view import ViewFields, adjacency_indices, face_neighbours, line_faces, radial_derivative, view_fields
+from .view import (
+    ViewFields,
+    adjacency_indices,
+    face_neighbours,
+    line_faces,
+    radial_derivative,
+    suggestive_fade,
+    view_fields,
+)
 
 __all__ = [
     "CACHE_ENV",
@@ -34,6 +43,7 @@ __all__ = [
     "feature_size",
     "line_faces",
     "radial_derivative",
+    "suggestive_fade",
     "vertex_normals",
     "view_fields",
 ]

@@ -230,6 +230,113 @@ def zero_segments(field: np.ndarray, vertices, faces, keep: np.ndarray | None = 
     return Segments(rows, edges, t, start, end)
 
 
+def suggestive_segments(ndotl, kr_s, dwkr, vertices, faces, cos_theta_c: float, t_d_F2: float, keep=None) -> Segments:
+    """The suggestive-contour segments the line pass draws (lines.glsl): the zero crossings of κ_r·sin²θ
+    (`kr_s`) in faces with a front-facing corner, where both ends pass conditions 2 (D_wκ > t_d·sin θ) and 3
+    (0 < cos θ < cos θ_c) of Eq. 9, `ndotl` and `dwkr` interpolated there; per-vertex fields over `vertices`."""
+    faces = np.asarray(faces)
+    front = (ndotl[faces] > 0).any(axis=1)
+    seg = zero_segments(kr_s, vertices, faces, keep=front if keep is None else front & keep)
+    e0, e1 = seg.edges[..., 0], seg.edges[..., 1]
+    c = ndotl[e0] + seg.t * (ndotl[e1] - ndotl[e0])
+    dw = dwkr[e0] + seg.t * (dwkr[e1] - dwkr[e0])
+    sin = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+    ok = ((dw > t_d_F2 * sin) & (c > 0) & (c < cos_theta_c)).all(axis=1)
+    return Segments(*(a[ok] for a in seg))
+
+
+def pixels_per_unit(camera, full_height: int) -> float:
+    """The pixels a model unit spans across the view ray in a frame `full_height` pixels high: in an
+    orthographic view; in a perspective one at eye depth 1 (divide by the depth), as `screen_lengths` takes it."""
+    per_unit = full_height / (2 * math.tan(math.radians(camera.fov) / 2))
+    return per_unit / camera.distance if camera.orthographic else per_unit
+
+
+def screen_lengths(start, end, eye, toward_eye, orthographic: bool, pixels_per_unit: float) -> np.ndarray:
+    """(s,) the length in pixels of segments `start` → `end` on screen: their part across the view ray, times
+    `pixels_per_unit` (of an orthographic view; of a perspective one at eye depth 1, divided by the depth)."""
+    start, end = np.asarray(start, np.float64), np.asarray(end, np.float64)
+    d = end - start
+    toward = np.asarray(toward_eye, np.float64)
+    if orthographic:
+        u = np.broadcast_to(toward, d.shape)
+        scale = np.full(len(d), float(pixels_per_unit))
+    else:
+        r = np.asarray(eye, np.float64) - 0.5 * (start + end)
+        u = r / np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-300)
+        scale = pixels_per_unit / np.maximum(r @ toward, 1e-300)
+    across = d - np.einsum("ij,ij->i", d, u)[:, None] * u
+    return np.linalg.norm(across, axis=1) * scale
+
+
+def chain_fade(segments: Segments, n_vertices: int, lengths, fade: tuple[float, float]) -> np.ndarray:
+    """(s,) per segment how much of it shows by the length of its chain (`chains`) on screen: 0 for a chain
+    shorter than fade[0] pixels, rising smoothly to 1 at fade[1]; `lengths` the segments' own on screen."""
+    n = len(segments.faces)
+    if n == 0:
+        return np.zeros(0)
+    order, chain, _ = chains(segments, n_vertices)
+    total = np.bincount(chain, np.asarray(lengths)[order])
+    lo, hi = fade
+    x = np.clip((total - lo) / (hi - lo), 0.0, 1.0) if hi > lo else (total >= lo).astype(np.float64)
+    out = np.empty(n)
+    out[order] = (x * x * (3 - 2 * x))[chain]
+    return out
+
+
+def suggestive_fade(
+    fields: SurfaceFields,
+    vertices,
+    faces,
+    eye,
+    toward_eye,
+    orthographic: bool,
+    cos_theta_c: float,
+    t_d_F2: float,
+    pixels_per_unit: float,
+    fade: tuple[float, float],
+    keep: np.ndarray | None = None,
+) -> np.ndarray:
+    """(m,) float32 per face how much of its suggestive contour the line pass draws: 0 where it has none
+    (`suggestive_segments`), else the fade of its chain by its length on screen (`chain_fade`, `screen_lengths`
+    with `pixels_per_unit`). A marching-cubes mesh breaks its suggestive contours into many fragments a few
+    pixels long, dust that Eq. 9's thresholds leave (issue 17, defect 6). Looks only at the faces in `keep`
+    (`line_faces` keeps every face with a suggestive contour), on the vertices they use."""
+    p = np.asarray(getattr(vertices, "vertices", vertices), np.float64)
+    faces = np.asarray(faces)
+    out = np.zeros(len(faces), np.float32)
+    rows = np.arange(len(faces)) if keep is None else np.nonzero(keep)[0]
+    if not len(rows):
+        return out
+    used, local = np.unique(faces[rows], return_inverse=True)
+    local = local.reshape(-1, 3)
+    q = p[used]
+    if orthographic:
+        l = np.broadcast_to(np.asarray(toward_eye, np.float64), q.shape)
+    else:
+        l = np.asarray(eye, np.float64) - q
+        l = l / np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
+    n, e1, e2 = fields.normals[used], fields.e1[used], fields.e2[used]
+    k1, k2 = fields.k1[used], fields.k2[used]
+    ndotl = np.einsum("ij,ij->i", n, l)
+    x, y = np.einsum("ij,ij->i", e1, l), np.einsum("ij,ij->i", e2, l)
+    kr_s = k1 * x * x + k2 * y * y
+    sub = _Curvature(k1, k2, fields.dcurv[used])
+    dwkr = radial_derivative(sub, ndotl, x, y, head_on=1e-12)  # type: ignore[arg-type]  # as fields.glsl computes it
+    seg = suggestive_segments(ndotl, kr_s, dwkr, q, local, cos_theta_c, t_d_F2)
+    lengths = screen_lengths(seg.start, seg.end, eye, toward_eye, orthographic, pixels_per_unit)
+    out[rows[seg.faces]] = chain_fade(seg, len(used), lengths, fade)
+    return out
+
+
+class _Curvature(NamedTuple):
+    """The curvature fields `radial_derivative` reads, at some of the vertices."""
+
+    k1: np.ndarray
+    k2: np.ndarray
+    dcurv: np.ndarray
+
+
 def chains(segments: Segments, n_vertices: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Join segments that meet on a mesh edge into chains, without a Python loop over segments (pointer
     jumping: each round doubles how far every segment sees along its chain).

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry import adjacency_indices, face_neighbours, line_faces
+from ..geometry import adjacency_indices, face_neighbours, line_faces, suggestive_fade
 from .programs import program
 
 GPU_CACHE_BYTES = 1 << 30
@@ -64,6 +64,7 @@ class MeshBuffers:
         self.colors: OrderedDict[str, Any] = OrderedDict()  # Colors.key → its buffer, newest last
         self.candidates: tuple[Any, dict] | None = None  # the faces the line pass looks at this frame, their VAOs
         self._candidates_for: tuple | None = None  # the view they were selected for (tiles and layers share it)
+        self.fades: Any = None  # the candidates' suggestive-contour fades, a float each (a storage buffer)
         self._corners: list | None = None
         self._neighbours: np.ndarray | None = None  # the face across each edge, for the mesh's own outline
         self._adjacency: np.ndarray | None = None  # GL's triangles with adjacency, six indices a face
@@ -90,6 +91,7 @@ class MeshBuffers:
     @property
     def nbytes(self) -> int:
         extra = (self.fields.size if self.fields else 0) + (self.candidates[0].size if self.candidates else 0)
+        extra += self.fades.size if self.fades is not None else 0
         extra += sum(b.size for b in self.colors.values())
         return self.basic.size + self.index.size + extra
 
@@ -143,12 +145,16 @@ class MeshBuffers:
             self.fields = self.ctx.buffer(data.tobytes())
         return self.fields
 
-    def line_faces(self, prog, camera, suggestive: tuple[float, float] | None):
+    def line_faces(self, prog, camera, suggestive: tuple | None):
         """A VAO of triangles with adjacency over only the faces `geometry.line_faces` keeps for this view
-        (the neighbours tell the mesh's own outline), and its vertex count."""
+        (the neighbours tell the mesh's own outline), its vertex count, and a storage buffer of a float per
+        face of it: how much of its suggestive contour is drawn (`geometry.suggestive_fade`; 0 without one).
+
+        suggestive : (cos θ_c, t_d / F², pixels a unit (at eye depth 1 in a perspective view), the chain length
+            in pixels where a suggestive contour starts to show, and where it shows whole), or None."""
         view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
         if view == self._candidates_for and self.candidates is not None and prog.glo in self.candidates[1]:
-            return self.candidates[1][prog.glo], self._candidate_count
+            return self.candidates[1][prog.glo], self._candidate_count, self.fades
         mesh = self.mesh
         if self._corners is None:
             self._corners = [np.ascontiguousarray(mesh.faces[:, k]) for k in range(3)]
@@ -161,12 +167,35 @@ class MeshBuffers:
             camera.eye,
             camera.direction,
             camera.orthographic,
-            suggestive,
+            None if suggestive is None else suggestive[:2],
             self._corners,
             self._neighbours,
         )
         assert self._adjacency is not None
         faces = self._adjacency[keep]
+        if suggestive is None:
+            fade = np.zeros(len(faces), "f4")
+        else:
+            cos_theta_c, t_d_F2, per_unit, *shortest = suggestive
+            fade = suggestive_fade(
+                mesh.render_fields(),
+                mesh.vertices,
+                mesh.faces,
+                camera.eye,
+                camera.direction,
+                camera.orthographic,
+                cos_theta_c,
+                t_d_F2,
+                per_unit,
+                tuple(shortest),
+                keep,
+            )[keep]
+        if self.fades is None or self.fades.size < max(fade.nbytes, 4):
+            if self.fades is not None:
+                self.fades.release()
+            self.fades = self.ctx.buffer(reserve=max(fade.nbytes, 4), dynamic=True)
+        if len(fade):
+            self.fades.write(fade.tobytes())
         if self.candidates is None or self.candidates[0].size < max(faces.nbytes, 12):
             if self.candidates is not None:
                 for obj in (*self.candidates[1].values(), self.candidates[0]):
@@ -178,7 +207,7 @@ class MeshBuffers:
         if prog.glo not in vaos:
             vaos[prog.glo] = self.ctx.vertex_array(prog, self._attributes(True), buffer, skip_errors=True)
         self._candidates_for, self._candidate_count = view, 6 * len(faces)
-        return vaos[prog.glo], self._candidate_count
+        return vaos[prog.glo], self._candidate_count, self.fades
 
     def release(self):
         for vao in self._vaos.values():
@@ -186,7 +215,7 @@ class MeshBuffers:
         if self.candidates is not None:
             for obj in (*self.candidates[1].values(), self.candidates[0]):
                 obj.release()
-        for b in (self.basic, self.index, self.fields, *self.colors.values()):
+        for b in (self.basic, self.index, self.fields, self.fades, *self.colors.values()):
             if b is not None:
                 b.release()
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import math
 
-from ...stages import line_pixels
+from ...geometry.view import pixels_per_unit
+from ...stages import SUGGESTIVE_FADE, line_pixels
 from . import Own, Tile
 
 HIDDEN_MARGIN = 1.0  # F: how far behind its structure's own surface a line quad is dropped before drawing
@@ -58,6 +59,7 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
     coverage = plan.layer is not None
     buffers = tile.draw_buffers(e)
     F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
+    width_px = line_pixels(tile.full_height, s.line_width)
     fbo.use()
     ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)  # quads face either way: no culling
     own = tile.owns[e.name]
@@ -76,7 +78,7 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
         {
             "own_depth": 0,
             **own.uniforms(),
-            "width_px": line_pixels(tile.full_height, s.line_width),
+            "width_px": width_px,
             "T_contour": max(st.T_S, st.T_C),
             "T_S": st.T_S,
             "T_C": st.T_C,
@@ -91,9 +93,13 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
         },
     )
     buffers.curvature()
-    vao, count = buffers.line_faces(
-        prog, tile.camera, (math.cos(st.theta_c_sc), st.t_d / F**2) if st.suggestive else None
-    )
+    suggestive = None
+    if st.suggestive:
+        shortest = tuple(k * width_px for k in SUGGESTIVE_FADE)  # short chains fade out (geometry.suggestive_fade)
+        per_unit = pixels_per_unit(tile.camera, tile.full_height)
+        suggestive = (math.cos(st.theta_c_sc), st.t_d / F**2, per_unit, *shortest)
+    vao, count, fades = buffers.line_faces(prog, tile.camera, suggestive)
+    fades.bind_to_storage_buffer(0)
     if count:
         vao.render(ctx.TRIANGLES_ADJACENCY, vertices=count)
 

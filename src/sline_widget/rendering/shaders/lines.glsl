@@ -7,6 +7,8 @@
 // outline open, so the mesh's own outline is drawn too: each edge between a front- and a back-facing face
 // (the faces' own normals) and each boundary edge, as a quad on the far side of the edge from its face,
 // kept only off the footprint.
+// A suggestive contour is drawn where the CPU found one on the face too, faded by the length of its chain on
+// screen (passes/lines.py, geometry.suggestive_fade): short fragments are dust.
 
 #if defined VERTEX_SHADER
 #include "fields.glsl"
@@ -48,7 +50,12 @@ uniform float cos_theta_c;  // condition 3, acos(cos θ) > θ_c ⇔ cos θ < cos
 out float g_across;         // distance from the surface across the quad, in line widths
 out float g_eye_depth;
 flat out int g_kind;        // 1 contour (silhouette or interior), 2 the mesh's outline, 3 suggestive
+flat out float g_fade;      // how much of the line shows: a suggestive contour's fade, else 1
 flat out vec2 g_out;        // the quad's direction away from the surface on screen (unit, pixels)
+
+// per face of the draw (gl_PrimitiveIDIn), how much of its suggestive contour shows: 0 none, up to 1 as its
+// chain grows long on screen (geometry.suggestive_fade, resources.py line_faces)
+layout(std430, binding = 0) readonly buffer SuggestiveFade { float suggestive_fade[]; };
 
 const int CONTOUR = 1;
 const int OUTLINE = 2;
@@ -98,9 +105,11 @@ bool hidden(Corner c) {
 }
 
 vec2 g_out_of;
+float g_fade_of;
 void emit(Corner c, float across, int kind) {
     gl_Position = c.clip;
     g_out = g_out_of;
+    g_fade = g_fade_of;
     g_across = across;
     g_eye_depth = c.eye_depth;
     g_kind = kind;
@@ -171,6 +180,7 @@ void main() {
     vec3 kr = vec3(vs_fields[0].y, vs_fields[2].y, vs_fields[4].y);
     vec3 dw = vec3(vs_fields[0].z, vs_fields[2].z, vs_fields[4].z);
 
+    g_fade_of = 1.0;
     if (T_contour > 0.0) {
         bool front = faces_eye(P(0), P(1), P(2));
         for (int e = 0; e < 3; ++e) outline_edge(e, front);
@@ -181,7 +191,8 @@ void main() {
         }
     }
 
-    if (T_SC > 0.0 && (c.x > 0.0 || c.y > 0.0 || c.z > 0.0)) {
+    g_fade_of = T_SC > 0.0 ? suggestive_fade[gl_PrimitiveIDIn] : 0.0;
+    if (g_fade_of > 0.0 && (c.x > 0.0 || c.y > 0.0 || c.z > 0.0)) {
         int i = lone(kr);
         if (i >= 0) {
             int j = (i + 1) % 3, k = (i + 2) % 3;
@@ -224,6 +235,7 @@ uniform int layer;  // 0 everything; 1 silhouette, 2 interior contours, 3 sugges
 in float g_across;
 in float g_eye_depth;
 flat in int g_kind;
+flat in float g_fade;
 flat in vec2 g_out;
 out vec4 frag;
 // how far (in line widths) an interior contour looks ahead for the edge of its footprint
@@ -259,7 +271,7 @@ void main() {
     }
     if (allowed <= 0.0 || g_across > max(allowed, per_pixel)) discard;
     if (layer != 0 && layer != kind) discard;
-    float a = opacity * min(allowed / per_pixel, 1.0);
+    float a = opacity * min(allowed / per_pixel, 1.0) * g_fade;
     frag = vec4(line_color * a, a);
 }
 #endif
