@@ -105,6 +105,17 @@ def test_hidden_structures_are_left_out():
     assert [e.name for e in plan_of(scene).entries] == ["a"]
 
 
+def test_fills_are_set_back_in_the_scenes_order_by_a_small_share_of_its_radius():
+    from sline_widget.rendering.plan import TIE_SPAN, TIE_STEP
+
+    scene = scene_of({k: (*v, 4.5) for k, v in ROW.items()})
+    radius = sw.scene.bounding_sphere(scene)[1]
+    assert [e.tie for e in plan_of(scene).entries] == pytest.approx([0, TIE_STEP * radius, 2 * TIE_STEP * radius])
+    many = scene_of({f"s{i}": ((0, 0.1 * i, 0), 0.4, 4.5) for i in range(100)})
+    ties = [e.tie for e in plan_of(many).entries]
+    assert np.all(np.diff(ties) > 0) and ties[-1] == pytest.approx(TIE_SPAN * sw.scene.bounding_sphere(many)[1])
+
+
 def test_boxes_hold_the_lines_that_reach_past_the_mesh():
     scene = scene_of({"a": ((0, 0, 0), 0.4, 1.0)})
     plan = plan_of(scene)

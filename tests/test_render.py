@@ -464,3 +464,70 @@ def test_the_layer_count_is_a_shader_per_four_sources(gl):
         assert -(-n // 4) * 4 in single, "the variant of the next multiple of four"
     # whatever other frames of the process compiled: only multiples of four
     assert all(dict(k[1])["SOURCES"] % 4 == 0 for k in renderer.gpu._programs if k[0] == "layer_count")
+
+
+def twin_spheres(gamma, opacity, reordered, first="red", second="blue", shrink=1.0):
+    """The same sphere twice in two colours; `reordered`: the second lists its faces in another order with
+    their corners rotated (the same surface, rasterised in another order: depths equal up to rounding);
+    `shrink` < 1 sets the second strictly inside the first (the picture the tie should give)."""
+    t = trimesh.creation.icosphere(4)
+    faces = t.faces
+    if reordered:
+        faces = np.roll(faces[np.random.default_rng(0).permutation(len(faces))], 1, axis=1)
+    scene = sw.Scene()
+    scene.add(t, name="first", gamma=gamma, color=first, opacity=opacity)
+    scene.add((t.vertices * shrink, faces), name="second", gamma=gamma, color=second, opacity=opacity)
+    scene.camera.set(azimuth=30, elevation=20)
+    scene.camera.fit(scene)
+    return scene
+
+
+@pytest.mark.parametrize("reordered", [False, True], ids=["same", "reordered"])
+@pytest.mark.parametrize("opacity", [1.0, 0.6])
+@pytest.mark.parametrize("gamma", [4.5, 5.0])
+@pytest.mark.parametrize("samples", [1, 4])
+def test_coincident_surfaces_resolve_by_the_scene_order(gl, gamma, opacity, reordered, samples):
+    # issue 17, defect 4: before, at Γ 5 the second of two coincident spheres won where the first won at Γ 4.5,
+    # and faces listed in another order gave a moiré of both (7% of the opaque sphere red, 92-98% of the
+    # translucent one). Now the first in the scene's order is in front everywhere, as if the second lay inside it
+    renderer = sw.rendering.get_renderer()
+    img = renderer.frame(twin_spheres(gamma, opacity, reordered), 200, 200, samples=samples).astype(int)
+    inside = np.zeros((200, 200), bool)
+    inside[60:140, 60:140] = True
+    rgb = img[..., :3][inside]
+    assert (rgb[:, 0] > rgb[:, 2] + 20).all(), "the first (red) sphere in front at every pixel"
+    ideal = renderer.frame(twin_spheres(gamma, opacity, reordered, shrink=0.995), 200, 200, samples=samples)
+    assert np.abs(img[..., :3][inside] - ideal[..., :3][inside].astype(int)).max() <= 12
+    # and the order decides: the other way round, blue in front
+    other = twin_spheres(gamma, opacity, reordered, first="blue", second="red")
+    rgb = renderer.frame(other, 200, 200, samples=samples)[..., :3][inside].astype(int)
+    assert (rgb[:, 2] > rgb[:, 0] + 20).all()
+
+
+def hue_speckle(img):
+    """The share of the coloured pixels whose hue differs by more than 20° from the median hue around them (5 × 5):
+    a fill that changes from one structure to another from pixel to pixel (z-fighting)."""
+    from scipy import ndimage
+
+    rgb = img[..., :3].astype(float)
+    a, b = rgb[..., 0] - rgb[..., 1], rgb[..., 1] - rgb[..., 2]
+    hue = np.arctan2(b, a)
+    median = np.arctan2(ndimage.median_filter(np.sin(hue), 5), ndimage.median_filter(np.cos(hue), 5))
+    off = np.degrees(np.abs(np.angle(np.exp(1j * (hue - median))))) > 20
+    coloured = (img[..., 3] > 250) & (np.hypot(a, b) > 12)
+    return float((off & coloured).sum() / coloured.sum())
+
+
+@needs_data
+def test_the_liver_parts_on_one_another_do_not_z_fight(gl):
+    # issue 17, defect 4: the HuBMAP liver at Γ 4.5 under its capsule at opacity 0.4 (512², 4× MSAA): 4.3% and 3.0%
+    # of its pixels speckled in these two views before: a layer already peeled (its 24-bit depth, compared with
+    # the fill's own) came back behind a translucent structure, and parts lying on one another (the segments on
+    # the diaphragmatic surface, the impressions on the segments) took turns in front. Now 0.4% and 0.8%
+    for view in ((30, 15), (200, -50)):
+        scene = sw.Scene()
+        scene.add(DATA / "organs_hubmap" / "VH_M_Liver.glb", gamma=4.5)
+        scene["VH_M_liver_capsule"].opacity = 0.4
+        scene.camera.set(azimuth=view[0], elevation=view[1])
+        scene.camera.fit(scene)
+        assert hue_speckle(sw.render(scene, 512, 512)) < 0.015, view

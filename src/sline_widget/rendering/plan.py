@@ -21,6 +21,13 @@ from ..stages import Stages, line_pixels, stages
 
 OWN_PAGES_BYTES = 256 << 20  # own-depth pages of a frame past this are packed (`pack`)
 MAX_PEELS = 8  # depth-peeling layers at most (the stop rule ends it earlier, at the first empty layer)
+# Coincident surfaces (organ parts that share faces, or lie on one another up to their meshes' chords) have the
+# same depth only up to rounding and chord error: the nearer of two would change from sample to sample. Each
+# structure's fills are set behind those before it in the scene by TIE_STEP of the scene's radius per place (eye
+# distance), TIE_SPAN of it at most over the scene, so the scene's order decides ties closer than the setbacks.
+# [choice] docs/algorithms.md §6.6: the liver's parts lie within 3e-6 (shared faces) to 1e-3 (chords) of each other
+TIE_STEP = 1.6e-4
+TIE_SPAN = 4e-3
 
 Box = tuple[int, int, int, int]  # x, y, width, height in GL window coordinates (row 0 at the bottom)
 
@@ -147,6 +154,7 @@ class Entry:
     stages: Stages
     distance: float
     box: Box | None
+    tie: float = 0.0  # eye distance its fills are set back by: its place in the scene's order (TIE_STEP)
 
     @property
     def name(self) -> str:
@@ -247,15 +255,15 @@ def plan_frame(
     """
     camera, (w, h) = scene.camera, size
     eye = camera.eye
+    shown = [s for s in scene if s.visible and s.opacity > 0]
+    step = bounding_sphere(scene)[1] * min(TIE_STEP, TIE_SPAN / max(len(shown) - 1, 1)) if shown else 0.0
     entries = []
-    for s in scene:
-        if s.visible and s.opacity > 0:
-            mesh = meshes.get(s.name, s.mesh)
-            distance = float(np.linalg.norm(eye - bounding_sphere(s)[0]))
-            margin = line_margin(s, full_height)
-            entries.append(
-                Entry(s, mesh, stages(s.gamma), distance, screen_rect(mesh.bounds, view_projection, w, h, margin))
-            )
+    for i, s in enumerate(shown):
+        mesh = meshes.get(s.name, s.mesh)
+        distance = float(np.linalg.norm(eye - bounding_sphere(s)[0]))
+        margin = line_margin(s, full_height)
+        box = screen_rect(mesh.bounds, view_projection, w, h, margin)
+        entries.append(Entry(s, mesh, stages(s.gamma), distance, box, i * step))
     opaque = tuple(
         sorted((e for e in entries if e.stages.plain_phong and e.structure.opacity >= 1), key=lambda e: e.distance)
     )

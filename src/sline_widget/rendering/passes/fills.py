@@ -51,7 +51,14 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
         own.texture.use(location=7)
         gpu.set(prog, {"own_depth": 7, "own_tolerance": 1e-4 * F, **own.uniforms()})
     gpu.set(
-        prog, {"line_color": s.line_color, "opacity": s.opacity * scale, "layer_mode": mode, **shading_uniforms(s, st)}
+        prog,
+        {
+            "line_color": s.line_color,
+            "opacity": s.opacity * scale,
+            "layer_mode": mode,
+            "tie_depth": e.tie,
+            **shading_uniforms(s, st),
+        },
     )
     if ink is not None:
         ink.texture.use(location=2)
@@ -81,13 +88,14 @@ def deferred_fill(tile: Tile, e, ink, own: Own, peel: dict | None = None, within
             "ink_tex": 3,
             "line_color": s.line_color,
             "opacity": s.opacity,
+            "tie_depth": e.tie,
         },
     )
     if ms:
         own.texture.use(location=7)
         gpu.set(prog, {"own_depth": 7, "same_layer": 0.02 * s.mesh.feature_size, **own.uniforms()})
     if peel is not None:
-        gpu.set(prog, {**peel, "tie_offset": peel["structure_index"] * 2.0**-20})
+        gpu.set(prog, peel)
     ctx.disable(ctx.CULL_FACE)
     ctx.scissor = intersection(e.box, within)
     gpu.fullscreen(prog)

@@ -45,6 +45,7 @@ def count_layers(tile: Tile) -> dict:
                 "channels": tuple(_CHANNEL[texture_of[s].channel] for s in sources) + ((0.0,) * 4,) * pad,
                 "shifts": tuple(texture_of[s].shift for s in sources) + ((0, 0),) * pad,
                 "rects": tuple(texture_of[s].bounds for s in sources) + ((0, 0, 0, 0),) * pad,
+                "tie_window": max(e.tie for e in plan.translucent),
             },
         )
         _, fbo = target.front()

@@ -30,11 +30,10 @@ uniform float same_layer;       // eye units: a texel of the preparation pass sh
 const ivec2 AROUND[8] = ivec2[8](ivec2(-1, -1), ivec2(0, -1), ivec2(1, -1), ivec2(-1, 0), ivec2(1, 0),
                                  ivec2(-1, 1), ivec2(0, 1), ivec2(1, 1));
 #endif
+// eye units its layer is set back by (plan.TIE_STEP): coincident surfaces keep the scene's order, as the
+// forward fill's (surface.glsl)
+uniform float tie_depth;
 #if defined PEEL
-// Coincident surfaces (organ parts that share faces) have the same depth only up to rounding here, so the
-// nearer of two would change from sample to sample (speckle): each structure is set behind the ones before it
-// in the scene by this many steps of depth, far more than the rounding and far less than any real gap.
-uniform float tie_offset;
 uniform SAMPLER opaque_depth;
 uniform SAMPLER previous_depth;
 uniform bool first_layer;
@@ -70,13 +69,14 @@ void main() {
     if (ink.g <= 0.0) discard;
     float eye = ink.g;
 #endif
-    vec4 clip = projection * vec4(0.0, 0.0, -eye, 1.0);  // the depth row does not depend on x, y
+    vec4 clip = projection * vec4(0.0, 0.0, -(eye + tie_depth), 1.0);  // the depth row does not depend on x, y
     float depth = 0.5 * clip.z / clip.w + 0.5;
 #if defined PEEL
-    depth += tie_offset;
-    // computed alike in every layer, so the layer already peeled has bit-identical depth and goes
+    // computed alike in every layer, so the layer already peeled goes: up to the rounding of the 24-bit depth it
+    // was stored in (compared as it was computed, half of it came back as the next layer: speckle behind a
+    // translucent structure)
     if (depth >= AT(opaque_depth, px).r) discard;
-    if (!first_layer && depth <= AT(previous_depth, px).r) discard;
+    if (!first_layer && depth <= AT(previous_depth, px).r + PEELED) discard;
     mark_unpeeled();
 #endif
     gl_FragDepth = depth;

@@ -1,7 +1,8 @@
 // How deep the translucent structures stack, from their own nearest surfaces (passes/peeling.py count_layers): each
 // source is a texture of structures that lie apart on screen, so a sample holds one layer per source that
-// covers it. Per source, the deepest layer any of its samples lies in (1 the nearest; surfaces within rounding
-// of each other count as in front of each other, since the peeling orders them by the scene), and per sample
+// covers it. Per source, the deepest layer any of its samples lies in (1 the nearest; surfaces within rounding or
+// the fills' setback (plan.TIE_STEP) of each other count as in front of each other, since the peeling orders them
+// by the scene), and per sample
 // the nearest surface of all (what the line layer is split by when no two structures overlap).
 
 #if defined VERTEX_SHADER
@@ -15,6 +16,7 @@ uniform vec4 channels[SOURCES];  // the channel of each source that holds the ey
 uniform ivec2 shifts[SOURCES];   // where each source's group lies in its texture
 uniform ivec4 rects[SOURCES];
 #include "placement.glsl"
+uniform float tie_window;  // eye units: the fills are set back by up to this (plan.TIE_STEP), so closer counts as a tie
 layout(std430, binding = 1) buffer Deepest { uint deepest[]; };
 out float nearest;
 void main() {
@@ -37,7 +39,7 @@ void main() {
         if (d[i] <= 0.0) continue;
         uint k = 1u;
         for (int j = 0; j < SOURCES; ++j)
-            if (j != i && d[j] > 0.0 && d[j] <= d[i] * (1.0 + 1e-5)) ++k;
+            if (j != i && d[j] > 0.0 && d[j] <= d[i] * (1.0 + 1e-5) + tie_window) ++k;
         // read without a lock first: the value only grows
         if (k > deepest[i]) atomicMax(deepest[i], k);
     }

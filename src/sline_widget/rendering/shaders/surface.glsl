@@ -15,6 +15,10 @@ out float v_kl;  // <k, l> = κ_w sin²θ: positive where radially convex
 #endif
 uniform mat4 view;
 uniform mat4 projection;
+uniform bool orthographic_view;
+// eye units the fill is set back by along the view ray (plan.TIE_STEP): coincident surfaces of several structures
+// keep the scene's order; v_position, which the own-layer tests read, stays where it is
+uniform float tie_depth;
 in vec3 in_position;
 in vec3 in_normal;
 out vec3 v_position;  // eye space
@@ -34,7 +38,10 @@ void main() {
     ViewFields f = view_fields(in_position, in_field_normal, in_curvature, in_e1, in_dcurv);
     v_kl = dot(f.k, to_eye(in_position));
 #endif
-    gl_Position = projection * p;
+    vec3 q = p.xyz;
+    if (orthographic_view) q.z -= tie_depth;
+    else q *= (tie_depth - q.z) / -q.z;  // along the ray, to tie_depth farther in eye distance: exactly q at 0
+    gl_Position = projection * vec4(q, 1.0);
 }
 #endif
 
@@ -94,9 +101,10 @@ uniform float opacity;
 out vec4 frag;
 void main() {
 #if defined PEEL
-    // the same program draws every layer, so a surface already peeled has bit-identical depth and goes
+    // the same program draws every layer, so a surface already peeled has the same depth and goes (up to the
+    // rounding of the depth buffer it was stored in, unpeeled.glsl)
     if (gl_FragCoord.z >= DEPTH_AT(opaque_depth).r) discard;
-    if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth).r) discard;
+    if (!first_layer && gl_FragCoord.z <= DEPTH_AT(previous_depth).r + PEELED) discard;
     // only its own nearest layer, per sample
 #if defined MULTISAMPLE
     if (-v_position.z > own_at(gl_SampleID) + own_tolerance) discard;
