@@ -15,7 +15,7 @@ import sline_widget as sw
 from conftest import DATA, needs_data
 from sline_widget.geometry import RENDER_SMOOTHING, SurfaceFields
 from sline_widget.geometry.view import chains, view_fields, zero_segments
-from sline_widget.stages import LINE_WIDTH
+from sline_widget.stages import line_pixels
 
 SVG = "{http://www.w3.org/2000/svg}"
 LABEL = "{http://www.inkscape.org/namespaces/inkscape}label"
@@ -116,13 +116,29 @@ def test_a_sphere_silhouette_is_one_closed_polyline_of_the_predicted_radius(gl, 
     half = math.tan(math.radians(15))
     zc = D if orthographic else D - r * r / D
     rc = r if orthographic else r * math.sqrt(D * D - r * r) / D
-    radius, w = rc / zc / half * size / 2, LINE_WIDTH * r / zc / half * size / 2
+    radius, w = rc / zc / half * size / 2, line_pixels(size)  # the width in screen units
     dist = np.hypot(*(pts - size / 2).T)
     # the polyline runs along the middle of the frame's line, which lies outside the contour (Eq. 1)
     assert dist == pytest.approx(radius + w / 2, abs=0.1)
     assert width == pytest.approx(w, rel=0.05)
     angles = np.sort(np.arctan2(*(pts - size / 2).T))
     assert np.diff(np.r_[angles, angles[0] + 2 * math.pi]).max() < math.radians(3)  # all the way round
+
+
+def test_svg_strokes_are_alike_for_a_large_and_a_small_structure(gl, tmp_path):
+    # screen units, as the frame draws them (test_lines.py): the widths follow the page, not the structure
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(5).apply_translation((-0.6, 0, 0)), name="big", gamma=0.0)
+    scene.add(trimesh.creation.icosphere(4, radius=0.05).apply_translation((0.6, 0, 0)), name="small", gamma=0.0)
+    scene.camera.set(target=(0, 0, 0), azimuth=0, elevation=0, distance=13.3)
+    for size in (300, 600):
+        groups = structures(export(scene, tmp_path, size, size, dpi=72))
+        for name in ("big", "small"):
+            widths = [w for _, _, w, _ in lines_of(groups[name], 1.0)]
+            assert widths and np.allclose(widths, line_pixels(size), rtol=0.05), (name, size)
+    scene["small"].line_width = 2.5
+    (line,) = lines_of(structures(export(scene, tmp_path, 300, 300, dpi=72))["small"], 1.0)
+    assert line[2] == pytest.approx(2.5 * line_pixels(300), rel=0.05)
 
 
 def test_lines_behind_an_opaque_structure_are_absent(gl, tmp_path):
@@ -257,12 +273,14 @@ def test_over_the_raster_a_line_behind_a_translucent_fill_shows_as_the_frame_sho
             s.opacity = 0.7  # from Γ 4 on opacity 1 is opaque (issue 17, defect 3)
 
     def opacities(root):
-        """{structure: the stroke opacity of each point of its lines}"""
+        """{structure: the stroke opacity of each point of its contours and silhouettes} (a short suggestive
+        contour fades by its length, test_suggestive_dust_fades_by_its_length_on_screen)"""
         return {
             name: [
                 float(el.get("stroke-opacity", 1))
-                for el in g.iter()
-                if el.tag.endswith(("polyline", "polygon"))
+                for sub in g.findall(f"{SVG}g")
+                if sub.get("class") != "suggestive"
+                for el in sub
                 for _ in el.get("points").split()
             ]
             for name, g in structures(root).items()
@@ -326,3 +344,33 @@ def test_contour_segments_chain_into_the_loops_of_the_zero_set():
     keep = mesh.vertices[mesh.faces].mean(axis=1)[:, 0] > 0
     order, chain, closed = chains(zero_segments(vf.ndotl, mesh.vertices, mesh.faces, keep), len(mesh.vertices))
     assert chain.max() == 1 and not closed.any()
+
+
+@needs_data
+def test_short_suggestive_contours_fade_in_the_svg_as_in_the_frame(gl, monkeypatch):
+    # issue 17, defect 6: the vector export drops and fades the chains the line pass does
+    import warnings
+
+    scene = sw.Scene()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sw.UnitsWarning)
+        for path in sorted((DATA / "brain_atlas_spl_subcortical").glob("*.vtk"))[:6]:
+            scene.add(path, gamma=1.5)
+    scene.camera.set(azimuth=30, elevation=15)
+    scene.camera.fit(scene)
+
+    def suggestive(lines):
+        return [p for pieces in lines.values() for p in pieces if p.kind == "suggestive"]
+
+    def length(p):
+        return float(np.linalg.norm(np.diff(p.points, axis=0), axis=1).sum())
+
+    faded = suggestive(sw.vector.scene_lines(scene, 512, 512))
+    monkeypatch.setattr(sw.vector, "SUGGESTIVE_FADE", (0.0, 0.0))
+    whole = suggestive(sw.vector.scene_lines(scene, 512, 512))
+    shortest = sw.stages.SUGGESTIVE_FADE[0] * line_pixels(512)
+    assert all(p.opacity == 1 for p in whole) and sum(length(p) < shortest for p in whole) > 10
+    assert sum(length(p) < shortest for p in faded) <= sum(length(p) < shortest for p in whole) / 3
+    assert any(0 < p.opacity < 1 for p in faded) and all(0 < p.opacity <= 1 for p in faded)
+    long = sum(length(p) for p in whole if length(p) > 30)
+    assert sum(length(p) for p in faded if length(p) > 30) == pytest.approx(long, rel=0.05)

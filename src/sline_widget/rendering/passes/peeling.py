@@ -61,6 +61,7 @@ def count_layers(tile: Tile) -> dict:
         deepest.write(np.ones(n, np.uint32).tobytes())
         prog, _ = _sources(tile, "layer_count")
         prog["Deepest"].binding = 1  # moderngl links every block at binding 0
+        gpu.set(prog, {"tie_window": max(e.tie for e in plan.translucent)})
         _, fbo = target.front()
         fbo.use()
         fbo.clear(0.0, 0.0, 0.0, 0.0)
@@ -195,8 +196,9 @@ def sort_layers(tile: Tile, line_layer: tuple | None) -> None:
             ints[row, 0:4] = box
             ints[row, 4:7] = source, offsets[i], box[2] - box[0]
             table[row, 8:12] = (*s.line_color, s.opacity)
-            # peel()'s tie offset, deferred_fill's same_layer, the range pack_layers.glsl stored the layer in
-            table[row, 12:16] = i * 2.0**-20, 0.02 * s.mesh.feature_size, *ranges[i]
+            # its setback behind the structures before it (plan.TIE_STEP), deferred_fill's same_layer, the range
+            # pack_layers.glsl stored the layer in
+            table[row, 12:16] = e.tie, 0.02 * s.mesh.feature_size, *ranges[i]
             members[source] = (members[source][0] if members[source][1] else row, row + 1)
         gpu.storage("layer_table", table.nbytes, binding=2).write(table.tobytes())
         ctx.memory_barrier()  # the copies before the pass reads them

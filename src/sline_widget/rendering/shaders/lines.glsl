@@ -1,11 +1,14 @@
 // Object-space contours, silhouettes and suggestive contours (paper §3.2–3.3, Eqs. 1, 8, 9; docs/algorithms.md §2,
 // §4, §5). The geometry shader finds the zero crossings of <n,l> and of κ_r·sin²θ in each triangle and emits
-// a quad p̂ → p̂ + a·F·n̂ sticking out of the surface. The fragment shader tells silhouette from contour by
-// the structure's own footprint: outside it the quad is the outline against everything that is not itself.
+// a quad p̂ → p̂ + a·n̂ sticking out of the surface, a = width · T with the width in screen units (pixels at
+// p̂'s depth). The fragment shader tells silhouette from contour by the structure's own footprint: outside it
+// the quad is the outline against everything that is not itself.
 // The contour of the smoothed normals can lie inside the footprint of a coarse or open mesh and leave the
 // outline open, so the mesh's own outline is drawn too: each edge between a front- and a back-facing face
 // (the faces' own normals) and each boundary edge, as a quad on the far side of the edge from its face,
 // kept only off the footprint.
+// A suggestive contour is drawn where the CPU found one on the face too, faded by the length of its chain on
+// screen (passes/lines.py, geometry.suggestive_fade): short fragments are dust.
 
 #if defined VERTEX_SHADER
 #include "fields.glsl"
@@ -39,16 +42,20 @@ uniform mat4 view;
 uniform mat4 projection;
 uniform mat4 view_projection;
 uniform vec2 viewport;      // the tile's size in pixels
-uniform float width_F;      // width · F in model units (Eq. 8 without T)
+uniform float width_px;     // the line width in pixels (Eq. 8 without T, in screen units: stages.line_pixels)
 uniform float T_contour;    // max(T_S, T_C): the contour quad's length in widths
 uniform float T_SC;         // > 0: look for suggestive contours
 uniform float t_d_F2;       // t_d / F²: condition 2
 uniform float cos_theta_c;  // condition 3, acos(cos θ) > θ_c ⇔ cos θ < cos θ_c
-uniform float depth_bias;   // model units toward the eye, so lines win over their own surface
-out float g_across;         // distance from the surface across the quad, in widths (width · F)
+out float g_across;         // distance from the surface across the quad, in line widths
 out float g_eye_depth;
 flat out int g_kind;        // 1 contour (silhouette or interior), 2 the mesh's outline, 3 suggestive
+flat out float g_fade;      // how much of the line shows: a suggestive contour's fade, else 1
 flat out vec2 g_out;        // the quad's direction away from the surface on screen (unit, pixels)
+
+// per face of the draw (gl_PrimitiveIDIn), how much of its suggestive contour shows: 0 none, up to 1 as its
+// chain grows long on screen (geometry.suggestive_fade, resources.py line_faces)
+layout(std430, binding = 0) readonly buffer SuggestiveFade { float suggestive_fade[]; };
 
 const int CONTOUR = 1;
 const int OUTLINE = 2;
@@ -73,9 +80,18 @@ uniform float hidden_margin;  // model units behind the own surface that no end 
 
 struct Corner { vec4 clip; float eye_depth; };
 
-Corner corner(vec3 p, vec3 n, float across) {
-    vec3 q = p + across * width_F * n;
-    q += depth_bias * to_eye(q);  // along the view ray: the screen position stays
+// the line width at p in model units: width_px at p's depth (a length across the view ray there spans
+// projection[1][1] · viewport.y / 2 / w pixels a unit, w the clip w: the eye depth, or 1 in an orthographic view)
+float width_at(vec3 p) {
+    float w = max((view_projection * vec4(p, 1.0)).w, 1e-30);
+    return width_px * 2.0 * w / (projection[1][1] * viewport.y);
+}
+
+// `across` widths (`width` model units each) from p along n, moved half a width toward the eye along the view
+// ray (the screen position stays) so the line wins over its own surface
+Corner corner(vec3 p, vec3 n, float across, float width) {
+    vec3 q = p + across * width * n;
+    q += 0.5 * width * to_eye(q);
     vec4 e = view * vec4(q, 1.0);
     return Corner(projection * e, -e.z);
 }
@@ -89,9 +105,11 @@ bool hidden(Corner c) {
 }
 
 vec2 g_out_of;
+float g_fade_of;
 void emit(Corner c, float across, int kind) {
     gl_Position = c.clip;
     g_out = g_out_of;
+    g_fade = g_fade_of;
     g_across = across;
     g_eye_depth = c.eye_depth;
     g_kind = kind;
@@ -103,16 +121,18 @@ void emit(Corner c, float across, int kind) {
 // what is wider than the line as faint as the line is thin). At most MAX_REACH widths, where n points
 // nearly at the eye and a pixel would be far out toward the camera.
 const float MAX_REACH = 16.0;
-float reach(vec3 p, vec3 n, float extent) {
-    vec4 a = view_projection * vec4(p, 1.0), b = view_projection * vec4(p + width_F * n, 1.0);
+float reach(vec3 p, vec3 n, float extent, float width) {
+    vec4 a = view_projection * vec4(p, 1.0), b = view_projection * vec4(p + width * n, 1.0);
     float pixels = length((b.xy / b.w - a.xy / a.w) * 0.5 * viewport);
     return max(extent, min(1.0 / max(pixels, 1e-6), MAX_REACH));
 }
 
 // the quad from pa and pb along na and nb, `extent` widths long
 void band(vec3 pa, vec3 pb, vec3 na, vec3 nb, float extent, int kind) {
-    float ra = reach(pa, na, extent), rb = reach(pb, nb, extent);
-    Corner a0 = corner(pa, na, 0.0), a1 = corner(pa, na, ra), b0 = corner(pb, nb, 0.0), b1 = corner(pb, nb, rb);
+    float wa = width_at(pa), wb = width_at(pb);
+    float ra = reach(pa, na, extent, wa), rb = reach(pb, nb, extent, wb);
+    Corner a0 = corner(pa, na, 0.0, wa), a1 = corner(pa, na, ra, wa);
+    Corner b0 = corner(pb, nb, 0.0, wb), b1 = corner(pb, nb, rb, wb);
     // a contour behind the structure's own surface (the far side, the depths of a fold) would be discarded
     // fragment by fragment; dropped here, it costs llvmpipe no primitive
     if (hidden(a0) && hidden(a1) && hidden(b0) && hidden(b1)) return;
@@ -160,6 +180,7 @@ void main() {
     vec3 kr = vec3(vs_fields[0].y, vs_fields[2].y, vs_fields[4].y);
     vec3 dw = vec3(vs_fields[0].z, vs_fields[2].z, vs_fields[4].z);
 
+    g_fade_of = 1.0;
     if (T_contour > 0.0) {
         bool front = faces_eye(P(0), P(1), P(2));
         for (int e = 0; e < 3; ++e) outline_edge(e, front);
@@ -170,7 +191,8 @@ void main() {
         }
     }
 
-    if (T_SC > 0.0 && (c.x > 0.0 || c.y > 0.0 || c.z > 0.0)) {
+    g_fade_of = T_SC > 0.0 ? suggestive_fade[gl_PrimitiveIDIn] : 0.0;
+    if (g_fade_of > 0.0 && (c.x > 0.0 || c.y > 0.0 || c.z > 0.0)) {
         int i = lone(kr);
         if (i >= 0) {
             int j = (i + 1) % 3, k = (i + 2) % 3;
@@ -213,6 +235,7 @@ uniform int layer;  // 0 everything; 1 silhouette, 2 interior contours, 3 sugges
 in float g_across;
 in float g_eye_depth;
 flat in int g_kind;
+flat in float g_fade;
 flat in vec2 g_out;
 out vec4 frag;
 // how far (in line widths) an interior contour looks ahead for the edge of its footprint
@@ -248,7 +271,7 @@ void main() {
     }
     if (allowed <= 0.0 || g_across > max(allowed, per_pixel)) discard;
     if (layer != 0 && layer != kind) discard;
-    float a = opacity * min(allowed / per_pixel, 1.0);
+    float a = opacity * min(allowed / per_pixel, 1.0) * g_fade;
     frag = vec4(line_color * a, a);
 }
 #endif

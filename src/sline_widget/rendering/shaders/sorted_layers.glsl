@@ -28,7 +28,7 @@ struct Layered {
     ivec4 box;      // x0, y0, x1, y1 (exclusive)
     ivec4 where;    // its source, its offset in `texels`, the width of its box
     vec4 ink;       // line colour, opacity
-    vec4 depths;    // tie offset (peel's structure_index · 2⁻²⁰), same_layer (eye units), eye range
+    vec4 depths;    // setback (plan's tie, eye units), same_layer (eye units), eye range
 };  // in the order of the sources
 layout(std430, binding = 2) readonly buffer Table { Layered table[]; };
 layout(std430, binding = 3) readonly buffer Layers { uvec2 texels[]; };
@@ -87,8 +87,9 @@ void main() {
         if (eye[i] <= 0.0) continue;
         // the structure of this source's group that lies here (their boxes lie apart)
         for (int m = members[i].x + 1; m < members[i].y && !in_rect(px, table[row[i]].box); ++m) row[i] = m;
-        vec4 clip = projection * vec4(0.0, 0.0, -eye[i], 1.0);  // the depth row does not depend on x, y
-        float d = 0.5 * clip.z / clip.w + 0.5 + table[row[i]].depths.x;
+        // set back by its place in the scene (deferred_fill.glsl's tie_depth), so coincident parts keep its order
+        vec4 clip = projection * vec4(0.0, 0.0, -(eye[i] + table[row[i]].depths.x), 1.0);  // no x, y in the row
+        float d = 0.5 * clip.z / clip.w + 0.5;
         if (d < opaque) depth[i] = d;
     }
     vec4 sum = vec4(0.0);
@@ -96,7 +97,7 @@ void main() {
     vec4 line = AT(line_colour, px);
     float line_at = line.a > 0.0 ? AT(line_depth, px).r : 2.0;
 #endif
-    // the layers nearest first, as peel() takes them (distinct tie offsets leave no two at one depth)
+    // the layers nearest first, as peel() takes them (distinct setbacks leave no two at one depth)
     float last = -1.0;
     for (int k = 0; k < MAX_LAYERS; ++k) {
         float d = 2.0, e = 0.0;
