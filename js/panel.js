@@ -1,6 +1,6 @@
 // The side panel: the structures as a collapsible tree of groups, each row with visibility, colour, opacity,
 // a Γ slider labelled with the Sline stages and, behind its ⋯ button, the style of its lines and hatching
-// (line colour, stippling, halo); a group's row sets all its members. Above them, a button per view: the six
+// (line colour and width, stippling, halo); a group's row sets all its members. Above them, a button per view: the six
 // anatomical ones and the scene's bookmarks, each sending a `view` message (the kernel moves the camera there
 // in a short transition).
 // Edits go to the kernel as `style` messages; what the kernel accepted comes back in the `structures` trait
@@ -166,7 +166,7 @@ export function createPanel({ model, sender, showMessage }) {
     const more = make("button", "sline-more", {
       type: "button",
       textContent: "⋯",
-      title: "line colour, stippling and halo",
+      title: "line colour and width, stippling and halo",
     });
     more.setAttribute("aria-expanded", "false");
     line.append(gamma, stage, more);
@@ -175,6 +175,11 @@ export function createPanel({ model, sender, showMessage }) {
     const lineColorLabel = make("label", "sline-line-color", { title: "colour of the lines and hatching strokes" });
     const lineColor = make("input", "", { type: "color" });
     lineColorLabel.append(lineColor, document.createTextNode("lines"));
+    const lineWidthLabel = make("label", "sline-line-width", {
+      title: "the lines' width, times the frame's own (0.003 of its height, for every structure alike)",
+    });
+    const lineWidth = make("input", "", { type: "number", min: "0.25", max: "10", step: "0.25" });
+    lineWidthLabel.append(document.createTextNode("width ×"), lineWidth);
     const stippleLabel = make("label", "sline-stipple", {
       title: "stippled hatching: dots instead of strokes (paper Fig. 10)",
     });
@@ -185,7 +190,7 @@ export function createPanel({ model, sender, showMessage }) {
     });
     const halo = make("input", "", { type: "number", min: "0", max: "1", step: "0.1" });
     haloLabel.append(document.createTextNode("halo"), halo);
-    drawer.append(lineColorLabel, stippleLabel, haloLabel);
+    drawer.append(lineColorLabel, lineWidthLabel, stippleLabel, haloLabel);
     el.append(head, line, drawer);
     more.addEventListener("click", () => {
       drawer.hidden = !drawer.hidden;
@@ -223,6 +228,7 @@ export function createPanel({ model, sender, showMessage }) {
     for (const [input, field] of [
       [opacity, "opacity"],
       [halo, "halo"],
+      [lineWidth, "line_width"],
     ]) {
       if (!input) continue;
       input.addEventListener("change", () => {
@@ -235,7 +241,7 @@ export function createPanel({ model, sender, showMessage }) {
       item,
       el,
       name,
-      controls: { visible, gamma, stage, stipple, halo, lineColor, color, opacity, twisty, label },
+      controls: { visible, gamma, stage, stipple, halo, lineColor, lineWidth, color, opacity, twisty, label },
     };
   }
 
@@ -280,6 +286,9 @@ export function createPanel({ model, sender, showMessage }) {
       }
       const halos = members.map((s) => s.halo);
       if (settable(c.halo, force)) c.halo.value = halos.every((h) => h === halos[0]) ? String(halos[0]) : "";
+      const widths = members.map((s) => s.line_width);
+      if (settable(c.lineWidth, force))
+        c.lineWidth.value = widths.every((w) => w === widths[0]) ? String(widths[0]) : "";
       if (settable(c.lineColor, force)) c.lineColor.value = members[0].line_color;
       if (c.color && settable(c.color, force)) c.color.value = members[0].color;
       if (c.opacity && settable(c.opacity, force)) c.opacity.value = String(members[0].opacity);

@@ -483,6 +483,17 @@ def test_style_drawer_sets_line_colour_and_halo_of_a_structure_and_of_a_group(se
     message.wait_for(state="hidden", timeout=10_000)
 
 
+def test_style_drawer_sets_the_line_width_of_a_structure(session):
+    page, _ = session
+    open_style(page, 'data-structure="ball"')
+    box = page.locator('.sline-widget [data-structure="ball"] .sline-line-width input')
+    assert box.input_value() == "1"
+    settle(page, lambda: box.fill("2.5"), lambda: box.press("Enter"))
+    assert state(page)["styles"]["ball"]["line_width"] == 2.5
+    settle(page, lambda: box.fill("1"), lambda: box.press("Enter"))
+    assert state(page)["styles"]["ball"]["line_width"] == 1.0
+
+
 def test_bad_input_is_shown_and_the_kernel_keeps_working(session):
     page, _ = session
     opacity = page.locator('.sline-widget [data-structure="moon"] input.sline-opacity')
