@@ -199,7 +199,8 @@ def sorted_against_peeled(atlases, rounds: int, export: bool, log) -> list[dict]
                         frames[mode] = r.frame(scene, w, h, samples=samples)
                         if k or n == 1:
                             times[mode].append(((time.perf_counter() - wall) * 1e3, (time.process_time() - cpu) * 1e3))
-                        sorted_plan = r.last_plan.sorted_layers
+                        if mode:
+                            sorted_plan = r.last_plan.sorted_layers
                 r.sorted = True
                 off = np.abs(frames[True].astype(int) - frames[False].astype(int)).max(-1)
                 row = {

@@ -75,7 +75,8 @@ def test_the_translucent_hatched_fill_is_coloured_in_its_preparation_pass(gl):
 def test_depth_peeling_takes_the_colours_from_the_preparation_pass(gl, samples):
     # two translucent hatched structures, one behind the other: their layers are sorted in one pass, each
     # structure's shading taken from its preparation pass (per sample with 4× MSAA), against the forward fills
-    # peeled layer by layer; the sorted layers keep the shading in 8 bits, hence within 2
+    # peeled layer by layer; within 2, since the peel rounds each layer and their sum to half floats and the
+    # sorted pass composites in floats (the shading kept in half floats in its copy, not 8 bits, still gives 2)
     scene = two_colour_scene(3.5, opacity=0.8)
     scene.add(trimesh.creation.icosphere(3, radius=0.6).apply_translation((0, 1.5, 0)), name="behind", gamma=3.5)
     img = frame(scene, samples)

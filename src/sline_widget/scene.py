@@ -724,18 +724,25 @@ def check_label_text(text, name: str) -> str:
     return text.strip()
 
 
+def _meshes_of(what) -> list | None:
+    """The meshes `what` stands for: the visible structures of a scene (all if none is visible), a structure,
+    a group's members or a mesh; None for a (2, 3) box."""
+    if isinstance(what, Scene):
+        return [s.mesh for s in what if s.visible] or [s.mesh for s in what]
+    if isinstance(what, Structure):
+        return [what.mesh]
+    if isinstance(what, Group):
+        return [s.mesh for s in what.members]
+    if isinstance(what, Mesh):
+        return [what]
+    return None
+
+
 def fit_points(what) -> np.ndarray:
     """(n, 3) the points whose screen box `Camera.fit` frames: the vertices of the visible structures of a
     scene (of all if none is visible), of a structure, a group or a mesh, or a box's eight corners."""
-    if isinstance(what, Scene):
-        meshes = [s.mesh for s in what if s.visible] or [s.mesh for s in what]
-    elif isinstance(what, Structure):
-        meshes = [what.mesh]
-    elif isinstance(what, Group):
-        meshes = [s.mesh for s in what.members]
-    elif isinstance(what, Mesh):
-        meshes = [what]
-    else:
+    meshes = _meshes_of(what)
+    if meshes is None:
         lo, hi = np.asarray(what, float).reshape(2, 3)
         return np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
     return np.concatenate([m.vertices for m in meshes]) if meshes else np.zeros((1, 3))
@@ -747,16 +754,7 @@ def bounding_sphere(what, tight: bool = False) -> tuple[np.ndarray, float]:
     The centre is that of the bounding box; the radius is the box's half-diagonal, or with `tight` the
     farthest vertex (one pass over the vertices: for framing, not for every frame).
     """
-    if isinstance(what, Scene):
-        meshes = [s.mesh for s in what if s.visible] or [s.mesh for s in what]
-    elif isinstance(what, Structure):
-        meshes = [what.mesh]
-    elif isinstance(what, Group):
-        meshes = [s.mesh for s in what.members]
-    elif isinstance(what, Mesh):
-        meshes = [what]
-    else:  # a (2, 3) box
-        meshes = None
+    meshes = _meshes_of(what)
     boxes = [np.asarray(what, float).reshape(2, 3)] if meshes is None else [m.bounds for m in meshes]
     if not boxes:
         return np.zeros(3), 1.0

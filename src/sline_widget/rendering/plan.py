@@ -183,9 +183,8 @@ class Plan:
     deferred : the translucent hatched structures whose preparation pass shades their nearest layer too, so
         their fill is a full-screen pass within their box instead of a second pass over the mesh (multisampled,
         only in depth peeling).
-    sorted_layers : every translucent structure is deferred, so each shows exactly one layer, its own nearest:
-        where they stack (the layer count says), one pass sorts the layers per sample instead of depth peeling
-        (`peeling.sort_layers`).
+    sortable : every translucent structure is deferred, so each shows exactly one layer, its own nearest, and
+        the copy of their shading stays within SORTED_BYTES (see `sorted_layers`).
     """
 
     entries: tuple[Entry, ...]
@@ -201,7 +200,7 @@ class Plan:
     lines: tuple[Entry, ...]
     line_layer: bool
     deferred: frozenset
-    sorted_layers: bool = False
+    sortable: bool = False
     layer: str | None = None
     fill_scale: float = 1.0  # the translucent fills' colour (0: depth only, for the line layers' images)
     opaque_scale: float = 1.0  # the opaque fills' colour
@@ -228,6 +227,12 @@ class Plan:
         pass over `sources`): so structures that never lie behind another need no layer of their own, and a
         frame whose translucent structures only touch needs no peeling."""
         return self.peeled and len(self.sources) <= self.max_sources
+
+    @property
+    def sorted_layers(self) -> bool:
+        """Whether, where the translucent structures stack (the layer count says), one pass sorts each sample's
+        layers instead of depth peeling (`peeling.sort_layers`; it reads the sources as the layer count does)."""
+        return self.sortable and self.counts_layers
 
 
 def line_margin(structure, full_height: int) -> int:
@@ -323,15 +328,8 @@ def plan_frame(
     # readers a test per sample (a tenth of a 512² frame of the HuBMAP liver with 4× MSAA)
     packed = len(rects) * w * h * samples * 4 > OWN_PAGES_BYTES
     own_places = pack(rects, w, h) if packed else tuple(Placement(i, r, (0, 0)) for i, r in enumerate(rects))
-    sources = dict.fromkeys(own[e.name] for e in translucent)
     areas = sum(b[2] * b[3] for e in translucent for b in [e.box or full])
-    sorted_layers = (
-        sort
-        and peel
-        and all(e.name in defer for e in translucent)
-        and len(sources) <= max_sources
-        and 8 * areas <= SORTED_BYTES
-    )
+    sortable = sort and all(e.name in defer for e in translucent) and 8 * areas <= SORTED_BYTES
     return Plan(
         entries=tuple(entries),
         hatch_groups=hatch_groups,
@@ -346,7 +344,7 @@ def plan_frame(
         lines=lines,
         line_layer=line_layer,
         deferred=defer,
-        sorted_layers=sorted_layers,
+        sortable=sortable,
         layer=layer,
         fill_scale=1.0 if layer in (None, "shading", "hatching", "fills") else 0.0,
         opaque_scale=1.0 if layer in (None, "shading", "fills") else 0.0,

@@ -185,21 +185,23 @@ def sort_layers(tile: Tile, line_layer: tuple | None) -> None:
             gpu.fullscreen(pack)
         ctx.scissor = None
         fbo.color_mask = True, True, True, True
+        # the table in the order of the sources, each source's rows first to end (`members`)
         source_of = {source: i for i, source in enumerate(plan.sources)}
-        rows = sorted(range(len(boxes)), key=lambda i: source_of[plan.own[plan.translucent[i].name]])
+        sources = np.array([source_of[plan.own[e.name]] for e in plan.translucent])
+        rows = np.argsort(sources, kind="stable")
+        ends = np.searchsorted(sources[rows], np.arange(len(plan.sources) + 1))
+        members = np.c_[ends[:-1], ends[1:]]
         table = np.zeros((len(boxes), 16), np.float32)
         ints = table.view(np.int32)
-        members = np.zeros((len(plan.sources), 2), np.int32)
         for row, i in enumerate(rows):
-            e, box, source = plan.translucent[i], boxes[i], source_of[plan.own[plan.translucent[i].name]]
+            e, box = plan.translucent[i], boxes[i]
             s = e.structure
             ints[row, 0:4] = box
-            ints[row, 4:7] = source, offsets[i], box[2] - box[0]
+            ints[row, 4:7] = sources[i], offsets[i], box[2] - box[0]
             table[row, 8:12] = (*s.line_color, s.opacity)
             # its setback behind the structures before it (plan.TIE_STEP), deferred_fill's same_layer, the range
             # pack_layers.glsl stored the layer in
             table[row, 12:16] = e.tie, 0.02 * s.mesh.feature_size, *ranges[i]
-            members[source] = (members[source][0] if members[source][1] else row, row + 1)
         gpu.storage("layer_table", table.nbytes, binding=2).write(table.tobytes())
         ctx.memory_barrier()  # the copies before the pass reads them
     with gpu.timed("sort_layers"):
@@ -239,9 +241,8 @@ def _eye_range(tile: Tile, e) -> tuple[float, float]:
 
 def _box(box, w: int, h: int) -> tuple[int, int, int, int]:
     """x0, y0, x1, y1 (exclusive) of a box on screen (None: the whole target), within the target."""
-    x, y, bw, bh = box if box is not None else (0, 0, w, h)
-    x0, y0 = max(x, 0), max(y, 0)
-    return x0, y0, max(min(x + bw, w), x0), max(min(y + bh, h), y0)
+    x, y, bw, bh = intersection(box, (0, 0, w, h)) or (0, 0, w, h)  # None only for two Nones
+    return x, y, x + bw, y + bh
 
 
 def composite(tile: Tile, texture) -> None:
