@@ -9,7 +9,10 @@
 
 Scenes
 * tiles: a wavy height field of 131,072 faces (a 257² grid), seen from straight above, whole and cut into 16 and
-  64 square tiles that do not overlap on screen (each tile its own structure);
+  64 square tiles that do not overlap on screen (each tile its own structure), and each cut merged back into one
+  structure without welding the cuts ("16 merged", "64 merged"). Each tile is a structure with an outline of its
+  own, so the cut draws a grid of silhouettes the uncut mesh has not (8 × 8 squares, about 8× the line length):
+  "× merged" is the cost of the structures themselves, the same faces and boundary edges in one structure;
 * atlases (from /work/shared/data): the HuBMAP liver (26 structures), the female pelvis (14) and the 17 SPL
   subcortical structures, against the same faces merged into one structure.
 
@@ -93,10 +96,12 @@ def tile_scenes() -> tuple[dict, dict]:
     camera = {"azimuth": 0.0, "elevation": 89.0, "up": "z"}
     scenes = {"uncut": scene_of({"field": (v, f)}, camera)}
     for k in (4, 8):
-        scenes[f"{k * k} tiles"] = scene_of({f"tile_{t}": p for t, p in enumerate(tiles(v, f, k))}, camera)
+        cut = scene_of({f"tile_{t}": p for t, p in enumerate(tiles(v, f, k))}, camera)
+        scenes[f"{k * k} tiles"], scenes[f"{k * k} merged"] = cut, merged(cut)
     for s in scenes.values():
         s.camera.fit(s)
-    return scenes, {"baseline": "uncut"}
+    twins = {f"{k * k} tiles": f"{k * k} merged" for k in (4, 8)}
+    return scenes, {"baseline": "uncut", "twins": twins}
 
 
 def atlas_scene(name: str):
@@ -120,7 +125,9 @@ def set_gamma(scene, gamma: float) -> None:
         s.opacity = 1.0 if gamma >= 5 else 0.6
 
 
-def bench(label: str, scenes: dict, baseline: str, samples: int, rounds: int, passes: bool, log) -> list[dict]:
+def bench(
+    label: str, scenes: dict, baseline: str, samples: int, rounds: int, passes: bool, log, twins: dict | None = None
+) -> list[dict]:
     from sline_widget.rendering import get_renderer
 
     r = get_renderer()
@@ -162,11 +169,14 @@ def bench(label: str, scenes: dict, baseline: str, samples: int, rounds: int, pa
                 "ratio": round(ms / base, 2),
                 "all_ms": [round(x, 1) for x in times[(v, g)]],
             }
+            if v in (twins or {}):
+                row["merged_ratio"] = round(ms / median(times[(twins[v], g)]), 2)
             if (v, g) in split:
                 row["passes"] = {k: round(x, 1) for k, x in split[(v, g)].items()}
             rows.append(row)
             log(
                 f"{label:7s} {v:9s} Γ {g:3.1f} samples {samples}: {ms:8.1f} ms  ×{ms / base:4.2f}"
+                + (f" (×{row['merged_ratio']:4.2f} merged)" if "merged_ratio" in row else "")
                 + (f"  {row['passes']}" if "passes" in row else "")
             )
     return rows
@@ -363,7 +373,7 @@ def main(argv=None) -> int:
     rows = []
     for label, scenes, opts in groups:
         for samples in a.samples:
-            rows += bench(label, scenes, opts["baseline"], samples, rounds, a.passes, log)
+            rows += bench(label, scenes, opts["baseline"], samples, rounds, a.passes, log, opts.get("twins"))
     meta["yardstick_ms_end"] = yardstick_ms()
     print(
         table(
@@ -376,6 +386,7 @@ def main(argv=None) -> int:
                 ("samples", "samples"),
                 ("ms", "ms"),
                 ("ratio", "× base"),
+                ("merged_ratio", "× merged"),
             ],
         )
     )

@@ -1,5 +1,5 @@
 // The side panel: the structures as a collapsible tree of groups, each row with visibility, colour, opacity,
-// a Γ slider labelled with the Sline stages and, behind its ⋯ button, the style of its lines and hatching
+// occlusion (how much it hides what lies behind it), a Γ slider labelled with the Sline stages and, behind its ⋯ button, the style of its lines and hatching
 // (line colour and width, stippling, halo); a group's row sets all its members. Above them, a button per view: the six
 // anatomical ones and the scene's bookmarks, each sending a `view` message (the kernel moves the camera there
 // in a short transition).
@@ -158,6 +158,15 @@ export function createPanel({ model, sender, showMessage }) {
       opacity = make("input", "sline-opacity", { type: "number", min: "0", max: "1", step: "0.1", title: "opacity" });
       head.append(opacity);
     }
+    // beside opacity, for a structure or a whole group: 1 draws the parts as a hidden-line illustration
+    const occlusion = make("input", "sline-occlusion", {
+      type: "number",
+      min: "0",
+      max: "1",
+      step: "0.25",
+      title: "occlusion: how much it hides the lines and fills behind it (0 see-through, 1 hidden lines)",
+    });
+    head.append(occlusion);
     const line = make("div", "sline-row-gamma");
     const gamma = make("input", "sline-gamma", { type: "range", min: "0", max: "5", step: "0.05" });
     gamma.setAttribute("list", ticks.id);
@@ -229,6 +238,7 @@ export function createPanel({ model, sender, showMessage }) {
       [opacity, "opacity"],
       [halo, "halo"],
       [lineWidth, "line_width"],
+      [occlusion, "occlusion"],
     ]) {
       if (!input) continue;
       input.addEventListener("change", () => {
@@ -241,7 +251,20 @@ export function createPanel({ model, sender, showMessage }) {
       item,
       el,
       name,
-      controls: { visible, gamma, stage, stipple, halo, lineColor, lineWidth, color, opacity, twisty, label },
+      controls: {
+        visible,
+        gamma,
+        stage,
+        stipple,
+        halo,
+        lineColor,
+        lineWidth,
+        color,
+        opacity,
+        occlusion,
+        twisty,
+        label,
+      },
     };
   }
 
@@ -292,6 +315,9 @@ export function createPanel({ model, sender, showMessage }) {
       if (settable(c.lineColor, force)) c.lineColor.value = members[0].line_color;
       if (c.color && settable(c.color, force)) c.color.value = members[0].color;
       if (c.opacity && settable(c.opacity, force)) c.opacity.value = String(members[0].opacity);
+      const occlusions = members.map((s) => s.occlusion);
+      if (settable(c.occlusion, force))
+        c.occlusion.value = occlusions.every((o) => o === occlusions[0]) ? String(occlusions[0]) : "";
       if (row.item.group !== undefined) c.twisty.textContent = collapsed.has(row.name) ? "▸" : "▾";
     }
   }

@@ -494,6 +494,24 @@ def test_style_drawer_sets_the_line_width_of_a_structure(session):
     assert state(page)["styles"]["ball"]["line_width"] == 1.0
 
 
+def test_occlusion_beside_opacity_sets_a_group_and_a_structure(session):
+    page, _ = session
+    group = page.locator('.sline-widget [data-group="demo"] input.sline-occlusion')
+    one = page.locator('.sline-widget [data-structure="moon"] input.sline-occlusion')
+    assert group.input_value() == one.input_value() == "0"
+    settle(page, lambda: group.fill("1"), lambda: group.press("Enter"))
+    styles = state(page)["styles"]
+    assert styles["ball"]["occlusion"] == styles["moon"]["occlusion"] == 1.0
+    page.wait_for_function("(el) => el.value === '1'", arg=one.element_handle(), timeout=10_000)
+    settle(page, lambda: one.fill("0.5"), lambda: one.press("Enter"))
+    styles = state(page)["styles"]
+    assert styles["moon"]["occlusion"] == 0.5 and styles["ball"]["occlusion"] == 1.0
+    page.wait_for_function("(el) => el.value === ''", arg=group.element_handle(), timeout=10_000)  # mixed
+    settle(page, lambda: group.fill("0"), lambda: group.press("Enter"))
+    styles = state(page)["styles"]
+    assert styles["ball"]["occlusion"] == styles["moon"]["occlusion"] == 0.0
+
+
 def test_bad_input_is_shown_and_the_kernel_keeps_working(session):
     page, _ = session
     opacity = page.locator('.sline-widget [data-structure="moon"] input.sline-opacity')

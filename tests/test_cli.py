@@ -119,7 +119,9 @@ def test_list_shows_structure_names():
 BUNDLED_1HVR = Path(__file__).resolve().parents[1] / "src" / "sline_widget" / "examples" / "data" / "1hvr.pdb"
 
 
-@pytest.mark.parametrize("flag, value", [("--gamma", "7"), ("--gamma", "-1"), ("--opacity", "1.5")])
+@pytest.mark.parametrize(
+    "flag, value", [("--gamma", "7"), ("--gamma", "-1"), ("--opacity", "1.5"), ("--occlusion", "2")]
+)
 def test_out_of_range_values_are_refused_alike(tmp_path, flag, value):
     mesh = tmp_path / "ball.obj"
     trimesh.creation.icosphere(2).export(mesh)
@@ -184,3 +186,17 @@ def test_list_into_a_closed_pipe_ends_without_a_traceback(tmp_path):
     err = p.stderr.read().decode()
     assert p.wait(timeout=300) == 1
     assert "BrokenPipeError" not in err and "Traceback" not in err and "Exception ignored" not in err
+
+
+def test_occlusion_draws_hidden_lines(tmp_path):
+    """Two overlapping balls as outlines: with --occlusion the back one's outline behind the front one goes."""
+    trimesh.creation.icosphere(3, radius=1.0).export(tmp_path / "back.obj")
+    trimesh.creation.icosphere(3, radius=0.6).apply_translation((0.8, -2.0, 0.0)).export(tmp_path / "front.obj")
+    files = [str(tmp_path / "back.obj"), str(tmp_path / "front.obj")]
+    ink = {}
+    for occlusion in ("0", "1"):
+        out = tmp_path / f"two_{occlusion}.png"
+        args = ["render", *files, "-o", str(out), "--size", "200x200", "--gamma", "*=1", "--view", "0,0"]
+        assert main([*args, "--occlusion", f"*={occlusion}"]) == 0
+        ink[occlusion] = (255 - np.asarray(Image.open(out).convert("L")).astype(int)).sum()
+    assert ink["1"] < 0.95 * ink["0"]

@@ -16,6 +16,7 @@ examples:
   sline-widget render liver.glb -o liver.png --size 2400x1800 --transparent
   sline-widget render 1hvr.pdb -o 1hvr.png --gamma 1hvr_A=2 --gamma 1hvr_B=2 --view 30,15
   sline-widget render brain/*.vtk -o brain.png --opacity Model_35_pons=0.4
+  sline-widget render brain/*.vtk -o brain.png --gamma '*=1.5' --occlusion '*=1'   # hidden lines
   sline-widget render cohort/*.vtk -o figures/ --jobs 4 --gamma '*=2'   # one PNG per input, 4 at a time
   sline-widget render brain/*.vtk -o brain.mp4 --frames 96 --fps 24      # a turntable (also .gif, .webp)
   sline-widget info
@@ -153,6 +154,15 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="opacity 0–1 of a structure or group; repeatable",
     )
+    r.add_argument(
+        "--occlusion",
+        type=_assignment,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="how much a structure or group hides the lines and fills behind it, 0 (see-through, the default) "
+        "… 1 (hidden lines); repeatable",
+    )
     r.add_argument("--list", action="store_true", help="list the structures and groups, render nothing")
     r.add_argument(
         "--jobs",
@@ -218,6 +228,7 @@ def _checked(args) -> dict:
             (n, number(_number("--gamma", n, v), f"--gamma {n}", GAMMA_MIN, GAMMA_MAX)) for n, v in args.gamma
         ]
         checked["opacity"] = [(n, unit(_number("--opacity", n, v), f"--opacity {n}")) for n, v in args.opacity]
+        checked["occlusion"] = [(n, unit(_number("--occlusion", n, v), f"--occlusion {n}")) for n, v in args.occlusion]
         checked["color"] = [(n, to_rgb(v, f"--color {n}")) for n, v in args.color]
     return checked
 
@@ -316,7 +327,7 @@ def _save(scene, output: Path, checked: dict) -> str:
     from .animation import save_animation
     from .export import save_png
 
-    for key in ("gamma", "color", "opacity"):
+    for key in ("gamma", "color", "opacity", "occlusion"):
         _apply(scene, key, checked.get(key, []))
     if checked["background"]:
         scene.background = checked["background"]
@@ -356,5 +367,5 @@ def _render_one(task: dict) -> str:
     try:
         scene.add(task["input"])
         return _save(scene, task["output"], task)
-    except KeyError as e:  # a --gamma/--color/--opacity NAME this input does not have
+    except KeyError as e:  # a --gamma/--color/--opacity/--occlusion NAME this input does not have
         raise ValueError(f"{task['input']}: {e.args[0]}") from None

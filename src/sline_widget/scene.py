@@ -97,11 +97,25 @@ class Structure(_Observed):
     halo : stroke value of a seed's halo in [0, 1] (0.6 in the paper): lower gives darker, fuller strokes
     line_width : a factor in (0, 10] on the width of its silhouette and contours, which is in screen units
         (`stages.LINE_WIDTH` of the frame's height at 1, the same for every structure)
+    occlusion : float in [0, 1] — how much its surface hides the lines and fills behind it, as a sheet of paper
+        would: 0 see-through (the paper's context, at every Γ), 1 a hidden-line illustration (behind it only the
+        page shows; its own lines and fill stay), between the two what lies behind fades toward the page
     vertex_colors : (n, 3) colours in 0–1, one per vertex of `mesh`, shading it instead of `color` (a molecule
         added with ``color_by="bfactor"``); None for the single colour. `color_scale` says what they show.
     """
 
-    _checked_fields = ("gamma", "color", "line_color", "opacity", "visible", "group", "hatching", "halo", "line_width")
+    _checked_fields = (
+        "gamma",
+        "color",
+        "line_color",
+        "opacity",
+        "visible",
+        "group",
+        "hatching",
+        "halo",
+        "line_width",
+        "occlusion",
+    )
 
     def __init__(
         self,
@@ -120,13 +134,14 @@ class Structure(_Observed):
         vertex_colors=None,
         color_scale=None,
         line_width=1.0,
+        occlusion=0.0,
     ):
         object.__setattr__(self, "_owner", None)
         object.__setattr__(self, "name", str(name))
         object.__setattr__(self, "mesh", mesh)
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "source", source)  # {"path", "part", "options"} or {"memory"}: for to_json
-        values = (gamma, color, line_color, opacity, visible, group, hatching, halo, line_width)
+        values = (gamma, color, line_color, opacity, visible, group, hatching, halo, line_width, occlusion)
         for key, value in zip(self._checked_fields, values):
             object.__setattr__(self, key, getattr(self, "_check_" + key)(value))
         self._set_vertex_colors(self._check_vertex_colors(vertex_colors), color_scale)
@@ -145,6 +160,7 @@ class Structure(_Observed):
     hatching: str
     halo: float
     line_width: float
+    occlusion: float
     _colouring: tuple  # (vertex colours or None, their hash, their ColorScale): set together, read together
 
     def _check_gamma(self, v):
@@ -175,6 +191,9 @@ class Structure(_Observed):
         if v <= 0:
             raise ValueError(f"line_width of {self.name!r} must be above 0 (a factor on the line width), got 0")
         return v
+
+    def _check_occlusion(self, v):
+        return unit(v, f"occlusion of {self.name!r}")
 
     def _check_group(self, v):
         if v is None:
@@ -260,6 +279,7 @@ class Structure(_Observed):
             "hatching": self.hatching,
             "halo": self.halo,
             "line_width": self.line_width,
+            "occlusion": self.occlusion,
         }
 
     def __repr__(self) -> str:
@@ -1004,6 +1024,7 @@ class Scene:
         halo=0.6,
         groups: dict | None = None,
         scale: float = 1.0,
+        occlusion=0.0,
         **options,
     ) -> list[Structure]:
         """Add every part of `source`; returns the structures added.
@@ -1020,6 +1041,7 @@ class Scene:
             key a group, each value the names (or fnmatch patterns) of its members or a dict of subgroups;
             these parts go under `group` / their path instead of the file's own group (see `set_groups`).
         hatching, halo : the hatching style and the halo's stroke value (see `Structure`).
+        occlusion : how much the parts hide the lines and fills behind them, 0 to 1 (see `Structure`).
         scale : the vertices times this about the origin: the units of the file to the scene's (1000 from
             metres to millimetres, 0.1 from ångström to nanometres). Adding parts more than 100 times larger
             or smaller than the rest of the scene warns (`UnitsWarning`): their units most likely differ.
@@ -1041,6 +1063,7 @@ class Scene:
         to_rgb(line_color, "line_color")
         check_hatching(hatching)
         unit(halo, "halo")
+        unit(occlusion, "occlusion")
         scale = number(scale, "scale")
         if not scale > 0:
             raise ValueError(f"scale must be a positive number, got {scale!r}")
@@ -1082,6 +1105,7 @@ class Scene:
                     group=g,
                     hatching=hatching,
                     halo=halo,
+                    occlusion=occlusion,
                     color=color if color is not None else part.color or PALETTE[(self._added + i) % len(PALETTE)],
                     kind=part.kind,
                     source=ref,
@@ -1445,6 +1469,7 @@ _STRUCTURE_KEYS = (
     "hatching",
     "halo",
     "line_width",
+    "occlusion",
     "source",
 )
 _STRUCTURE_REQUIRED = ("name", "gamma", "color", "opacity", "visible")
@@ -1482,6 +1507,7 @@ def _style_of(d: dict) -> dict:
         "hatching": d.get("hatching", "lines"),
         "halo": d.get("halo", 0.6),
         "line_width": d.get("line_width", 1.0),
+        "occlusion": d.get("occlusion", 0.0),
     }
     if style["group"] is not None and not isinstance(style["group"], str):
         raise ValueError(f"group of {name!r} must be a string or null, got {style['group']!r}")

@@ -44,7 +44,8 @@ INKSCAPE = "http://www.inkscape.org/namespaces/inkscape"
 class Polyline(NamedTuple):
     """One visible piece of a line: its kind (an entry of `KINDS`), its points in pixels (x right, y down, row
     0 at the top), its width in pixels as the frame draws it, whether it closes on itself, and how much of it
-    shows through the translucent fills in front of it (1 without `fills`, else in quarters)."""
+    shows through the translucent fills in front of it (1 without `fills`, else in quarters) and past the
+    occluders (`Structure.occlusion`)."""
 
     kind: str
     points: np.ndarray
@@ -124,6 +125,8 @@ def scene_lines(scene: Scene, width: int = 800, height: int = 600, fills=None) -
     translucent = [s for s in shown if stages(s.gamma).fills and s not in opaque]
     show = None if fills is None else 1.0 - np.asarray(fills)[..., 3] / 255.0
     cover_all = _Depth(renderer.depth(scene, translucent, width, height)) if show is not None and translucent else None
+    occluders = [s for s in shown if s.occlusion > 0]
+    hiders = _occluders(renderer, scene, occluders, width, height) if occluders else None
     out = {}
     for s in shown:
         st = stages(s.gamma)
@@ -134,11 +137,24 @@ def scene_lines(scene: Scene, width: int = 800, height: int = 600, fills=None) -
         if cover is not None and s in translucent:  # a line lies over its own fill, under the others'
             others = [t for t in translucent if t is not s]
             cover = _Depth(renderer.depth(scene, others, width, height)) if others else None
-        out[s.name] = _structure_lines(scene, s, st, view, own, blockers, None if cover is None else (cover, show))
+        cover_of = None if cover is None else (cover, show)
+        out[s.name] = _structure_lines(scene, s, st, view, own, blockers, cover_of, hiders)
     return out
 
 
-def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _Depth | None, cover) -> list[Polyline]:
+def _occluders(renderer, scene: Scene, occluders: list, width: int, height: int) -> tuple:
+    """(the occluders' nearest surface as a `_Depth`, (h, w) the occlusion of the one nearest at each pixel):
+    what occlusion.glsl reads, for lines behind them to fade as the frame's do."""
+    depths = np.stack([renderer.depth(scene, [s], width, height) for s in occluders])
+    nearest = np.where(depths > 0, depths, np.inf).argmin(0)
+    depth = np.take_along_axis(depths, nearest[None], 0)[0]
+    amount = np.array([s.occlusion for s in occluders], np.float32)[nearest] * (depth > 0)
+    return _Depth(depth), amount
+
+
+def _structure_lines(
+    scene: Scene, s, st, view: _View, own: _Depth, blockers: _Depth | None, cover, hiders
+) -> list[Polyline]:
     mesh, camera = s.mesh, scene.camera
     fields = mesh.render_fields()
     F = mesh.feature_size
@@ -202,17 +218,32 @@ def _structure_lines(scene: Scene, s, st, view: _View, own: _Depth, blockers: _D
             own,
             blockers,
             cover,
+            hiders,
         )
     return pieces
 
 
 def _visible_pieces(
-    kind, points, normals, point_chain, point_fade, closed, st, line_px, F, T_contour, view, own, blockers, cover
+    kind,
+    points,
+    normals,
+    point_chain,
+    point_fade,
+    closed,
+    st,
+    line_px,
+    F,
+    T_contour,
+    view,
+    own,
+    blockers,
+    cover,
+    hiders,
 ):
     """Sample each chain every `SAMPLE_STEP` pixels, test the samples as the line pass's fragments are tested,
     and cut the chains where what the samples show changes; `line_px` is the line width in pixels, F the
     structure's feature size, `point_fade` how much of the line shows at each point (a short suggestive
-    contour's fade, constant along a chain)."""
+    contour's fade, constant along a chain); `hiders` the occluders (`_occluders`) or None."""
     n = len(points)
     same = np.r_[point_chain[1:] == point_chain[:-1], False]
     nxt = np.where(same, np.arange(n) + 1, np.arange(n))
@@ -256,6 +287,11 @@ def _visible_pieces(
             _, cfull, cfar = fill_depth.at(at, inside)
             iy, ix = pixel_index(at, through.shape)
             shows = np.where(cfull & (depth > cfar + tol), through[iy, ix], 1.0)
+        if hiders is not None:
+            hider, amount = hiders
+            _, hfull, hfar = hider.at(at, inside)
+            iy, ix = pixel_index(at, amount.shape)
+            shows = shows * np.where(hfull & (depth > hfar + tol), 1.0 - amount[iy, ix], 1.0)
         return vis, covered, shows
 
     shown = np.zeros(len(p))  # the most of the line that shows through the fills in front, over the fragments

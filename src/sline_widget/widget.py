@@ -478,7 +478,7 @@ class SlineWidget(anywidget.AnyWidget):
             raise ValueError(f"style field must be one of {', '.join(STYLE_FIELDS)}, got {field!r}")
         if field == "gamma":  # the scene clamps Γ; input from the front end outside [0, 5] is an error
             value = number(value, f"Γ of {name!r}", GAMMA_MIN, GAMMA_MAX)
-        if field in ("opacity", "halo"):
+        if field in ("opacity", "halo", "occlusion"):
             value = number(value, f"{field} of {name!r}", 0, 1)
         target = self._scene[name]
         self._batch(lambda: setattr(target, field, value))

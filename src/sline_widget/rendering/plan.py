@@ -29,6 +29,9 @@ SORTED_BYTES = 512 << 20  # the sorted layers' copy of the deferred structures' 
 # [choice] docs/algorithms.md §6.6: the liver's parts lie within 3e-6 (shared faces) to 1e-3 (chords) of each other
 TIE_STEP = 1.6e-4
 TIE_SPAN = 4e-3
+# how far behind an occluder's surface (`Structure.occlusion`) a fill or line must lie to be hidden, of the scene's
+# radius: its own surface, computed by another program, is not behind itself
+OCCLUSION_TOLERANCE = 1e-5
 
 Box = tuple[int, int, int, int]  # x, y, width, height in GL window coordinates (row 0 at the bottom)
 
@@ -185,6 +188,8 @@ class Plan:
         only in depth peeling).
     sortable : every translucent structure is deferred, so each shows exactly one layer, its own nearest, and
         the copy of their shading stays within SORTED_BYTES (see `sorted_layers`).
+    occluders : the structures whose surface hides what lies behind it (`Structure.occlusion` > 0), drawn in one
+        pass before the fills (passes/occlusion.py); `occlusion_tolerance` (eye units) how far behind it counts.
     """
 
     entries: tuple[Entry, ...]
@@ -201,6 +206,8 @@ class Plan:
     line_layer: bool
     deferred: frozenset
     sortable: bool = False
+    occluders: tuple[Entry, ...] = ()
+    occlusion_tolerance: float = 0.0
     layer: str | None = None
     fill_scale: float = 1.0  # the translucent fills' colour (0: depth only, for the line layers' images)
     opaque_scale: float = 1.0  # the opaque fills' colour
@@ -268,7 +275,8 @@ def plan_frame(
     camera, (w, h) = scene.camera, size
     eye = camera.eye
     shown = [s for s in scene if s.visible and s.opacity > 0]
-    step = bounding_sphere(scene)[1] * min(TIE_STEP, TIE_SPAN / max(len(shown) - 1, 1)) if shown else 0.0
+    radius = bounding_sphere(scene)[1] if shown else 0.0
+    step = radius * min(TIE_STEP, TIE_SPAN / max(len(shown) - 1, 1))
     entries = []
     for i, s in enumerate(shown):
         mesh = meshes.get(s.name, s.mesh)
@@ -345,6 +353,8 @@ def plan_frame(
         line_layer=line_layer,
         deferred=defer,
         sortable=sortable,
+        occluders=tuple(e for e in entries if e.structure.occlusion > 0),
+        occlusion_tolerance=OCCLUSION_TOLERANCE * radius,
         layer=layer,
         fill_scale=1.0 if layer in (None, "shading", "hatching", "fills") else 0.0,
         opaque_scale=1.0 if layer in (None, "shading", "fills") else 0.0,

@@ -31,6 +31,7 @@ from .passes import Own, Tile
 from .passes.fills import fill, translucent_apart
 from .passes.hatching import TILE_MARGIN, hatch_group
 from .passes.lines import draw_lines, line_layer, own_depth
+from .passes.occlusion import occluder_depth
 from .passes.peeling import count_layers, peel, sort_layers
 from .passes.picking import draw_ids
 from .plan import Plan, plan_frame
@@ -212,6 +213,8 @@ class Renderer:
             yield
         for n, group in enumerate(plan.own_groups):
             own_depth(tile, n, group)
+        if plan.occluders:
+            occluder_depth(tile)
 
         target.draw.use()
         ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)

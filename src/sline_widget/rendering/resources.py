@@ -296,16 +296,30 @@ class Target:
         self.peels: dict | None = None
         self.lines: tuple | None = None
         self.front_layer: tuple | None = None
+        self.occluder_layer: tuple | None = None
 
     def own_page(self, i: int):
         """The i-th own-depth page: (texture, framebuffer). The pages share one depth buffer (each group's pass
         clears its part of it before drawing; at 2176 × 1800 × 4 samples each buffer is 63 MB)."""
-        if self.own_depth_buffer is None:
-            self.own_depth_buffer = self.ctx.depth_renderbuffer(self.size, samples=self.samples)
         while len(self.own_pages) <= i:
             tex = self.ctx.texture(self.size, 1, dtype="f4", samples=self.samples)
-            self.own_pages.append((tex, self.ctx.framebuffer(tex, self.own_depth_buffer)))
+            self.own_pages.append((tex, self.ctx.framebuffer(tex, self.scratch_depth())))
         return self.own_pages[i]
+
+    def scratch_depth(self):
+        """The depth buffer of the passes that keep the nearest surface of some structures in a texture (own
+        depth, occluders): each clears it before drawing."""
+        if self.own_depth_buffer is None:
+            self.own_depth_buffer = self.ctx.depth_renderbuffer(self.size, samples=self.samples)
+        return self.own_depth_buffer
+
+    def occluders(self):
+        """(texture, framebuffer) of the occluders' nearest surface per sample: eye distance, occlusion
+        (passes/occlusion.py). It shares the own-depth pages' depth buffer."""
+        if self.occluder_layer is None:
+            tex = self.ctx.texture(self.size, 2, dtype="f4", samples=self.samples)
+            self.occluder_layer = (tex, self.ctx.framebuffer(tex, self.scratch_depth()))
+        return self.occluder_layer
 
     def front(self):
         """(texture, framebuffer) of the nearest translucent surface per sample (peeling.count_layers)."""
@@ -355,6 +369,8 @@ class Target:
             fbos.add(self.lines[2])
         if self.front_layer:
             fbos.add(self.front_layer[1])
+        if self.occluder_layer:
+            fbos.add(self.occluder_layer[1])
         return fbos
 
     def _framebuffers(self) -> set:

@@ -1,9 +1,10 @@
 """The passes of a frame, each a function of the `Tile` it draws into (docs/design.md, One frame).
 
 hatching.py: the preparation pass (smart seeds) and line search of each hatching group; lines.py: the own depth
-of each group and the contour, silhouette and suggestive-contour quads; fills.py: the Phong fills with their ink,
-forward or from the preparation pass; peeling.py: the translucent layers, counted and then peeled. The renderer
-calls them in the order of the frame's plan.
+of each group and the contour, silhouette and suggestive-contour quads; occlusion.py: the nearest surface of the
+structures that hide what lies behind them; fills.py: the Phong fills with their ink, forward or from the
+preparation pass; peeling.py: the translucent layers, counted and then peeled. The renderer calls them in the
+order of the frame's plan.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import numpy as np
 
 from ..plan import Plan
 from ..resources import Colors, Gpu, Target
+
+OCCLUDER_UNIT = 24  # the texture unit the occluders stay at through a frame: above those of every other pass
 
 
 def nearest_vertices(original, copy) -> np.ndarray:
@@ -69,6 +72,7 @@ class Tile:
     full_height: int
     inks: dict = field(default_factory=dict)
     owns: dict = field(default_factory=dict)
+    occluded: bool = False  # the occluders are drawn (occlusion.py): every pass that draws colour fades behind them
 
     @property
     def ctx(self):
@@ -77,6 +81,14 @@ class Tile:
     @property
     def multisampled(self) -> bool:
         return self.target.samples > 1
+
+    def occlusion(self) -> tuple[dict, dict]:
+        """The defines and uniforms with which a pass that draws colour fades what the occluders hide
+        (occlusion.glsl); none before they are drawn or where there are none."""
+        if not self.occluded:
+            return {}, {}
+        values = {"occluders": OCCLUDER_UNIT, "occlusion_tolerance": self.plan.occlusion_tolerance}
+        return {"OCCLUSION": max(self.target.samples, 1)}, values
 
     def draw_buffers(self, e):
         """The GPU buffers of the mesh a structure is drawn from in this frame."""

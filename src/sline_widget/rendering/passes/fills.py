@@ -43,8 +43,10 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
     colors = tile.colors(e)
     if colors is not None:
         defines["VERTEX_COLOR"] = 1
-    prog = gpu.program("surface", **defines)
+    occlusion, hidden = tile.occlusion()
+    prog = gpu.program("surface", **defines, **occlusion)
     gpu.set(prog, tile.common)
+    gpu.set(prog, hidden)
     if peel is not None:
         gpu.set(prog, peel)
     if own is not None:
@@ -73,11 +75,14 @@ def deferred_fill(tile: Tile, e, ink, own: Own, peel: dict | None = None, within
     `own`: its own nearest surface, which gives a multisampled frame the samples."""
     gpu, ctx, s = tile.gpu, tile.ctx, e.structure
     ms = own.texture.samples > 1
+    occlusion, hidden = tile.occlusion()
     defines = {
         **({"PEEL": 1} if peel is not None else {}),
         **({"MULTISAMPLE": 1, **own.defines()} if ms else {}),
+        **occlusion,
     }
     prog = gpu.program("deferred_fill", **defines)
+    gpu.set(prog, hidden)
     ink.shading.use(location=2)
     ink.texture.use(location=3)
     gpu.set(

@@ -64,13 +64,16 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
     ctx.enable_only(ctx.DEPTH_TEST | ctx.BLEND)  # quads face either way: no culling
     own = tile.owns[e.name]
     own.texture.use(location=0)
+    occlusion, hidden = tile.occlusion()
     defines = {
         **own.defines(),
         **({"MULTISAMPLE": 1} if tile.multisampled else {}),
         **({"OPAQUE_TEST": 1} if opaque_depth is not None else {}),
+        **occlusion,
     }
     prog = gpu.program("lines", **defines)
     gpu.set(prog, tile.common)
+    gpu.set(prog, hidden)
     if opaque_depth is not None:
         gpu.set(prog, {"opaque_depth": opaque_depth})
     gpu.set(

@@ -205,8 +205,10 @@ def sort_layers(tile: Tile, line_layer: tuple | None) -> None:
         gpu.storage("layer_table", table.nbytes, binding=2).write(table.tobytes())
         ctx.memory_barrier()  # the copies before the pass reads them
     with gpu.timed("sort_layers"):
-        defines = {"MAX_LAYERS": MAX_PEELS, **({"LINES": 1} if line_layer is not None else {})}
+        occlusion, hidden = tile.occlusion()
+        defines = {"MAX_LAYERS": MAX_PEELS, **({"LINES": 1} if line_layer is not None else {}), **occlusion}
         prog, units = _sources(tile, "sorted_layers", **defines)
+        gpu.set(prog, hidden)
         prog["Table"].binding = 2
         prog["Layers"].binding = 3
         target.depth.use(location=units)

@@ -33,6 +33,7 @@ const ivec2 AROUND[8] = ivec2[8](ivec2(-1, -1), ivec2(0, -1), ivec2(1, -1), ivec
 // eye units its layer is set back by (plan.TIE_STEP): coincident surfaces keep the scene's order, as the
 // forward fill's (surface.glsl)
 uniform float tie_depth;
+#include "occlusion.glsl"
 #if defined PEEL
 uniform SAMPLER opaque_depth;
 uniform SAMPLER previous_depth;
@@ -80,6 +81,11 @@ void main() {
     mark_unpeeled();
 #endif
     gl_FragDepth = depth;
-    frag = ink_over(texelFetch(shading_tex, at, 0), ink.r, line_color) * opacity;
+#if defined MULTISAMPLE
+    float kept = unoccluded_sample(px, eye);
+#else
+    float kept = unoccluded(px, eye, 0.0);
+#endif
+    frag = ink_over(texelFetch(shading_tex, at, 0), ink.r, line_color) * (opacity * kept);
 }
 #endif

@@ -232,6 +232,7 @@ uniform float T_C;
 uniform float T_SC;
 uniform float depth_tolerance;
 uniform int layer;  // 0 everything; 1 silhouette, 2 interior contours, 3 suggestive contours only
+#include "occlusion.glsl"
 in float g_across;
 in float g_eye_depth;
 flat in int g_kind;
@@ -271,7 +272,12 @@ void main() {
     }
     if (allowed <= 0.0 || g_across > max(allowed, per_pixel)) discard;
     if (layer != 0 && layer != kind) discard;
-    float a = opacity * min(allowed / per_pixel, 1.0) * g_fade;
+#if defined MULTISAMPLE
+    float kept = unoccluded_sample(ivec2(gl_FragCoord.xy), g_eye_depth);
+#else
+    float kept = unoccluded(ivec2(gl_FragCoord.xy), g_eye_depth, 0.0);
+#endif
+    float a = opacity * min(allowed / per_pixel, 1.0) * g_fade * kept;
     frag = vec4(line_color * a, a);
 }
 #endif

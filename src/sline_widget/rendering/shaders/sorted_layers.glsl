@@ -32,6 +32,7 @@ struct Layered {
 };  // in the order of the sources
 layout(std430, binding = 2) readonly buffer Table { Layered table[]; };
 layout(std430, binding = 3) readonly buffer Layers { uvec2 texels[]; };
+#include "occlusion.glsl"
 out vec4 frag;
 
 uvec2 texel(Layered s, ivec2 p) {
@@ -117,7 +118,7 @@ void main() {
             line_at = 2.0;
         }
 #endif
-        sum += (1.0 - sum.a) * colour(table[r], px, e);
+        sum += (1.0 - sum.a) * colour(table[r], px, e) * unoccluded_sample(px, e);
     }
 #if defined LINES
     if (line_at < 2.0) sum += (1.0 - sum.a) * line;

@@ -3,6 +3,8 @@
 // instead (a structure's own-depth and footprint texture). With OWN_TEST it draws only the structure's own
 // nearest layer; with PEEL as well one layer of depth peeling: only what lies behind the previous layer and in
 // front of the opaque surfaces and lines. With VERTEX_COLOR it shades with the per-vertex colour (in_color).
+// With OCCLUDER it writes the eye distance and the structure's occlusion (passes/occlusion.py); with OCCLUSION
+// what the occluders hide fades toward the page (occlusion.glsl).
 
 #if defined VERTEX_SHADER
 #if defined CURVATURE
@@ -53,7 +55,14 @@ out float frag;
 void main() {
     frag = -v_position.z;
 }
+#elif defined OCCLUDER
+uniform float occlusion;
+out vec2 frag;
+void main() {
+    frag = vec2(-v_position.z, occlusion);
+}
 #else
+#include "occlusion.glsl"
 #if defined CURVATURE
 in float v_kl;
 #endif
@@ -136,7 +145,12 @@ void main() {
 #endif
     if (layer_mode == 1) ink = 0.0;        // the shading layer alone
     if (layer_mode == 2) shaded.a = 0.0;   // the hatching layer alone
-    frag = ink_over(shaded, ink, line_color) * opacity;
+#if defined PEEL && defined MULTISAMPLE
+    float kept = unoccluded_sample(ivec2(gl_FragCoord.xy), -v_position.z);
+#else
+    float kept = unoccluded(ivec2(gl_FragCoord.xy), -v_position.z, fwidth(v_position.z));
+#endif
+    frag = ink_over(shaded, ink, line_color) * (opacity * kept);
 }
 #endif
 #endif
