@@ -267,6 +267,16 @@ def pyvista_worker(spec_path: str) -> None:
     Path(spec["out"]).write_text(json.dumps({"times_ms": times, "vtk": pv.vtk_version_info[:]}))
 
 
+def layers_per_pixel(scene, size: int = SIZE) -> float:
+    """The structures' summed footprints over their union on screen (`Renderer.depth` of each): how many
+    layers the hatching shades per covered pixel, one per structure, where PyVista's translucent frame shades
+    each fragment once without hatching."""
+    from sline_widget.rendering import get_renderer
+
+    cover = np.stack([get_renderer().depth(scene, [s], size, size) > 0 for s in scene])
+    return float(cover.sum() / max(cover.any(0).sum(), 1))
+
+
 def versus_pyvista(rounds: int, log) -> list[dict]:
     """The liver at Γ 3.5 (512², 4× MSAA) against PyVista's translucent frame of the same meshes, alternating
     blocks of 5 frames; and the 2400 × 1800 PNG."""
@@ -325,13 +335,15 @@ def versus_pyvista(rounds: int, log) -> list[dict]:
             "pyvista_ms": round(median(theirs), 1),
             "ratio": round(median(ours) / median(theirs), 2),
             "png_2400x1800_s": round(png_s, 2),
+            "layers_per_pixel": round(layers_per_pixel(scene), 2),
             "ours_all_ms": [round(x) for x in ours],
             "pyvista_all_ms": [round(x) for x in theirs],
         }
     )
     log(
         f"liver Γ 3.5 512² MSAA: ours {median(ours):.0f} ms, PyVista translucent {median(theirs):.0f} ms "
-        f"(×{median(ours) / median(theirs):.2f}); 2400×1800 PNG {png_s:.1f} s"
+        f"(×{median(ours) / median(theirs):.2f}); 2400×1800 PNG {png_s:.1f} s; "
+        f"{rows[-1]['layers_per_pixel']} layers a covered pixel"
     )
     return rows
 

@@ -60,7 +60,7 @@ def test_multisampled_frames_draw_the_own_depth_in_groups():
 
 def test_nested_structures_are_peeled_and_their_layers_counted():
     scene = scene_of({"outer": ((0, 0, 0), 1.5, 3.5), "inner": ((0, 0, 0), 0.5, 3.5), "side": ((0, 4, 0), 0.3, 3.5)})
-    plan = plan_of(scene)
+    plan = plan_of(scene, sort=False)  # sorted, nested layers need no count (below)
     assert names(plan.translucent_groups) == [["outer", "side"], ["inner"]]
     assert plan.peeled and plan.peel_layers == 3 and plan.counts_layers
     assert plan.line_layer  # a line of the inner one lies behind the outer one's fill
@@ -86,6 +86,24 @@ def test_layers_of_deferred_structures_are_sorted_in_one_pass_instead_of_peeled(
 
     monkeypatch.setattr(P, "SORTED_BYTES", 8 * 64 * 64)
     assert not plan_of(nested).sorted_layers
+
+
+def test_nested_sorted_layers_need_no_count_and_touching_ones_are_counted():
+    from sline_widget.rendering.plan import boxes_nest
+
+    assert boxes_nest([(0, 0, 100, 100), (40, 40, 20, 20)], 200, 200)  # the second within the first
+    assert boxes_nest([None, (10, 10, 5, 5)], 200, 200)  # None is all of the target
+    assert not boxes_nest([(0, 0, 100, 100), (90, 0, 100, 100)], 200, 200)  # a tenth shared: they may only touch
+    assert not boxes_nest([(0, 0, 100, 100)], 200, 200)
+    nested = scene_of({"outer": ((0, 0, 0), 1.5, 3.5), "inner": ((0, 0, 0), 0.5, 3.5)})
+    for samples in (1, 4):
+        plan = plan_of(nested, samples=samples)
+        assert plan.nested and plan.sorted_layers and not plan.counts_layers
+        peeled = plan_of(nested, samples=samples, sort=False)
+        assert peeled.counts_layers and not peeled.sorted_layers  # the count limits the layers peeled
+    touching = scene_of({"left": ((0, -1.0, 0), 1.0, 3.5), "right": ((0, 1.0, 0), 1.0, 3.5)})
+    plan = plan_of(touching)
+    assert plan.peeled and not plan.nested and plan.counts_layers and plan.sorted_layers
 
 
 def test_opaque_fills_go_front_to_back_and_draw_no_lines():

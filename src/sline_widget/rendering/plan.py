@@ -32,6 +32,9 @@ TIE_SPAN = 4e-3
 # how far behind an occluder's surface (`Structure.occlusion`) a fill or line must lie to be hidden, of the scene's
 # radius: its own surface, computed by another program, is not behind itself
 OCCLUSION_TOLERANCE = 1e-5
+# a structure whose box on screen lies at least this share within another's box stacks with it for certain
+# (an organ's capsule around its segments): where every such layer is sorted, no count is needed to know it
+NESTED = 0.5
 
 Box = tuple[int, int, int, int]  # x, y, width, height in GL window coordinates (row 0 at the bottom)
 
@@ -72,6 +75,20 @@ def overlap(a: Box | None, b: Box | None) -> bool:
     if a is None or b is None:
         return True
     return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+
+def boxes_nest(boxes, w: int, h: int) -> bool:
+    """Whether one of the boxes lies at least `NESTED` of its area within another (None: the whole target)."""
+    if len(boxes) < 2:
+        return False
+    b = np.array([box or (0, 0, w, h) for box in boxes], np.int64)
+    x0, y0, x1, y1 = b[:, 0], b[:, 1], b[:, 0] + b[:, 2], b[:, 1] + b[:, 3]
+    across = np.clip(np.minimum(x1[:, None], x1) - np.maximum(x0[:, None], x0), 0, None)
+    up = np.clip(np.minimum(y1[:, None], y1) - np.maximum(y0[:, None], y0), 0, None)
+    shared = (across * up).astype(np.float64)
+    np.fill_diagonal(shared, 0.0)
+    smaller = np.minimum(b[:, 2] * b[:, 3], (b[:, 2] * b[:, 3])[:, None]).astype(np.float64)
+    return bool((shared >= NESTED * np.maximum(smaller, 1.0)).any())
 
 
 def groups_apart(entries) -> tuple[tuple, ...]:
@@ -188,6 +205,7 @@ class Plan:
         only in depth peeling).
     sortable : every translucent structure is deferred, so each shows exactly one layer, its own nearest, and
         the copy of their shading stays within SORTED_BYTES (see `sorted_layers`).
+    nested : the box of a translucent structure lies mostly within another's (`boxes_nest`): their layers stack.
     occluders : the structures whose surface hides what lies behind it (`Structure.occlusion` > 0), drawn in one
         pass before the fills (passes/occlusion.py); `occlusion_tolerance` (eye units) how far behind it counts.
     """
@@ -206,6 +224,7 @@ class Plan:
     line_layer: bool
     deferred: frozenset
     sortable: bool = False
+    nested: bool = False
     occluders: tuple[Entry, ...] = ()
     occlusion_tolerance: float = 0.0
     layer: str | None = None
@@ -232,14 +251,17 @@ class Plan:
     def counts_layers(self) -> bool:
         """Whether the renderer counts how deep the translucent layers stack before peeling (one full-screen
         pass over `sources`): so structures that never lie behind another need no layer of their own, and a
-        frame whose translucent structures only touch needs no peeling."""
-        return self.peeled and len(self.sources) <= self.max_sources
+        frame whose translucent structures only touch needs no peeling. Not where the layers are sorted and
+        nest for certain: the count would only say that they stack (an eighth of the HuBMAP liver's frame at
+        Γ 3.5 with 4× MSAA, a quarter of its 2400 × 1800 export)."""
+        return self.peeled and len(self.sources) <= self.max_sources and not (self.sortable and self.nested)
 
     @property
     def sorted_layers(self) -> bool:
-        """Whether, where the translucent structures stack (the layer count says), one pass sorts each sample's
-        layers instead of depth peeling (`peeling.sort_layers`; it reads the sources as the layer count does)."""
-        return self.sortable and self.counts_layers
+        """Whether, where the translucent structures stack (they nest, or the layer count says so), one pass
+        sorts each sample's layers instead of depth peeling (`peeling.sort_layers`; it reads the sources as
+        the layer count does)."""
+        return self.sortable and self.peeled and len(self.sources) <= self.max_sources
 
 
 def line_margin(structure, full_height: int) -> int:
@@ -353,6 +375,7 @@ def plan_frame(
         line_layer=line_layer,
         deferred=defer,
         sortable=sortable,
+        nested=boxes_nest([e.box for e in translucent], w, h),
         occluders=tuple(e for e in entries if e.structure.occlusion > 0),
         occlusion_tolerance=OCCLUSION_TOLERANCE * radius,
         layer=layer,
