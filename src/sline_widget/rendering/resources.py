@@ -256,6 +256,14 @@ class Ink:
         self.fbo = ctx.framebuffer([self.texture])
         self.shading = None
         self._deferred_fbos = {}
+        self._search_fbo = None
+
+    def search_fbo(self, preparation: Preparation):
+        """The ink with the preparation pass's depth buffer: the line search runs only where a surface lies."""
+        if self._search_fbo is None:
+            self._search_fbo = self.ctx.framebuffer([self.texture], preparation.depth)
+            self._search_fbo.depth_mask = False
+        return self._search_fbo
 
     def deferred_fbo(self, preparation: Preparation, fade: bool):
         """The preparation targets with this group's shading texture after them."""
@@ -269,8 +277,9 @@ class Ink:
 
     def release(self):
         release(self.fbo)
-        for fbo in self._deferred_fbos.values():  # their other attachments belong to the shared Preparation
-            fbo.release()
+        for fbo in (*self._deferred_fbos.values(), self._search_fbo):  # their depth is the shared Preparation's
+            if fbo is not None:
+                fbo.release()
         if self.shading is not None:
             self.shading.release()
 
@@ -379,7 +388,7 @@ class Target:
         if self.preparation:
             fbos |= set(self.preparation._fbos.values())
         for ink in self.inks:
-            fbos |= {ink.fbo, *ink._deferred_fbos.values()}
+            fbos |= {ink.fbo, *ink._deferred_fbos.values(), *([ink._search_fbo] if ink._search_fbo else [])}
         return fbos
 
     @property

@@ -50,7 +50,7 @@ def hatch_group(tile: Tile, n: int, group) -> None:
             for e, level in members:
                 seeds(tile, e, level, deferred)
         with tile.gpu.timed("line_search"):
-            ink.fbo.use()
+            ink.search_fbo(preparation).use()
             for e, level in members:
                 line_search(tile, e, preparation, ink, level)
 
@@ -112,11 +112,14 @@ def line_search(tile: Tile, e, preparation, ink, level: tuple) -> None:
     """The line search of one structure (Algorithm 1) into the bound ink, within its box."""
     gpu, ctx = tile.gpu, tile.ctx
     _, blend, steps, coarse_steps = level
-    ctx.disable(ctx.DEPTH_TEST)
+    # only where the preparation pass drew a surface (its depth below the far plane's, ON_SURFACES): a box on
+    # screen is mostly off its structure (the HuBMAP liver's 26 boxes cover 6 frames, their surfaces 1.4)
+    ctx.enable_only(ctx.DEPTH_TEST)
+    ctx.depth_func = ">"
     preparation.prep.use(location=0)
     preparation.flow.use(location=1)
     preparation.coarse.use(location=2)
-    prog = gpu.program("line_search", **({"COARSE": 1} if blend > 0 else {}))
+    prog = gpu.program("line_search", ON_SURFACES=1, **({"COARSE": 1} if blend > 0 else {}))
     gpu.set(
         prog,
         {
@@ -137,3 +140,4 @@ def line_search(tile: Tile, e, preparation, ink, level: tuple) -> None:
     ctx.scissor = e.box
     gpu.fullscreen(prog)
     ctx.scissor = None
+    ctx.depth_func = "<="  # the frame's (renderer.py), which the preparation passes draw with too
