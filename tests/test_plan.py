@@ -28,7 +28,7 @@ def plan_of(scene, samples=1, layer=None, size=SIZE, **options):
     cam = scene.camera
     near, far = 1.0, 40.0
     vp = cam.projection_matrix(1.0, near, far) @ cam.view_matrix()
-    return plan_frame(scene, {}, vp, (size, size), size, near, samples, layer, **options)
+    return plan_frame(scene, {}, vp, (size, size), size, samples, layer, **options)
 
 
 def names(groups):

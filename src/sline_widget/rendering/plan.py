@@ -276,7 +276,6 @@ def plan_frame(
     view_projection,
     size: tuple[int, int],
     full_height: int,
-    near: float,
     samples: int,
     layer: str | None = None,
     deferred: bool = True,
@@ -287,7 +286,7 @@ def plan_frame(
 
     meshes : structure name → the mesh it is drawn from (its own, or a decimated copy).
     view_projection : (4, 4) model → clip of this target; size its (width, height); full_height the frame's
-        height in pixels (line widths and hatching cells follow it); near the near plane's eye distance.
+        height in pixels (line widths and hatching cells follow it).
     samples : the target's samples (1: single-sampled, where hatching gives the own depth and fills may defer).
     layer : None for the frame, a stage name for its coverage image, or "fills" for the frame without lines.
     deferred : allow the deferred fill (False: always the forward one, for comparison).

@@ -176,7 +176,7 @@ class Renderer:
         target.draw.clear(*clear, depth=1.0)
 
         eye = camera.eye
-        view, projection, near, gpu.origin = frame_view(scene, aspect, window)
+        view, projection, _, gpu.origin = frame_view(scene, aspect, window)
         view_projection = projection @ view
         local_view = view_from(view, gpu.origin)
         light = scene.light
@@ -198,7 +198,6 @@ class Renderer:
             view_projection,
             (w, h),
             full_height,
-            near,
             max(target.samples, 1),
             layer,
             self.deferred,
