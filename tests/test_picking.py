@@ -80,6 +80,16 @@ def test_a_click_through_a_see_through_context_picks_what_lies_inside(gl, outer,
     assert image.at(rim_x, cy) == "capsule", "outside the core, the capsule itself"
 
 
+def test_an_occluding_outline_is_picked_as_it_hides_what_is_inside(gl):
+    # occlusion (issue 17 defect 2): the capsule's outline hides the core, so a click there picks the capsule
+    scene = nested(0.5)
+    cx, cy = scene.camera.project([(0, 0, 0)], W, H)[0]
+    scene["capsule"].occlusion = 1.0
+    assert sw.pick(scene, cx, cy, W, H) == "capsule"
+    scene["capsule"].occlusion = 0.25  # what lies inside still shows: picked through
+    assert sw.pick(scene, cx, cy, W, H) == "core"
+
+
 def test_nested_outlines_pick_the_innermost(gl):
     scene = nested(0.5, inner_gamma=1.0)  # both lines only: the first surface the line of sight leaves
     cx, cy = scene.camera.project([(0, 0, 0)], W, H)[0]

@@ -4,7 +4,8 @@
 What a click picks, where structures overlap on screen:
 
 * an *opaque-looking* structure — filled at Γ ≥ 3 with opacity × (Γ − 3) of at least `PICK_OPACITY` (a half:
-  Γ 5 at opacity 0.5, or Γ 3.5 at opacity 1) — is picked at its nearest surface, over anything in front of it
+  Γ 5 at opacity 0.5, or Γ 3.5 at opacity 1), or hiding what lies behind it with an `occlusion` of at least
+  `PICK_OPACITY` at any Γ (passes/occlusion.py) — is picked at its nearest surface, over anything in front of it
   that is see-through;
 * every other structure (lines only, hatching, or a translucent fill) is *see-through*: where no opaque-looking
   structure lies under the pixel, the first surface the line of sight *leaves* is picked (a back face of a closed
@@ -28,7 +29,8 @@ PICK_OPACITY = 0.5  # opacity × (Γ − 3) from which a structure hides what li
 
 def opaque_looking(structure) -> bool:
     """Whether a click on `structure` stops at its nearest surface (see the module's notes)."""
-    return structure.opacity * stages(structure.gamma).solid >= PICK_OPACITY
+    hides = max(structure.opacity * stages(structure.gamma).solid, structure.occlusion)
+    return hides >= PICK_OPACITY
 
 
 def pickable(scene) -> list:
