@@ -625,3 +625,26 @@ def test_the_liver_parts_on_one_another_do_not_z_fight(gl):
         scene.camera.set(azimuth=view[0], elevation=view[1])
         scene.camera.fit(scene)
         assert hue_speckle(sw.render(scene, 512, 512)) < 0.015, view
+
+
+@pytest.mark.parametrize("samples", [1, 4])
+def test_a_scene_of_150_small_structures_renders_each_of_them(gl, samples):
+    # an atlas's common case (issue 16): 150 structures at every Γ, in a grid that overlaps on screen in places
+    from sline_widget.rendering import get_renderer
+
+    scene = sw.Scene(background="white")
+    gammas = (0.5, 1.5, 2.5, 3.5, 4.5, 5.0)
+    for i in range(150):
+        ball = trimesh.creation.icosphere(1, radius=0.3).apply_translation(
+            ((i % 15) * 0.5, (i // 15) * 0.3, (i // 15) * 0.5)
+        )
+        scene.add(ball, name=f"s{i}", gamma=gammas[i % len(gammas)], opacity=0.8)
+    scene.camera.set(azimuth=0, elevation=0)
+    scene.camera.fit(scene)
+    img = get_renderer().frame(scene, 400, 300, samples=samples)
+    assert len(get_renderer().last_plan.entries) == 150
+    drawn = np.abs(img[..., :3].astype(int) - 255).max(-1) > 40
+    for s in scene:  # something of each within its box on screen: its outline, its fill
+        xy = scene.camera.project(s.mesh.vertices, 400, 300)
+        (x0, y0), (x1, y1) = np.floor(xy.min(0)).astype(int), np.ceil(xy.max(0)).astype(int)
+        assert drawn[y0 : y1 + 1, x0 : x1 + 1].mean() > 0.1, s.name
