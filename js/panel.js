@@ -93,8 +93,17 @@ export function createPanel({ model, sender, showMessage }) {
   scale.append(marks, make("span", "sline-scale-end", { textContent: "Γ" }));
   const ticks = make("datalist", "", { id: `sline-ticks-${sender.view}` });
   for (let i = 0; i <= 5; i++) ticks.append(make("option", "", { value: String(i) }));
+  // the captions of the two number boxes at the end of each row
+  const columns = make("div", "sline-columns");
+  columns.append(
+    make("span", "", { textContent: "opacity", title: "opacity of the fill and lines" }),
+    make("span", "", {
+      textContent: "hides",
+      title: "occlusion: how much it hides what lies behind it (1: hidden lines)",
+    }),
+  );
   const tree = make("div", "sline-tree");
-  panel.append(tools, views, scale, ticks, tree);
+  panel.append(tools, views, scale, ticks, columns, tree);
 
   let rows = []; // {item, el, controls}
   let signature = "";
