@@ -29,7 +29,8 @@ from .geometry.view import (
     view_fields,
     zero_segments,
 )
-from .rendering.renderer import frame_view, get_renderer
+from .rendering.renderer import get_renderer
+from .rendering.view import frame_view
 from .scene import Scene, to_hex
 from .stages import SUGGESTIVE_FADE, line_pixels, stages
 from .validation import number, pixels

@@ -3,13 +3,15 @@
 Per frame, into one multisampled framebuffer (docs/design.md, One frame):
 
 0. hatching — per group of hatched structures apart on screen: smart seeds and the line search into one ink;
-1. own depth — per group: the nearest surface of each structure whose lines or translucent fill need it;
+1. own depth — per group: the nearest surface of each structure whose lines or translucent fill need it; and
+   in one pass the occluders' nearest surface, behind which every later pass fades to the page;
 2. opaque fills — structures at Γ = 5 with opacity 1 (plain Phong), front to back;
 3. lines — contour, silhouette and suggestive-contour quads, hidden by their own surface and the opaque fills,
    over the fill they lie on and under the translucent fills in front of them (through a line layer where a
    line can lie behind another structure's translucent fill);
 4. translucent fills — Phong with the per-fragment opacity O_pm (Eqs. 11–12) and the ink, each structure's
-   nearest layer once: in one pass where no two overlap, else by depth peeling, its layers counted first.
+   nearest layer once: in one pass where no two overlap, else sorted per sample in one pass where every one is
+   hatched, else by depth peeling, its layers counted first.
 
 A structure below the shading stages fills nothing, so what lies inside or behind it stays visible (focus and
 context). Output is RGBA with row 0 at the top; sizes beyond the GL limit are rendered in tiles, each with the
@@ -18,12 +20,11 @@ matching off-centre slice of the frustum, so any size comes out seamless.
 
 from __future__ import annotations
 
-import math
 import threading
 
 import numpy as np
 
-from ..scene import Scene, bounding_sphere
+from ..scene import Scene
 from ..validation import pixels
 from .context import ensure_live_context, get_context, gl_info, make_current, on_release
 from .detail import reduced_meshes
@@ -34,9 +35,10 @@ from .passes.lines import draw_lines, line_layer, own_depth
 from .passes.occlusion import occluder_depth
 from .passes.peeling import count_layers, peel, sort_layers
 from .passes.picking import draw_ids
+from .passes.readback import capture_fields, draw_depth
 from .plan import Plan, plan_frame
-from .programs import program
-from .resources import Gpu, release
+from .resources import Gpu
+from .view import frame_view, view_from
 
 LAYERS = ("silhouette", "contours", "suggestive", "hatching", "shading")
 
@@ -252,38 +254,9 @@ class Renderer:
         frame's view (row 0 at the top), 0 where none lies: what the own-depth pass draws per structure, at the
         pixel centres, for tests of visibility on the CPU (`vector.py`)."""
         width, height = pixels(width, "width"), pixels(height, "height")
-        info = gl_info()
-        limit = min(int(info["max_renderbuffer_size"]), *(int(v) for v in info["max_viewport_dims"]))
-        if max(width, height) > limit:
-            raise ValueError(f"a depth image of {width} x {height} exceeds this GL's limit of {limit} pixels a side")
         with self._lock:
             make_current(self.ctx)
-            ctx, gpu = self.ctx, self.gpu
-            view, projection, _, gpu.origin = frame_view(scene, width / height)
-            local_view = view_from(view, gpu.origin)
-            texture = ctx.texture((width, height), 1, dtype="f4")
-            depth = ctx.depth_renderbuffer((width, height))
-            fbo = ctx.framebuffer(texture, depth)
-            try:
-                fbo.use()
-                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-                ctx.enable_only(ctx.DEPTH_TEST)
-                ctx.depth_func = "<"
-                prog = gpu.program("surface", OWN_DEPTH=1)
-                gpu.set(
-                    prog,
-                    {"view": local_view.T.astype("f4").tobytes(), "projection": projection.T.astype("f4").tobytes()},
-                )
-                for s in structures:
-                    buffers = gpu.mesh(s.mesh)
-                    gpu.cull(buffers)
-                    buffers.vao(prog, False).render()
-                ctx.disable(ctx.CULL_FACE)
-                out = np.frombuffer(fbo.read(components=1, dtype="f4", alignment=1), np.float32)
-            finally:
-                gpu.target(1, 1, 1).draw.use()  # not the framebuffer released next (Mesa wants a complete one bound)
-                release(fbo)
-        return out.reshape(height, width)[::-1].copy()
+            return draw_depth(self.gpu, structures, *self._view_uniforms(scene, width, height), width, height)
 
     def ids(self, scene: Scene, width: int, height: int, meshes: dict | None = None) -> np.ndarray:
         """(height, width) int32: per pixel the index in `scene` of the structure a click there picks, -1 where
@@ -293,12 +266,12 @@ class Renderer:
         width, height = pixels(width, "width"), pixels(height, "height")
         with self._lock:
             make_current(self.ctx)
-            view, projection, _, self.gpu.origin = frame_view(scene, width / height)
-            local_view = view_from(view, self.gpu.origin).T.astype("f4").tobytes()
-            ids = draw_ids(
-                self.gpu, scene, meshes or {}, local_view, projection.T.astype("f4").tobytes(), width, height
-            )
-        return ids
+            return draw_ids(self.gpu, scene, meshes or {}, *self._view_uniforms(scene, width, height), width, height)
+
+    def _view_uniforms(self, scene: Scene, width: int, height: int) -> tuple[bytes, bytes]:
+        """The view and projection uniforms of the whole frame, its model origin set on the GPU."""
+        view, projection, _, self.gpu.origin = frame_view(scene, width / height)
+        return view_from(view, self.gpu.origin).T.astype("f4").tobytes(), projection.T.astype("f4").tobytes()
 
     def fills(self, scene: Scene, width: int, height: int, samples: int = 4) -> np.ndarray:
         """(height, width, 4) uint8 RGBA of the frame's fills alone — hatching and shading, without the lines —
@@ -318,67 +291,9 @@ class Renderer:
     def view_fields(self, mesh, camera) -> dict:
         """The view-dependent fields as the shaders compute them (fields.glsl), read back per vertex:
         {ndotl, kr_s, dwkr: (n,), k: (n, 3)} — for comparing the GLSL with `geometry.view_fields`."""
-        import moderngl
-
         with self._lock:
             make_current(self.ctx)
-            if not hasattr(self, "_capture"):
-                self._capture = program(
-                    self.ctx, "capture_fields", varyings=("out_ndotl", "out_kr_s", "out_dwkr", "out_k")
-                )
-            self.gpu.origin = (0.0, 0.0, 0.0)
-            b = self.gpu.mesh(mesh)
-            prog = self._capture
-            self.gpu.set(
-                prog,
-                {
-                    "eye_model": tuple(camera.eye),
-                    "toward_eye": tuple(camera.direction),
-                    "orthographic": camera.orthographic,
-                },
-            )
-            vao = self.ctx.vertex_array(prog, b._attributes(True), skip_errors=True)
-            n = len(mesh.vertices)
-            self.gpu.target(1, 1, 1).draw.use()  # Mesa wants a complete framebuffer even for transform feedback
-            out = self.ctx.buffer(reserve=n * 6 * 4)
-            vao.transform(out, moderngl.POINTS, vertices=n)
-            data = np.frombuffer(out.read(), "f4").reshape(n, 6).astype(np.float64)
-            vao.release()
-            out.release()
-        return {"ndotl": data[:, 0], "kr_s": data[:, 1], "dwkr": data[:, 2], "k": data[:, 3:6]}
-
-
-def frame_view(scene: Scene, aspect: float, window=(-1.0, 1.0, -1.0, 1.0)) -> tuple:
-    """(view, projection, near, origin) of a frame of `scene` at width/height `aspect`: the near and far planes
-    hug the scene's bounding sphere, so the depth buffer's precision is spent on the scene; `origin` is where
-    the GPU's model coordinates start (`render_origin`)."""
-    camera = scene.camera
-    centre, radius = bounding_sphere(scene)
-    d = float(np.linalg.norm(camera.eye - centre))
-    near = max(d - radius * 1.01, (d + radius) * 1e-4)
-    far = d + radius * 1.01
-    projection = camera.projection_matrix(aspect, near, far, window)
-    return camera.view_matrix(), projection, near, render_origin(centre, radius)
-
-
-def view_from(view: np.ndarray, origin) -> np.ndarray:
-    """`view` for positions relative to `origin`, as the mesh buffers hold them: the shift is taken back in
-    double precision."""
-    shifted = view.copy()
-    shifted[:3, 3] += view[:3, :3] @ np.asarray(origin)
-    return shifted
-
-
-def render_origin(centre, radius: float) -> tuple[float, float, float]:
-    """Where the GPU's model coordinates start for a scene of this bounding sphere: the origin itself while the
-    scene is within 1000 radii of it (a single-precision position is then good to 6e-5 radii), else the
-    centre snapped to a power-of-two grid of about the radius, so small changes of the scene keep the buffers."""
-    centre = np.asarray(centre, np.float64)
-    if float(np.abs(centre).max()) <= 1000 * radius:
-        return (0.0, 0.0, 0.0)
-    grid = 2.0 ** math.ceil(math.log2(radius))
-    x, y, z = (float(c) for c in np.round(centre / grid) * grid)
-    return x, y, z
+            return capture_fields(self.gpu, mesh, camera)
 
 
 def _unpremultiply(img: np.ndarray) -> None:

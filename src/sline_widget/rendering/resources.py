@@ -415,6 +415,7 @@ class Gpu:
     def __init__(self, ctx):
         self.ctx = ctx
         self._programs: dict = {}
+        self.captures: dict = {}  # transform-feedback programs (passes/readback.py), made on first use
         self._uniforms: dict = {}  # program → ({name: member}, {name: the value last written}), for `set`
         self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)
         self._storage: dict = {}  # name → a storage buffer (depth peeling's marks, the layer count)
