@@ -248,13 +248,13 @@ def test_deferred_depth_peeling_equals_the_forward_one(gl, gamma):
 def test_seeds_fade_into_the_next_grid_level_while_zooming(gl, monkeypatch):
     # the cell size doubles at every power-of-two step of the camera distance (paper §3.4.5); just before and
     # just after such a step the hatching must look alike, not switch to a pattern twice as coarse at once
-    from sline_widget.rendering import renderer as R
+    from sline_widget.scene import bounding_sphere
     from sline_widget.stages import HATCH
 
     scene = cortex_scene(3.0)
     s = scene["pial_left"]
     fit = s.mesh.feature_size / np.sin(np.radians(scene.camera.fov) / 2)
-    centre, _ = R.bounding_sphere(s)
+    centre, _ = bounding_sphere(s)
 
     def hatching_at(x):  # x = log2(distance / fit)
         scene.camera.distance *= 2**x * fit / float(np.linalg.norm(scene.camera.eye - centre))
