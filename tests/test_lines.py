@@ -317,11 +317,11 @@ def test_line_face_preselection_keeps_every_crossing_and_little_else():
 @pytest.mark.parametrize("gamma", [0.0, 1.0, 1.5, 2.0])
 def test_the_line_pass_draws_the_same_lines_from_every_face(gl, monkeypatch, gamma):
     # the CPU pre-selection only saves the geometry shader work: with every face handed over, no pixel changes
-    from sline_widget.rendering import resources
+    from sline_widget.rendering.passes import lines
 
     scene = scene_of(torus(), gamma, **OBLIQUE)
     selected = sw.render(scene, 200, 150)
-    monkeypatch.setattr(resources, "line_faces", lambda fields, v, faces, *a, **k: np.ones(len(faces), bool))
+    monkeypatch.setattr(lines, "line_faces", lambda fields, v, faces, *a, **k: np.ones(len(faces), bool))
     scene.camera.orbit(10)
     sw.render(scene, 200, 150)  # the faces are selected anew for each view: not the ones kept for the first
     scene.camera.orbit(-10)
@@ -516,3 +516,50 @@ def test_suggestive_fade_looks_only_where_the_preselection_keeps():
     assert (everywhere > 0).sum() > 50 and not (everywhere[~keep] > 0).any()
     assert np.array_equal(suggestive_fade(*args, keep=keep), everywhere)
     assert (suggestive_fade(*args[:-1], (1e6, 2e6)) == 0).all()  # every chain shorter than that
+
+
+def test_the_line_selection_of_several_meshes_at_once_is_each_ones_own(gl):
+    # passes/lines.py selects the faces of every structure's line pass in one numpy pass over their meshes
+    # concatenated (geometry.concatenate): each mesh's faces and fades must be those it gets alone, with its own
+    # thresholds (Γ and feature size) and float margins
+    from sline_widget.geometry import face_neighbours, line_faces, suggestive_fade
+    from sline_widget.geometry.view import concatenate
+
+    small = torus(60, 24)
+    shapes = [(small.vertices, small.faces), ellipsoid(3), (small.vertices, small.faces)]
+    meshes = [sw.Mesh.from_arrays(v * (1 + i), f) for i, (v, f) in enumerate(shapes)]
+    eye, toward = np.array([4.0, -6.0, 3.0]), np.array([4.0, -6.0, 3.0]) / np.linalg.norm([4.0, -6.0, 3.0])
+    params = [(math.cos(math.radians(60)), 1.0, 3.0, 12.0), None, (math.cos(math.radians(75)), 0.5, 1.0, 4.0)]
+    parts = concatenate([(m.render_fields(), m.vertices, m.faces, face_neighbours(m.faces)) for m in meshes])
+    values = np.array([g or (-2.0, 0.0, 0.0, 0.0) for g in params])
+    cos_c, t_d, lo, hi = (parts.per_vertex(values[:, k]) for k in range(4))
+    view = (eye, toward, False)
+    keep = line_faces(
+        parts.fields,
+        parts.vertices,
+        parts.faces,
+        *view,
+        (cos_c, t_d),
+        parts.corners,
+        parts.neighbours,
+        parts.vertex_starts[:-1],
+    )
+    fade = suggestive_fade(parts.fields, parts.vertices, parts.faces, *view, cos_c, t_d, 500.0, (lo, hi), keep)
+    for i, (m, g) in enumerate(zip(meshes, params)):
+        f0, f1 = parts.face_starts[i], parts.face_starts[i + 1]
+        alone = line_faces(
+            m.render_fields(),
+            m.vertices,
+            m.faces,
+            *view,
+            None if g is None else g[:2],
+            neighbours=face_neighbours(m.faces),
+        )
+        assert np.array_equal(keep[f0:f1], alone), i
+        own = (
+            np.zeros(len(m.faces))
+            if g is None
+            else suggestive_fade(m.render_fields(), m.vertices, m.faces, *view, g[0], g[1], 500.0, g[2:], alone)
+        )
+        assert np.array_equal(fade[f0:f1], own), i
+    assert fade[parts.face_starts[0] : parts.face_starts[1]].any(), "the torus has suggestive contours"

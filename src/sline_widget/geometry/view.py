@@ -126,9 +126,10 @@ def line_faces(
     eye,
     toward_eye,
     orthographic: bool,
-    suggestive: tuple[float, float] | None = None,
+    suggestive: tuple | None = None,
     corners: list | None = None,
     neighbours: np.ndarray | None = None,
+    starts: np.ndarray | None = None,
 ) -> np.ndarray:
     """The faces a line pass must look at (a boolean mask over `faces`): those where <n,l> changes sign (the
     contours), and with `suggestive` = (cos θ_c, t_d / F²) also those where κ_r·sin²θ does and conditions 2–3 of
@@ -136,7 +137,10 @@ def line_faces(
     decides exactly, but on llvmpipe it costs ~1 µs a face even when it emits nothing, and a frame's lines touch
     a few per cent of the faces. `corners`: the faces' three columns, contiguous (kept between frames).
     With `neighbours` (`face_neighbours`) also the faces of the mesh's own outline: a boundary edge, or an edge
-    between a front- and a back-facing face by the faces' own normals."""
+    between a front- and a back-facing face by the faces' own normals.
+
+    Several meshes at once (`concatenate`): `starts`, the first vertex of each, gives each its own float margins;
+    `suggestive` may then hold one value per vertex (cos θ_c = −2 where a mesh has none: no face passes it)."""
     p = np.asarray(vertices)
     if orthographic:
         l = np.broadcast_to(np.asarray(toward_eye, np.float64), p.shape)
@@ -151,7 +155,7 @@ def line_faces(
         cos_theta_c, t_d_F2 = suggestive
         x, y = np.einsum("ij,ij->i", fields.e1, l), np.einsum("ij,ij->i", fields.e2, l)
         kr_s = fields.k1 * x * x + fields.k2 * y * y
-        eps = 1e-5 * max(float(np.abs(kr_s).max()), 1e-300)
+        eps = 1e-5 * largest(np.abs(kr_s), starts)
         code |= (kr_s >= -eps).view(np.uint8) << 2 | (kr_s <= eps).view(np.uint8) << 3
         # condition 3 of Eq. 9 needs 0 < <n,l> < cos θ_c somewhere on the face
         code |= (ndotl <= cos_theta_c + 1e-5).view(np.uint8) << 4
@@ -159,8 +163,8 @@ def line_faces(
         # t_d·sin θ_c (θ > θ_c there). Two thirds of the faces the sign tests keep on a cortex fail it.
         dwkr = radial_derivative(fields, ndotl, x, y, head_on=1e-12)  # as fields.glsl computes it
         # the least t_d·sin θ over θ in [θ_c, 90°]
-        bound = t_d_F2 * (math.sqrt(max(1.0 - cos_theta_c**2, 0.0)) if t_d_F2 > 0 else 1.0)
-        code |= (dwkr >= bound - 1e-4 * max(float(np.abs(dwkr).max()), 1e-300)).view(np.uint8) << 5
+        bound = np.where(np.greater(t_d_F2, 0), t_d_F2 * np.sqrt(np.maximum(1.0 - np.square(cos_theta_c), 0.0)), t_d_F2)
+        code |= (dwkr >= bound - 1e-4 * largest(np.abs(dwkr), starts)).view(np.uint8) << 5
     a, b, c = corners if corners is not None else [np.ascontiguousarray(faces[:, k]) for k in range(3)]
     faces_code = code[a] | code[b] | code[c]
     keep = (faces_code & 0b11) == 0b11
@@ -175,6 +179,47 @@ def line_faces(
         across = np.maximum(neighbours, 0)
         keep |= ((neighbours < 0) | (front[:, None] & back[across]) | (back[:, None] & front[across])).any(axis=1)
     return keep
+
+
+def largest(values: np.ndarray, starts: np.ndarray | None) -> np.ndarray | float:
+    """The largest of `values` (at least 1e-300); with `starts` (the first index of each part), per value the
+    largest of its part's."""
+    if starts is None:
+        return max(float(values.max()) if len(values) else 0.0, 1e-300)
+    if not len(values):
+        return np.zeros(0)
+    most = np.maximum(np.maximum.reduceat(values, starts), 1e-300)
+    return np.repeat(most, np.diff(np.r_[starts, len(values)]))
+
+
+class Parts(NamedTuple):
+    """Several meshes as one for the per-view line selection (`line_faces` and `suggestive_fade` over them all at
+    once, where one call per mesh costs an atlas of small structures its numpy overhead 26 times over): their
+    fields, vertices and faces concatenated, the faces, corners and neighbours renumbered to the whole."""
+
+    fields: _Fields
+    vertices: np.ndarray
+    faces: np.ndarray
+    corners: list
+    neighbours: np.ndarray
+    vertex_starts: np.ndarray  # (k + 1,) where each mesh's vertices start, and their number
+    face_starts: np.ndarray  # (k + 1,) the same for the faces
+
+    def per_vertex(self, values) -> np.ndarray:
+        """One value per mesh, repeated over its vertices."""
+        return np.repeat(np.asarray(values, np.float64), np.diff(self.vertex_starts))
+
+
+def concatenate(meshes) -> Parts:
+    """`Parts` of meshes given as (fields, vertices, faces, neighbours) each (`face_neighbours`)."""
+    vertex_starts = np.cumsum([0] + [len(v) for _, v, _, _ in meshes])
+    face_starts = np.cumsum([0] + [len(f) for _, _, f, _ in meshes])
+    faces = np.concatenate([np.asarray(f, np.int64) + o for (_, _, f, _), o in zip(meshes, vertex_starts)])
+    neighbours = np.concatenate([np.where(n >= 0, n + o, -1) for (_, _, _, n), o in zip(meshes, face_starts)])
+    fields = _Fields(*(np.concatenate([getattr(m[0], k) for m in meshes]) for k in _Fields._fields))
+    vertices = np.concatenate([np.asarray(v, np.float64) for _, v, _, _ in meshes])
+    corners = [np.ascontiguousarray(faces[:, k]) for k in range(3)]
+    return Parts(fields, vertices, faces, corners, neighbours, vertex_starts, face_starts)
 
 
 class Segments(NamedTuple):
@@ -230,10 +275,11 @@ def zero_segments(field: np.ndarray, vertices, faces, keep: np.ndarray | None = 
     return Segments(rows, edges, t, start, end)
 
 
-def suggestive_segments(ndotl, kr_s, dwkr, vertices, faces, cos_theta_c: float, t_d_F2: float, keep=None) -> Segments:
+def suggestive_segments(ndotl, kr_s, dwkr, vertices, faces, cos_theta_c, t_d_F2, keep=None) -> Segments:
     """The suggestive-contour segments the line pass draws (lines.glsl): the zero crossings of κ_r·sin²θ
     (`kr_s`) in faces with a front-facing corner, where both ends pass conditions 2 (D_wκ > t_d·sin θ) and 3
-    (0 < cos θ < cos θ_c) of Eq. 9, `ndotl` and `dwkr` interpolated there; per-vertex fields over `vertices`."""
+    (0 < cos θ < cos θ_c) of Eq. 9, `ndotl` and `dwkr` interpolated there; per-vertex fields over `vertices`.
+    cos θ_c and t_d / F² are numbers, or one per vertex (several meshes as one: a segment takes its face's)."""
     faces = np.asarray(faces)
     front = (ndotl[faces] > 0).any(axis=1)
     seg = zero_segments(kr_s, vertices, faces, keep=front if keep is None else front & keep)
@@ -241,6 +287,8 @@ def suggestive_segments(ndotl, kr_s, dwkr, vertices, faces, cos_theta_c: float, 
     c = ndotl[e0] + seg.t * (ndotl[e1] - ndotl[e0])
     dw = dwkr[e0] + seg.t * (dwkr[e1] - dwkr[e0])
     sin = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+    if np.ndim(cos_theta_c):  # per vertex: the values of each segment's face
+        cos_theta_c, t_d_F2 = (np.asarray(v)[faces[seg.faces, 0], None] for v in (cos_theta_c, t_d_F2))
     ok = ((dw > t_d_F2 * sin) & (c > 0) & (c < cos_theta_c)).all(axis=1)
     return Segments(*(a[ok] for a in seg))
 
@@ -269,16 +317,21 @@ def screen_lengths(start, end, eye, toward_eye, orthographic: bool, pixels_per_u
     return np.linalg.norm(across, axis=1) * scale
 
 
-def chain_fade(segments: Segments, n_vertices: int, lengths, fade: tuple[float, float]) -> np.ndarray:
+def chain_fade(segments: Segments, n_vertices: int, lengths, fade: tuple) -> np.ndarray:
     """(s,) per segment how much of it shows by the length of its chain (`chains`) on screen: 0 for a chain
-    shorter than fade[0] pixels, rising smoothly to 1 at fade[1]; `lengths` the segments' own on screen."""
+    shorter than fade[0] pixels, rising smoothly to 1 at fade[1]; `lengths` the segments' own on screen. The
+    fade's ends are numbers, or one per segment (several meshes as one: a chain takes its first segment's)."""
     n = len(segments.faces)
     if n == 0:
         return np.zeros(0)
     order, chain, _ = chains(segments, n_vertices)
     total = np.bincount(chain, np.asarray(lengths)[order])
     lo, hi = fade
-    x = np.clip((total - lo) / (hi - lo), 0.0, 1.0) if hi > lo else (total >= lo).astype(np.float64)
+    if np.ndim(lo):
+        first = np.r_[0, np.flatnonzero(chain[1:] != chain[:-1]) + 1]
+        lo, hi = np.asarray(lo)[order][first], np.asarray(hi)[order][first]
+    span = np.asarray(hi - lo, np.float64)
+    x = np.where(span > 0, np.clip((total - lo) / np.where(span > 0, span, 1.0), 0.0, 1.0), total >= lo)
     out = np.empty(n)
     out[order] = (x * x * (3 - 2 * x))[chain]
     return out
@@ -291,17 +344,18 @@ def suggestive_fade(
     eye,
     toward_eye,
     orthographic: bool,
-    cos_theta_c: float,
-    t_d_F2: float,
+    cos_theta_c,
+    t_d_F2,
     pixels_per_unit: float,
-    fade: tuple[float, float],
+    fade: tuple,
     keep: np.ndarray | None = None,
 ) -> np.ndarray:
     """(m,) float32 per face how much of its suggestive contour the line pass draws: 0 where it has none
     (`suggestive_segments`), else the fade of its chain by its length on screen (`chain_fade`, `screen_lengths`
     with `pixels_per_unit`). A marching-cubes mesh breaks its suggestive contours into many fragments a few
     pixels long, dust that Eq. 9's thresholds leave (issue 17, defect 6). Looks only at the faces in `keep`
-    (`line_faces` keeps every face with a suggestive contour), on the vertices they use."""
+    (`line_faces` keeps every face with a suggestive contour), on the vertices they use. Several meshes as one
+    (`concatenate`): cos θ_c, t_d / F² and the fade's ends one per vertex."""
     p = np.asarray(getattr(vertices, "vertices", vertices), np.float64)
     faces = np.asarray(faces)
     out = np.zeros(len(faces), np.float32)
@@ -323,8 +377,13 @@ def suggestive_fade(
     kr_s = k1 * x * x + k2 * y * y
     sub = _Curvature(k1, k2, fields.dcurv[used])
     dwkr = radial_derivative(sub, ndotl, x, y, head_on=1e-12)  # type: ignore[arg-type]  # as fields.glsl computes it
+    if np.ndim(cos_theta_c):
+        cos_theta_c, t_d_F2 = np.asarray(cos_theta_c)[used], np.asarray(t_d_F2)[used]
     seg = suggestive_segments(ndotl, kr_s, dwkr, q, local, cos_theta_c, t_d_F2)
     lengths = screen_lengths(seg.start, seg.end, eye, toward_eye, orthographic, pixels_per_unit)
+    if np.ndim(fade[0]):  # per vertex: the values of each segment's face
+        at = used[local[seg.faces, 0]]
+        fade = (np.asarray(fade[0])[at], np.asarray(fade[1])[at])
     out[rows[seg.faces]] = chain_fade(seg, len(used), lengths, fade)
     return out
 
@@ -332,6 +391,17 @@ def suggestive_fade(
 class _Curvature(NamedTuple):
     """The curvature fields `radial_derivative` reads, at some of the vertices."""
 
+    k1: np.ndarray
+    k2: np.ndarray
+    dcurv: np.ndarray
+
+
+class _Fields(NamedTuple):
+    """The fields the line selection reads (`SurfaceFields`'), of several meshes concatenated."""
+
+    normals: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
     k1: np.ndarray
     k2: np.ndarray
     dcurv: np.ndarray

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry import adjacency_indices, face_neighbours, line_faces, suggestive_fade
+from ..geometry import adjacency_indices, face_neighbours
 from .programs import program
 
 GPU_CACHE_BYTES = 1 << 30
@@ -47,6 +47,15 @@ def release(*fbos) -> None:
         fbo.release()
 
 
+def line_topology(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(the face across each edge, `face_neighbours`; GL's triangles with adjacency, six int32 indices a face)
+    of a mesh, for its lines: made once, kept on the mesh."""
+    if "line_topology" not in mesh._cache:
+        neighbours = face_neighbours(mesh.faces)
+        mesh._cache["line_topology"] = (neighbours, adjacency_indices(mesh.faces, neighbours).astype("i4"))
+    return mesh._cache["line_topology"]
+
+
 COLOR_BUFFERS = 4  # per-vertex colourings kept per mesh (structures sharing a mesh may colour it apart)
 
 
@@ -65,9 +74,6 @@ class MeshBuffers:
         self.candidates: tuple[Any, dict] | None = None  # the faces the line pass looks at this frame, their VAOs
         self._candidates_for: tuple | None = None  # the view they were selected for (tiles and layers share it)
         self.fades: Any = None  # the candidates' suggestive-contour fades, a float each (a storage buffer)
-        self._corners: list | None = None
-        self._neighbours: np.ndarray | None = None  # the face across each edge, for the mesh's own outline
-        self._adjacency: np.ndarray | None = None  # GL's triangles with adjacency, six indices a face
         self._candidate_count = 0
         self.closed = mesh.is_closed
         self._vaos: dict = {}
@@ -145,51 +151,15 @@ class MeshBuffers:
             self.fields = self.ctx.buffer(data.tobytes())
         return self.fields
 
-    def line_faces(self, prog, camera, suggestive: tuple | None):
-        """A VAO of triangles with adjacency over only the faces `geometry.line_faces` keeps for this view
-        (the neighbours tell the mesh's own outline), its vertex count, and a storage buffer of a float per
-        face of it: how much of its suggestive contour is drawn (`geometry.suggestive_fade`; 0 without one).
-
-        suggestive : (cos θ_c, t_d / F², pixels a unit (at eye depth 1 in a perspective view), the chain length
-            in pixels where a suggestive contour starts to show, and where it shows whole), or None."""
-        view = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, suggestive)
-        if view == self._candidates_for and self.candidates is not None and prog.glo in self.candidates[1]:
+    def line_faces(self, prog, key, keep: np.ndarray, fade: np.ndarray):
+        """A VAO of triangles with adjacency over the faces `keep` selects (`passes.lines.select_lines`; the
+        neighbours tell the mesh's own outline), its vertex count, and a storage buffer of their suggestive
+        contours' fades (a float each). `key` names the view they were selected for: the tiles and layers of a
+        frame upload them once."""
+        if key == self._candidates_for and self.candidates is not None and prog.glo in self.candidates[1]:
             return self.candidates[1][prog.glo], self._candidate_count, self.fades
-        mesh = self.mesh
-        if self._corners is None:
-            self._corners = [np.ascontiguousarray(mesh.faces[:, k]) for k in range(3)]
-            self._neighbours = face_neighbours(mesh.faces)
-            self._adjacency = adjacency_indices(mesh.faces, self._neighbours).astype("i4")
-        keep = line_faces(
-            mesh.render_fields(),
-            mesh.vertices,
-            mesh.faces,
-            camera.eye,
-            camera.direction,
-            camera.orthographic,
-            None if suggestive is None else suggestive[:2],
-            self._corners,
-            self._neighbours,
-        )
-        assert self._adjacency is not None
-        faces = self._adjacency[keep]
-        if suggestive is None:
-            fade = np.zeros(len(faces), "f4")
-        else:
-            cos_theta_c, t_d_F2, per_unit, *shortest = suggestive
-            fade = suggestive_fade(
-                mesh.render_fields(),
-                mesh.vertices,
-                mesh.faces,
-                camera.eye,
-                camera.direction,
-                camera.orthographic,
-                cos_theta_c,
-                t_d_F2,
-                per_unit,
-                tuple(shortest),
-                keep,
-            )[keep]
+        faces = line_topology(self.mesh)[1][keep]
+        fade = np.ascontiguousarray(fade, "f4")
         if self.fades is None or self.fades.size < max(fade.nbytes, 4):
             if self.fades is not None:
                 self.fades.release()
@@ -203,10 +173,10 @@ class MeshBuffers:
             self.candidates = (self.ctx.buffer(reserve=max(faces.nbytes, 12), dynamic=True), {})
         buffer, vaos = self.candidates
         if len(faces):
-            buffer.write(faces.astype("i4", copy=False).tobytes())
+            buffer.write(faces.tobytes())
         if prog.glo not in vaos:
             vaos[prog.glo] = self.ctx.vertex_array(prog, self._attributes(True), buffer, skip_errors=True)
-        self._candidates_for, self._candidate_count = view, 6 * len(faces)
+        self._candidates_for, self._candidate_count = key, 6 * len(faces)
         return vaos[prog.glo], self._candidate_count, self.fades
 
     def release(self):
@@ -416,6 +386,10 @@ class Gpu:
         self.ctx = ctx
         self._programs: dict = {}
         self.captures: dict = {}  # transform-feedback programs (passes/readback.py), made on first use
+        # the line selection's meshes concatenated (geometry.concatenate) and its last result, by their keys
+        # (passes/lines.py select_lines): a drag keeps the one, the tiles and layers of a frame the other
+        self.line_parts: tuple | None = None
+        self.line_selection: tuple | None = None
         self._uniforms: dict = {}  # program → ({name: member}, {name: the value last written}), for `set`
         self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)
         self._storage: dict = {}  # name → a storage buffer (depth peeling's marks, the layer count)

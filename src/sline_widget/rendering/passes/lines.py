@@ -6,8 +6,11 @@ from __future__ import annotations
 
 import math
 
-from ...geometry.view import pixels_per_unit
+import numpy as np
+
+from ...geometry.view import concatenate, line_faces, pixels_per_unit, suggestive_fade
 from ...stages import SUGGESTIVE_FADE, line_pixels
+from ..resources import line_topology
 from . import Own, Tile
 
 HIDDEN_MARGIN = 1.0  # F: how far behind its structure's own surface a line quad is dropped before drawing
@@ -45,15 +48,76 @@ def own_depth(tile: Tile, n: int, group) -> None:
 def draw_lines(tile: Tile, fbo, opaque_depth: int | None = None) -> None:
     """Every line of the plan into `fbo`."""
     with tile.gpu.timed("lines"):
+        selection = select_lines(tile)
         for e in tile.plan.lines:
-            lines(tile, e, fbo, opaque_depth)
+            lines(tile, e, fbo, selection[e.name], opaque_depth)
 
 
-def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
+def suggestive_of(tile: Tile, e) -> tuple[float, float, float, float] | None:
+    """(cos θ_c, t_d / F², and the chain lengths in pixels where a suggestive contour starts to show and where
+    it shows whole) of a structure whose suggestive contours are drawn, else None."""
+    s, st = e.structure, e.stages
+    if not st.suggestive:
+        return None
+    width_px = line_pixels(tile.full_height, s.line_width)
+    lo, hi = (k * width_px for k in SUGGESTIVE_FADE)  # short chains fade out (geometry.suggestive_fade)
+    return math.cos(st.theta_c_sc), st.t_d / s.mesh.feature_size**2, lo, hi
+
+
+def select_lines(tile: Tile) -> dict:
+    """{structure name: (key, the faces its line pass looks at (a mask), their suggestive contours' fades)} for
+    every structure with lines, chosen on the CPU for all of them in one pass (`geometry.line_faces`,
+    `suggestive_fade` over the meshes concatenated): one call per mesh cost the 26 small structures of a
+    streamed liver frame 1 ms each in numpy's overhead alone. Kept for the tiles and layers of the same view."""
+    entries, camera, gpu = tile.plan.lines, tile.camera, tile.gpu
+    per_unit = pixels_per_unit(camera, tile.full_height)
+    suggestive = [suggestive_of(tile, e) for e in entries]
+    view_key = (tuple(camera.eye), tuple(camera.direction), camera.orthographic, per_unit)
+    key = (*view_key, *((e.mesh.digest, g) for e, g in zip(entries, suggestive)))
+    if gpu.line_selection is not None and gpu.line_selection[0] == key:
+        return gpu.line_selection[1]
+    digests = tuple(e.mesh.digest for e in entries)
+    if gpu.line_parts is None or gpu.line_parts[0] != digests:
+        meshes = [(e.mesh.render_fields(), e.mesh.vertices, e.mesh.faces, line_topology(e.mesh)[0]) for e in entries]
+        gpu.line_parts = (digests, concatenate(meshes) if meshes else None)
+    parts = gpu.line_parts[1]
+    out: dict = {}
+    if parts is None:
+        return out
+    # a structure without suggestive contours: cos θ_c = −2, which no face passes (line_faces)
+    values = np.array([g or (-2.0, 0.0, 0.0, 0.0) for g in suggestive], np.float64)
+    cos_c, t_d, lo, hi = (parts.per_vertex(values[:, k]) for k in range(4))
+    starts = parts.vertex_starts[:-1]
+    view = (camera.eye, camera.direction, camera.orthographic)
+    wants = any(g is not None for g in suggestive)
+    keep = line_faces(
+        parts.fields,
+        parts.vertices,
+        parts.faces,
+        *view,
+        (cos_c, t_d) if wants else None,
+        parts.corners,
+        parts.neighbours,
+        starts,
+    )
+    fade = (
+        suggestive_fade(parts.fields, parts.vertices, parts.faces, *view, cos_c, t_d, per_unit, (lo, hi), keep)
+        if wants
+        else np.zeros(len(parts.faces), np.float32)
+    )
+    f = parts.face_starts
+    for i, e in enumerate(entries):
+        mine = keep[f[i] : f[i + 1]]
+        out[e.name] = (key, mine, fade[f[i] : f[i + 1]][mine])
+    gpu.line_selection = (key, out)
+    return out
+
+
+def lines(tile: Tile, e, fbo, selection: tuple, opaque_depth: int | None = None) -> None:
     """Contours, silhouettes and suggestive contours of one structure into `fbo`; its own nearest surface hides
     its back lines and tells the outline from the inside. In a layer image they are drawn in white at full
     opacity; `opaque_depth`, the texture unit of the opaque fills' depth, hides them where `fbo` has a depth
-    buffer of its own (the line layer)."""
+    buffer of its own (the line layer). `selection`: its faces to look at (`select_lines`)."""
     gpu, ctx, plan = tile.gpu, tile.ctx, tile.plan
     s, st = e.structure, e.stages
     coverage = plan.layer is not None
@@ -96,12 +160,7 @@ def lines(tile: Tile, e, fbo, opaque_depth: int | None = None) -> None:
         },
     )
     buffers.curvature()
-    suggestive = None
-    if st.suggestive:
-        shortest = tuple(k * width_px for k in SUGGESTIVE_FADE)  # short chains fade out (geometry.suggestive_fade)
-        per_unit = pixels_per_unit(tile.camera, tile.full_height)
-        suggestive = (math.cos(st.theta_c_sc), st.t_d / F**2, per_unit, *shortest)
-    vao, count, fades = buffers.line_faces(prog, tile.camera, suggestive)
+    vao, count, fades = buffers.line_faces(prog, *selection)
     fades.bind_to_storage_buffer(0)
     if count:
         vao.render(ctx.TRIANGLES_ADJACENCY, vertices=count)
