@@ -386,9 +386,9 @@ class Gpu:
         self.ctx = ctx
         self._programs: dict = {}
         self.captures: dict = {}  # transform-feedback programs (passes/readback.py), made on first use
-        # the line selection's meshes concatenated (geometry.concatenate) and its last result, by their keys
-        # (passes/lines.py select_lines): a drag keeps the one, the tiles and layers of a frame the other
-        self.line_parts: tuple | None = None
+        # the line selection's meshes concatenated (geometry.concatenate), by their digests, and its last
+        # result by its key (passes/lines.py select_lines): a drag keeps the one, a frame's tiles the other
+        self.line_parts: OrderedDict[tuple, Any] = OrderedDict()
         self.line_selection: tuple | None = None
         self._uniforms: dict = {}  # program → ({name: member}, {name: the value last written}), for `set`
         self._fullscreen_vaos: dict = {}  # program → its vertex-less VAO (fullscreen.glsl)

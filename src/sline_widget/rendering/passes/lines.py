@@ -76,14 +76,17 @@ def select_lines(tile: Tile) -> dict:
     key = (*view_key, *((e.mesh.digest, g) for e, g in zip(entries, suggestive)))
     if gpu.line_selection is not None and gpu.line_selection[0] == key:
         return gpu.line_selection[1]
-    digests = tuple(e.mesh.digest for e in entries)
-    if gpu.line_parts is None or gpu.line_parts[0] != digests:
-        meshes = [(e.mesh.render_fields(), e.mesh.vertices, e.mesh.faces, line_topology(e.mesh)[0]) for e in entries]
-        gpu.line_parts = (digests, concatenate(meshes) if meshes else None)
-    parts = gpu.line_parts[1]
     out: dict = {}
-    if parts is None:
+    if not entries:
         return out
+    digests = tuple(e.mesh.digest for e in entries)
+    if digests not in gpu.line_parts:
+        meshes = [(e.mesh.render_fields(), e.mesh.vertices, e.mesh.faces, line_topology(e.mesh)[0]) for e in entries]
+        gpu.line_parts[digests] = concatenate(meshes)
+        while len(gpu.line_parts) > 2:  # the still frame's meshes and the streamed frames' copies
+            gpu.line_parts.popitem(last=False)
+    gpu.line_parts.move_to_end(digests)
+    parts = gpu.line_parts[digests]
     # a structure without suggestive contours: cos θ_c = −2, which no face passes (line_faces)
     values = np.array([g or (-2.0, 0.0, 0.0, 0.0) for g in suggestive], np.float64)
     cos_c, t_d, lo, hi = (parts.per_vertex(values[:, k]) for k in range(4))
