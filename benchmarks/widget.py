@@ -8,6 +8,9 @@
     python benchmarks/widget.py --liver    # an organ atlas instead: the 26 structures of the HuBMAP liver
                                            # (../shared/data), all at Γ = 3.5: depth peeling of 26 layers
     python benchmarks/widget.py --liver --quick --regrab   # and three times: let go, grab again 1 s later
+    python benchmarks/widget.py --liver --quick --fps 15 0 15 0   # interactive_fps 15 (the default: frames
+                                           # made smaller where they are slow) against 0 (the scale held), in turn
+    python benchmarks/widget.py --liver --quick --scale 0.5 0.25 --fps 0   # fixed scales
 
 regrab : after a drag the view is let go, and 1 s later (while the lossless frame is drawn, on the liver) a new
     drag begins; the time from its first move to the first streamed frame shown
@@ -24,7 +27,10 @@ latency : from a pointer event to the display of the first frame that shows it (
     (each of the events the browser merged, `getCoalescedEvents`); "oldest" is the median over frames of the
     latency of the oldest event each frame answers (the events gathered into one message wait longest)
 fps : frames shown per second during the drag (browser display times)
-render_ms / encode_ms : per streamed frame in the kernel
+render_ms / encode_ms : per streamed frame in the kernel; frame px: the streamed frames' median width
+first frame : from running the set-up cell to its first frame shown (a fresh kernel: imports, mesh loading,
+    curvature, shader compiles)
+module : the kernel's sline_widget (this checkout's only where PYTHONPATH names its src/ or it is installed)
 
 The host is shared: `load` is the 1-minute load average after each drag (2 cores; other work on the machine
 slows the kernel's llvmpipe frames and the browser alike), `yardstick` how long a pure-Python loop took just
@@ -64,14 +70,22 @@ faces = sum(len(s.mesh.faces) for s in scene)"""
 WIDGET = """
 w = sw.SlineWidget(scene, width={size}, height={size}, panel=False)
 w"""
-# (interactive_scale, jpeg_quality, interactive_faces); the first is the default (level of detail: 40k faces on
-# llvmpipe), the second the same without level of detail
-SETTINGS = [(0.5, 80, None), (0.5, 80, 0), (0.75, 80, None), (1.0, 80, None)]
+# (interactive_scale, jpeg_quality, interactive_faces, interactive_fps); the first is the default (level of
+# detail: 40k faces on llvmpipe; frames made smaller where they take over 1/15 s), then the default scale held
+# (fps 0), the same without level of detail, and larger scales held
+SETTINGS = [(0.5, 80, None, 15.0), (0.5, 80, None, 0), (0.5, 80, 0, 0), (0.75, 80, None, 0), (1.0, 80, None, 0)]
 CELLS = [
     "w.reset_stats()",
-    'print("STATS", json.dumps({"faces": faces, "stats": w.stats}))',
-    *[f"w.interactive_scale = {s}; w.jpeg_quality = {q}; w.interactive_faces = {f}" for s, q, f in SETTINGS],
+    # the kernel's sline_widget: the one of this checkout only where PYTHONPATH points at its src/
+    'print("STATS", json.dumps({"faces": faces, "module": sw.__file__, "stats": w.stats}))',
 ]
+
+
+def setting_cell(scale, quality, faces, fps) -> str:
+    return (
+        f"w.interactive_scale = {scale}; w.jpeg_quality = {quality}; w.interactive_faces = {faces}; "
+        f"w.interactive_fps = {fps}"
+    )
 
 
 def drag_circle(page, view, seconds: float, rate: float = 60.0, radius: float = 120.0):
@@ -122,14 +136,18 @@ def main():
     ap.add_argument("--hatched", action="store_true", help="chain A at Γ 3.5: hatching on screen as well")
     ap.add_argument("--liver", action="store_true", help="the HuBMAP liver's 26 structures at Γ 3.5 instead")
     ap.add_argument("--regrab", action="store_true", help="also: grab again 1 s after letting go, three times")
+    ap.add_argument("--scale", type=float, nargs="+", help="these interactive_scale values instead (default LOD)")
+    ap.add_argument("--fps", type=float, nargs="+", help="these interactive_fps values instead (0: the scale held)")
     args = ap.parse_args()
     gamma_a = 3.5 if args.hatched else 1.5
     liver = DATA / "organs_hubmap" / "VH_M_Liver.glb"
     if args.liver and not liver.exists():
         sys.exit(f"--liver needs {liver} (../shared/data)")
     setup = LIVER.format(path=str(liver)) if args.liver else SETUP.format(gamma_a=gamma_a)
-    cells = [setup + WIDGET.format(size=SIZE), *CELLS]  # the set-up is cell 0
     settings = SETTINGS[:1] if args.quick else SETTINGS
+    if args.scale or args.fps:
+        settings = [(scale, 80, None, fps) for scale in args.scale or [0.5] for fps in args.fps or [15.0]]
+    cells = [setup + WIDGET.format(size=SIZE), *CELLS, *[setting_cell(*s) for s in settings]]  # set-up: cell 0
     seconds = args.seconds or (3.0 if args.quick else 6.0)
 
     rows = []
@@ -140,14 +158,16 @@ def main():
             browser = p.chromium.launch(executable_path=tb.CHROMIUM, args=tb.ARGS)
             errors: list = []
             page = tb.open_notebook(browser, url, errors)
+            t0 = time.perf_counter()
             tb.run_cell(page, 0, timeout=180_000)
             view = page.locator(".sline-widget .sline-view")
             page.locator(".sline-widget img.sline-frame").wait_for(timeout=120_000)
+            first_frame_s = round(time.perf_counter() - t0, 1)
             seq = tb.frame_seq(page)
             drag_circle(page, view, 1.5)  # warm-up: uploads, curvature fields, shader variants
             tb.wait_settled(page, seq, timeout=120_000)
-            for scale, quality, detail in settings:
-                tb.run_cell(page, 3 + SETTINGS.index((scale, quality, detail)))
+            for n, (scale, quality, detail, fps) in enumerate(settings):
+                tb.run_cell(page, 3 + n)
                 tb.run_cell(page, 1)
                 seq = tb.frame_seq(page)
                 yardstick = yardstick_ms()
@@ -163,9 +183,11 @@ def main():
                         "interactive_scale": scale,
                         "jpeg_quality": quality,
                         "interactive_faces": "auto" if detail is None else detail,
+                        "interactive_fps": fps,
                         "drag_s": seconds,
                         "events": events,
                         "load_1min": round(os.getloadavg()[0], 2),
+                        "module": data["module"],
                         "yardstick_ms": yardstick,
                         **st,
                     }
@@ -178,6 +200,7 @@ def main():
     cols = [
         ("interactive_scale", "scale"),
         ("interactive_faces", "LOD faces"),
+        ("interactive_fps", "aim fps"),
         ("events", "events"),
         ("inputs", "inputs"),
         ("frames", "frames"),
@@ -186,6 +209,7 @@ def main():
         ("latency_p90_ms", "p90 ms"),
         ("oldest_latency_ms", "oldest ms"),
         ("streamed_faces", "faces drawn"),
+        ("streamed_width", "frame px"),
         ("render_ms", "render ms"),
         ("encode_ms", "encode ms"),
         ("input_ms", "input→kernel ms"),
@@ -199,12 +223,14 @@ def main():
         ("load_1min", "load"),
         ("yardstick_ms", "yardstick ms"),
     ]
+    goal_ms = 150 if args.liver else 120  # issue 16: the liver's goal is 150 ms
     scene = "HuBMAP liver (26 structures at Γ 3.5)" if args.liver else f"protease (chain A at Γ {gamma_a})"
     print(
         f"\n{scene}, {rows[0]['faces']} faces, {SIZE}×{SIZE} view, continuous drag of {seconds:g} s "
-        f"(goal: ≥ 10 fps, median latency ≤ 120 ms)\n"
+        f"(goal: ≥ 10 fps, median latency ≤ {goal_ms} ms)\n"
     )
     print(table(rows, cols))
+    print(f"\nfirst cell run to first frame shown: {first_frame_s} s")
     if regrabs:
         print(f"\ngrabbed again 1 s after letting go: first streamed frame after {regrabs} ms")
     path = write_json(
@@ -215,8 +241,9 @@ def main():
             "scene": scene
             if args.liver
             else f"sw.examples.protease(), chain A at gamma {gamma_a}, B at 1.5, ligand at 5",
-            "goal": {"fps_min": 10, "latency_median_ms_max": 120},
+            "goal": {"fps_min": 10, "latency_median_ms_max": goal_ms},
             "browser_errors": errors,
+            "first_frame_s": first_frame_s,
             "rows": rows,
             "regrab_ms": regrabs,
             "notes": __doc__,

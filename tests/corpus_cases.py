@@ -507,6 +507,7 @@ for name, value, pattern in (
     ("height", 10**6, "height"),
     ("jpeg_quality", -1, "jpeg_quality"),
     ("interactive_scale", 5.0, "interactive_scale"),
+    ("interactive_fps", 1e9, "interactive_fps"),
     ("export_scale", math.inf, "export_scale"),
     ("interactive_faces", -1, "interactive_faces"),
 ):

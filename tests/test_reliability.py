@@ -280,6 +280,8 @@ def front_end(w, type_, **content):
         ("jpeg_quality", 1000),
         ("interactive_scale", float("inf")),
         ("interactive_scale", 0.0),
+        ("interactive_fps", -1.0),
+        ("interactive_fps", float("nan")),
         ("settle_delay", -1.0),
         ("export_scale", 0.0),
         ("export_scale", 1e6),

@@ -2,6 +2,7 @@
 
 import heapq
 import itertools
+import random
 
 import pytest
 
@@ -253,3 +254,69 @@ def test_outside_a_running_loop_a_transition_goes_straight_to_its_end():
     steps = []
     view.stream.play(steps.append, duration=0.4, interval=0.1)
     assert steps == [1.0]
+
+
+# -- the size of the streamed frames (FrameBudget) ---------------------------------------------------------------
+def frames(budget, times, scale=0.5, fps=15.0):
+    """Feed the budget a frame time per streamed frame (ms, or a function of the scale it was drawn at);
+    the scales the frames were drawn at."""
+    scales = []
+    for t in times:
+        scales.append(budget.scale(scale, fps))
+        budget.rendered(t(scales[-1]) if callable(t) else t, fps)
+    return scales
+
+
+def test_frames_within_the_frame_rate_keep_the_interactive_scale():
+    budget = streaming.FrameBudget()
+    assert frames(budget, [20, 40, 60, 30]) == [0.5] * 4
+    assert budget.fraction(15.0) == 1.0
+
+
+def test_slow_frames_are_drawn_smaller_down_to_the_floor_and_faster_ones_larger_again():
+    budget = streaming.FrameBudget()
+    floor = 0.5 * streaming.FrameBudget.FLOOR
+    # three times 1/15 s, with the pixels: as many steps of √2 in pixels as bring it within, at most to the floor
+    assert frames(budget, [lambda s: 200 * (s / 0.5) ** 2] * 3) == pytest.approx([0.5, floor, floor])
+    assert budget.fraction(15.0) == pytest.approx(streaming.FrameBudget.FLOOR**2)
+    up = frames(budget, [10] * 14)  # now quick: a step up each KEEP frames, back to the scale set
+    assert up[-1] == 0.5 and all(b >= a for a, b in itertools.pairwise(up)) and len(set(up)) == 5
+    assert budget.scale(0.5, 0) == 0.5, "interactive_fps 0 holds the scale"
+
+
+def test_frames_are_not_made_smaller_where_that_would_not_make_them_quicker():
+    # 100 ms whatever the size (the cost of many structures, not of pixels): after one try, back up and kept
+    budget = streaming.FrameBudget()
+    scales = frames(budget, [lambda s: 95 + 5 * (s / 0.5) ** 2] * 40)
+    assert scales[1] < 0.5 and scales[-25:] == [0.5] * 25, scales
+
+
+def test_one_slow_frame_among_quick_ones_does_not_change_the_size():
+    budget = streaming.FrameBudget()
+    assert frames(budget, [30, 30, 900, 30, 30]) == [0.5] * 5  # a shader compiled at its first draw
+
+
+def test_the_size_settles_where_costs_per_structure_dominate():
+    # 30 ms whatever the size, and 80 ms at the scale set falling with the pixels: 110 ms at 0.5, and within
+    # 1/15 s two steps of √2 in pixels above the floor; the size must not swing between steps frame after frame
+    budget = streaming.FrameBudget()
+    scales = frames(budget, [lambda s: 30 + 80 * (s / 0.5) ** 2] * 30)
+    assert len(set(scales[8:])) == 1 and 0.25 < scales[-1] < 0.5 and 30 + 80 * (scales[-1] / 0.5) ** 2 <= 1000 / 15
+
+
+def test_noisy_frame_times_settle_on_a_size():
+    # the same scene with each frame's time a third off either way, as on a busy machine
+    rng = random.Random(1)
+    for fixed, per_pixel in ((50, 130), (68, 7)):  # the liver, the protease, roughly
+        budget = streaming.FrameBudget()
+        cost = lambda s, a=fixed, b=per_pixel: (a + b * (s / 0.5) ** 2) * rng.uniform(0.7, 1.4)
+        scales = frames(budget, [cost] * 40)
+        assert len(set(scales[20:])) <= 2, scales
+
+
+def test_interactive_fps_zero_forgets_the_level():
+    budget = streaming.FrameBudget()
+    frames(budget, [300, 300, 300])
+    assert budget.scale(0.5, 15.0) < 0.5
+    budget.rendered(300, 0)
+    assert budget.level == 0 and budget.scale(0.5, 15.0) == 0.5

@@ -20,6 +20,7 @@ from PIL import Image
 import sline_widget as sw
 from sline_widget import widget as widget_module
 from sline_widget.rendering import detail
+from sline_widget.streaming import FrameBudget
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -454,6 +455,72 @@ def test_frames_slower_than_the_settle_delay_keep_streaming(monkeypatch):
             msg(w, "ack", seq=w.frame_seq)  # the frame arrived: acknowledged with the next moves
         assert formats[-4:] == ["jpeg"] * 4
         await until(lambda: w.frame_format == "png", timeout=5)
+
+    in_loop(test)
+
+
+def slow_streamed_frames(monkeypatch, pause=0.2, pixels=80 * 60):
+    """Make every streamed (single-sampled) frame take longer with its pixels: `pause` seconds (3/15) more at
+    `pixels`, within 1/15 s at a quarter of them."""
+    from sline_widget.rendering import renderer as renderer_module
+
+    frame = renderer_module.Renderer.frame
+
+    def slow_frame(self, scene, width, height, *args, **kwargs):
+        if kwargs.get("samples") == 1:
+            time.sleep(pause * width * height / pixels)
+        return frame(self, scene, width, height, *args, **kwargs)
+
+    monkeypatch.setattr(renderer_module.Renderer, "frame", slow_frame)
+
+
+async def drag(w, moves):
+    """`moves` moves of a drag, each answered by a streamed frame that the view acknowledges; their widths."""
+    widths = []
+    for _ in range(moves):
+        seq = w.frame_seq
+        msg(w, "orbit", d_azimuth=3, interacting=True)
+        await until(lambda seq=seq: w.frame_seq > seq and w.frame_format == "jpeg", timeout=5)
+        widths.append(w.frame_info["width"])
+        msg(w, "ack", seq=w.frame_seq)
+    return widths
+
+
+def test_streamed_frames_slower_than_interactive_fps_are_drawn_smaller_and_the_png_stays_full_size(monkeypatch):
+    slow_streamed_frames(monkeypatch)
+
+    async def test():
+        w = sw.SlineWidget(make_scene(), width=160, height=120, settle_delay=0.1)
+        assert w.interactive_fps == 15 and w.interactive_scale == 0.5
+        widths = await drag(w, 4)
+        assert widths[0] == 80 and widths[-1] == 40, widths  # half of interactive_scale across at the least
+        await until(lambda: w.frame_format == "png", timeout=5)
+        assert w.frame_info["width"] == 160
+        assert (await drag(w, 1)) == [40], "the next drag starts at the size the last one ended at"
+        assert w.stats["streamed_width"] is not None
+        w.interactive_fps = 0  # held at interactive_scale
+        assert (await drag(w, 3)) == [80] * 3
+
+    in_loop(test)
+
+
+def test_smaller_streamed_frames_draw_coarser_copies(monkeypatch):
+    slow_streamed_frames(monkeypatch)
+
+    async def test():
+        scene = sw.Scene()
+        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+        w = sw.SlineWidget(scene, width=160, height=120, settle_delay=0.1, interactive_faces=5000)
+        faces = []
+        w.observe(lambda c: faces.append(c.new["faces"]) if c.new.get("format") == "jpeg" else None, "frame_info")
+        detail.prepare(scene, 5000, wait=True)
+        await drag(w, 2)
+        # at the floor, a quarter of the pixels: a quarter of the faces, once their copy is made
+        cut = round(5000 * FrameBudget.FLOOR**2)
+        assert w._interactive_max_faces() in (cut, 5000)
+        detail.prepare(scene, cut, wait=True)
+        await drag(w, 1)
+        assert 2000 <= faces[0] <= 5000 and faces[-1] <= cut, faces
 
     in_loop(test)
 

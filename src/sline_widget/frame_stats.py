@@ -14,6 +14,7 @@ _SERIES = (
     "encode_ms",
     "bytes",
     "streamed_faces",
+    "streamed_width",
     "latency_ms",
     "oldest_latency_ms",
     "round_trip_ms",
@@ -43,7 +44,13 @@ class FrameStats:
             self.series["input_ms"].append(time.time() * 1e3 - sent_at)
 
     def frame(
-        self, render_ms: float, encode_ms: float, nbytes: int, streamed_faces: int | None, kernel_ms: float | None
+        self,
+        render_ms: float,
+        encode_ms: float,
+        nbytes: int,
+        streamed_faces: int | None,
+        kernel_ms: float | None,
+        streamed_width: int | None = None,
     ) -> None:
         s = self.series
         self.frames += 1
@@ -52,6 +59,8 @@ class FrameStats:
         s["bytes"].append(nbytes)
         if streamed_faces is not None:
             s["streamed_faces"].append(streamed_faces)
+        if streamed_width is not None:
+            s["streamed_width"].append(streamed_width)
         if kernel_ms is not None:
             s["kernel_ms"].append(kernel_ms)
 
@@ -91,6 +100,7 @@ class FrameStats:
             "render_ms": med(s["render_ms"]),
             "encode_ms": med(s["encode_ms"]),
             "streamed_faces": med(s["streamed_faces"]),
+            "streamed_width": med(s["streamed_width"]),
             "input_ms": med(s["input_ms"]),
             "kernel_ms": med(s["kernel_ms"]),
             "transit_ms": med(s["transit_ms"]),

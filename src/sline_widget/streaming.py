@@ -12,8 +12,10 @@ can test it.
 from __future__ import annotations
 
 import math
+import statistics
 import threading
 import time
+from collections import deque
 from typing import Any
 
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
@@ -220,3 +222,92 @@ class Stream:
             return
         if sent:
             self.sent()
+
+
+class FrameBudget:
+    """The size of the frames streamed while interacting, fitted to a frame rate, as VTK's interactor fits its
+    level-of-detail actors to a desired update rate (15 frames a second by default) from the render times it
+    measured, and Slicer's adaptive volume rendering to its interactive speed: where the streamed frames take
+    longer than 1/fps in the kernel, the next ones are drawn smaller (and so from coarser copies of the meshes,
+    `detail.py`), down to `FLOOR` times the widget's `interactive_scale` across; where they take well under it,
+    larger again, up to that scale. The level reached is kept for the next drag, whose first frames then come
+    at the rate of the last.
+
+    Smaller only where it pays: a step down goes as far as the pixels would bring the frame within 1/fps, but
+    where a step down saved less than `SAVING` of the frame's time, the frames go back up and stay there. On
+    llvmpipe the HuBMAP liver's 26 structures at Γ 3.5 spend most of a 256² frame on its pixels; the
+    protease's three spend most of theirs on the structures and faces, and a blurred frame would come hardly
+    sooner.
+
+    The scale moves in steps of `STEP` (each a factor of √2 in pixels), so a drag draws few different sizes:
+    llvmpipe compiles shader variants per kind of target size, and a frame of each new size allocates its
+    targets. A shader compiled at a frame's first draw can take ten times a frame, and a busy machine puts a
+    third either way on a frame's time: a size's time is the median of its last `KEEP` frames, and a step up
+    waits for as many.
+    """
+
+    STEP = 2**0.25
+    FLOOR = 0.5  # of the widget's interactive_scale: at the default 0.5, a quarter of the view's width at least
+    KEEP = 3  # frames a size's time is the median of
+    HISTORY = 90  # frames measured that count (6 s at 15 a second): older ones (another view, another Γ) are not
+    HEADROOM = 0.9  # a step up where the frame would take at most this much of 1/fps if its time grew with pixels
+    SAVING = 0.1  # the share of a frame's time a step down must save to be worth it
+
+    def __init__(self):
+        self.level = 0  # steps below interactive_scale
+        self._times: deque[tuple[int, float]] = deque(maxlen=self.HISTORY)  # (level, ms) of the last frames
+
+    @classmethod
+    def lowest(cls) -> int:
+        return round(math.log(1 / cls.FLOOR, cls.STEP))
+
+    def scale(self, interactive_scale: float, fps: float) -> float:
+        """The scale of the next streamed frame, relative to the full frame; `fps` 0 holds it at
+        `interactive_scale`."""
+        return interactive_scale * (self.STEP**-self.level if fps > 0 else 1.0)
+
+    def fraction(self, fps: float) -> float:
+        """The next streamed frame's pixels relative to those at `interactive_scale`."""
+        return self.STEP ** (-2 * self.level) if fps > 0 else 1.0
+
+    def measured(self) -> dict[int, tuple[float, int]]:
+        """{level: (the median ms of its last KEEP frames, how many there are)} of the sizes measured."""
+        by_level: dict[int, list[float]] = {}
+        for level, ms in reversed(self._times):
+            times = by_level.setdefault(level, [])
+            if len(times) < self.KEEP:
+                times.append(ms)
+        return {level: (statistics.median(times), len(times)) for level, times in by_level.items()}
+
+    def rendered(self, ms: float, fps: float) -> None:
+        """A frame streamed at the current scale took `ms` in the kernel (render and encode): choose the next
+        frame's scale."""
+        if fps <= 0:
+            self.level = 0
+            self._times.clear()
+            return
+        self._times.append((self.level, ms))
+        budget = 1000.0 / fps
+        measured = self.measured()
+        now, count = measured[self.level]
+        settled = count >= self.KEEP
+        # the nearest sizes measured either way (a step down may have skipped sizes)
+        larger = [lv for lv in measured if lv < self.level]
+        smaller = [lv for lv in measured if lv > self.level]
+        above = measured[max(larger)] if larger else None
+        below = measured[min(smaller)] if smaller else None
+        level = self.level
+        if now > budget:
+            if above is not None and now > (1 - self.SAVING) * above[0]:
+                level -= settled  # the step down to this size did not pay: back up
+            elif below is not None and below[1] >= self.KEEP and below[0] > (1 - self.SAVING) * now:
+                # nor would one further down: here, unless the size above was measured too seldom to tell
+                level -= settled and (above is None or above[1] < self.KEEP)
+            else:  # as many steps as would bring it within 1/fps, were its time all pixels
+                level += max(math.ceil(math.log(now / budget, self.STEP**2)), 1)
+        elif settled and now * self.STEP**2 <= self.HEADROOM * budget:
+            level -= 1
+        level = min(max(level, 0), self.lowest())
+        if level != self.level:  # a size gone back to is measured afresh
+            self._times = deque(((lv, t) for lv, t in self._times if lv != level), maxlen=self.HISTORY)
+            self.level = level

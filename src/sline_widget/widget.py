@@ -30,7 +30,7 @@ from .rendering.context import gl_info
 from .rendering.renderer import Superseded, get_renderer
 from .scene import ANATOMICAL_VIEWS, Camera, Label, Scene, Structure, interpolate
 from .stages import GAMMA_MAX, GAMMA_MIN, STAGE_NAMES
-from .streaming import Stream
+from .streaming import FrameBudget, Stream
 from .validation import MAX_EXPORT_PIXELS, MAX_STREAM_PIXELS, MAX_VIEW_SIZE, number, pixels
 
 STYLE_FIELDS = tuple(f for f in Structure._checked_fields if f != "group")  # what the panel may set
@@ -70,6 +70,7 @@ SETTING_RANGES = {
     "max_unacked": (1, 64),
     "jpeg_quality": (1, 100),
     "interactive_scale": (0.05, 1),
+    "interactive_fps": (0, 240),
     "settle_delay": (0, 60),
     "export_scale": (0.1, 16),
 }
@@ -168,6 +169,16 @@ class SlineWidget(anywidget.AnyWidget):
             "renderer the smaller frames come faster and travel lighter; the PNG after the drag is full size)."
         ),
     ).tag(sync=True)
+    interactive_fps = traitlets.Float(
+        15.0,
+        help=(
+            "float: frames per second to aim for while interacting (default 15, VTK's desired update rate). Where the "
+            "streamed frames take longer than 1/interactive_fps to render and encode, the next ones are drawn smaller, "
+            "in steps of √2 in pixels down to half of `interactive_scale` across, with `interactive_faces` cut by as "
+            "much, and larger again when they take well under it; 0 keeps them at `interactive_scale`. The lossless "
+            "frame after the drag is always full size."
+        ),
+    ).tag(sync=True)
     interactive_faces = traitlets.Int(
         None,
         allow_none=True,
@@ -233,6 +244,7 @@ class SlineWidget(anywidget.AnyWidget):
         self._holding = False  # while a front-end message is applied: one frame for all it changes
         self._unsynced: set[str] = set()  # what that message changed, synced to the traits once at its end
         self._stepping = False  # while a transition between views moves the camera
+        self._budget = FrameBudget()  # the streamed frames' size, fitted to interactive_fps
         # made on the kernel's main thread and loop: the scene, the GL context and the comm sends belong there
         self._stream = Stream(
             draw=lambda lossless: self._render(lossless=lossless),
@@ -323,7 +335,13 @@ class SlineWidget(anywidget.AnyWidget):
             self._sync_state()  # normalised values (azimuth mod 360, clamped elevation)
 
     @traitlets.validate(
-        "pixel_ratio", "max_unacked", "jpeg_quality", "interactive_scale", "settle_delay", "export_scale"
+        "pixel_ratio",
+        "max_unacked",
+        "jpeg_quality",
+        "interactive_scale",
+        "interactive_fps",
+        "settle_delay",
+        "export_scale",
     )
     def _valid_setting(self, proposal):
         # a front end may set any synced trait: a value the frames cannot be made with is refused here
@@ -617,12 +635,19 @@ class SlineWidget(anywidget.AnyWidget):
 
     # -- frames ----------------------------------------------------------------------------------------------
     def _interactive_max_faces(self) -> int | None:
-        """The face budget of a streamed frame; None (the full meshes) until its decimated copies are ready."""
+        """The face budget of a streamed frame, cut as its pixels are (`FrameBudget`): faces per pixel stay as
+        `interactive_faces` gives them at `interactive_scale`. Until the copies of a cut budget are made (in the
+        background), those of the full one; None (the full meshes) until those are."""
         if self.interactive_faces is None:
             budget = SOFTWARE_INTERACTIVE_FACES if gl_info()["software"] else None
         else:
             budget = self.interactive_faces if self.interactive_faces > 0 else None
-        return budget if budget is not None and detail.prepare(self._scene, budget) else None
+        if budget is None:
+            return None
+        cut = max(round(budget * self._budget.fraction(self.interactive_fps)), 1)
+        if detail.prepare(self._scene, cut):
+            return cut
+        return budget if cut != budget and detail.prepare(self._scene, budget) else None
 
     def _render_size(self, scale: float = 1.0) -> tuple[int, int]:
         w, h = self._shown or (self.width, self.height)
@@ -637,7 +662,9 @@ class SlineWidget(anywidget.AnyWidget):
 
     def _render(self, lossless: bool = True) -> bool:
         t0 = time.perf_counter()
-        scale = self.pixel_ratio * (1.0 if lossless else self.interactive_scale)
+        scale = self.pixel_ratio * (
+            1.0 if lossless else self._budget.scale(self.interactive_scale, self.interactive_fps)
+        )
         w, h = self._stream_size(scale)
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
@@ -651,7 +678,10 @@ class SlineWidget(anywidget.AnyWidget):
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
             self.error = f"render failed: {type(e).__name__}: {e}"
             return False
-        return self._publish(img, lossless, t0, time.perf_counter())
+        sent = self._publish(img, lossless, t0, time.perf_counter())
+        if sent and not lossless:
+            self._budget.rendered((time.perf_counter() - t0) * 1e3, self.interactive_fps)
+        return sent
 
     def _publish(self, img, lossless: bool, t0: float, t1: float) -> bool:
         """Encode a frame rendered from t0 to t1 and put it in the traits (one comm message), with its
@@ -691,9 +721,11 @@ class SlineWidget(anywidget.AnyWidget):
         faces = sum(len(drawn.get(s.name, s.mesh).faces) for s in self._scene if s.visible)
         fmt = "png" if lossless else "jpeg"
         waited = None if self._waiting_since is None else (time.monotonic() - self._waiting_since) * 1e3
-        self._stats.frame((t1 - t0) * 1e3, (t2 - t1) * 1e3, len(data), None if lossless else faces, waited)
-        self._waiting_since = None
         h, w = img.shape[:2]
+        self._stats.frame(
+            (t1 - t0) * 1e3, (t2 - t1) * 1e3, len(data), None if lossless else faces, waited, None if lossless else w
+        )
+        self._waiting_since = None
         with self.hold_sync():
             self.frame_format = fmt
             self.frame = data
@@ -738,6 +770,7 @@ class SlineWidget(anywidget.AnyWidget):
         render_ms, encode_ms, frame_kb : medians per frame; round_trip_ms : frame sent → acknowledged (while
             dragging, about two frames: an acknowledgement goes with the moves sent when the next frame arrives)
         streamed_faces : median faces drawn per frame streamed while interacting (after level of detail)
+        streamed_width : median width in pixels of the frames streamed while interacting (`interactive_fps`)
         input_ms : median time from an input leaving the browser to its handling in the kernel (it waits
             while the kernel renders)
         kernel_ms : median time from the handling of an input to the frame that answers it leaving the kernel

@@ -13,7 +13,11 @@ import threading
 import weakref
 from concurrent.futures import ThreadPoolExecutor
 
-MIN_FACES = 2000  # a structure is never decimated below this
+MIN_FACES = 2000  # a structure is never decimated below this, nor below MIN_SHARE of a smaller budget
+# a twentieth of the budget: at the default 40,000 faces the floor is MIN_FACES; the widget's smaller streamed
+# frames (`streaming.FrameBudget`) cut the budget with their pixels, and with it the floor, without which the
+# small structures of an atlas keep most of its faces (the HuBMAP liver's 26 kept 27,700 of 60,400 at 10,000)
+MIN_SHARE = 1 / 20
 
 _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sline-widget-detail")
 _jobs: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # mesh → {faces: the job making that copy}
@@ -35,7 +39,8 @@ def targets(scene, max_faces: int | None) -> dict:
     if total <= max_faces:
         return {}
     keep = max_faces / total
-    out = {s.name: (s.mesh, max(_level(len(s.mesh.faces) * keep), MIN_FACES)) for s in shown}
+    floor = min(MIN_FACES, max(round(max_faces * MIN_SHARE), 4))
+    out = {s.name: (s.mesh, max(_level(len(s.mesh.faces) * keep), floor)) for s in shown}
     return {name: (mesh, n) for name, (mesh, n) in out.items() if n < len(mesh.faces)}
 
 
