@@ -234,10 +234,11 @@ class FrameBudget:
     at the rate of the last.
 
     Smaller only where it pays: a step down goes as far as the pixels would bring the frame within 1/fps, but
-    where a step down saved less than `SAVING` of the frame's time, the frames go back up and stay there. On
-    llvmpipe the HuBMAP liver's 26 structures at Γ 3.5 spend most of a 256² frame on its pixels; the
-    protease's three spend most of theirs on the structures and faces, and a blurred frame would come hardly
-    sooner.
+    where the frames came less than `SAVING` of their time a step quicker than at the largest size measured,
+    they go back up, and stay where a smaller size measured would not save as much. On llvmpipe the HuBMAP
+    liver's 26 structures at Γ 3.5 spend most of a 256² frame on its pixels; the protease's three spend most
+    of theirs on the structures and faces, and a blurred frame would come hardly sooner (on a busy machine,
+    whose noise hides a few per cent, its frames may still settle a step or two below the scale set).
 
     The scale moves in steps of `STEP` (each a factor of √2 in pixels), so a drag draws few different sizes:
     llvmpipe compiles shader variants per kind of target size, and a frame of each new size allocates its
@@ -251,7 +252,7 @@ class FrameBudget:
     KEEP = 3  # frames a size's time is the median of
     HISTORY = 90  # frames measured that count (6 s at 15 a second): older ones (another view, another Γ) are not
     HEADROOM = 0.9  # a step up where the frame would take at most this much of 1/fps if its time grew with pixels
-    SAVING = 0.1  # the share of a frame's time a step down must save to be worth it
+    SAVING = 0.08  # the share of a frame's time each step down must save to be worth it
 
     def __init__(self):
         self.level = 0  # steps below interactive_scale
@@ -291,18 +292,18 @@ class FrameBudget:
         measured = self.measured()
         now, count = measured[self.level]
         settled = count >= self.KEEP
-        # the nearest sizes measured either way (a step down may have skipped sizes)
         larger = [lv for lv in measured if lv < self.level]
         smaller = [lv for lv in measured if lv > self.level]
-        above = measured[max(larger)] if larger else None
-        below = measured[min(smaller)] if smaller else None
         level = self.level
         if now > budget:
-            if above is not None and now > (1 - self.SAVING) * above[0]:
-                level -= settled  # the step down to this size did not pay: back up
-            elif below is not None and below[1] >= self.KEEP and below[0] > (1 - self.SAVING) * now:
-                # nor would one further down: here, unless the size above was measured too seldom to tell
-                level -= settled and (above is None or above[1] < self.KEEP)
+            # a smaller size is worth it where it saves SAVING of the frame a step: against the largest size
+            # measured, the differences stand out of a busy machine's noise better than a step's alone
+            top = min(larger) if larger else None
+            below = min(smaller) if smaller else None
+            if top is not None and now > (1 - self.SAVING * (self.level - top)) * measured[top][0]:
+                level -= settled  # shrinking did not pay: back up
+            elif below is not None and measured[below][0] > (1 - self.SAVING * (below - self.level)) * now:
+                pass  # nor would shrinking further
             else:  # as many steps as would bring it within 1/fps, were its time all pixels
                 level += max(math.ceil(math.log(now / budget, self.STEP**2)), 1)
         elif settled and now * self.STEP**2 <= self.HEADROOM * budget:
