@@ -138,6 +138,7 @@ def main():
     ap.add_argument("--regrab", action="store_true", help="also: grab again 1 s after letting go, three times")
     ap.add_argument("--scale", type=float, nargs="+", help="these interactive_scale values instead (default LOD)")
     ap.add_argument("--fps", type=float, nargs="+", help="these interactive_fps values instead (0: the scale held)")
+    ap.add_argument("--faces", type=int, help="interactive_faces with --scale and --fps (default: automatic)")
     args = ap.parse_args()
     gamma_a = 3.5 if args.hatched else 1.5
     liver = DATA / "organs_hubmap" / "VH_M_Liver.glb"
@@ -146,7 +147,7 @@ def main():
     setup = LIVER.format(path=str(liver)) if args.liver else SETUP.format(gamma_a=gamma_a)
     settings = SETTINGS[:1] if args.quick else SETTINGS
     if args.scale or args.fps:
-        settings = [(scale, 80, None, fps) for scale in args.scale or [0.5] for fps in args.fps or [15.0]]
+        settings = [(scale, 80, args.faces, fps) for scale in args.scale or [0.5] for fps in args.fps or [15.0]]
     cells = [setup + WIDGET.format(size=SIZE), *CELLS, *[setting_cell(*s) for s in settings]]  # set-up: cell 0
     seconds = args.seconds or (3.0 if args.quick else 6.0)
 

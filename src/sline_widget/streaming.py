@@ -243,8 +243,8 @@ class FrameBudget:
     The scale moves in steps of `STEP` (each a factor of √2 in pixels), so a drag draws few different sizes:
     llvmpipe compiles shader variants per kind of target size, and a frame of each new size allocates its
     targets. A shader compiled at a frame's first draw can take ten times a frame, and a busy machine puts a
-    third either way on a frame's time: a size's time is the median of its last `KEEP` frames, and a step up
-    waits for as many.
+    third either way on a frame's time: a size's time is the median of its last `KEEP` frames; a step down
+    waits for two frames at a size that are both too slow, a step up for `KEEP` frames.
     """
 
     STEP = 2**0.25
@@ -252,7 +252,7 @@ class FrameBudget:
     KEEP = 3  # frames a size's time is the median of
     HISTORY = 90  # frames measured that count (6 s at 15 a second): older ones (another view, another Γ) are not
     HEADROOM = 0.9  # a step up where the frame would take at most this much of 1/fps if its time grew with pixels
-    SAVING = 0.08  # the share of a frame's time each step down must save to be worth it
+    SAVING = 0.06  # the share of a frame's time each step down must save to be worth it
 
     def __init__(self):
         self.level = 0  # steps below interactive_scale
@@ -271,14 +271,14 @@ class FrameBudget:
         """The next streamed frame's pixels relative to those at `interactive_scale`."""
         return self.STEP ** (-2 * self.level) if fps > 0 else 1.0
 
-    def measured(self) -> dict[int, tuple[float, int]]:
-        """{level: (the median ms of its last KEEP frames, how many there are)} of the sizes measured."""
+    def measured(self) -> dict[int, tuple[float, float, int]]:
+        """{level: (median, least, count)} of the ms of its last KEEP frames, of the sizes measured."""
         by_level: dict[int, list[float]] = {}
         for level, ms in reversed(self._times):
             times = by_level.setdefault(level, [])
             if len(times) < self.KEEP:
                 times.append(ms)
-        return {level: (statistics.median(times), len(times)) for level, times in by_level.items()}
+        return {level: (statistics.median(t), min(t), len(t)) for level, t in by_level.items()}
 
     def rendered(self, ms: float, fps: float) -> None:
         """A frame streamed at the current scale took `ms` in the kernel (render and encode): choose the next
@@ -290,12 +290,12 @@ class FrameBudget:
         self._times.append((self.level, ms))
         budget = 1000.0 / fps
         measured = self.measured()
-        now, count = measured[self.level]
+        now, least, count = measured[self.level]
         settled = count >= self.KEEP
         larger = [lv for lv in measured if lv < self.level]
         smaller = [lv for lv in measured if lv > self.level]
         level = self.level
-        if now > budget:
+        if count >= 2 and least > budget:  # every frame at this size too slow: not a compile's
             # a smaller size is worth it where it saves SAVING of the frame a step: against the largest size
             # measured, the differences stand out of a busy machine's noise better than a step's alone
             top = min(larger) if larger else None
@@ -305,7 +305,7 @@ class FrameBudget:
             elif below is not None and measured[below][0] > (1 - self.SAVING * (below - self.level)) * now:
                 pass  # nor would shrinking further
             else:  # as many steps as would bring it within 1/fps, were its time all pixels
-                level += max(math.ceil(math.log(now / budget, self.STEP**2)), 1)
+                level += max(math.ceil(math.log(least / budget, self.STEP**2)), 1)
         elif settled and now * self.STEP**2 <= self.HEADROOM * budget:
             level -= 1
         level = min(max(level, 0), self.lowest())
