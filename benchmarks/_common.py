@@ -11,7 +11,9 @@ import time
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
-DATA = Path(os.environ.get("SLINE_DATA", "/work/shared/data"))
+# $SLINE_DATA, else ../shared/data beside the project (as tests/test_notebooks.py looks), else this machine's
+_BESIDE = Path(__file__).resolve().parents[2] / "shared" / "data"
+DATA = Path(os.environ.get("SLINE_DATA") or (_BESIDE if _BESIDE.exists() else "/work/shared/data"))
 
 
 def metadata() -> dict:

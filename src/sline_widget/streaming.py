@@ -250,7 +250,7 @@ class FrameBudget:
     STEP = 2**0.25
     FLOOR = 0.5  # of the widget's interactive_scale: at the default 0.5, a quarter of the view's width at least
     KEEP = 3  # frames a size's time is the median of
-    HISTORY = 90  # frames measured that count (6 s at 15 a second): older ones (another view, another Γ) are not
+    HISTORY = 90  # frames that count (6 s at 15 a second): older ones may have drawn another view or Γ
     HEADROOM = 0.9  # a step up where the frame would take at most this much of 1/fps if its time grew with pixels
     SAVING = 0.06  # the share of a frame's time each step down must save to be worth it
 
@@ -301,7 +301,7 @@ class FrameBudget:
             top = min(larger) if larger else None
             below = min(smaller) if smaller else None
             if top is not None and now > (1 - self.SAVING * (self.level - top)) * measured[top][0]:
-                level -= settled  # shrinking did not pay: back up
+                level -= 1 if settled else 0  # shrinking did not pay: back up
             elif below is not None and measured[below][0] > (1 - self.SAVING * (below - self.level)) * now:
                 pass  # nor would shrinking further
             else:  # as many steps as would bring it within 1/fps, were its time all pixels
