@@ -41,7 +41,9 @@ def targets(scene, max_faces: int | None) -> dict:
     keep = max_faces / total
     floor = min(MIN_FACES, max(round(max_faces * MIN_SHARE), 4))
     out = {s.name: (s.mesh, max(_level(len(s.mesh.faces) * keep), floor)) for s in shown}
-    return {name: (mesh, n) for name, (mesh, n) in out.items() if n < len(mesh.faces)}
+    # a copy is made where it is a level (√2) coarser at least: one that kept nearly all faces would cost its
+    # decimation, fields and buffers for next to nothing drawn the less
+    return {name: (mesh, n) for name, (mesh, n) in out.items() if n * math.sqrt(2) <= len(mesh.faces)}
 
 
 def reduced_meshes(scene, max_faces: int | None) -> dict:
