@@ -258,12 +258,14 @@ def test_outside_a_running_loop_a_transition_goes_straight_to_its_end():
 
 # -- the size of the streamed frames (FrameBudget) ---------------------------------------------------------------
 def frames(budget, times, scale=0.5, fps=15.0):
-    """Feed the budget a frame time per streamed frame (ms, or a function of the scale it was drawn at);
-    the scales the frames were drawn at."""
+    """Feed the budget a frame time per streamed frame (ms, or a function of the scale it was drawn at, either
+    possibly a pair: ms on the clock and of CPU); the scales the frames were drawn at."""
     scales = []
     for t in times:
         scales.append(budget.scale(scale, fps))
-        budget.rendered(t(scales[-1]) if callable(t) else t, fps)
+        ms = t(scales[-1]) if callable(t) else t
+        clock, cpu = ms if isinstance(ms, tuple) else (ms, None)
+        budget.rendered(clock, fps, cpu)
     return scales
 
 
@@ -315,6 +317,16 @@ def test_noisy_frame_times_settle_on_a_size():
     budget = streaming.FrameBudget()
     scales = frames(budget, [lambda s: (68 + 7 * (s / 0.5) ** 2) * rng.uniform(0.9, 1.15)] * 40)
     assert scales[20:].count(0.5) >= 15, scales
+
+
+def test_sizes_are_compared_by_their_cpu_time_where_the_clock_is_noisy():
+    # the protease on a busy machine (roughly): 26-34 ms of CPU a frame whatever its size, 30-370 ms on the
+    # clock; shrinking is tried once the clock says too slow, and given up
+    rng = random.Random(3)
+    budget = streaming.FrameBudget()
+    cost = lambda s: (rng.choice([30, 45, 70, 110, 290]), 28 + 2 * (s / 0.5) ** 2 + rng.uniform(-2, 2))
+    scales = frames(budget, [cost] * 60)
+    assert scales[-30:].count(0.5) >= 27, scales
 
 
 def test_interactive_fps_zero_forgets_the_level():

@@ -467,8 +467,10 @@ def slow_streamed_frames(monkeypatch, pause=0.2, pixels=80 * 60):
     frame = renderer_module.Renderer.frame
 
     def slow_frame(self, scene, width, height, *args, **kwargs):
-        if kwargs.get("samples") == 1:
-            time.sleep(pause * width * height / pixels)
+        if kwargs.get("samples") == 1:  # busy, not asleep: the frame budget compares sizes by CPU time
+            end = time.perf_counter() + pause * width * height / pixels
+            while time.perf_counter() < end:
+                pass
         return frame(self, scene, width, height, *args, **kwargs)
 
     monkeypatch.setattr(renderer_module.Renderer, "frame", slow_frame)

@@ -234,11 +234,12 @@ class FrameBudget:
     at the rate of the last.
 
     Smaller only where it pays: a step down goes as far as the pixels would bring the frame within 1/fps, but
-    where the frames came less than `SAVING` of their time a step quicker than at the largest size measured,
-    they go back up, and stay where a smaller size measured would not save as much. On llvmpipe the HuBMAP
-    liver's 26 structures at Γ 3.5 spend most of a 256² frame on its pixels; the protease's three spend most
-    of theirs on the structures and faces, and a blurred frame would come hardly sooner (on a busy machine,
-    whose noise hides a few per cent, its frames may still settle a step or two below the scale set).
+    where the frames cost less than `SAVING` of their work a step less than at the largest size measured, they
+    go back up, and stay where a smaller size measured would not save as much. On llvmpipe the HuBMAP liver's
+    26 structures at Γ 3.5 spend most of a 256² frame on its pixels; the protease's three spend most of theirs
+    on the structures and faces, and a blurred frame would come hardly sooner. Sizes are compared by the
+    process's CPU time where the caller gives it: on a busy machine the same protease frame took 26-374 ms
+    on the clock and 26-34 ms of CPU.
 
     The scale moves in steps of `STEP` (each a factor of √2 in pixels), so a drag draws few different sizes:
     llvmpipe compiles shader variants per kind of target size, and a frame of each new size allocates its
@@ -252,11 +253,12 @@ class FrameBudget:
     KEEP = 3  # frames a size's time is the median of
     HISTORY = 90  # frames that count (6 s at 15 a second): older ones may have drawn another view or Γ
     HEADROOM = 0.9  # a step up where the frame would take at most this much of 1/fps if its time grew with pixels
-    SAVING = 0.06  # the share of a frame's time each step down must save to be worth it
+    SAVING = 0.1  # the share of a frame's work each step down must save to be worth the blur
 
     def __init__(self):
         self.level = 0  # steps below interactive_scale
-        self._times: deque[tuple[int, float]] = deque(maxlen=self.HISTORY)  # (level, ms) of the last frames
+        # (level, ms on the clock, ms of CPU) of the last frames
+        self._times: deque[tuple[int, float, float]] = deque(maxlen=self.HISTORY)
 
     @classmethod
     def lowest(cls) -> int:
@@ -271,38 +273,49 @@ class FrameBudget:
         """The next streamed frame's pixels relative to those at `interactive_scale`."""
         return self.STEP ** (-2 * self.level) if fps > 0 else 1.0
 
-    def measured(self) -> dict[int, tuple[float, float, int]]:
-        """{level: (median, least, count)} of the ms of its last KEEP frames, of the sizes measured."""
-        by_level: dict[int, list[float]] = {}
-        for level, ms in reversed(self._times):
+    def measured(self) -> dict[int, tuple[float, float, int, float]]:
+        """{level: (median, least, count, median CPU)} of the ms of its last KEEP frames, of the sizes
+        measured."""
+        by_level: dict[int, list[tuple[float, float]]] = {}
+        for level, ms, cpu in reversed(self._times):
             times = by_level.setdefault(level, [])
             if len(times) < self.KEEP:
-                times.append(ms)
-        return {level: (statistics.median(t), min(t), len(t)) for level, t in by_level.items()}
+                times.append((ms, cpu))
+        return {
+            level: (
+                statistics.median(ms for ms, _ in t),
+                min(ms for ms, _ in t),
+                len(t),
+                statistics.median([cpu for _, cpu in t if not math.isnan(cpu)] or [math.nan]),
+            )
+            for level, t in by_level.items()
+        }
 
-    def rendered(self, ms: float, fps: float) -> None:
-        """A frame streamed at the current scale took `ms` in the kernel (render and encode): choose the next
-        frame's scale."""
+    def rendered(self, ms: float, fps: float, cpu_ms: float | None = None) -> None:
+        """A frame streamed at the current scale took `ms` in the kernel (render and encode), `cpu_ms` of the
+        process's CPU time (the clock's where not given): choose the next frame's scale."""
         if fps <= 0:
             self.level = 0
             self._times.clear()
             return
-        self._times.append((self.level, ms))
+        first = not any(t[0] == self.level for t in self._times)
+        # a size's first frame allocates its targets and may compile shader variants: not its work
+        self._times.append((self.level, ms, math.nan if first else ms if cpu_ms is None else cpu_ms))
         budget = 1000.0 / fps
         measured = self.measured()
-        now, least, count = measured[self.level]
+        now, least, count, work = measured[self.level]
         settled = count >= self.KEEP
         larger = [lv for lv in measured if lv < self.level]
         smaller = [lv for lv in measured if lv > self.level]
         level = self.level
         if count >= 2 and least > budget:  # every frame at this size too slow: not a compile's
-            # a smaller size is worth it where it saves SAVING of the frame a step: against the largest size
-            # measured, the differences stand out of a busy machine's noise better than a step's alone
+            # a smaller size is worth it where it saves SAVING of the work a step: against the largest size
+            # measured, the differences stand out of the noise better than a step's alone
             top = min(larger) if larger else None
             below = min(smaller) if smaller else None
-            if top is not None and now > (1 - self.SAVING * (self.level - top)) * measured[top][0]:
+            if top is not None and work > (1 - self.SAVING * (self.level - top)) * measured[top][3]:
                 level -= 1 if settled else 0  # shrinking did not pay: back up
-            elif below is not None and measured[below][0] > (1 - self.SAVING * (below - self.level)) * now:
+            elif below is not None and measured[below][3] > (1 - self.SAVING * (below - self.level)) * work:
                 pass  # nor would shrinking further
             else:  # as many steps as would bring it within 1/fps, were its time all pixels
                 level += max(math.ceil(math.log(least / budget, self.STEP**2)), 1)
@@ -310,5 +323,5 @@ class FrameBudget:
             level -= 1
         level = min(max(level, 0), self.lowest())
         if level != self.level:  # a size gone back to is measured afresh
-            self._times = deque(((lv, t) for lv, t in self._times if lv != level), maxlen=self.HISTORY)
+            self._times = deque((t for t in self._times if t[0] != level), maxlen=self.HISTORY)
             self.level = level

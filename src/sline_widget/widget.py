@@ -661,7 +661,7 @@ class SlineWidget(anywidget.AnyWidget):
         return min(w, MAX_STREAM_PIXELS // h), h
 
     def _render(self, lossless: bool = True) -> bool:
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.process_time() * 1e3 - detail.busy_ms()
         scale = self.pixel_ratio * (
             1.0 if lossless else self._budget.scale(self.interactive_scale, self.interactive_fps)
         )
@@ -680,7 +680,9 @@ class SlineWidget(anywidget.AnyWidget):
             return False
         sent = self._publish(img, lossless, t0, time.perf_counter())
         if sent and not lossless:
-            self._budget.rendered((time.perf_counter() - t0) * 1e3, self.interactive_fps)
+            # of CPU, the frame's own: not the copies for the level of detail made meanwhile in the background
+            cpu_ms = time.process_time() * 1e3 - detail.busy_ms() - cpu0
+            self._budget.rendered((time.perf_counter() - t0) * 1e3, self.interactive_fps, cpu_ms)
         return sent
 
     def _publish(self, img, lossless: bool, t0: float, t1: float) -> bool:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 import weakref
 from concurrent.futures import ThreadPoolExecutor
 
@@ -22,6 +23,7 @@ MIN_SHARE = 1 / 20
 _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sline-widget-detail")
 _jobs: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # mesh → {faces: the job making that copy}
 _lock = threading.Lock()
+_worker: list[int] = []  # the pool's thread, once it has run a job (its CPU clock: `busy_ms`)
 
 
 def _level(faces: float) -> int:
@@ -51,8 +53,21 @@ def reduced_meshes(scene, max_faces: int | None) -> dict:
     return {name: mesh.decimated(n) for name, (mesh, n) in targets(scene, max_faces).items()}
 
 
+def busy_ms() -> float:
+    """The CPU time the background thread has taken so far, in ms (0 before its first job): frame timings
+    in the process's CPU time leave it out."""
+    if not _worker:
+        return 0.0
+    try:
+        return time.clock_gettime(time.pthread_getcpuclockid(_worker[0])) * 1e3
+    except (AttributeError, OSError):  # no per-thread clocks here
+        return 0.0
+
+
 def _make(mesh, faces: int):
     """The decimated copy, with the curvature fields the renderer draws it with (kept on the copy)."""
+    if not _worker:
+        _worker.append(threading.get_ident())
     reduced = mesh.decimated(faces)
     if reduced is not mesh:
         reduced.render_fields(show_progress=False)
