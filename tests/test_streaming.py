@@ -2,6 +2,7 @@
 
 import heapq
 import itertools
+import math
 import random
 
 import pytest
@@ -327,6 +328,16 @@ def test_sizes_are_compared_by_their_cpu_time_where_the_clock_is_noisy():
     cost = lambda s: (rng.choice([30, 45, 70, 110, 290]), 28 + 2 * (s / 0.5) ** 2 + rng.uniform(-2, 2))
     scales = frames(budget, [cost] * 60)
     assert scales[-30:].count(0.5) >= 27, scales
+
+
+def test_frames_whose_cpu_time_tells_nothing_do_not_move_the_size_back():
+    # at the floor, frames still drawn from the copies of a larger size (NaN: not what the floor costs), as
+    # slow as those at the scale set: shrinking is not judged on them
+    budget = streaming.FrameBudget()
+    frames(budget, [lambda s: 200 * (s / 0.5) ** 2] * 4)
+    floor = budget.scale(0.5, 15.0)
+    assert floor < 0.5
+    assert frames(budget, [(200.0, math.nan)] * 6) == [floor] * 6
 
 
 def test_interactive_fps_zero_forgets_the_level():

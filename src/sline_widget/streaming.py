@@ -293,7 +293,8 @@ class FrameBudget:
 
     def rendered(self, ms: float, fps: float, cpu_ms: float | None = None) -> None:
         """A frame streamed at the current scale took `ms` in the kernel (render and encode), `cpu_ms` of the
-        process's CPU time (the clock's where not given): choose the next frame's scale."""
+        process's CPU time (the clock's where not given; NaN: not what its size costs): choose the next frame's
+        scale."""
         if fps <= 0:
             self.level = 0
             self._times.clear()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import math
 import numbers
 import time
 from pathlib import Path
@@ -245,6 +246,7 @@ class SlineWidget(anywidget.AnyWidget):
         self._unsynced: set[str] = set()  # what that message changed, synced to the traits once at its end
         self._stepping = False  # while a transition between views moves the camera
         self._budget = FrameBudget()  # the streamed frames' size, fitted to interactive_fps
+        self._last_streamed: tuple | None = None  # (width, height, max_faces) of the frame streamed last
         # made on the kernel's main thread and loop: the scene, the GL context and the comm sends belong there
         self._stream = Stream(
             draw=lambda lossless: self._render(lossless=lossless),
@@ -634,17 +636,23 @@ class SlineWidget(anywidget.AnyWidget):
         self._stream.play(step, duration, TRANSITION_STEP_S)
 
     # -- frames ----------------------------------------------------------------------------------------------
-    def _interactive_max_faces(self) -> int | None:
-        """The face budget of a streamed frame, cut as its pixels are (`FrameBudget`): faces per pixel stay as
-        `interactive_faces` gives them at `interactive_scale`. Until the copies of a cut budget are made (in the
-        background), those of the full one; None (the full meshes) until those are."""
+    def _interactive_faces(self) -> tuple[int | None, int | None]:
+        """(the face budget of a streamed frame at interactive_scale, that of the next one, cut as its pixels are
+        by `FrameBudget`: faces per pixel stay as `interactive_faces` gives them); None for no limit."""
         if self.interactive_faces is None:
             budget = SOFTWARE_INTERACTIVE_FACES if gl_info()["software"] else None
         else:
             budget = self.interactive_faces if self.interactive_faces > 0 else None
         if budget is None:
+            return None, None
+        return budget, max(round(budget * self._budget.fraction(self.interactive_fps)), 1)
+
+    def _interactive_max_faces(self) -> int | None:
+        """The face budget the next streamed frame draws with: the cut one once its copies are made (in the
+        background), those of the full one until then; None (the full meshes) until those are."""
+        budget, cut = self._interactive_faces()
+        if budget is None or cut is None:
             return None
-        cut = max(round(budget * self._budget.fraction(self.interactive_fps)), 1)
         if detail.prepare(self._scene, cut):
             return cut
         return budget if cut != budget and detail.prepare(self._scene, budget) else None
@@ -666,23 +674,22 @@ class SlineWidget(anywidget.AnyWidget):
             1.0 if lossless else self._budget.scale(self.interactive_scale, self.interactive_fps)
         )
         w, h = self._stream_size(scale)
+        max_faces = None if lossless else self._interactive_max_faces()
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
-            img = get_renderer().frame(
-                self._scene,
-                w,
-                h,
-                samples=4 if lossless else 1,
-                max_faces=None if lossless else self._interactive_max_faces(),
-            )
+            img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1, max_faces=max_faces)
         except Exception as e:  # keep the kernel and the view alive; say what went wrong in the view
             self.error = f"render failed: {type(e).__name__}: {e}"
             return False
         sent = self._publish(img, lossless, t0, time.perf_counter())
         if sent and not lossless:
-            # of CPU, the frame's own: not the copies for the level of detail made meanwhile in the background
+            # of CPU, the frame's own: not the copies for the level of detail made meanwhile in the background;
+            # a frame drawn from other copies than its size's (those still being made), or the first from its
+            # copies at its size (their buffers uploaded, their outline found), tells nothing of what its size costs
             cpu_ms = time.process_time() * 1e3 - detail.busy_ms() - cpu0
-            self._budget.rendered((time.perf_counter() - t0) * 1e3, self.interactive_fps, cpu_ms)
+            drawn, self._last_streamed = self._last_streamed, (w, h, max_faces)
+            own = max_faces == self._interactive_faces()[1] and drawn == self._last_streamed
+            self._budget.rendered((time.perf_counter() - t0) * 1e3, self.interactive_fps, cpu_ms if own else math.nan)
         return sent
 
     def _publish(self, img, lossless: bool, t0: float, t1: float) -> bool:
