@@ -2,6 +2,8 @@
 
 import heapq
 import itertools
+import math
+import random
 
 import pytest
 
@@ -253,3 +255,94 @@ def test_outside_a_running_loop_a_transition_goes_straight_to_its_end():
     steps = []
     view.stream.play(steps.append, duration=0.4, interval=0.1)
     assert steps == [1.0]
+
+
+# -- the size of the streamed frames (FrameBudget) ---------------------------------------------------------------
+def frames(budget, times, scale=0.5, fps=15.0):
+    """Feed the budget a frame time per streamed frame (ms, or a function of the scale it was drawn at, either
+    possibly a pair: ms on the clock and of CPU); the scales the frames were drawn at."""
+    scales = []
+    for t in times:
+        scales.append(budget.scale(scale, fps))
+        ms = t(scales[-1]) if callable(t) else t
+        clock, cpu = ms if isinstance(ms, tuple) else (ms, None)
+        budget.rendered(clock, fps, cpu)
+    return scales
+
+
+def test_frames_within_the_frame_rate_keep_the_interactive_scale():
+    budget = streaming.FrameBudget()
+    assert frames(budget, [20, 40, 60, 30]) == [0.5] * 4
+    assert budget.fraction(15.0) == 1.0
+
+
+def test_slow_frames_are_drawn_smaller_down_to_the_floor_and_faster_ones_larger_again():
+    budget = streaming.FrameBudget()
+    floor = 0.5 * streaming.FrameBudget.FLOOR
+    # three times 1/15 s, with the pixels: after two such frames, as many steps of √2 in pixels as bring it
+    # within, at most to the floor
+    assert frames(budget, [lambda s: 200 * (s / 0.5) ** 2] * 4) == pytest.approx([0.5, 0.5, floor, floor])
+    assert budget.fraction(15.0) == pytest.approx(streaming.FrameBudget.FLOOR**2)
+    up = frames(budget, [10] * 14)  # now quick: a step up each KEEP frames, back to the scale set
+    assert up[-1] == 0.5 and all(b >= a for a, b in itertools.pairwise(up)) and len(set(up)) == 5
+    assert budget.scale(0.5, 0) == 0.5, "interactive_fps 0 holds the scale"
+
+
+def test_frames_are_not_made_smaller_where_that_would_not_make_them_quicker():
+    # 100 ms whatever the size (the cost of many structures, not of pixels): after one try, back up and kept
+    budget = streaming.FrameBudget()
+    scales = frames(budget, [lambda s: 95 + 5 * (s / 0.5) ** 2] * 40)
+    assert min(scales) < 0.5 and scales[-25:] == [0.5] * 25, scales
+
+
+def test_one_slow_frame_among_quick_ones_does_not_change_the_size():
+    budget = streaming.FrameBudget()
+    assert frames(budget, [900, 30, 30, 900, 30, 30]) == [0.5] * 6  # a shader compiled at its first draw
+
+
+def test_the_size_settles_where_costs_per_structure_dominate():
+    # 30 ms whatever the size, and 80 ms at the scale set falling with the pixels: 110 ms at 0.5, and within
+    # 1/15 s two steps of √2 in pixels above the floor; the size must not swing between steps frame after frame
+    budget = streaming.FrameBudget()
+    scales = frames(budget, [lambda s: 30 + 80 * (s / 0.5) ** 2] * 30)
+    assert len(set(scales[8:])) == 1 and 0.25 < scales[-1] < 0.5 and 30 + 80 * (scales[-1] / 0.5) ** 2 <= 1000 / 15
+
+
+def test_noisy_frame_times_settle_on_a_size():
+    # each frame's time a third off either way, as on a busy machine: the liver's (roughly) settle at the floor
+    rng = random.Random(1)
+    budget = streaming.FrameBudget()
+    scales = frames(budget, [lambda s: (50 + 130 * (s / 0.5) ** 2) * rng.uniform(0.7, 1.4)] * 40)
+    assert len(set(scales[20:])) <= 2 and scales[-1] == pytest.approx(0.25), scales
+    # the protease's (roughly) with a tenth: back at the scale set for most of the frames
+    budget = streaming.FrameBudget()
+    scales = frames(budget, [lambda s: (68 + 7 * (s / 0.5) ** 2) * rng.uniform(0.9, 1.15)] * 40)
+    assert scales[20:].count(0.5) >= 15, scales
+
+
+def test_sizes_are_compared_by_their_cpu_time_where_the_clock_is_noisy():
+    # the protease on a busy machine (roughly): 26-34 ms of CPU a frame whatever its size, 30-370 ms on the
+    # clock; shrinking is tried once the clock says too slow, and given up
+    rng = random.Random(3)
+    budget = streaming.FrameBudget()
+    cost = lambda s: (rng.choice([30, 45, 70, 110, 290]), 28 + 2 * (s / 0.5) ** 2 + rng.uniform(-2, 2))
+    scales = frames(budget, [cost] * 60)
+    assert scales[-30:].count(0.5) >= 27, scales
+
+
+def test_frames_whose_cpu_time_tells_nothing_do_not_move_the_size_back():
+    # at the floor, frames still drawn from the copies of a larger size (NaN: not what the floor costs), as
+    # slow as those at the scale set: shrinking is not judged on them
+    budget = streaming.FrameBudget()
+    frames(budget, [lambda s: 200 * (s / 0.5) ** 2] * 4)
+    floor = budget.scale(0.5, 15.0)
+    assert floor < 0.5
+    assert frames(budget, [(200.0, math.nan)] * 6) == [floor] * 6
+
+
+def test_interactive_fps_zero_forgets_the_level():
+    budget = streaming.FrameBudget()
+    frames(budget, [300, 300, 300])
+    assert budget.scale(0.5, 15.0) < 0.5
+    budget.rendered(300, 0)
+    assert budget.level == 0 and budget.scale(0.5, 15.0) == 0.5

@@ -12,8 +12,10 @@ can test it.
 from __future__ import annotations
 
 import math
+import statistics
 import threading
 import time
+from collections import deque
 from typing import Any
 
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
@@ -220,3 +222,107 @@ class Stream:
             return
         if sent:
             self.sent()
+
+
+class FrameBudget:
+    """The size of the frames streamed while interacting, fitted to a frame rate, as VTK's interactor fits its
+    level-of-detail actors to a desired update rate (15 frames a second by default) from the render times it
+    measured, and Slicer's adaptive volume rendering to its interactive speed: where the streamed frames take
+    longer than 1/fps in the kernel, the next ones are drawn smaller (and so from coarser copies of the meshes,
+    `detail.py`), down to `FLOOR` times the widget's `interactive_scale` across; where they take well under it,
+    larger again, up to that scale. The level reached is kept for the next drag, whose first frames then come
+    at the rate of the last.
+
+    Smaller only where it pays: a step down goes as far as the pixels would bring the frame within 1/fps, but
+    where the frames cost less than `SAVING` of their work a step less than at the largest size measured, they
+    go back up, and stay where a smaller size measured would not save as much. On llvmpipe the HuBMAP liver's
+    26 structures at Γ 3.5 spend most of a 256² frame on its pixels; the protease's three spend most of theirs
+    on the structures and faces, and a blurred frame would come hardly sooner. Sizes are compared by the
+    process's CPU time where the caller gives it: on a busy machine the same protease frame took 26-374 ms
+    on the clock and 26-34 ms of CPU.
+
+    The scale moves in steps of `STEP` (each a factor of √2 in pixels), so a drag draws few different sizes:
+    llvmpipe compiles shader variants per kind of target size, and a frame of each new size allocates its
+    targets. A shader compiled at a frame's first draw can take ten times a frame, and a busy machine puts a
+    third either way on a frame's time: a size's time is the median of its last `KEEP` frames; a step down
+    waits for two frames at a size that are both too slow, a step up for `KEEP` frames.
+    """
+
+    STEP = 2**0.25
+    FLOOR = 0.5  # of the widget's interactive_scale: at the default 0.5, a quarter of the view's width at least
+    KEEP = 3  # frames a size's time is the median of
+    HISTORY = 90  # frames that count (6 s at 15 a second): older ones may have drawn another view or Γ
+    HEADROOM = 0.9  # a step up where the frame would take at most this much of 1/fps if its time grew with pixels
+    SAVING = 0.1  # the share of a frame's work each step down must save to be worth the blur
+
+    def __init__(self):
+        self.level = 0  # steps below interactive_scale
+        # (level, ms on the clock, ms of CPU) of the last frames
+        self._times: deque[tuple[int, float, float]] = deque(maxlen=self.HISTORY)
+
+    @classmethod
+    def lowest(cls) -> int:
+        return round(math.log(1 / cls.FLOOR, cls.STEP))
+
+    def scale(self, interactive_scale: float, fps: float) -> float:
+        """The scale of the next streamed frame, relative to the full frame; `fps` 0 holds it at
+        `interactive_scale`."""
+        return interactive_scale * (self.STEP**-self.level if fps > 0 else 1.0)
+
+    def fraction(self, fps: float) -> float:
+        """The next streamed frame's pixels relative to those at `interactive_scale`."""
+        return self.STEP ** (-2 * self.level) if fps > 0 else 1.0
+
+    def measured(self) -> dict[int, tuple[float, float, int, float]]:
+        """{level: (median, least, count, median CPU)} of the ms of its last KEEP frames, of the sizes
+        measured."""
+        by_level: dict[int, list[tuple[float, float]]] = {}
+        for level, ms, cpu in reversed(self._times):
+            times = by_level.setdefault(level, [])
+            if len(times) < self.KEEP:
+                times.append((ms, cpu))
+        return {
+            level: (
+                statistics.median(ms for ms, _ in t),
+                min(ms for ms, _ in t),
+                len(t),
+                statistics.median([cpu for _, cpu in t if not math.isnan(cpu)] or [math.nan]),
+            )
+            for level, t in by_level.items()
+        }
+
+    def rendered(self, ms: float, fps: float, cpu_ms: float | None = None) -> None:
+        """A frame streamed at the current scale took `ms` in the kernel (render and encode), `cpu_ms` of the
+        process's CPU time (the clock's where not given; NaN: not what its size costs): choose the next frame's
+        scale."""
+        if fps <= 0:
+            self.level = 0
+            self._times.clear()
+            return
+        first = not any(t[0] == self.level for t in self._times)
+        # a size's first frame allocates its targets and may compile shader variants: not its work
+        self._times.append((self.level, ms, math.nan if first else ms if cpu_ms is None else cpu_ms))
+        budget = 1000.0 / fps
+        measured = self.measured()
+        now, least, count, work = measured[self.level]
+        settled = count >= self.KEEP
+        larger = [lv for lv in measured if lv < self.level]
+        smaller = [lv for lv in measured if lv > self.level]
+        level = self.level
+        if count >= 2 and least > budget:  # every frame at this size too slow: not a compile's
+            # a smaller size is worth it where it saves SAVING of the work a step: against the largest size
+            # measured, the differences stand out of the noise better than a step's alone
+            top = min(larger) if larger else None
+            below = min(smaller) if smaller else None
+            if top is not None and work > (1 - self.SAVING * (self.level - top)) * measured[top][3]:
+                level -= 1 if settled else 0  # shrinking did not pay: back up
+            elif below is not None and measured[below][3] > (1 - self.SAVING * (below - self.level)) * work:
+                pass  # nor would shrinking further
+            else:  # as many steps as would bring it within 1/fps, were its time all pixels
+                level += max(math.ceil(math.log(least / budget, self.STEP**2)), 1)
+        elif settled and now * self.STEP**2 <= self.HEADROOM * budget:
+            level -= 1
+        level = min(max(level, 0), self.lowest())
+        if level != self.level:  # a size gone back to is measured afresh
+            self._times = deque((t for t in self._times if t[0] != level), maxlen=self.HISTORY)
+            self.level = level

@@ -10,14 +10,20 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 import weakref
 from concurrent.futures import ThreadPoolExecutor
 
-MIN_FACES = 2000  # a structure is never decimated below this
+MIN_FACES = 2000  # a structure is never decimated below this, nor below MIN_SHARE of a smaller budget
+# a twentieth of the budget: at the default 40,000 faces the floor is MIN_FACES; the widget's smaller streamed
+# frames (`streaming.FrameBudget`) cut the budget with their pixels, and with it the floor, without which the
+# small structures of an atlas keep most of its faces (the HuBMAP liver's 26 kept 27,700 of 60,400 at 10,000)
+MIN_SHARE = 1 / 20
 
 _pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sline-widget-detail")
 _jobs: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # mesh → {faces: the job making that copy}
 _lock = threading.Lock()
+_worker: list[int] = []  # the pool's thread, once it has run a job (its CPU clock: `busy_ms`)
 
 
 def _level(faces: float) -> int:
@@ -35,8 +41,11 @@ def targets(scene, max_faces: int | None) -> dict:
     if total <= max_faces:
         return {}
     keep = max_faces / total
-    out = {s.name: (s.mesh, max(_level(len(s.mesh.faces) * keep), MIN_FACES)) for s in shown}
-    return {name: (mesh, n) for name, (mesh, n) in out.items() if n < len(mesh.faces)}
+    floor = min(MIN_FACES, max(round(max_faces * MIN_SHARE), 4))
+    out = {s.name: (s.mesh, max(_level(len(s.mesh.faces) * keep), floor)) for s in shown}
+    # a copy is made where it is a level (√2) coarser at least: one that kept nearly all faces would cost its
+    # decimation, fields and buffers for next to nothing drawn the less
+    return {name: (mesh, n) for name, (mesh, n) in out.items() if n * math.sqrt(2) <= len(mesh.faces)}
 
 
 def reduced_meshes(scene, max_faces: int | None) -> dict:
@@ -44,8 +53,21 @@ def reduced_meshes(scene, max_faces: int | None) -> dict:
     return {name: mesh.decimated(n) for name, (mesh, n) in targets(scene, max_faces).items()}
 
 
+def busy_ms() -> float:
+    """The CPU time the background thread has taken so far, in ms (0 before its first job): frame timings
+    in the process's CPU time leave it out."""
+    if not _worker:
+        return 0.0
+    try:
+        return time.clock_gettime(time.pthread_getcpuclockid(_worker[0])) * 1e3
+    except (AttributeError, OSError):  # no per-thread clocks here
+        return 0.0
+
+
 def _make(mesh, faces: int):
     """The decimated copy, with the curvature fields the renderer draws it with (kept on the copy)."""
+    if not _worker:
+        _worker.append(threading.get_ident())
     reduced = mesh.decimated(faces)
     if reduced is not mesh:
         reduced.render_fields(show_progress=False)
