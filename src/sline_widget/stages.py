@@ -26,11 +26,12 @@ LINE_WIDTH = 0.003
 # (the SPL parcels) a dust of fragments a few pixels long
 SUGGESTIVE_FADE = (5.0, 10.0)
 # line-search hatching (§3.4): cell size cs in units of F, the contact factor β, the damping τ_w of
-# Algorithm 1, how far the search reaches in cell sizes, and the share of each power-of-two level of the cell
+# Algorithm 1, how far the search reaches in cell sizes, the share of each power-of-two level of the cell
 # size over which the seeds fade to the next level's (the paper's proposal against popping; 0 switches at
-# once). [choice] docs/algorithms.md §6: cs, τ_w, the reach and the fade are not given in the paper; these read well
-# on the shared organ, brain and protein surfaces.
-HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5, "level_fade": 0.5}
+# once), the strokes' core in line widths (`line_pixels`) and the share of the reach over which a stroke
+# narrows to its tip. [choice] docs/algorithms.md §6: none but β is given in the paper; these read well on the
+# shared organ, brain and protein surfaces.
+HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5, "level_fade": 0.5, "width": 1.25, "taper": 0.6}
 HATCH_STYLES = ("lines", "stipple")
 # the Γ of a structure loaded from a file unless one is given: contours with a trace of suggestive contours, the
 # chains of the README's first picture (`sline-widget demo`), not the plain Phong of Γ = 5

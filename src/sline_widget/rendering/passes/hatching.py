@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from ...stages import HATCH
+from ...stages import HATCH, line_pixels
 from . import Own, Tile
 from .fills import shading_uniforms
 
@@ -55,9 +55,9 @@ def hatch_group(tile: Tile, n: int, group) -> None:
                 line_search(tile, e, preparation, ink, level)
 
 
-def grid_level(tile: Tile, e) -> tuple[float, float, int, int]:
-    """(cell size, blend to the next grid level, steps, steps on the next level's grid) of a structure's
-    hatching in this view."""
+def grid_level(tile: Tile, e) -> tuple[float, float, int, int, float]:
+    """(cell size, blend to the next grid level, steps, steps on the next level's grid, stroke width in
+    pixels) of a structure's hatching in this view."""
     s, camera, dist = e.structure, tile.camera, e.distance
     F = s.mesh.feature_size  # the structure's own, so a decimated copy draws alike
     # cell size follows F and the camera distance in power-of-two steps (paper §3.4.5), so seeds keep their
@@ -75,7 +75,10 @@ def grid_level(tile: Tile, e) -> tuple[float, float, int, int]:
     reach = HATCH["reach"] * cell * px_per_unit
     steps = 1 if s.hatching == "stipple" else int(min(max(round(reach), 2), TILE_MARGIN))
     coarse_steps = 2 if s.hatching == "stipple" else int(min(max(round(2 * reach), 2), TILE_MARGIN))
-    return cell, blend, steps, coarse_steps
+    # the strokes' core follows the lines' width rule (issue 17): pixels of the full frame, so an export drawn
+    # larger has finer strokes as it has finer lines; at most a quarter of a cell, so strokes never merge
+    width = min(HATCH["width"] * line_pixels(tile.full_height, s.line_width), 0.25 * cell * px_per_unit)
+    return cell, blend, steps, coarse_steps, width
 
 
 def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
@@ -84,7 +87,7 @@ def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
     gpu, ctx = tile.gpu, tile.ctx
     s, st = e.structure, e.stages
     buffers = tile.draw_buffers(e)
-    cell, blend = level[:2]
+    cell, blend, width = level[0], level[1], level[4]
     ctx.enable_only(ctx.DEPTH_TEST)
     colors = tile.colors(e) if deferred else None  # only the deferred variant shades
     defines = {"DEFERRED": 1} if deferred else {}
@@ -97,7 +100,7 @@ def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
         {
             "bounds_lo": tuple(s.mesh.bounds[0] - np.asarray(gpu.origin)),
             "cell": cell,
-            "halo": s.halo,
+            "stroke_width": width,
             "beta": HATCH["beta"],
             "theta_c_h": st.theta_c_h,
             **shading_uniforms(s, st),
@@ -111,7 +114,7 @@ def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
 def line_search(tile: Tile, e, preparation, ink, level: tuple) -> None:
     """The line search of one structure (Algorithm 1) into the bound ink, within its box."""
     gpu, ctx = tile.gpu, tile.ctx
-    _, blend, steps, coarse_steps = level
+    _, blend, steps, coarse_steps, width = level
     ctx.disable(ctx.DEPTH_TEST)
     preparation.prep.use(location=0)
     preparation.flow.use(location=1)
@@ -129,6 +132,9 @@ def line_search(tile: Tile, e, preparation, ink, level: tuple) -> None:
             "step_length": 1.0,
             "tau_w": HATCH["tau_w"],
             "depth_jump": 0.1 * e.structure.mesh.feature_size,
+            "stroke_width": width,
+            "halo": e.structure.halo,
+            "taper": HATCH["taper"],
         },
     )
     # a full-screen pass per structure, but only its box on screen can get ink: on the 26 structures of the

@@ -1,7 +1,13 @@
-// Line search (paper §3.4.3, Algorithm 1 in both directions, Eq. 5; docs/algorithms.md §6.3): from each pixel,
-// follow the screen-space light gradient forward and back until a seed's core or halo is hit; the stroke
-// value there, lightened by the contact regions passed through, and the distances walked give the ink.
+// Line search (paper §3.4.3, Algorithm 1 in both directions; docs/algorithms.md §6.3): from each pixel,
+// follow the screen-space light gradient forward and back until a seed's core or halo is hit; where the walk
+// crosses that seed and how far it went give the ink, lightened by the contact regions passed through.
 // Output: R hatch ink O_h·(1 − R), G the eye distance of the layer it was found on (for the fill's check).
+// [choice] in place of Eq. 5's blend of the two directions' stroke values, each seed found draws a stroke
+// (issue 17, for the paper's "characteristic strokes" of Fig. 6b): a dark core `stroke_width` pixels across with
+// box-filtered edges and a shoulder beside it as dark as the halo's value, measured by the walk's own sub-pixel
+// distance across the flow from the seed's centre line (seeds.glsl), not by the seed's texel regions; the core
+// narrows to a tip where the stroke ends, at the search's reach or where it runs into a seed off its own line.
+// The ink is the darkest stroke through the pixel, so one stroke may end in the start of another (§3.4).
 
 #if defined VERTEX_SHADER
 #include "fullscreen.glsl"
@@ -19,31 +25,77 @@ uniform int coarse_steps;     // i_max of the coarse grid (≥ max_steps)
 uniform float step_length;    // λ, pixels
 uniform float tau_w;
 uniform float depth_jump;     // an occlusion edge: eye distance changes more than this in one step
+uniform float stroke_width;   // the core across a stroke, pixels
+uniform float halo;           // the halo's stroke value (0.6 in the paper): the darkness of the shoulder is 1 − halo
+uniform float taper;          // the share of the reach over which a stroke narrows to its tip
 out vec4 ink;
 
-// one grid's search along a walk: R the stroke value found, I the steps to it, tau the damping so far
-struct Search { float R; float I; float tau; bool done; float own; };
+// one grid's search along a walk: u the walk's distance across the flow from the centre of the seed found, I
+// the distance walked to it (pixels), tau the damping so far (Algorithm 1), hit whether a seed was found
+struct Search { float u; float I; float tau; bool hit; bool done; float own; };
 
-Search start(vec4 p0, float steps) {
+bool on_seed(vec4 p) { return p.g < 0.0; }  // its core or halo (seeds.glsl)
+
+Search start(vec4 p0) {
     // S leaves out the seed covering the start pixel
-    return Search(1.0, steps, 1.0, false, p0.a >= 2.0 ? p0.b : -1.0);
+    return Search(0.0, 0.0, 1.0, false, false, on_seed(p0) ? p0.b : -1.0);
 }
 
-void visit(inout Search s, vec4 pq, int i) {
+// the walk at `pos`, `off` from the centre of texel q, stepping along `dir`, where k on screen is `k`
+void visit(inout Search s, vec4 pq, vec2 k, vec2 off, vec2 dir, int i) {
     if (s.done) return;
-    if (pq.a >= 2.0 && pq.b != s.own) {
-        s.R = s.tau * pq.r + (1.0 - s.tau);
-        s.I = float(i);
+    if (on_seed(pq) && pq.b != s.own) {
+        // the texel holds the offsets of its centre; adding the walk's own offset from it keeps both continuous
+        // from one start pixel to the next, so a stroke's edges and ends are smooth, not staircases of texels
+        s.u = pq.r + dot(vec2(-k.y, k.x), off);
+        s.I = float(i) * step_length - (pq.a + dot(k, off)) * sign(dot(k, dir));
+        s.hit = true;
         s.done = true;
     } else {
         s.tau *= 1.0 - tau_w * (1.0 - pq.g);
     }
 }
 
-// Eq. 5: the two directions' stroke values weighted by the other one's distance; the seed itself stays visible
-float stroke(Search a, Search b, vec4 p0) {
-    float r = (a.R * b.I + b.R * a.I) / (a.I + b.I);
-    return p0.a >= 2.0 ? min(r, p0.r) : r;
+// how far along the walk a seed at `I` steps, crossed `u` pixels off its centre line, stops a stroke coming from
+// the other side: there, where the walk crosses it off its core (its halo keeps strokes apart, §3.4.2); not at
+// all (the reach) where the walk runs into its core, as one stroke ending in the start of another (§3.4)
+float stops_at(float u, float I, float reach) {
+    return I + reach * (1.0 - smoothstep(0.5 * stroke_width, 0.5 * stroke_width + 1.0, abs(u)));
+}
+
+// the darkness of a stroke of core half-width a at distance u across it: the share of the pixel the core
+// covers (a box filter, so the edges are anti-aliased and a tip narrower than a pixel fades), and over what it
+// leaves a shoulder falling smoothly from 1 − halo at the core's edge to 0 half a core width (a pixel at
+// least) beyond
+float profile(float u, float a) {
+    float core = clamp(min(a, u + 0.5) - max(-a, u - 0.5), 0.0, 1.0);
+    float shoulder = (1.0 - halo) * (1.0 - smoothstep(0.0, max(a, 1.0), abs(u) - a)) * min(2.0 * a, 1.0);
+    return core + (1.0 - core) * shoulder;
+}
+
+// the core's half-width at a point `left` pixels before the stroke's end, on a grid whose strokes are drawn
+// `grown` of their width
+float half_width(float left, float reach, float grown) {
+    return 0.5 * stroke_width * grown * smoothstep(0.0, max(taper * reach, 1.0), left);
+}
+
+// the ink of one grid: the darkest of the strokes through the pixel, the seed's own (if it lies in one) and
+// those found in either direction, each ending at its reach or where a seed off its line stops it: the one
+// the other direction found, or the pixel's own
+float strokes(Search a, Search b, vec4 p0, float reach, float grown) {
+    float stop_a = a.hit ? stops_at(a.u, a.I, reach) : reach;
+    float stop_b = b.hit ? stops_at(b.u, b.I, reach) : reach;
+    // on a seed, strokes from either side stop at its centre: `a` walked against k, so its stroke goes on along k
+    float own_a = reach, own_b = reach;
+    float d = 0.0;
+    if (on_seed(p0)) {
+        d = profile(p0.r, half_width(min(stop_a, stop_b), reach, grown));
+        own_a = stops_at(p0.r, max(-p0.a, 0.0), reach);
+        own_b = stops_at(p0.r, max(p0.a, 0.0), reach);
+    }
+    if (a.hit) d = max(d, a.tau * profile(a.u, half_width(min(reach - a.I, min(stop_b, own_a)), reach, grown)));
+    if (b.hit) d = max(d, b.tau * profile(b.u, half_width(min(reach - b.I, min(stop_a, own_b)), reach, grown)));
+    return d;
 }
 
 void main() {
@@ -61,9 +113,9 @@ void main() {
     int steps = max_steps;
 #endif
     for (int s = 0; s < 2; ++s) {
-        fine[s] = start(p0, float(max_steps));
+        fine[s] = start(p0);
 #if defined COARSE
-        wide[s] = start(c0, float(steps));
+        wide[s] = start(c0);
 #endif
         vec2 prev = f0.xy * (s == 0 ? -1.0 : 1.0);
         vec2 pos = vec2(x) + 0.5;
@@ -79,20 +131,30 @@ void main() {
             vec4 fq = texelFetch(flow, q, 0);
             if (fq.a <= 0.0 || abs(fq.a - depth) > depth_jump) break;  // off the mesh or over a contour
             depth = fq.a;
-            dir = fq.xy;
-            if (i <= max_steps) visit(fine[s], texelFetch(prep, q, 0), i);
+            // the walk steers by k interpolated between texels: with the texel's own k, walks from neighbouring
+            // pixels part where they enter different texels, and the strokes wobble as the view moves
+            vec2 k = textureLod(flow, pos / vec2(size), 0.0).xy;
+            dir = dot(k, k) > 1e-6 ? normalize(k) : fq.xy;
+            vec2 off = pos - (vec2(q) + 0.5);
+            if (i <= max_steps) visit(fine[s], texelFetch(prep, q, 0), fq.xy, off, prev, i);
 #if defined COARSE
-            visit(wide[s], texelFetch(coarse, q, 0), i);
+            visit(wide[s], texelFetch(coarse, q, 0), fq.xy, off, prev, i);
             if (fine[s].done && wide[s].done) break;
 #else
             if (fine[s].done) break;
 #endif
         }
     }
-    float r = stroke(fine[0], fine[1], p0);
 #if defined COARSE
-    r = mix(r, stroke(wide[0], wide[1], c0), coarse_blend);
+    // [choice] the grids cross-fade in darkness and in width: the fading grid's strokes thin out over the last
+    // half of the fade (its ghosts, a grey copy of the pattern, read as halo stripes), the other's grow over
+    // the first. In width alone (the darker of the two) both patterns were drawn at full darkness through the
+    // middle of the fade and the cortex's orbit flicker (benchmarks/flicker.py) rose from 1.7 to 2.5
+    float d = mix(strokes(fine[0], fine[1], p0, float(max_steps), min(2.0 - 2.0 * coarse_blend, 1.0)),
+                  strokes(wide[0], wide[1], c0, float(steps), min(2.0 * coarse_blend, 1.0)), coarse_blend);
+#else
+    float d = strokes(fine[0], fine[1], p0, float(max_steps), 1.0);
 #endif
-    ink = vec4(f0.b * (1.0 - r), f0.a, 0.0, 1.0);
+    ink = vec4(f0.b * d, f0.a, 0.0, 1.0);
 }
 #endif

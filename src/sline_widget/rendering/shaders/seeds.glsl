@@ -2,7 +2,8 @@
 // structure's line-search hatching. Each fragment is projected along its normal onto a face of a model-space
 // grid (polycube style, so no texture coordinates are needed), classified against the seed of that cell face
 // as core, halo, contact or outside, and trimmed across the projected light gradient k'.
-//   prep: R stroke value, G permeability ρ, B seed id, A region (0 outside or trimmed, 1 contact, 2 halo, 3 core)
+//   prep: on the seed (its core and halo) R and A the signed distances in pixels across and along the flow from
+//     its centre, and G = −1; elsewhere G the permeability ρ (1 outside or trimmed). B seed id
 //   flow: RG screen-space direction of k (unit, pixels), B hatch opacity O_h, A eye distance (0 off the mesh)
 //   coarse: prep on the grid of twice the cell size, written while the camera distance nears the next
 //     power-of-two level (with FADE), so the line search fades the seeds from one grid to the next
@@ -56,9 +57,9 @@ uniform mat4 view_projection;
 uniform vec2 viewport;        // the tile's size in pixels
 uniform vec3 bounds_lo;       // the mesh's box corner: the grids start half a cell below it
 uniform float cell;           // cs, model units
-uniform float halo;           // stroke value of the halo (0.6 in the paper)
 uniform float beta;           // contact-region factor (1.8 in the paper)
 uniform float theta_c_h;      // Eq. 10
+uniform float stroke_width;   // the stroke's core in pixels (line_search.glsl): the seed is made wide enough for it
 #include "shading.glsl"
 in vec3 v_model;
 in vec3 v_normal;
@@ -86,9 +87,17 @@ uint hash(uvec4 v) {
     return h;
 }
 
+// pixels on screen per model unit of the tangent vector t at p, and the screen direction of k (unit) there
+vec2 screen_of(vec3 p, vec3 t) {
+    vec4 h = view_projection * vec4(p, 1.0);
+    vec4 dh = view_projection * vec4(t, 0.0);
+    return (dh.xy * h.w - h.xy * dh.w) / (h.w * h.w) * 0.5 * viewport;
+}
+
 // the seed of the cell face that point p (normal n, the face's cos θ = ndotl) projects onto, on the grid of
-// cell size `cs`: (stroke value, permeability, seed id, region)
-vec4 seed_at(vec3 p, vec3 n, float ndotl, float cs) {
+// cell size `cs`, with k on screen along the unit `flow_dir`: (offset across in pixels, permeability or −1 on
+// the seed, seed id, offset along in pixels)
+vec4 seed_at(vec3 p, vec3 n, float ndotl, float cs, vec2 flow_dir) {
     vec3 grid_origin = bounds_lo - 0.5 * cs;
     // the cell face whose normal is closest to n: the dominant axis and its sign
     vec3 an = abs(n);
@@ -109,17 +118,37 @@ vec4 seed_at(vec3 p, vec3 n, float ndotl, float cs) {
     vec3 kp = kl > 0.0 ? kt / kl : vec3(0.0);
     float sr = 0.25 * cs * (2.0 - ndotl);  // Eq. 3: larger seeds on faces that turn away
     vec3 offset = pp - centre;
-    float r = length(offset);
-    bool valid = abs(dot(kp, offset)) < 0.25 * sr;  // Eq. 2: d1, d2 of opposite sign
+    // [choice] the stroke's cross-section is measured in pixels, not in seed regions (issue 17): a region
+    // boundary is a staircase of texels and a halo ring a grey band, where a pen stroke has a dark core of
+    // one width and anti-aliased edges. Across the flow lies b, in the face plane; the surface moves by
+    // t = b − ⟨b,n⟩n where its projection onto the plane moves by b, and on screen by J·t, of which only the
+    // part across the screen flow separates strokes.
+    vec3 b = cross(face, kp);
+    vec3 t = b - dot(b, n) * n;
+    vec3 along = kp - dot(kp, n) * n;
+    float across_px = dot(vec2(-flow_dir.y, flow_dir.x), screen_of(p, t));  // signed, pixels per model unit
+    float along_px = length(screen_of(p, along));
+    float lateral = dot(offset, b);
+    // the seed reaches across the whole stroke and its shoulder (never past its cell), and along the flow
+    // over at least a pixel so that a search stepping one pixel at a time cannot step over it
+    float reach = abs(across_px) > 0.0 ? (stroke_width + 2.0) / abs(across_px) : 0.0;
+    float sr_hit = clamp(reach, sr, 0.5 * cs);
+    float band = max(0.25 * sr, along_px > 0.0 ? 0.75 / along_px : 0.0);
+    bool valid = abs(dot(kp, offset)) < band;  // Eq. 2: d1, d2 of opposite sign
 
-    float stroke = 1.0, permeability = 1.0, region = 0.0;
+    float u = 0.0, v = 0.0, permeability = 1.0;
     if (valid && kl > 0.0) {
-        if (r < 0.5 * sr) { stroke = 0.0; permeability = 0.0; region = 3.0; }
-        else if (r < sr) { stroke = halo; permeability = 0.0; region = 2.0; }
-        else if (r < beta * sr) { permeability = (r - sr) / ((beta - 1.0) * sr); region = 1.0; }  // Eq. 4
+        float r = length(offset);
+        if (r < sr_hit) {  // core and halo: ρ = 0, marked −1 (the line search shapes the strokes)
+            u = lateral * across_px;
+            v = dot(offset, kp) * dot(flow_dir, screen_of(p, along));
+            permeability = -1.0;
+        } else if (r < beta * sr_hit) {
+            permeability = (r - sr_hit) / ((beta - 1.0) * sr_hit);  // Eq. 4
+        }
     }
     uint id = hash(uvec4(ivec4(cg, axis * 2 + (sigma > 0.0 ? 1 : 0)) + ivec4(1 << 20))) & 0xFFFFFFu;
-    return vec4(stroke, permeability, float(id) / 16777216.0, region);
+    return vec4(u, permeability, float(id) / 16777216.0, v);
 }
 
 void main() {
@@ -128,16 +157,14 @@ void main() {
     vec3 p = v_model;
     vec3 l = to_eye(p);
     float ndotl = clamp(dot(n, l), 0.0, 1.0);
-    prep = seed_at(p, n, ndotl, cell);
-#if defined FADE
-    coarse = seed_at(p, n, ndotl, 2.0 * cell);
-#endif
-
     // k on screen: the derivative of the projected point along k (docs/algorithms.md §6.2)
-    vec4 h = view_projection * vec4(p, 1.0);
-    vec4 dh = view_projection * vec4(v_k, 0.0);
-    vec2 d = (dh.xy * h.w - h.xy * dh.w) / (h.w * h.w) * 0.5 * viewport;
+    vec2 d = screen_of(p, v_k);
     float dl = length(d);
+    vec2 flow_dir = dl > 0.0 ? d / dl : vec2(0.0);
+    prep = seed_at(p, n, ndotl, cell, flow_dir);
+#if defined FADE
+    coarse = seed_at(p, n, ndotl, 2.0 * cell, flow_dir);
+#endif
 
     // Eq. 6 with Eq. 10's angular window; w_k = <k, v> = −<k, l>
     float o_h = 0.0;
@@ -147,7 +174,7 @@ void main() {
         // continuously as θ_c falls, which is what keeps the transition seamless
         o_h = clamp(-dot(v_k, l) * feature_size * w_a, 0.0, 1.0);
     }
-    flow = vec4(dl > 0.0 ? d / dl : vec2(0.0), o_h, v_eye_depth);
+    flow = vec4(flow_dir, o_h, v_eye_depth);
 #if defined DEFERRED
     shading = shade(v_position, v_shading_normal, gl_FrontFacing, v_kl, true);
 #endif
