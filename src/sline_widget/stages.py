@@ -31,7 +31,7 @@ SUGGESTIVE_FADE = (5.0, 10.0)
 # once), the strokes' core in line widths (`line_pixels`) and the share of the reach over which a stroke
 # narrows to its tip. [choice] docs/algorithms.md §6: none but β is given in the paper; these read well on the
 # shared organ, brain and protein surfaces.
-HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5, "level_fade": 0.5, "width": 1.25, "taper": 0.6}
+HATCH = {"cell": 1 / 30, "beta": 1.8, "tau_w": 0.1, "reach": 1.5, "level_fade": 0.5, "width": 1.25, "taper": 1.0}
 HATCH_STYLES = ("lines", "stipple")
 # the Γ of a structure loaded from a file unless one is given: contours with a trace of suggestive contours, the
 # chains of the README's first picture (`sline-widget demo`), not the plain Phong of Γ = 5

@@ -56,11 +56,14 @@ void visit(inout Search s, vec4 pq, vec2 k, vec2 off, vec2 dir, int i) {
     }
 }
 
-// how far along the walk a seed at `I` steps, crossed `u` pixels off its centre line, stops a stroke coming from
-// the other side: there, where the walk crosses it off its core (its halo keeps strokes apart, §3.4.2); not at
-// all (the reach) where the walk runs into its core, as one stroke ending in the start of another (§3.4)
-float stops_at(float u, float I, float reach) {
-    return I + reach * (1.0 - smoothstep(0.5 * stroke_width, 0.5 * stroke_width + 1.0, abs(u)));
+// how far a seed `I` pixels ahead, crossed `u` pixels off its centre line, lets a stroke coming from the
+// other side keep its width: it narrows to a point at the seed, over two widths, where the walk crosses the
+// seed off its core (its halo keeps strokes apart, §3.4.2), not where it runs into its core, as one stroke
+// ending in the start of another (§3.4). (Tapered over the stroke's whole reach, strokes across a narrow fold
+// thinned out toward its floor, where the seeds of the other side stop them.)
+float room(float u, float I) {
+    float block = smoothstep(0.5 * stroke_width, 0.5 * stroke_width + 1.0, abs(u));
+    return 1.0 - block * (1.0 - smoothstep(0.0, 2.0 * stroke_width + 2.0, I));
 }
 
 // the darkness of a stroke of core half-width a at distance u across it: the share of the pixel the core
@@ -73,28 +76,29 @@ float profile(float u, float a) {
     return core + (1.0 - core) * shoulder;
 }
 
-// the core's half-width at a point `left` pixels before the stroke's end, on a grid whose strokes are drawn
-// `grown` of their width
-float half_width(float left, float reach, float grown) {
-    return 0.5 * stroke_width * grown * smoothstep(0.0, max(taper * reach, 1.0), left);
+// the core's half-width at a point `left` pixels before the end of the stroke's reach, with `room` left by
+// the seeds in its way, on a grid whose strokes are drawn `grown` of their width: a stroke narrows over `taper`
+// of its reach to its tip, as a pen lifts
+float half_width(float left, float room, float reach, float grown) {
+    return 0.5 * stroke_width * grown * room * smoothstep(0.0, max(taper * reach, 1.0), left);
 }
 
 // the ink of one grid: the darkest of the strokes through the pixel, the seed's own (if it lies in one) and
-// those found in either direction, each ending at its reach or where a seed off its line stops it: the one
-// the other direction found, or the pixel's own
+// those found in either direction, each ending at its reach or where a seed off its line stops it (the one
+// the other direction found, or the pixel's own)
 float strokes(Search a, Search b, vec4 p0, float reach, float grown) {
-    float stop_a = a.hit ? stops_at(a.u, a.I, reach) : reach;
-    float stop_b = b.hit ? stops_at(b.u, b.I, reach) : reach;
+    float room_a = a.hit ? room(a.u, a.I) : 1.0;
+    float room_b = b.hit ? room(b.u, b.I) : 1.0;
     // on a seed, strokes from either side stop at its centre: `a` walked against k, so its stroke goes on along k
-    float own_a = reach, own_b = reach;
+    float own_a = 1.0, own_b = 1.0;
     float d = 0.0;
     if (on_seed(p0)) {
-        d = profile(p0.r, half_width(min(stop_a, stop_b), reach, grown));
-        own_a = stops_at(p0.r, max(-p0.a, 0.0), reach);
-        own_b = stops_at(p0.r, max(p0.a, 0.0), reach);
+        d = profile(p0.r, half_width(reach, min(room_a, room_b), reach, grown));
+        own_a = room(p0.r, max(-p0.a, 0.0));
+        own_b = room(p0.r, max(p0.a, 0.0));
     }
-    if (a.hit) d = max(d, a.tau * profile(a.u, half_width(min(reach - a.I, min(stop_b, own_a)), reach, grown)));
-    if (b.hit) d = max(d, b.tau * profile(b.u, half_width(min(reach - b.I, min(stop_a, own_b)), reach, grown)));
+    if (a.hit) d = max(d, a.tau * profile(a.u, half_width(reach - a.I, min(room_b, own_a), reach, grown)));
+    if (b.hit) d = max(d, b.tau * profile(b.u, half_width(reach - b.I, min(room_a, own_b), reach, grown)));
     return d;
 }
 
@@ -112,7 +116,16 @@ void main() {
 #else
     int steps = max_steps;
 #endif
+    // [choice] Eq. 6's O_h falls to 0 on the floor of a fold that faces the viewer (w_a → 0 as θ → 0, and k
+    // with it), so the strokes across a narrow fold broke in a white seam along its floor. Each walk notes the
+    // highest O_h ahead of the pixel, falling off over the second half of the reach, up to where O_h is 0 (a ridge between
+    // folds is not bridged, so no hatching spreads over it); where both directions see hatching on either side,
+    // the strokes take the lower of the two there instead of the pixel's own
+    float seen[2];
+    int closing = max(max_steps, 1);
     for (int s = 0; s < 2; ++s) {
+        seen[s] = 0.0;
+        bool open = true;
         fine[s] = start(p0);
 #if defined COARSE
         wide[s] = start(c0);
@@ -131,17 +144,20 @@ void main() {
             vec4 fq = texelFetch(flow, q, 0);
             if (fq.a <= 0.0 || abs(fq.a - depth) > depth_jump) break;  // off the mesh or over a contour
             depth = fq.a;
-            // the walk steers by k interpolated between texels: with the texel's own k, walks from neighbouring
-            // pixels part where they enter different texels, and the strokes wobble as the view moves
+            // the walk steers by k interpolated between texels (with the texel's own k, walks from neighbouring
+            // pixels part where they enter different texels), but not where k turns over between them, on the
+            // floor of a fold: there the mean turns along the floor and the walk would follow it
             vec2 k = textureLod(flow, pos / vec2(size), 0.0).xy;
-            dir = dot(k, k) > 1e-6 ? normalize(k) : fq.xy;
+            dir = dot(k, k) > 0.25 ? normalize(k) : fq.xy;
+            open = open && fq.b > 0.0;
+            if (open) seen[s] = max(seen[s], fq.b * (1.0 - smoothstep(0.75, 1.0, float(i) / float(closing))));
             vec2 off = pos - (vec2(q) + 0.5);
             if (i <= max_steps) visit(fine[s], texelFetch(prep, q, 0), fq.xy, off, prev, i);
 #if defined COARSE
             visit(wide[s], texelFetch(coarse, q, 0), fq.xy, off, prev, i);
-            if (fine[s].done && wide[s].done) break;
+            if (fine[s].done && wide[s].done && (i >= closing || !open)) break;
 #else
-            if (fine[s].done) break;
+            if (fine[s].done && (i >= closing || !open)) break;
 #endif
         }
     }
@@ -155,6 +171,6 @@ void main() {
 #else
     float d = strokes(fine[0], fine[1], p0, float(max_steps), 1.0);
 #endif
-    ink = vec4(f0.b * d, f0.a, 0.0, 1.0);
+    ink = vec4(max(f0.b, min(seen[0], seen[1])) * d, f0.a, 0.0, 1.0);
 }
 #endif
