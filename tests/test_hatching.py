@@ -1,5 +1,6 @@
 """Line-search hatching, the Phong fade-in and transparency (issue 5)."""
 
+import functools
 import itertools
 
 import numpy as np
@@ -276,3 +277,142 @@ def test_seeds_fade_into_the_next_grid_level_while_zooming(gl, monkeypatch):
     monkeypatch.setitem(HATCH, "level_fade", 0.0)
     switched = jump()
     assert faded < 1.3 and switched > 1.6 and switched > 1.5 * faded, (faded, switched)
+
+
+# Strokes that read as pen work (issue 17; paper §3.4, Fig. 6b): measured on a block with a narrow groove in its
+# top face seen from above, a radially concave fold hatched at Γ 3 with strokes running across it
+
+
+@functools.cache
+def grooved_block(angle: float = 0.0) -> trimesh.Trimesh:
+    """A block with a narrow groove along y in its top face (its floor at z = 0.2 faces a camera above), turned
+    by `angle` degrees about z."""
+    box = trimesh.creation.box(extents=(2 * np.pi, 6, 2))
+    v, f = trimesh.remesh.subdivide_to_size(box.vertices, box.faces, max_edge=0.04)
+    v = v.copy()
+    top = np.isclose(v[:, 2], 1.0)
+    v[top, 2] -= 0.8 * np.exp(-((v[top, 0] / 0.4) ** 2))
+    mesh = trimesh.Trimesh(v, f)
+    return mesh.apply_transform(trimesh.transformations.rotation_matrix(np.radians(angle), (0, 0, 1)))
+
+
+def groove_hatching(size: int, angle: float = 0.0):
+    """The hatching layer (0–1) of the grooved block from above, and the column of the groove's floor."""
+    scene = sw.Scene()
+    scene.add(grooved_block(angle), name="groove", gamma=3.0)
+    scene.camera.set(target=(0, 0, 1), azimuth=0, elevation=89.9, distance=5)
+    _, layers = sw.render(scene, size, size, layers=True)
+    floor_x = scene.camera.project(np.array([[0.0, 0.0, 0.2]]), size, size)[0, 0]
+    return layers["hatching"].astype(float) / 255, floor_x
+
+
+def normalised_ink(ink: np.ndarray) -> np.ndarray:
+    """The ink over its smoothed local maximum, so that the hatch opacity O_h, which changes over the surface,
+    does not count as the shape of the strokes."""
+    m = ndimage.gaussian_filter(ndimage.maximum_filter(ink, 15), 3)
+    return np.where(m > 0.05, ink / np.maximum(m, 1e-6), 0.0)
+
+
+@pytest.mark.parametrize("size", [400, 800])
+def test_strokes_have_a_dark_core_of_the_line_width(gl, size):
+    # the core follows the line-width rule in pixels of the output (stages.line_pixels, as the contours do),
+    # so an 800-px export has strokes twice as wide in pixels as a 400-px one, not the same picture enlarged
+    # with strokes of a share of the seed cells; and the ink lies in the cores, not in grey halos beside them
+    from sline_widget.stages import HATCH, line_pixels
+
+    ink, floor_x = groove_hatching(size)
+    width = HATCH["width"] * line_pixels(size)
+    rows = ink[size // 4 : 3 * size // 4]
+    cols = rows.mean(0)
+    walls = np.nonzero((cols > 0.5 * cols.max()) & (np.abs(np.arange(size) - floor_x) > 3 * width))[0]
+    assert len(walls) > 10
+    widths, core, total = [], 0.0, 0.0
+    for x in walls:  # the strokes run across the groove, so a column cuts across them
+        col = rows[:, x]
+        runs, _ = ndimage.label(col >= 0.5 * col.max())
+        widths += list(np.bincount(runs)[1:])
+        core += col[runs > 0].sum()
+        total += col.sum()
+    # at 158db0c the strokes were 2.0 and 2.3 line widths at half their darkness, with 0.69 of the ink in them
+    assert 0.6 * width <= np.median(widths) <= 1.5 * width, (np.median(widths), width)
+    assert core / total > 0.8, core / total
+
+
+def test_strokes_run_on_across_the_floor_of_a_narrow_fold(gl):
+    # Eq. 6's O_h falls to 0 where a fold's floor faces the viewer; the strokes across it must not break there
+    # (a white seam: the floor's columns had 0.01–0.02 of the walls' ink at 158db0c)
+    ink, floor_x = groove_hatching(400)
+    cols = ink[100:300].mean(0)
+    c = int(floor_x)
+    floor = cols[c - 1 : c + 2].mean()
+    walls = np.sort(cols)[-20:].mean()
+    assert walls > 0.1 and floor > 0.5 * walls, (floor, walls)
+
+
+def stroke_tips(ink: np.ndarray) -> float:
+    """The median over the strokes of the width of their two end tenths over that of their middle (along each
+    stroke's principal axis, at half the local darkness)."""
+    labels, _ = ndimage.label(normalised_ink(ink) >= 0.5)
+    ratios = []
+    for i, box in enumerate(ndimage.find_objects(labels), 1):
+        ys, xs = np.nonzero(labels[box] == i)
+        if len(ys) < 30:
+            continue
+        p = np.c_[xs, ys].astype(float)
+        p -= p.mean(0)
+        _, s, axes = np.linalg.svd(p, full_matrices=False)
+        t = p @ axes[0]
+        length = t.max() - t.min()
+        if length < 25 or s[1] / s[0] > 0.3:  # a stroke, not a blob
+            continue
+        tenth = np.bincount(np.clip(((t - t.min()) / length * 10).astype(int), 0, 9), minlength=10)
+        ratios.append((tenth[0] + tenth[9]) / 2 / tenth[3:7].mean())
+    return float(np.median(ratios))
+
+
+def test_strokes_taper_to_their_tips(gl, monkeypatch):
+    # a pen stroke narrows where the pen lifts; HATCH["taper"] = 0 leaves blunt ends to compare with (at 158db0c
+    # there was no taper: 0.72 either way)
+    from sline_widget.stages import HATCH
+
+    tapered = stroke_tips(groove_hatching(800, 30.0)[0])
+    monkeypatch.setitem(HATCH, "taper", 0.0)
+    blunt = stroke_tips(groove_hatching(800, 30.0)[0])
+    assert tapered < 0.7 and tapered < 0.9 * blunt, (tapered, blunt)
+
+
+def stair_share(ink: np.ndarray) -> float:
+    """The share of the strokes' edge points (where the normalised ink crosses ½, between neighbouring pixels of a
+    row, for edges nearer vertical, or of a column) whose sub-pixel position bends by more than half a pixel
+    between the rows before and after: an anti-aliased edge moves smoothly, an aliased one in whole pixels."""
+    n = normalised_ink(ink)
+    found = total = 0
+    for img in (n, n.T):
+        a, b = img[:, :-1], img[:, 1:]
+        for cross in ((a < 0.5) & (b >= 0.5), (a >= 0.5) & (b < 0.5)):
+            pos = np.full(a.shape, np.nan)
+            ys, xs = np.nonzero(cross)
+            pos[ys, xs] = xs + (0.5 - a[ys, xs]) / (b[ys, xs] - a[ys, xs])
+
+            def near(dy, pos=pos, ys=ys, xs=xs):
+                best = np.full(len(ys), np.nan)
+                yy = np.clip(ys + dy, 0, pos.shape[0] - 1)
+                for dx in (0, -1, 1):
+                    cand = pos[yy, np.clip(xs + dx, 0, pos.shape[1] - 1)]
+                    take = np.isnan(best) & ~np.isnan(cand)
+                    best[take] = cand[take]
+                return best
+
+            up, here, down = near(-1), pos[ys, xs], near(1)
+            ok = ~np.isnan(up) & ~np.isnan(down) & (np.abs(down - up) <= 2)
+            found += int((np.abs(up - 2 * here + down)[ok] > 0.5).sum())
+            total += int(ok.sum())
+    return found / total
+
+
+def test_stroke_edges_are_smooth_not_stair_stepped(gl):
+    # strokes slanted across the pixel grid: their edges come from the walk's sub-pixel distance across the
+    # flow, box-filtered, not from the seeds' texel regions (0.60 of the edge points stair-stepped at 158db0c;
+    # what is left are mostly the bends of the tips)
+    share = stair_share(groove_hatching(800, 30.0)[0])
+    assert share < 0.35, share

@@ -130,10 +130,11 @@ vec4 seed_at(vec3 p, vec3 n, float ndotl, float cs, vec2 flow_dir) {
     float along_px = length(screen_of(p, along));
     float lateral = dot(offset, b);
     // the seed reaches across the whole stroke and its shoulder (never past its cell), and along the flow
-    // over at least a pixel so that a search stepping one pixel at a time cannot step over it
+    // over three pixels at least: a search stepping one pixel at a time stepped over thinner ones, or not,
+    // by the sub-pixel phase of its walk, and strokes broke up into dots
     float reach = abs(across_px) > 0.0 ? (stroke_width + 2.0) / abs(across_px) : 0.0;
     float sr_hit = clamp(reach, sr, 0.5 * cs);
-    float band = max(0.25 * sr, along_px > 0.0 ? 0.75 / along_px : 0.0);
+    float band = max(0.25 * sr, along_px > 0.0 ? 1.5 / along_px : 0.0);
     bool valid = abs(dot(kp, offset)) < band;  // Eq. 2: d1, d2 of opposite sign
 
     float u = 0.0, v = 0.0, permeability = 1.0;
