@@ -1457,21 +1457,7 @@ class Scene:
 
 
 _SCENE_KEYS = ("format", "version", "background", "frame", "camera", "views", "light", "structures", "labels")
-_STRUCTURE_KEYS = (
-    "name",
-    "gamma",
-    "color",
-    "line_color",
-    "opacity",
-    "visible",
-    "group",
-    "kind",
-    "hatching",
-    "halo",
-    "line_width",
-    "occlusion",
-    "source",
-)
+_STRUCTURE_KEYS = ("name", *Structure._checked_fields, "kind", "source")
 _STRUCTURE_REQUIRED = ("name", "gamma", "color", "opacity", "visible")
 _KINDS = ("surface", "chain", "ligand", "pocket")
 

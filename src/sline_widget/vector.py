@@ -138,9 +138,52 @@ def scene_lines(scene: Scene, width: int = 800, height: int = 600, fills=None) -
         if cover is not None and s in translucent:  # a line lies over its own fill, under the others'
             others = [t for t in translucent if t is not s]
             cover = _Depth(renderer.depth(scene, others, width, height)) if others else None
-        cover_of = None if cover is None else (cover, show)
-        out[s.name] = _structure_lines(scene, s, st, view, own, blockers, cover_of, hiders)
+        hiding = _Hiding(own, blockers, None if cover is None else (cover, show), hiders)
+        out[s.name] = _structure_lines(scene, s, st, view, hiding)
     return out
+
+
+class _Hiding(NamedTuple):
+    """What hides a structure's lines, as the line pass tests its fragments (lines.glsl, occlusion.glsl): its own
+    surface; the opaque fills; the translucent fills in front, with how much shows through them, (depth,
+    1 − alpha); the occluders (`_occluders`)."""
+
+    own: _Depth
+    blockers: _Depth | None
+    cover: tuple | None
+    hiders: tuple | None
+
+    def test(self, at, inside, depth, tol) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Of fragments at pixels `at` and eye depths `depth`: (visible, on the structure's own footprint, how
+        much of each shows)."""
+        covered, full, far = self.own.at(at, inside)
+        vis = inside & ~(full & (depth > far + tol))
+        if self.blockers is not None:
+            _, bfull, bfar = self.blockers.at(at, inside)
+            vis &= ~(bfull & (depth > bfar + tol))
+        shows = np.ones(len(at))
+        if self.cover is not None:
+            fill_depth, through = self.cover
+            _, cfull, cfar = fill_depth.at(at, inside)
+            iy, ix = pixel_index(at, through.shape)
+            shows = np.where(cfull & (depth > cfar + tol), through[iy, ix], 1.0)
+        if self.hiders is not None:
+            hider, amount = self.hiders
+            _, hfull, hfar = hider.at(at, inside)
+            iy, ix = pixel_index(at, amount.shape)
+            shows = shows * np.where(hfull & (depth > hfar + tol), 1.0 - amount[iy, ix], 1.0)
+        return vis, covered, shows
+
+
+class _Chains(NamedTuple):
+    """A structure's line chains as points: their positions, normals, chain, fade, and per chain whether it
+    closes on itself."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    chain: np.ndarray
+    fade: np.ndarray
+    closed: np.ndarray
 
 
 def _occluders(renderer, scene: Scene, occluders: list, width: int, height: int) -> tuple:
@@ -153,9 +196,7 @@ def _occluders(renderer, scene: Scene, occluders: list, width: int, height: int)
     return _Depth(depth), amount
 
 
-def _structure_lines(
-    scene: Scene, s, st, view: _View, own: _Depth, blockers: _Depth | None, cover, hiders
-) -> list[Polyline]:
+def _structure_lines(scene: Scene, s, st, view: _View, hiding: _Hiding) -> list[Polyline]:
     mesh, camera = s.mesh, scene.camera
     fields = mesh.render_fields()
     F = mesh.feature_size
@@ -204,47 +245,17 @@ def _structure_lines(
         tt = t[np.arange(len(index)), which]
         normals = fields.normals[e[:, 0]] + tt[:, None] * (fields.normals[e[:, 1]] - fields.normals[e[:, 0]])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-        pieces += _visible_pieces(
-            kind,
-            points,
-            normals,
-            point_chain,
-            point_fade,
-            closed,
-            st,
-            width_px,
-            F,
-            T_contour,
-            view,
-            own,
-            blockers,
-            cover,
-            hiders,
-        )
+        chained = _Chains(points, normals, point_chain, point_fade, closed)
+        pieces += _visible_pieces(kind, chained, st, width_px, F, T_contour, view, hiding)
     return pieces
 
 
-def _visible_pieces(
-    kind,
-    points,
-    normals,
-    point_chain,
-    point_fade,
-    closed,
-    st,
-    line_px,
-    F,
-    T_contour,
-    view,
-    own,
-    blockers,
-    cover,
-    hiders,
-):
+def _visible_pieces(kind, chained: _Chains, st, line_px, F, T_contour, view, hiding: _Hiding):
     """Sample each chain every `SAMPLE_STEP` pixels, test the samples as the line pass's fragments are tested,
     and cut the chains where what the samples show changes; `line_px` is the line width in pixels, F the
-    structure's feature size, `point_fade` how much of the line shows at each point (a short suggestive
-    contour's fade, constant along a chain); `hiders` the occluders (`_occluders`) or None."""
+    structure's feature size; a chain's fade, how much of the line shows at each point (a short suggestive
+    contour's fade, constant along a chain)."""
+    points, normals, point_chain, point_fade, closed = chained
     n = len(points)
     same = np.r_[point_chain[1:] == point_chain[:-1], False]
     nxt = np.where(same, np.arange(n) + 1, np.arange(n))
@@ -276,24 +287,7 @@ def _visible_pieces(
         q = p + (across * width)[:, None] * nrm
         at = view.pixels(q)
         depth = view.eye_depth(q) - 0.5 * width  # the quads' half a width toward the eye
-        tol = 1e-4 * F
-        covered, full, far = own.at(at, inside)
-        vis = inside & ~(full & (depth > far + tol))
-        if blockers is not None:
-            _, bfull, bfar = blockers.at(at, inside)
-            vis &= ~(bfull & (depth > bfar + tol))
-        shows = np.ones(len(q))
-        if cover is not None:
-            fill_depth, through = cover
-            _, cfull, cfar = fill_depth.at(at, inside)
-            iy, ix = pixel_index(at, through.shape)
-            shows = np.where(cfull & (depth > cfar + tol), through[iy, ix], 1.0)
-        if hiders is not None:
-            hider, amount = hiders
-            _, hfull, hfar = hider.at(at, inside)
-            iy, ix = pixel_index(at, amount.shape)
-            shows = shows * np.where(hfull & (depth > hfar + tol), 1.0 - amount[iy, ix], 1.0)
-        return vis, covered, shows
+        return hiding.test(at, inside, depth, 1e-4 * F)
 
     shown = np.zeros(len(p))  # the most of the line that shows through the fills in front, over the fragments
     if kind == "suggestive":
