@@ -148,8 +148,9 @@ def open_notebook(browser, url: str, errors: list):
     return page
 
 
-def run_cell(page, index: int, timeout: float = 60_000) -> str:
-    """Run one cell (Ctrl+Enter, focus stays) and return its output text once it has finished."""
+def run_cell(page, index: int, timeout: float = 60_000, expect: str | None = None) -> str:
+    """Run one cell (Ctrl+Enter, focus stays) and return its output text once it has finished, and with
+    `expect` once that text shows in it: JupyterLab may number the cell before its printed output arrives."""
     cell = page.locator(".jp-Notebook .jp-Cell").nth(index)
     prompt = cell.locator(".jp-InputPrompt")
     before = prompt.inner_text()
@@ -161,7 +162,12 @@ def run_cell(page, index: int, timeout: float = 60_000) -> str:
         arg=[handle, before],
         timeout=timeout,
     )
-    return cell.locator(".jp-OutputArea").inner_text()
+    output = cell.locator(".jp-OutputArea")
+    if expect is not None:
+        page.wait_for_function(
+            "([el, text]) => el.innerText.includes(text)", arg=[output.element_handle(), expect], timeout=timeout
+        )
+    return output.inner_text()
 
 
 def wait_settled(page, after_seq: int, timeout: float = 30_000) -> int:
@@ -225,7 +231,7 @@ def session(lab):
 
 
 def state(page) -> dict:
-    out = run_cell(page, 1)
+    out = run_cell(page, 1, expect="STATE")
     return json.loads(out[out.index("STATE") + 5 :].strip())
 
 
@@ -326,7 +332,8 @@ def test_wheel_zooms_shift_drag_pans_double_click_fits(session):
     seq = wait_settled(page, seq)
     panned = state(page)["camera"]
     assert panned["target"] != zoomed["target"] and panned["azimuth"] == zoomed["azimuth"]
-    out = run_cell(page, 8)  # the fit from this direction (the screen box's, so it depends on the direction)
+    # the fit from this direction (the screen box's, so it depends on the direction)
+    out = run_cell(page, 8, expect="FIT")
     expected = json.loads(out[out.index("FIT") + 3 :].strip())
     view.dblclick()
     wait_settled(page, seq)
@@ -558,7 +565,7 @@ def test_view_buttons_move_the_camera_to_the_views(session):
 
 # -- picking, labels and the quiz (issue 20) ---------------------------------------------------------------------
 def centres(page) -> dict:
-    out = run_cell(page, 10)
+    out = run_cell(page, 10, expect="CENTRES")
     return json.loads(out[out.index("CENTRES") + 7 :].strip())
 
 

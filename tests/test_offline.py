@@ -455,12 +455,12 @@ def test_the_widget_turns_through_its_ring_once_the_kernel_is_shut_down(browser,
         hint = page.locator(".sline-widget .sline-offline-hint")
         # without a ring, and with one and the kernel live, drags go to the kernel and nothing shows the ring
         settle(page, lambda: drag(page, view, 40, 0))
-        out = run_cell(page, 1, timeout=120_000)
+        out = run_cell(page, 1, timeout=120_000, expect="RING")
         ring = printed(out, "RING")
         ring["frames"] = [(root / f"ring_{i}.webp").read_bytes() for i in range(36)]
-        before = printed(run_cell(page, 2), "CAMERA")
+        before = printed(run_cell(page, 2, expect="CAMERA"), "CAMERA")
         settle(page, lambda: drag(page, view, 50, 0))
-        live = printed(run_cell(page, 2), "CAMERA")
+        live = printed(run_cell(page, 2, expect="CAMERA"), "CAMERA")
         assert live["azimuth"] == pytest.approx((before["azimuth"] - 50 * ORBIT_DEG_PER_PX) % 360)
         time.sleep(2.5)  # past NO_ANSWER_MS of js/protocol.js: the live kernel has answered every message
         assert hint.is_hidden() and page.locator(".sline-widget img.sline-offline").is_hidden()
