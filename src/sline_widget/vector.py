@@ -126,14 +126,21 @@ def scene_lines(scene: Scene, width: int = 800, height: int = 600, fills=None) -
     translucent = [s for s in shown if stages(s.gamma).fills and s not in opaque]
     show = None if fills is None else 1.0 - np.asarray(fills)[..., 3] / 255.0
     cover_all = _Depth(renderer.depth(scene, translucent, width, height)) if show is not None and translucent else None
+    depths: dict[str, np.ndarray] = {}  # each structure's own depth image, drawn once for its lines and occlusion
+
+    def alone(s) -> np.ndarray:
+        if s.name not in depths:
+            depths[s.name] = renderer.depth(scene, [s], width, height)
+        return depths[s.name]
+
     occluders = [s for s in shown if s.occlusion > 0]
-    hiders = _occluders(renderer, scene, occluders, width, height) if occluders else None
+    hiders = _occluders(occluders, [alone(s) for s in occluders]) if occluders else None
     out = {}
     for s in shown:
         st = stages(s.gamma)
         if not (st.silhouettes or st.contours or st.suggestive):
             continue
-        own = _Depth(renderer.depth(scene, [s], width, height))
+        own = _Depth(alone(s))
         cover = cover_all
         if cover is not None and s in translucent:  # a line lies over its own fill, under the others'
             others = [t for t in translucent if t is not s]
@@ -186,10 +193,10 @@ class _Chains(NamedTuple):
     closed: np.ndarray
 
 
-def _occluders(renderer, scene: Scene, occluders: list, width: int, height: int) -> tuple:
-    """(the occluders' nearest surface as a `_Depth`, (h, w) the occlusion of the one nearest at each pixel):
-    what occlusion.glsl reads, for lines behind them to fade as the frame's do."""
-    depths = np.stack([renderer.depth(scene, [s], width, height) for s in occluders])
+def _occluders(occluders: list, images: list) -> tuple:
+    """(the occluders' nearest surface as a `_Depth`, (h, w) the occlusion of the one nearest at each pixel),
+    from each one's depth image: what occlusion.glsl reads, for lines behind them to fade as the frame's do."""
+    depths = np.stack(images)
     nearest = np.where(depths > 0, depths, np.inf).argmin(0)
     depth = np.take_along_axis(depths, nearest[None], 0)[0]
     amount = np.array([s.occlusion for s in occluders], np.float32)[nearest] * (depth > 0)

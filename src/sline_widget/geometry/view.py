@@ -119,6 +119,14 @@ def adjacency_indices(faces, neighbours) -> np.ndarray:
     return out
 
 
+def toward(points: np.ndarray, eye, toward_eye, orthographic: bool) -> np.ndarray:
+    """(n, 3) unit l at each point, toward the eye: `toward_eye` everywhere in an orthographic view."""
+    if orthographic:
+        return np.broadcast_to(np.asarray(toward_eye, np.float64), points.shape)
+    l = np.asarray(eye, np.float64) - points
+    return l / np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
+
+
 def line_faces(
     fields: SurfaceFields,
     vertices,
@@ -142,11 +150,7 @@ def line_faces(
     Several meshes at once (`concatenate`): `starts`, the first vertex of each, gives each its own float margins;
     `suggestive` may then hold one value per vertex (cos θ_c = −2 where a mesh has none: no face passes it)."""
     p = np.asarray(vertices)
-    if orthographic:
-        l = np.broadcast_to(np.asarray(toward_eye, np.float64), p.shape)
-    else:
-        l = np.asarray(eye, np.float64) - p
-        l /= np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
+    l = toward(p, eye, toward_eye, orthographic)
     # per vertex, one bit per test: at or above / at or below each threshold (with the margin); a face crosses
     # a threshold when its corners, OR-ed together, have both bits of that test
     ndotl = np.einsum("ij,ij->i", fields.normals, l)
@@ -365,11 +369,7 @@ def suggestive_fade(
     used, local = np.unique(faces[rows], return_inverse=True)
     local = local.reshape(-1, 3)
     q = p[used]
-    if orthographic:
-        l = np.broadcast_to(np.asarray(toward_eye, np.float64), q.shape)
-    else:
-        l = np.asarray(eye, np.float64) - q
-        l = l / np.sqrt(np.einsum("ij,ij->i", l, l))[:, None]
+    l = toward(q, eye, toward_eye, orthographic)
     n, e1, e2 = fields.normals[used], fields.e1[used], fields.e2[used]
     k1, k2 = fields.k1[used], fields.k2[used]
     ndotl = np.einsum("ij,ij->i", n, l)
