@@ -71,11 +71,12 @@ class Superseded(Exception):
 class View:
     """The widget's side: records what the stream asks for."""
 
-    def __init__(self, loop, steps=3, settle=0.3, max_unacked=2):
+    def __init__(self, loop, steps=3, settle=0.3, max_unacked=2, warm=False):
         self.drawn, self.published, self.closed, self.waits, self.errors = [], 0, 0, 0, []
         self.seq, self.format, self.steps, self.settle, self.max_unacked = 0, "png", steps, settle, max_unacked
         self.supersede = False
         self.fail = False
+        self.warmed, self.ready = [], True  # when the warm-ups ran (loop time), whether they could
         self.stream = Stream(
             draw=self.draw,
             draw_steps=self.draw_steps,
@@ -87,6 +88,7 @@ class View:
             failed=self.errors.append,
             loop=loop,
             superseded=Superseded,
+            warm=self.warm if warm else None,
         )
 
     def draw(self, lossless):
@@ -121,6 +123,10 @@ class View:
 
     def waited(self):
         self.waits += 1
+
+    def warm(self):
+        self.warmed.append(self.stream.now())
+        return self.ready
 
     def drag(self, loop, moves=1):
         for _ in range(moves):
@@ -163,6 +169,52 @@ def test_moves_during_the_lossless_frame_drop_it_and_are_answered_first(loop):
     view.drag(loop)  # a new drag while it is drawn
     assert view.closed == 1 and view.published == 0
     assert view.drawn == ["jpeg", "jpeg"]
+
+
+def settle(view, loop):
+    """A drag, its streamed frame acknowledged, and the lossless frame that follows."""
+    view.drag(loop)
+    view.stream.acknowledged(view.seq)
+    loop.advance(0.31)
+    assert view.format == "png"
+
+
+def test_once_the_lossless_frame_is_sent_the_first_streamed_frame_is_warmed_while_nothing_else_is_due(loop):
+    view = View(loop, warm=True)
+    view.drag(loop)
+    assert view.warmed == []  # not after a streamed frame
+    view.stream.acknowledged(view.seq)
+    loop.advance(0.31)
+    sent = loop.now
+    assert view.published == 1 and view.warmed == []
+    loop.advance(streaming.WARM_DELAY + 0.01)
+    assert view.warmed == [pytest.approx(sent + streaming.WARM_DELAY, abs=0.011)]
+    loop.advance(5.0)
+    assert len(view.warmed) == 1
+
+
+def test_a_drag_begun_before_the_warm_up_is_answered_instead_and_its_lossless_frame_warms(loop):
+    view = View(loop, warm=True)
+    settle(view, loop)
+    loop.advance(streaming.WARM_DELAY / 2)
+    view.drag(loop)  # the user grabs again at once
+    loop.advance(streaming.WARM_DELAY)
+    assert view.warmed == [] and view.drawn == ["jpeg", "jpeg"]
+    view.stream.acknowledged(view.seq)
+    loop.advance(0.31 + streaming.WARM_DELAY)
+    assert view.published == 2 and len(view.warmed) == 1
+
+
+def test_a_warm_up_that_is_not_ready_is_tried_again_a_few_times(loop):
+    view = View(loop, warm=True)
+    view.ready = False  # its decimated copies are still being made
+    settle(view, loop)
+    loop.advance(10 * streaming.WARM_DELAY * streaming.WARM_TRIES)
+    assert len(view.warmed) == streaming.WARM_TRIES
+    view.ready = True
+    settle(view, loop)
+    loop.advance(10 * streaming.WARM_DELAY)
+    assert len(view.warmed) == streaming.WARM_TRIES + 1
 
 
 def test_no_more_than_max_unacked_frames_are_in_flight(loop):

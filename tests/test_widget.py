@@ -18,6 +18,7 @@ import trimesh
 from PIL import Image
 
 import sline_widget as sw
+from sline_widget import streaming
 from sline_widget import widget as widget_module
 from sline_widget.rendering import detail
 from sline_widget.streaming import FrameBudget
@@ -681,6 +682,38 @@ def test_streamed_frames_use_the_level_of_detail_and_the_png_the_full_meshes():
         msg(w, "orbit", d_azimuth=10, interacting=True)
         await until(lambda: any(f[0] == "jpeg" for f in frames[3:]))
         assert next(f for f in frames[3:] if f[0] == "jpeg") == ("jpeg", 20480), frames
+
+    in_loop(test)
+
+
+def test_the_first_streamed_frame_is_drawn_unseen_while_the_view_shows_the_lossless_one(monkeypatch):
+    # its shader variants compiled and its buffers uploaded before the drag, once per state and size
+    from sline_widget.rendering.renderer import Renderer
+
+    async def test():
+        drawn = []
+        frame = Renderer.frame
+
+        def recorded(self, scene, width, height, transparent=False, samples=4, layers=False, max_faces=None):
+            drawn.append((width, height, samples))
+            return frame(self, scene, width, height, transparent, samples, layers, max_faces)
+
+        monkeypatch.setattr(Renderer, "frame", recorded)
+        scene = make_scene()
+        w = sw.SlineWidget(scene, width=120, height=90, interactive_faces=0)
+        seq = w.frame_seq
+        await until(lambda: len(drawn) == 2, timeout=10)
+        assert drawn == [(120, 90, 4), (*w._streamed()[:2], 1)] and w.frame_seq == seq  # nothing sent
+        await asyncio.sleep(0.5)
+        w.sent = []
+        w.send = lambda content, buffers=None: w.sent.append(content)
+        msg(w, "ack", seq=seq)
+        w._relabel()  # the same frame sent again: the same state, no warm-up
+        await asyncio.sleep(3 * streaming.WARM_DELAY)
+        assert len(drawn) == 2
+        scene["ball"].gamma = 3.5  # a new state: its lossless frame (drawn in steps), then its warm-up
+        await until(lambda: len(drawn) == 3, timeout=10)
+        assert drawn[2][2] == 1 and w.frame_format == "png"
 
     in_loop(test)
 

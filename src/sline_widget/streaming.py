@@ -19,6 +19,8 @@ from collections import deque
 from typing import Any
 
 ACK_TIMEOUT = 1.0  # s: a frame not acknowledged by then counts as lost (a closed view, a hidden tab)
+WARM_DELAY = 0.2  # s after a lossless frame is sent, while nothing else is due: the first streamed frame warmed
+WARM_TRIES = 10  # times a warm-up that is not ready yet (its decimated copies still being made) is tried again
 
 
 class Stream:
@@ -33,12 +35,27 @@ class Stream:
     lossy() -> bool : whether the frame sent last is a lossy one
     settings() -> (settle_delay, max_unacked) : the widget's current settings (seconds, frames)
     waited(), failed(message) : a frame held back for acknowledgements; a frame that could not be drawn
+    warm() -> bool : draw, unseen, the frame a drag would stream first (its shader programs compiled, its
+        buffers uploaded, while the user looks at the lossless frame); False where it is not ready yet and is
+        to be tried again; None (the default) warms nothing
     loop : the kernel's event loop; outside a running one (a script, a test) frames are drawn at once
     superseded : the exception type of a frame in steps that another frame came between
     """
 
     def __init__(
-        self, *, draw, draw_steps, publish, last_seq, lossy, settings, waited, failed, loop, superseded: type[Exception]
+        self,
+        *,
+        draw,
+        draw_steps,
+        publish,
+        last_seq,
+        lossy,
+        settings,
+        waited,
+        failed,
+        loop,
+        superseded: type[Exception],
+        warm=None,
     ):
         self._draw, self._draw_steps, self._publish = draw, draw_steps, publish
         self._last_seq, self._lossy, self._settings = last_seq, lossy, settings
@@ -53,6 +70,8 @@ class Stream:
         self._timer = None
         self._timer_due = math.inf
         self._playing = None  # the timer of the next step of a transition (`play`)
+        self._warm = warm
+        self._warming = None  # the timer of the warm-up after a lossless frame
 
     # -- what the widget tells it ---------------------------------------------------------------------------
     def live(self) -> bool:
@@ -94,9 +113,31 @@ class Stream:
         return None if sent is None else (self.now() - sent) * 1e3
 
     def sent(self) -> None:
-        """The frame just sent (`last_seq`) is in flight until a view acknowledges it."""
+        """The frame just sent (`last_seq`) is in flight until a view acknowledges it; after a lossless one the
+        warm-up is due."""
         if self.live():
             self.in_flight[self._last_seq()] = self.now()
+            if not self._lossy():
+                self.warm_soon()
+
+    def warm_soon(self) -> None:
+        """The view shows a lossless frame: the warm-up follows when nothing else is due."""
+        if self._warm is not None and self.live():
+            self._warm_later(WARM_TRIES)
+
+    def _warm_later(self, tries: int) -> None:
+        if self._warming is not None:
+            self._warming.cancel()
+        self._warming = self._loop.call_later(WARM_DELAY, self._warm_now, tries)
+
+    def _warm_now(self, tries: int) -> None:
+        """The warm-up, where the view shows the current state's lossless frame and nothing else is due (a drag
+        begun meanwhile is answered first; its lossless frame warms again)."""
+        self._warming = None
+        if self.dirty or self.still is not None or self._lossy() or self.now() < self.interactive_until:
+            return
+        if not self._warm() and tries > 1:
+            self._warm_later(tries - 1)
 
     def draw(self, lossless: bool) -> bool:
         """Draw and send the current state at once; whether a frame was sent."""

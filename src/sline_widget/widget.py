@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import contextlib
 import math
 import numbers
 import time
@@ -247,6 +248,8 @@ class SlineWidget(anywidget.AnyWidget):
         self._stepping = False  # while a transition between views moves the camera
         self._budget = FrameBudget()  # the streamed frames' size, fitted to interactive_fps
         self._last_streamed: tuple | None = None  # (width, height, max_faces) of the frame streamed last
+        self._state_version = 0  # counts the scene's changes: a warm-up (`_warm`) is drawn once per state
+        self._warmed: tuple | None = None  # (state version, width, height, max_faces) warmed last
         # made on the kernel's main thread and loop: the scene, the GL context and the comm sends belong there
         self._stream = Stream(
             draw=lambda lossless: self._render(lossless=lossless),
@@ -259,6 +262,7 @@ class SlineWidget(anywidget.AnyWidget):
             failed=self._failed,
             loop=_running_loop(),
             superseded=Superseded,
+            warm=self._warm,
         )
         self.reset_stats()
         self._scene.observe(self._on_scene_change)
@@ -266,6 +270,7 @@ class SlineWidget(anywidget.AnyWidget):
         self.observe(self._on_size, names=["width", "height"])
         self._sync_state()
         self._stream.draw(True)
+        self._stream.warm_soon()  # the first drag of a widget just shown starts warm too
         self.selected = selected
 
     @property
@@ -289,6 +294,7 @@ class SlineWidget(anywidget.AnyWidget):
             else:
                 self._sync_state(structures=part == "structures")
         self._stream.dirty = True
+        self._state_version += 1
         if not self._holding:
             self._stream.schedule()
 
@@ -668,13 +674,14 @@ class SlineWidget(anywidget.AnyWidget):
             w, h = self._render_size(scale * (MAX_STREAM_PIXELS / (w * h)) ** 0.5)
         return min(w, MAX_STREAM_PIXELS // h), h
 
+    def _streamed(self) -> tuple[int, int, int | None]:
+        """Width, height and face budget of the next frame streamed while the user drags."""
+        w, h = self._stream_size(self.pixel_ratio * self._budget.scale(self.interactive_scale, self.interactive_fps))
+        return w, h, self._interactive_max_faces()
+
     def _render(self, lossless: bool = True) -> bool:
         t0, cpu0 = time.perf_counter(), time.process_time() * 1e3 - detail.busy_ms()
-        scale = self.pixel_ratio * (
-            1.0 if lossless else self._budget.scale(self.interactive_scale, self.interactive_fps)
-        )
-        w, h = self._stream_size(scale)
-        max_faces = None if lossless else self._interactive_max_faces()
+        w, h, max_faces = (*self._stream_size(self.pixel_ratio), None) if lossless else self._streamed()
         try:
             # streamed frames skip multisampling: a third faster, and the PNG follows within settle_delay
             img = get_renderer().frame(self._scene, w, h, samples=4 if lossless else 1, max_faces=max_faces)
@@ -691,6 +698,22 @@ class SlineWidget(anywidget.AnyWidget):
             own = max_faces == self._interactive_faces()[1] and drawn == self._last_streamed
             self._budget.rendered((time.perf_counter() - t0) * 1e3, self.interactive_fps, cpu_ms if own else math.nan)
         return sent
+
+    def _warm(self) -> bool:
+        """The frame a drag would stream first, drawn unseen while the user looks at the lossless one (`Stream`'s
+        warm-up): llvmpipe compiles a shader variant at its first draw, and the first frame from decimated
+        copies uploads their buffers, so the HuBMAP liver's first three streamed frames took 410–470 ms against
+        a 57-ms median. Once per state and size; False until the copies it would draw from are made."""
+        cut = self._interactive_faces()[1]
+        if cut is not None and not detail.prepare(self._scene, cut):
+            return False
+        w, h, max_faces = self._streamed()
+        key = (self._state_version, w, h, max_faces)
+        if key != self._warmed:
+            self._warmed = key
+            with contextlib.suppress(Exception):  # the streamed frame itself will say what is wrong
+                get_renderer().frame(self._scene, w, h, samples=1, max_faces=max_faces)
+        return True
 
     def _publish(self, img, lossless: bool, t0: float, t1: float) -> bool:
         """Encode a frame rendered from t0 to t1 and put it in the traits (one comm message), with its
