@@ -6,7 +6,6 @@
     python benchmarks/structures.py --pyvista  # the liver's still frame against PyVista's translucent one (~2 min)
     python benchmarks/structures.py --layers   # sorted layers against depth peeling on the atlases (~4 min)
     python benchmarks/structures.py --layers --export  # and the liver's 2400×1800 frame both ways (~2 min more)
-    python benchmarks/structures.py --atlas    # the hatching atlas against the groups in turn (~3 min)
 
 Scenes
 * tiles: a wavy height field of 131,072 faces (a 257² grid), seen from straight above, whole and cut into 16 and
@@ -238,61 +237,6 @@ def sorted_against_peeled(atlases, rounds: int, export: bool, log) -> list[dict]
     return rows
 
 
-def atlas_against_in_turn(atlases, rounds: int, log) -> list[dict]:
-    """The hatching groups side by side in the hatching atlas (`Renderer.atlas`) against each in the target's
-    textures in turn, alternating, at Γ 3.5 on the atlases and the 64 tiles (Γ 2.5): the sizes a drag streams
-    (128², 256 × 192, single-sampled, from the copies of its face budget), and 512² single-sampled and with 4×
-    MSAA. Wall and process CPU time: the atlas saves waiting (the kernel waits for each group's preparation pass
-    before its line search), not work."""
-    from sline_widget.rendering import detail, get_renderer
-
-    r = get_renderer()
-    scenes = [(name, atlas_scene(name), 3.5) for name in atlases]
-    scenes.append(("64 tiles", tile_scenes()[0]["64 tiles"], 2.5))
-    sizes = [(128, 128, 1, 15000), (256, 192, 1, 30000), (SIZE, SIZE, 1, None), (SIZE, SIZE, 4, None)]
-    rows = []
-    for name, scene, gamma in scenes:
-        set_gamma(scene, gamma)
-        for faces in {f for *_, f in sizes if f}:
-            detail.prepare(scene, faces, wait=True)
-        for w, h, samples, faces in sizes:
-            times: dict = {True: [], False: []}
-            for k in range(rounds + 1):  # the first round warms
-                for mode in (True, False):
-                    r.atlas = mode
-                    r.ctx.finish()
-                    wall, cpu = time.perf_counter(), time.process_time()
-                    r.frame(scene, w, h, samples=samples, max_faces=faces)
-                    if k:
-                        times[mode].append(((time.perf_counter() - wall) * 1e3, (time.process_time() - cpu) * 1e3))
-                    if mode:
-                        used = r.last_plan.hatch_atlas is not None
-                        groups = len(r.last_plan.hatch_groups)
-            r.atlas = True
-            row = {
-                "scene": name,
-                "gamma": gamma,
-                "size": f"{w}x{h}",
-                "samples": samples,
-                "faces": faces,
-                "hatch_groups": groups,
-                "atlas_used": used,
-                "atlas_ms": round(median([t[0] for t in times[True]]), 1),
-                "in_turn_ms": round(median([t[0] for t in times[False]]), 1),
-                "atlas_cpu_ms": round(median([t[1] for t in times[True]]), 1),
-                "in_turn_cpu_ms": round(median([t[1] for t in times[False]]), 1),
-            }
-            row["ratio"] = round(row["atlas_ms"] / row["in_turn_ms"], 2)
-            rows.append(row)
-            log(
-                f"{name:8s} Γ {gamma} {w}x{h} samples {samples}: {groups} groups, "
-                f"atlas {'on' if used else 'not used'}: "
-                f"{row['atlas_ms']:.1f} ms against {row['in_turn_ms']:.1f} in turn (×{row['ratio']}); CPU "
-                f"{row['atlas_cpu_ms']:.1f} against {row['in_turn_cpu_ms']:.1f}"
-            )
-    return rows
-
-
 def pyvista_worker(spec_path: str) -> None:
     """In a child process (a VTK EGL window in ours breaks our EGL context): the meshes drawn translucent
     (opacity 0.5, smooth shading, 4× MSAA; no depth peeling, which renders blank through EGL on llvmpipe),
@@ -414,7 +358,6 @@ def main(argv=None) -> int:
     p.add_argument("--pyvista", action="store_true", help="only the liver against PyVista, and its 2400×1800 PNG")
     p.add_argument("--layers", action="store_true", help="only the sorted layers against depth peeling")
     p.add_argument("--export", action="store_true", help="with --layers: also the liver's 2400×1800 frame")
-    p.add_argument("--atlas", action="store_true", help="only the hatching atlas against the groups in turn")
     p.add_argument("--pyvista-worker", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.pyvista_worker:
@@ -428,11 +371,6 @@ def main(argv=None) -> int:
         rows = sorted_against_peeled(a.atlases, 3 if a.quick else a.rounds, a.export, log)
         meta["yardstick_ms_end"] = yardstick_ms()
         print(f"wrote {write_json('structures_layers', {'meta': meta, 'rows': rows})}")
-        return 0
-    if a.atlas:
-        rows = atlas_against_in_turn(a.atlases, 3 if a.quick else a.rounds, log)
-        meta["yardstick_ms_end"] = yardstick_ms()
-        print(f"wrote {write_json('structures_atlas', {'meta': meta, 'rows': rows})}")
         return 0
     if a.pyvista:
         rows = versus_pyvista(a.rounds, log)

@@ -236,27 +236,3 @@ def test_own_depth_groups_of_an_atlas_share_pages_where_a_page_each_would_be_lar
     packed = plan_of(scene_of(balls), samples=4)
     assert packed.own_packed and packed.own_pages < 6
     assert len(packed.own_places) == len(packed.own_groups)
-
-
-def test_hatching_groups_lie_apart_in_one_atlas_within_its_size_and_budget(monkeypatch):
-    # nested balls overlap on screen: a hatching group each, side by side in the atlas so that every
-    # preparation pass runs before every line search
-    from sline_widget.rendering import plan as P
-
-    balls = {f"s{i}": ((0, 0, 0), 0.3 + 0.1 * i, 3.5, 0.6) for i in range(6)}
-    plan = plan_of(scene_of(balls), max_size=4 * SIZE)
-    assert len(plan.hatch_groups) == 6 and len(plan.hatch_places) == 6
-    width, height = plan.hatch_atlas
-    assert width <= 4 * SIZE and height <= 4 * SIZE and height % SIZE == 0 and width % SIZE == 0
-    moved = []
-    for group, place in zip(plan.hatch_groups, plan.hatch_places):
-        assert place.rect == P.union([e.box for e in group])
-        x, y, w, h = place.rect
-        moved.append((x + place.shift[0], y + place.shift[1], w, h))
-    for i, (x, y, w, h) in enumerate(moved):
-        assert min(x, y) >= 0 and x + w <= width and y + h <= height
-        assert not any(overlap((x, y, w, h), other) for other in moved[i + 1 :])
-    assert plan_of(scene_of(balls)).hatch_atlas is None  # max_size 0: the groups in turn
-    assert plan_of(scene_of({"a": ROW["a"] + (3.5,)}), max_size=4 * SIZE).hatch_atlas is None  # one group
-    monkeypatch.setattr(P, "HATCH_ATLAS_BYTES", SIZE * SIZE * P.HATCH_TEXEL_BYTES - 1)  # not even a page
-    assert plan_of(scene_of(balls), max_size=4 * SIZE).hatch_atlas is None

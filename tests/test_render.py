@@ -355,62 +355,6 @@ def test_depth_peeling_draws_what_the_sorted_layers_draw(gl, monkeypatch, sample
     assert np.abs(sorted_frame - peeled).max() <= 2
 
 
-def hatched_balls() -> sw.Scene:
-    """Nested and overlapping hatched balls of mixed Γ: a hatching group each, their layers sorted or peeled."""
-    rng = np.random.default_rng(7)
-    scene = sw.Scene()
-    for i in range(8):
-        ball = trimesh.creation.icosphere(2, radius=0.3 + 0.5 * rng.random()).apply_translation(rng.normal(0, 0.5, 3))
-        scene.add(ball, name=f"s{i}", gamma=2.5 + 2.0 * rng.random(), color=tuple(rng.random(3)), opacity=0.7)
-    scene.camera.fit(scene)
-    return scene
-
-
-def hatched_tiles() -> sw.Scene:
-    """A wavy sheet cut into 3 × 3 tiles that touch on screen: in different hatching groups, each tile's fill
-    its own (the layer count finds no stack)."""
-    u = np.linspace(-1, 1, 49)
-    x, y = np.meshgrid(u, u, indexing="ij")
-    vertices = np.stack([x, y, 0.12 * np.sin(4 * x) * np.cos(3 * y)], -1).reshape(-1, 3)
-    i, j = np.meshgrid(np.arange(48), np.arange(48), indexing="ij")
-    a = (i * 49 + j).ravel()
-    faces = np.concatenate([np.stack([a, a + 49, a + 50], 1), np.stack([a, a + 50, a + 1], 1)])
-    centre = vertices[faces].mean(1)
-    cell = np.clip(((centre[:, :2] + 1) / 2 * 3).astype(int), 0, 2)
-    scene = sw.Scene()
-    for k in range(9):
-        part = trimesh.Trimesh(vertices, faces[cell[:, 0] * 3 + cell[:, 1] == k], process=False)
-        part.remove_unreferenced_vertices()
-        scene.add(part, name=f"t{k}", gamma=3.5, opacity=0.8)
-    scene.camera.set(target=(0, 0, 0), azimuth=30, elevation=70, distance=4.5, fov=30)
-    return scene
-
-
-@pytest.mark.parametrize("samples", [1, 4])
-@pytest.mark.parametrize("kind", ["sorted", "peeled", "touching"])
-def test_hatching_groups_side_by_side_in_the_atlas_draw_what_they_draw_in_turn(gl, monkeypatch, samples, kind):
-    # each hatching group in its part of the hatching atlas against each in the target's textures in turn: the
-    # same picture, through the sorted layers, the depth peeling and the fills of touching structures, but for
-    # single pixels where a triangle's edge passes through a pixel centre and the viewport's shift rounds it
-    # to the other side
-    from sline_widget.rendering import get_renderer
-
-    scene = hatched_tiles() if kind == "touching" else hatched_balls()
-    renderer = get_renderer()
-    monkeypatch.setattr(renderer, "sorted", kind != "peeled")
-    with renderer.pass_times() as passes:
-        atlas = renderer.frame(scene, 160, 120, samples=samples).astype(int)
-    assert renderer.last_plan.hatch_atlas is not None and len(renderer.last_plan.hatch_groups) > 2
-    fills = {"sorted": "sort_layers", "peeled": "peel_layers", "touching": "translucent_fills"}
-    assert [name for name in fills.values() if name in passes] == [fills[kind]]
-    monkeypatch.setattr(renderer, "atlas", False)
-    in_turn = renderer.frame(scene, 160, 120, samples=samples).astype(int)
-    assert renderer.last_plan.hatch_atlas is None
-    off = np.abs(atlas - in_turn).max(-1)
-    assert (in_turn[..., :3] < 250).any(-1).mean() > 0.1
-    assert (off > 0).mean() < 0.002, f"{(off > 0).mean():.2%} of the pixels differ"
-
-
 def test_a_frame_in_steps_is_the_frame_and_knows_when_another_came_between(gl, monkeypatch):
     from sline_widget.rendering.renderer import Superseded, get_renderer
 

@@ -20,14 +20,6 @@ from ..scene import bounding_sphere
 from ..stages import Stages, line_pixels, stages
 
 OWN_PAGES_BYTES = 256 << 20  # own-depth pages of a frame past this are packed (`pack`)
-# Hatching groups lie side by side in one atlas of preparation and ink textures (`pack`, pages of the target's
-# size in a row) where it takes no more than this, so that every group's preparation pass runs before every
-# line search: a line search reads what its group's preparation pass drew, so where the groups take one set of
-# textures in turn llvmpipe finishes each preparation pass before its line search can start, and the kernel
-# waits for it once per group (20 times in the HuBMAP liver's frames) instead of once. Past it (an export's
-# large tiles) the groups take the target's one set of preparation textures in turn.
-HATCH_ATLAS_BYTES = 192 << 20
-HATCH_TEXEL_BYTES = 68  # the atlas per texel: three RGBA32F preparation textures, depth, ink RG32F, shading RGBA16F
 MAX_PEELS = 8  # depth-peeling layers at most (the stop rule ends it earlier, at the first empty layer)
 SORTED_BYTES = 512 << 20  # the sorted layers' copy of the deferred structures' shading past this: peeled instead
 # Coincident surfaces (organ parts that share faces, or lie on one another up to their meshes' chords) have the
@@ -196,9 +188,6 @@ class Plan:
 
     hatch_groups : the hatched structures; each group's preparation pass and line searches share one set of
         preparation textures and one ink texture.
-    hatch_atlas : (width, height) of the hatching atlas, where the groups lie side by side in one set of
-        textures, each where `hatch_places` puts it (`Placement`, page 0: the shift says where in the atlas);
-        None where each group has the target's textures in turn, unmoved.
     own : structure name → where its own nearest surface is read: ("ink", hatch group) in a single-sampled frame,
         whose preparation pass saw that layer, else ("own", own group): one pass over the group's meshes.
     own_groups : the groups of the own-depth passes.
@@ -223,8 +212,6 @@ class Plan:
 
     entries: tuple[Entry, ...]
     hatch_groups: tuple[tuple[Entry, ...], ...]
-    hatch_places: tuple[Placement, ...]
-    hatch_atlas: tuple[int, int] | None
     own: dict
     own_groups: tuple[tuple[Entry, ...], ...]
     own_places: tuple[Placement, ...]
@@ -277,24 +264,6 @@ class Plan:
         return self.sortable and self.peeled and len(self.sources) <= self.max_sources
 
 
-def atlas(groups, w: int, h: int, max_size: int) -> tuple[tuple[Placement, ...], tuple[int, int] | None]:
-    """Where the hatching groups lie in the hatching atlas, and its size: their boxes packed into pages of the
-    target's size (`pack`), the pages in rows of as many as the largest texture side allows; ((), None) for a
-    single group, or where the atlas would take more than HATCH_ATLAS_BYTES or a side longer than max_size."""
-    if len(groups) < 2 or max_size < max(w, h):
-        return (), None
-    rects = [(0, 0, w, h) if any(e.box is None for e in g) else union([e.box for e in g]) for g in groups]
-    places = pack(rects, w, h)
-    pages = max(p.page for p in places) + 1
-    across = min(pages, max_size // w)
-    rows = -(-pages // across)
-    size = (across * w, rows * h)
-    if size[1] > max_size or size[0] * size[1] * HATCH_TEXEL_BYTES > HATCH_ATLAS_BYTES:
-        return (), None
-    shifts = [(p.shift[0] + p.page % across * w, p.shift[1] + p.page // across * h) for p in places]
-    return tuple(Placement(0, p.rect, shift) for p, shift in zip(places, shifts)), size
-
-
 def line_margin(structure, full_height: int) -> int:
     """Pixels by which a structure's lines can reach past its box on screen: a line quad is at most a line width
     wide (in pixels), but at least a pixel (lines.glsl `reach`)."""
@@ -312,7 +281,6 @@ def plan_frame(
     deferred: bool = True,
     max_sources: int = 16,
     sort: bool = True,
-    max_size: int = 0,
 ) -> Plan:
     """The plan of one frame (or tile) of `scene`.
 
@@ -324,7 +292,6 @@ def plan_frame(
     deferred : allow the deferred fill (False: always the forward one, for comparison).
     sort : allow the sorted layers (False: always depth peeling, for comparison).
     max_sources : how many own-depth textures the layer count may read at once.
-    max_size : the largest texture side, of the hatching atlas (0: no atlas, for comparison).
     """
     camera, (w, h) = scene.camera, size
     eye = camera.eye
@@ -349,7 +316,6 @@ def plan_frame(
     hatched = [e for e in entries if e.stages.hatching] if layer != "shading" else []
     single = samples <= 1
     hatch_groups = groups_apart(hatched)
-    hatch_places, hatch_atlas = atlas(hatch_groups, w, h, max_size)
     translucent_groups = groups_apart(translucent)
     # multisampled, only in depth peeling, where it saves a pass over the mesh per layer: its samples come from
     # the own depth and its colour from the pixel centres, which at the edge of a fold may be the other side's
@@ -396,8 +362,6 @@ def plan_frame(
     return Plan(
         entries=tuple(entries),
         hatch_groups=hatch_groups,
-        hatch_places=hatch_places,
-        hatch_atlas=hatch_atlas,
         own=own,
         own_groups=own_groups,
         own_places=own_places,

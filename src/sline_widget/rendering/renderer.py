@@ -2,8 +2,7 @@
 
 Per frame, into one multisampled framebuffer (docs/design.md, One frame):
 
-0. hatching — the groups of hatched structures apart on screen: smart seeds, then the line searches, into one
-   ink per group, or into the hatching atlas for all (plan.atlas);
+0. hatching — per group of hatched structures apart on screen: smart seeds and the line search into one ink;
 1. own depth — per group: the nearest surface of each structure whose lines or translucent fill need it; and
    in one pass the occluders' nearest surface, behind which every later pass fades to the page;
 2. opaque fills — structures at Γ = 5 with opacity 1 (plain Phong), front to back;
@@ -31,7 +30,7 @@ from .context import ensure_live_context, get_context, gl_info, make_current, on
 from .detail import reduced_meshes
 from .passes import Own, Tile
 from .passes.fills import fill, translucent_apart
-from .passes.hatching import TILE_MARGIN, hatch
+from .passes.hatching import TILE_MARGIN, hatch_group
 from .passes.lines import draw_lines, line_layer, own_depth
 from .passes.occlusion import occluder_depth
 from .passes.peeling import count_layers, peel, sort_layers
@@ -59,12 +58,10 @@ class Renderer:
         self.tile = int(min(tile, info["max_renderbuffer_size"], *info["max_viewport_dims"]))
         self.max_samples = max(1, int(info["max_samples"]))
         self.max_sources = min(int(self.ctx.info["GL_MAX_TEXTURE_IMAGE_UNITS"]), 32)  # of the layer count
-        self.max_size = int(self.ctx.info["GL_MAX_TEXTURE_SIZE"])  # of the hatching atlas
         self._lock = threading.Lock()
         self._frames_begun = 0  # tells a frame drawn in steps whether another one was drawn in its pauses
         self.deferred = True  # the deferred fill (False: always the forward one, for comparison)
         self.sorted = True  # the sorted layers (False: always depth peeling, for comparison)
-        self.atlas = True  # the hatching atlas (False: the hatching groups in turn, for comparison)
         self._detail: dict = {}  # structure name → the decimated mesh it is drawn from this frame
         self.last_plan: Plan | None = None  # the plan of the last frame (or tile) drawn
 
@@ -121,8 +118,8 @@ class Renderer:
         layers: bool = False,
         max_faces: int | None = None,
     ):
-        """`frame` in steps: a generator that pauses after the hatching (after each group where they are drawn
-        in turn) and each layer of depth peeling and returns the frame, so a kernel can take its messages while a large one is drawn (and drop
+        """`frame` in steps: a generator that pauses after each hatching group and each layer of depth
+        peeling and returns the frame, so a kernel can take its messages while a large one is drawn (and drop
         it for a newer state). Resumed after another frame was drawn, it raises `Superseded`."""
         steps = self._frame(scene, width, height, transparent, samples, layers, max_faces)
         mine = None
@@ -208,12 +205,13 @@ class Renderer:
             self.deferred,
             self.max_sources,
             self.sorted,
-            self.max_size if self.atlas else 0,
         )
         self.last_plan = plan
         tile = Tile(gpu, target, plan, common, camera, full_height)
 
-        yield from hatch(tile)
+        for n, group in enumerate(plan.hatch_groups):
+            hatch_group(tile, n, group)
+            yield
         for n, group in enumerate(plan.own_groups):
             own_depth(tile, n, group)
         if plan.occluders:

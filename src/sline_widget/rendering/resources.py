@@ -266,7 +266,6 @@ class Target:
         self.samples = samples
         self.preparation: Preparation | None = None
         self.inks: list[Ink] = []
-        self.atlas: tuple[Preparation, Ink] | None = None  # the hatching atlas's
         # a depth texture, so the translucent layers can discard what lies behind the opaque ones
         self.depth = ctx.depth_texture(size, samples=samples)
         self.draw = ctx.framebuffer(ctx.renderbuffer(size, 4, samples=samples), self.depth)
@@ -340,17 +339,6 @@ class Target:
             self.inks.append(Ink(self.ctx, self.size))
         return self.preparation, self.inks[i]
 
-    def hatch_atlas(self, size: tuple[int, int]) -> tuple[Preparation, Ink]:
-        """The preparation textures and the ink of the hatching atlas (`plan.atlas`), at least `size`: kept
-        while the frames' atlases fit in it (the number of groups changes as the view turns)."""
-        if self.atlas is not None and (self.atlas[1].size[0] < size[0] or self.atlas[1].size[1] < size[1]):
-            for part in self.atlas:
-                part.release()
-            self.atlas = None
-        if self.atlas is None:
-            self.atlas = (Preparation(self.ctx, size), Ink(self.ctx, size))
-        return self.atlas
-
     def _own_framebuffers(self) -> set:
         """The framebuffers of the target's own textures (the preparation's and the inks' release themselves)."""
         fbos = {self.draw, self.resolve, *(fbo for _, fbo in self.own_pages)}
@@ -367,9 +355,9 @@ class Target:
     def _framebuffers(self) -> set:
         """Every framebuffer made for the target; between them they hold all its textures and buffers."""
         fbos = self._own_framebuffers()
-        for preparation in filter(None, (self.preparation, self.atlas and self.atlas[0])):
-            fbos |= set(preparation._fbos.values())
-        for ink in self.inks + ([self.atlas[1]] if self.atlas else []):
+        if self.preparation:
+            fbos |= set(self.preparation._fbos.values())
+        for ink in self.inks:
             fbos |= {ink.fbo, *ink._deferred_fbos.values(), *([ink._search_fbo] if ink._search_fbo else [])}
         return fbos
 
@@ -385,7 +373,7 @@ class Target:
         return sum(sizes.values())
 
     def release(self):
-        for h in ([self.preparation] if self.preparation else []) + self.inks + list(self.atlas or ()):
+        for h in ([self.preparation] if self.preparation else []) + self.inks:
             h.release()
         release(*self._own_framebuffers())
 

@@ -57,33 +57,6 @@ class Own:
         return {f"{prefix}_CHANNEL": self.channel, **({f"{prefix}_PLACED": 1} if self.placed else {})}
 
 
-@dataclass(frozen=True)
-class InkAt:
-    """Where a structure's hatching is read: its group's ink (`resources.Ink`: R ink, G eye distance; and the
-    deferred shading), a texel being a target pixel plus `shift`, the group's pixels within `bounds` (x0, y0,
-    x1, y1); `placed` where other groups share the textures (the hatching atlas, `plan.atlas`)."""
-
-    ink: Any
-    shift: tuple[int, int]
-    bounds: tuple[int, int, int, int]
-    placed: bool = False
-
-    @property
-    def texture(self):
-        return self.ink.texture
-
-    @property
-    def shading(self):
-        return self.ink.shading
-
-    def uniforms(self) -> dict:
-        return {"ink_shift": self.shift, "ink_rect": self.bounds}
-
-    def own(self) -> Own:
-        """The structure's own nearest surface as the preparation pass saw it (G)."""
-        return Own(self.ink.texture, "g", self.shift, self.bounds, self.placed)
-
-
 @dataclass
 class Tile:
     """What every pass of one frame (or tile of it) draws with: the GPU helpers, the target, the plan, the view's

@@ -64,7 +64,7 @@ def fill(tile: Tile, e, scale: float, ink=None, mode: int = 0, peel: dict | None
     )
     if ink is not None:
         ink.texture.use(location=2)
-        gpu.set(prog, {"ink_tex": 2, "ink_depth_tolerance": 0.02 * F, **ink.uniforms()})
+        gpu.set(prog, {"ink_tex": 2, "ink_depth_tolerance": 0.02 * F})
     gpu.cull(buffers)
     buffers.vao(prog, curved, colors).render()
 
@@ -91,7 +91,6 @@ def deferred_fill(tile: Tile, e, ink, own: Own, peel: dict | None = None, within
             "projection": tile.common["projection"],
             "shading_tex": 2,
             "ink_tex": 3,
-            **ink.uniforms(),
             "line_color": s.line_color,
             "opacity": s.opacity,
             "tie_depth": e.tie,

@@ -1,6 +1,5 @@
 """Line-search hatching (paper §3.4): the preparation pass of smart seeds and the line search, per structure,
-into the ink of its hatching group (structures apart on screen, so one texture holds them all), the groups side
-by side in the hatching atlas (`plan.atlas`) or in turn."""
+into the ink of its hatching group (structures apart on screen, so one texture holds them all)."""
 
 from __future__ import annotations
 
@@ -9,8 +8,7 @@ import math
 import numpy as np
 
 from ...stages import HATCH, line_pixels
-from ..plan import intersection
-from . import InkAt, Tile
+from . import Own, Tile
 from .fills import shading_uniforms
 
 TILE_MARGIN = 128  # pixels: the line search's cap on steps, and so how far tiles of a large frame overlap
@@ -26,69 +24,35 @@ def level_blend(x: float) -> float:
     return t * t * (3.0 - 2.0 * t)
 
 
-def hatch(tile: Tile):
-    """The hatching of every group: a generator that pauses after each group drawn in turn, or once after all
-    of them where they lie side by side in the hatching atlas (`plan.hatch_atlas`)."""
-    plan, target = tile.plan, tile.target
-    if plan.hatch_atlas is None:
-        whole = (0, 0, *target.size)
-        for n, group in enumerate(plan.hatch_groups):
-            preparation, ink = target.hatch(n)
-            hatch_groups(tile, preparation, ink, [(group, InkAt(ink, (0, 0), whole))])
-            yield
-        return
-    preparation, ink = target.hatch_atlas(plan.hatch_atlas)
-    groups = [(g, InkAt(ink, p.shift, p.bounds, True)) for g, p in zip(plan.hatch_groups, plan.hatch_places)]
-    hatch_groups(tile, preparation, ink, groups)
-    yield
-
-
-def hatch_groups(tile: Tile, preparation, ink, groups) -> None:
-    """The hatching of groups into one ink, `groups` (group, `InkAt` where it lies there): the preparation
-    passes of all their structures, then all their line searches, each within the structure's box (the boxes
-    of a group lie apart, and the groups apart in the textures, so all share them). A line search reads what
-    the preparation passes drew, so llvmpipe finishes those before it starts: once for all the groups here."""
+def hatch_group(tile: Tile, n: int, group) -> None:
+    """The hatching of the n-th group into one ink: the preparation passes of all its structures, then all
+    their line searches, each within the structure's box (their boxes lie apart, so they share the textures).
+    Two passes a group, not two a structure: llvmpipe finishes its work whenever the target changes."""
+    preparation, ink = tile.target.hatch(n)
     with tile.gpu.timed("seeds"):
         ink.fbo.use()
         ink.fbo.clear(0.0, 0.0, 0.0, 0.0)
     kinds: dict[tuple, list] = {}  # the structures by the variant of the passes they need
-    for group, at in groups:
-        for e in group:
-            level = grid_level(tile, e)
-            kinds.setdefault((e.name in tile.plan.deferred, level[1] > 0), []).append((e, level, at))
-            tile.inks[e.name] = at
-            if tile.plan.own.get(e.name, (None,))[0] == "ink":  # its preparation pass sees its nearest layer
-                tile.owns[e.name] = at.own()
+    for e in group:
+        level = grid_level(tile, e)
+        kinds.setdefault((e.name in tile.plan.deferred, level[1] > 0), []).append((e, level))
+        tile.inks[e.name] = ink
+        if tile.plan.own.get(e.name, (None,))[0] == "ink":  # its preparation pass sees its nearest layer
+            tile.owns[e.name] = Own.whole(ink.texture, "g")
     for (deferred, fade), members in kinds.items():
         with tile.gpu.timed("seeds"):
             fbo = ink.deferred_fbo(preparation, fade) if deferred else preparation.fbo(fade)
             fbo.use()
-            for e, _, at in members:
+            for e, _ in members:
                 # only the structure's box on screen: nothing outside it is read, since a line search started
                 # inside stops at the first texel off the mesh, which the box's margin holds
-                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=_moved(tile, e.box, at))
-            for e, level, at in members:
-                _place(tile, e.box, at)
+                fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=e.box)
+            for e, level in members:
                 seeds(tile, e, level, deferred)
-    with tile.gpu.timed("line_search"):
-        ink.search_fbo(preparation).use()
-        for e, level, at in (m for members in kinds.values() for m in members):
-            _place(tile, e.box, at)
-            line_search(tile, e, preparation, level, _moved(tile, e.box, at))
-    tile.ctx.viewport = (0, 0, *tile.target.size)
-    tile.ctx.scissor = None
-
-
-def _moved(tile: Tile, box, at: InkAt) -> tuple[int, int, int, int]:
-    """A box on screen (None: all of the target), within the target, where it lies in the textures of `at`."""
-    x, y, w, h = intersection(box, (0, 0, *tile.target.size)) or (0, 0, *tile.target.size)
-    return x + at.shift[0], y + at.shift[1], w, h
-
-
-def _place(tile: Tile, box, at: InkAt) -> None:
-    """Draw where `at` lies in its textures: the target's viewport moved by its shift, only within the box."""
-    tile.ctx.viewport = (*at.shift, *tile.target.size)
-    tile.ctx.scissor = _moved(tile, box, at)
+        with tile.gpu.timed("line_search"):
+            ink.search_fbo(preparation).use()
+            for e, level in members:
+                line_search(tile, e, preparation, ink, level)
 
 
 def grid_level(tile: Tile, e) -> tuple[float, float, int, int, float]:
@@ -147,9 +111,8 @@ def seeds(tile: Tile, e, level: tuple, deferred: bool) -> None:
     ctx.disable(ctx.CULL_FACE)
 
 
-def line_search(tile: Tile, e, preparation, level: tuple, box: tuple[int, int, int, int]) -> None:
-    """The line search of one structure (Algorithm 1) into the bound ink, within its box where it lies in the
-    textures (x, y, width, height)."""
+def line_search(tile: Tile, e, preparation, ink, level: tuple) -> None:
+    """The line search of one structure (Algorithm 1) into the bound ink, within its box."""
     gpu, ctx = tile.gpu, tile.ctx
     _, blend, steps, coarse_steps, width = level
     # only where the preparation pass drew a surface (its depth below the far plane's, ON_SURFACES): a box on
@@ -175,11 +138,12 @@ def line_search(tile: Tile, e, preparation, level: tuple, box: tuple[int, int, i
             "stroke_width": width,
             "halo": e.structure.halo,
             "taper": HATCH["taper"],
-            "search_box": (box[0], box[1], box[0] + box[2], box[1] + box[3]),
         },
     )
-    # a full-screen pass per structure, but only its box on screen can get ink (the scissor `hatch_groups` set):
-    # on the 26 structures of the HuBMAP liver at Γ 3.5 the line searches took 73–79 ms a frame at 256² and
-    # 245–253 at 512², scissored 30–32 and 55–57
+    # a full-screen pass per structure, but only its box on screen can get ink: on the 26 structures of the
+    # HuBMAP liver at Γ 3.5 the line searches took 73–79 ms a frame at 256² and 245–253 at 512², scissored
+    # 30–32 and 55–57
+    ctx.scissor = e.box
     gpu.fullscreen(prog)
+    ctx.scissor = None
     ctx.depth_func = "<="  # the frame's (renderer.py), which the preparation passes draw with too

@@ -180,8 +180,7 @@ def sort_layers(tile: Tile, line_layer: tuple | None) -> None:
             ink = tile.inks[e.name]
             ink.shading.use(location=0)
             ink.texture.use(location=1)
-            values = {"box": box, "offset": int(offset), "eye_range": eye_range, **ink.uniforms()}
-            gpu.set(pack, {"shading_tex": 0, "ink_tex": 1, **values})
+            gpu.set(pack, {"shading_tex": 0, "ink_tex": 1, "box": box, "offset": int(offset), "eye_range": eye_range})
             ctx.scissor = (box[0], box[1], box[2] - box[0], box[3] - box[1])
             gpu.fullscreen(pack)
         ctx.scissor = None

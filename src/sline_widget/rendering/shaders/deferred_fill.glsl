@@ -18,8 +18,6 @@
 #include "samples.glsl"
 uniform sampler2D shading_tex;  // RGB Phong colour, A O_pm
 uniform sampler2D ink_tex;      // R ink, G eye distance of the layer (0 off the structure)
-uniform ivec2 ink_shift;        // both read at a target pixel plus this (passes.InkAt)
-uniform ivec4 ink_rect;         // and within this box: x0, y0, x1, y1 (exclusive), the structure's group's
 uniform mat4 projection;
 uniform vec3 line_color;
 uniform float opacity;
@@ -52,22 +50,23 @@ void main() {
     float eye = texelFetch(own_depth, px, gl_SampleID).OWN_CHANNEL;
 #endif
     if (eye <= 0.0) discard;
-    ivec2 at = px + ink_shift;
-    vec2 ink = texelFetch(ink_tex, at, 0).rg;
+    ivec2 at = px;
+    vec2 ink = texelFetch(ink_tex, px, 0).rg;
     if (abs(ink.g - eye) > same_layer) {
         // the texel of the 3 × 3 around that lies nearest the sample's layer (an edge sample takes its colour
         // from the surface next to it, as a pixel-rate shader would from the surface it covers)
         float best = ink.g > 0.0 ? abs(ink.g - eye) : 1e30;
+        ivec2 last = textureSize(ink_tex, 0) - 1;
         for (int i = 0; i < 8; ++i) {
-            ivec2 q = clamp(px + AROUND[i], ink_rect.xy, ink_rect.zw - 1) + ink_shift;
+            ivec2 q = clamp(px + AROUND[i], ivec2(0), last);
             vec2 there = texelFetch(ink_tex, q, 0).rg;
             if (there.g > 0.0 && abs(there.g - eye) < best) { best = abs(there.g - eye); at = q; ink = there; }
         }
         if (best == 1e30) discard;
     }
 #else
-    ivec2 at = px + ink_shift;
-    vec2 ink = texelFetch(ink_tex, at, 0).rg;
+    ivec2 at = px;
+    vec2 ink = texelFetch(ink_tex, px, 0).rg;
     if (ink.g <= 0.0) discard;
     float eye = ink.g;
 #endif

@@ -28,8 +28,6 @@ uniform float depth_jump;     // an occlusion edge: eye distance changes more th
 uniform float stroke_width;   // the core across a stroke, pixels
 uniform float halo;           // the halo's stroke value (0.6 in the paper): the darkness of the shoulder is 1 − halo
 uniform float taper;          // the share of the reach over which a stroke narrows to its tip
-uniform ivec4 search_box;     // x0, y0, x1, y1 (exclusive): the structure's box where it lies in the textures,
-                              // which other structures share (passes.InkAt): no walk leaves it
 out vec4 ink;
 
 // one grid's search along a walk: u the walk's distance across the flow from the centre of the seed found, I
@@ -142,14 +140,14 @@ void main() {
             pos += step_length * dir;
             prev = dir;
             ivec2 q = ivec2(floor(pos));
-            if (any(lessThan(q, search_box.xy)) || any(greaterThanEqual(q, search_box.zw))) break;
+            if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, size))) break;
             vec4 fq = texelFetch(flow, q, 0);
             if (fq.a <= 0.0 || abs(fq.a - depth) > depth_jump) break;  // off the mesh or over a contour
             depth = fq.a;
             // the walk steers by k interpolated between texels (with the texel's own k, walks from neighbouring
             // pixels part where they enter different texels), but not where k turns over between them, on the
             // floor of a fold: there the mean turns along the floor and the walk would follow it
-            vec2 k = textureLod(flow, clamp(pos, vec2(search_box.xy) + 0.5, vec2(search_box.zw) - 0.5) / vec2(size), 0.0).xy;
+            vec2 k = textureLod(flow, pos / vec2(size), 0.0).xy;
             dir = dot(k, k) > 0.25 ? normalize(k) : fq.xy;
             open = open && fq.b > 0.0;
             if (open) seen[s] = max(seen[s], fq.b * (1.0 - smoothstep(0.75, 1.0, float(i) / float(closing))));

@@ -10,15 +10,14 @@
 #if defined FRAGMENT_SHADER
 uniform sampler2D shading_tex;  // RGB Phong colour, A O_pm
 uniform sampler2D ink_tex;      // R ink, G eye distance of the layer (0 off the structure)
-uniform ivec2 ink_shift;        // both read at a target pixel plus this (passes.InkAt)
 uniform ivec4 box;              // x0, y0, x1, y1 (exclusive): where the structure lies on screen
 uniform int offset;             // its first texel in `texels`
 uniform vec2 eye_range;         // the eye distances its surface can have: the layer's in 16 bits across them
 layout(std430, binding = 3) writeonly buffer Layers { uvec2 texels[]; };
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
-    vec4 shading = texelFetch(shading_tex, px + ink_shift, 0);
-    vec2 ink = texelFetch(ink_tex, px + ink_shift, 0).rg;
+    vec4 shading = texelFetch(shading_tex, px, 0);
+    vec2 ink = texelFetch(ink_tex, px, 0).rg;
     // 8 bytes a texel, so the layers of a 2400 × 1800 export of the liver fit in 150 MB: the shading in 8 bits
     // as the frame keeps it; the eye distance to 1/65534 of the structure's depth, far finer than the
     // same_layer test it is for (sorted_layers.glsl), 0 off the structure

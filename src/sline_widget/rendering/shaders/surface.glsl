@@ -69,7 +69,6 @@ in float v_kl;
 #include "shading.glsl"
 #if defined HATCH
 uniform sampler2D ink_tex;  // R ink, G eye distance of the layer the preparation pass saw
-uniform ivec2 ink_shift;    // where the target's pixels lie in it (passes.InkAt)
 uniform float ink_depth_tolerance;
 #endif
 #if defined OWN_TEST
@@ -141,7 +140,7 @@ void main() {
     float ink = 0.0;
 #if defined HATCH
     // the hatching of this structure's nearest layer (its preparation pass saw only that one)
-    vec2 ink_at = texelFetch(ink_tex, ivec2(gl_FragCoord.xy) + ink_shift, 0).rg;
+    vec2 ink_at = texelFetch(ink_tex, ivec2(gl_FragCoord.xy), 0).rg;
     if (abs(ink_at.g + v_position.z) < ink_depth_tolerance) ink = ink_at.r;
 #endif
     if (layer_mode == 1) ink = 0.0;        // the shading layer alone
