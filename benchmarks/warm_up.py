@@ -94,7 +94,7 @@ def main(argv=None) -> int:
         }
     for mode, figures in summary.items():
         print(mode, figures)
-    write_json("warm_up.json", {"meta": metadata(), "rows": rows, "median": summary})
+    write_json("warm_up", {"meta": metadata(), "rows": rows, "median": summary})
     return 0
 
 
