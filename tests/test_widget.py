@@ -42,6 +42,20 @@ def make_scene():
     return scene
 
 
+def fine_ball() -> sw.Scene:
+    """One finely tessellated ball (20,480 faces) at Γ 1.5: decimated while streaming."""
+    scene = sw.Scene()
+    scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+    return scene
+
+
+def streamed_faces(w) -> list:
+    """The face counts of the frames `w` streams from now on, as they come."""
+    faces: list = []
+    w.observe(lambda c: faces.append(c.new["faces"]) if c.new.get("format") == "jpeg" else None, "frame_info")
+    return faces
+
+
 @pytest.fixture
 def widget():
     w = sw.SlineWidget(make_scene(), width=120, height=90)
@@ -511,11 +525,9 @@ def test_smaller_streamed_frames_draw_coarser_copies(monkeypatch):
     slow_streamed_frames(monkeypatch)
 
     async def test():
-        scene = sw.Scene()
-        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+        scene = fine_ball()
         w = sw.SlineWidget(scene, width=160, height=120, settle_delay=0.1, interactive_faces=5000)
-        faces = []
-        w.observe(lambda c: faces.append(c.new["faces"]) if c.new.get("format") == "jpeg" else None, "frame_info")
+        faces = streamed_faces(w)
         detail.prepare(scene, 5000, wait=True)
         await drag(w, 2)
         # at the floor, a quarter of the pixels: a quarter of the faces, once their copy is made
@@ -665,8 +677,7 @@ def test_frame_statistics():
 
 def test_streamed_frames_use_the_level_of_detail_and_the_png_the_full_meshes():
     async def test():
-        scene = sw.Scene()
-        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+        scene = fine_ball()
         w = sw.SlineWidget(scene, width=80, height=60, settle_delay=0.1, interactive_faces=5000)
         frames = [(w.frame_info["format"], w.frame_info["faces"])]  # the first frame comes with the widget
         w.observe(lambda c: frames.append((c.new.get("format"), c.new.get("faces"))), "frame_info")
@@ -720,8 +731,7 @@ def test_the_first_streamed_frame_is_drawn_unseen_while_the_view_shows_the_lossl
 
 def test_the_copies_for_streaming_are_made_before_the_first_drag():
     async def test():
-        scene = sw.Scene()
-        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+        scene = fine_ball()
         assert not detail.ready(scene, 4321)
         sw.SlineWidget(scene, width=80, height=60, interactive_faces=4321)  # its first frame, no drag
         await until(lambda: detail.ready(scene, 4321), timeout=30)
@@ -735,11 +745,9 @@ def test_frames_stream_from_the_full_meshes_until_the_copies_are_made(monkeypatc
     monkeypatch.setattr(detail, "_make", lambda mesh, faces: made.wait(30) and make(mesh, faces))
 
     async def test():
-        scene = sw.Scene()
-        scene.add(trimesh.creation.icosphere(5), name="ball", gamma=1.5)
+        scene = fine_ball()
         w = sw.SlineWidget(scene, width=80, height=60, settle_delay=5.0, interactive_faces=3210)
-        streamed = []
-        w.observe(lambda c: streamed.append(c.new["faces"]) if c.new.get("format") == "jpeg" else None, "frame_info")
+        streamed = streamed_faces(w)
         msg(w, "orbit", d_azimuth=5, interacting=True)
         await until(lambda: streamed)
         assert streamed == [20480], "the copy is still being made: the full mesh, not a wait"

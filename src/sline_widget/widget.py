@@ -702,12 +702,11 @@ class SlineWidget(anywidget.AnyWidget):
     def _warm(self) -> bool:
         """The frame a drag would stream first, drawn unseen while the user looks at the lossless one (`Stream`'s
         warm-up): llvmpipe compiles a shader variant at its first draw, and the first frame from decimated
-        copies uploads their buffers, so the HuBMAP liver's first three streamed frames took 410–470 ms against
-        a 57-ms median. Once per state and size; False until the copies it would draw from are made."""
-        cut = self._interactive_faces()[1]
-        if cut is not None and not detail.prepare(self._scene, cut):
-            return False
+        copies uploads their buffers, so the HuBMAP liver's first streamed frame took 165 ms against 103 warmed
+        (benchmarks/warm_up.py). Once per state and size; False until the copies of its size are made."""
         w, h, max_faces = self._streamed()
+        if max_faces != self._interactive_faces()[1]:  # drawn from other copies meanwhile, as `_render` tells
+            return False
         key = (self._state_version, w, h, max_faces)
         if key != self._warmed:
             self._warmed = key
